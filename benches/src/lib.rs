@@ -1,0 +1,1 @@
+//! Criterion benchmarks of lhvp live in `benches/benches/`.

@@ -1,0 +1,505 @@
+//! URDF → serial kinematic chain between two named links; forward kinematics
+//! and the geometric Jacobian.
+
+use std::collections::BTreeMap;
+
+use nalgebra as na;
+
+use crate::math::{Iso3, JointVec, MAX_DOF, Vec3, Vec6, iso_from_xyz_rpy};
+
+/// The kind of a movable joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis, with position limits.
+    Revolute,
+    /// Rotation about the axis, unbounded.
+    Continuous,
+    /// Translation along the axis, with position limits.
+    Prismatic,
+}
+
+/// One movable joint of a chain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Joint name from the URDF.
+    pub name: String,
+    /// Kind.
+    pub kind: JointKind,
+    /// Unit axis in the joint frame.
+    pub axis: Vec3,
+    /// Lower position limit (−∞ when continuous).
+    pub lower: f64,
+    /// Upper position limit (+∞ when continuous).
+    pub upper: f64,
+}
+
+/// A link of the chain and where it sits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainLink {
+    /// Link name from the URDF.
+    pub name: String,
+    /// Index of the last movable joint before this link, or `None` when the
+    /// link is rigidly attached to the chain base.
+    pub after_joint: Option<usize>,
+    /// Pose of the link in the frame of that joint after its motion (or in
+    /// the base link frame when `after_joint` is `None`).
+    pub offset: Iso3,
+}
+
+/// Errors building a chain from a URDF.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ModelError {
+    /// The URDF text could not be parsed.
+    #[error("invalid URDF: {message}")]
+    Urdf {
+        /// What the parser said.
+        message: String,
+    },
+    /// A configured link does not exist in the URDF.
+    #[error("{role} `{name}` is not a link of the URDF (links: {available})")]
+    UnknownLink {
+        /// `base_link` or `tip_link`.
+        role: &'static str,
+        /// The name asked for.
+        name: String,
+        /// The links that exist, comma separated.
+        available: String,
+    },
+    /// No chain of joints leads from the base link down to the tip link.
+    #[error("no chain of joints leads from base_link `{base}` down to tip_link `{tip}`")]
+    NoPath {
+        /// Base link.
+        base: String,
+        /// Tip link.
+        tip: String,
+    },
+    /// A link has more than one parent joint.
+    #[error("link `{link}` is the child of more than one joint; a URDF must be a tree")]
+    NotATree {
+        /// Link name.
+        link: String,
+    },
+    /// A mimic joint is in the chain.
+    #[error("joint `{joint}` is a mimic joint; mimic joints are not supported in the chain")]
+    Mimic {
+        /// Joint name.
+        joint: String,
+    },
+    /// A floating, planar or spherical joint is in the chain.
+    #[error(
+        "joint `{joint}` has type {kind}; allowed in the chain: revolute, continuous, prismatic, fixed"
+    )]
+    UnsupportedJoint {
+        /// Joint name.
+        joint: String,
+        /// Its type.
+        kind: String,
+    },
+    /// The axis is zero or not finite.
+    #[error("joint `{joint}`: <axis xyz> must be a finite non-zero vector")]
+    BadAxis {
+        /// Joint name.
+        joint: String,
+    },
+    /// The origin is not finite.
+    #[error("joint `{joint}`: <origin> must be finite")]
+    BadOrigin {
+        /// Joint name.
+        joint: String,
+    },
+    /// Position limits that are not `lower ≤ upper`, both finite.
+    #[error(
+        "joint `{joint}`: <limit lower=\"{lower}\" upper=\"{upper}\"> must be finite with lower <= upper"
+    )]
+    BadLimits {
+        /// Joint name.
+        joint: String,
+        /// Lower limit.
+        lower: f64,
+        /// Upper limit.
+        upper: f64,
+    },
+    /// Too many movable joints.
+    #[error("the chain has {count} movable joints; at most {max} are supported")]
+    TooManyJoints {
+        /// Movable joints found.
+        count: usize,
+        /// The maximum.
+        max: usize,
+    },
+    /// A collision capsule or limit names a link or joint outside the chain.
+    #[error(
+        "{what} `{name}` is not in the chain from base_link to tip_link (allowed: {available})"
+    )]
+    NotInChain {
+        /// `link` or `joint`.
+        what: &'static str,
+        /// The name given.
+        name: String,
+        /// The names that are allowed, comma separated.
+        available: String,
+    },
+    /// A movable joint has no velocity/acceleration/jerk limits.
+    #[error(
+        "joint `{joint}` has no velocity, acceleration and jerk limits; add a [joint.{joint}] table"
+    )]
+    MissingDynamics {
+        /// Joint name.
+        joint: String,
+    },
+    /// A limit or shape value is out of range.
+    #[error("{owner}: `{field}` = {value} is out of range; {allowed}")]
+    OutOfRange {
+        /// Joint, link or pose the value belongs to.
+        owner: String,
+        /// The field.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// An arm link has only mesh collision geometry and no capsule in config.
+    #[error(
+        "link `{link}` has only <mesh> collision geometry, which lhvp-kin does not load; give it a capsule in the robot config ([[collision.capsule]] link = \"{link}\")"
+    )]
+    MeshCollisionNeedsCapsule {
+        /// Link name.
+        link: String,
+    },
+    /// A named configuration is malformed.
+    #[error("pose `{name}`: {reason}")]
+    BadPose {
+        /// Pose name.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The chain has no movable joint.
+    #[error("the chain from `{base}` to `{tip}` has no movable joint")]
+    NoJoints {
+        /// Base link.
+        base: String,
+        /// Tip link.
+        tip: String,
+    },
+}
+
+/// A serial chain from a base link to a tip link.
+///
+/// FK composes, for movable joint `i`, `T_i = T_{i-1} · pre[i] · motion_i(q_i)`
+/// and ends with the fixed `tail` to the tip.
+#[derive(Clone, Debug)]
+pub struct Chain {
+    base_link: String,
+    tip_link: String,
+    joints: Vec<Joint>,
+    pre: Vec<Iso3>,
+    tail: Iso3,
+    links: Vec<ChainLink>,
+}
+
+/// The geometric Jacobian of a chain at a configuration: column `i` is the
+/// spatial velocity (linear, angular) of the tip, in the base frame, per unit
+/// velocity of joint `i`. Fixed capacity.
+#[derive(Clone, Copy, Debug)]
+pub struct Jacobian {
+    /// Number of valid columns.
+    pub dof: usize,
+    /// Columns; only the first `dof` are meaningful.
+    pub cols: [Vec6; MAX_DOF],
+}
+
+impl Jacobian {
+    /// An empty Jacobian with `dof` zero columns.
+    pub fn zeros(dof: usize) -> Self {
+        Self {
+            dof,
+            cols: [Vec6::zeros(); MAX_DOF],
+        }
+    }
+
+    /// As a heap matrix (6 × dof), for inspection and tests.
+    pub fn to_matrix(&self) -> na::Matrix6xX<f64> {
+        na::Matrix6xX::from_columns(&self.cols[..self.dof])
+    }
+}
+
+impl Chain {
+    /// Extract the chain from `base_link` to `tip_link` of a URDF document.
+    pub fn from_urdf_str(urdf: &str, base_link: &str, tip_link: &str) -> Result<Self, ModelError> {
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf {
+            message: e.to_string(),
+        })?;
+        Self::from_urdf(&robot, base_link, tip_link)
+    }
+
+    /// Extract the chain from `base_link` to `tip_link` of a parsed URDF.
+    pub fn from_urdf(
+        robot: &urdf_rs::Robot,
+        base_link: &str,
+        tip_link: &str,
+    ) -> Result<Self, ModelError> {
+        let link_names: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+        for (role, name) in [("base_link", base_link), ("tip_link", tip_link)] {
+            if !link_names.contains(&name) {
+                return Err(ModelError::UnknownLink {
+                    role,
+                    name: name.to_string(),
+                    available: link_names.join(", "),
+                });
+            }
+        }
+        // child link → joint
+        let mut parent_joint: BTreeMap<&str, &urdf_rs::Joint> = BTreeMap::new();
+        for j in &robot.joints {
+            if parent_joint.insert(j.child.link.as_str(), j).is_some() {
+                return Err(ModelError::NotATree {
+                    link: j.child.link.clone(),
+                });
+            }
+        }
+        // Walk up from the tip to the base.
+        let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+        let mut cur = tip_link;
+        while cur != base_link {
+            let Some(j) = parent_joint.get(cur) else {
+                return Err(ModelError::NoPath {
+                    base: base_link.to_string(),
+                    tip: tip_link.to_string(),
+                });
+            };
+            path.push(j);
+            cur = j.parent.link.as_str();
+            if path.len() > robot.joints.len() {
+                return Err(ModelError::NoPath {
+                    base: base_link.to_string(),
+                    tip: tip_link.to_string(),
+                });
+            }
+        }
+        path.reverse();
+
+        let mut joints = Vec::new();
+        let mut pre = Vec::new();
+        let mut links = vec![ChainLink {
+            name: base_link.to_string(),
+            after_joint: None,
+            offset: Iso3::identity(),
+        }];
+        // Accumulated fixed transform since the last movable joint's motion frame.
+        let mut acc = Iso3::identity();
+        for j in path {
+            let name = j.name.clone();
+            if j.mimic.is_some() {
+                return Err(ModelError::Mimic { joint: name });
+            }
+            let origin = iso_from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+            if !(j.origin.xyz.0.iter().chain(j.origin.rpy.0.iter())).all(|v| v.is_finite()) {
+                return Err(ModelError::BadOrigin { joint: name });
+            }
+            use urdf_rs::JointType as T;
+            let kind = match j.joint_type {
+                T::Fixed => None,
+                T::Revolute => Some(JointKind::Revolute),
+                T::Continuous => Some(JointKind::Continuous),
+                T::Prismatic => Some(JointKind::Prismatic),
+                ref other => {
+                    return Err(ModelError::UnsupportedJoint {
+                        joint: name,
+                        kind: format!("{other:?}").to_lowercase(),
+                    });
+                }
+            };
+            acc *= origin;
+            if let Some(kind) = kind {
+                let a = Vec3::from(j.axis.xyz.0);
+                let n = a.norm();
+                if !(n.is_finite() && n > 1e-9) {
+                    return Err(ModelError::BadAxis { joint: name });
+                }
+                let (lower, upper) = match kind {
+                    JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                    _ => {
+                        let (lo, hi) = (j.limit.lower, j.limit.upper);
+                        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                            return Err(ModelError::BadLimits {
+                                joint: name,
+                                lower: lo,
+                                upper: hi,
+                            });
+                        }
+                        (lo, hi)
+                    }
+                };
+                joints.push(Joint {
+                    name,
+                    kind,
+                    axis: a / n,
+                    lower,
+                    upper,
+                });
+                pre.push(acc);
+                acc = Iso3::identity();
+            }
+            let after_joint = joints.len().checked_sub(1);
+            links.push(ChainLink {
+                name: j.child.link.clone(),
+                after_joint,
+                offset: acc,
+            });
+        }
+        if joints.is_empty() {
+            return Err(ModelError::NoJoints {
+                base: base_link.to_string(),
+                tip: tip_link.to_string(),
+            });
+        }
+        if joints.len() > MAX_DOF {
+            return Err(ModelError::TooManyJoints {
+                count: joints.len(),
+                max: MAX_DOF,
+            });
+        }
+        Ok(Self {
+            base_link: base_link.to_string(),
+            tip_link: tip_link.to_string(),
+            joints,
+            pre,
+            tail: acc,
+            links,
+        })
+    }
+
+    /// Number of movable joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The movable joints, base to tip.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Every link of the chain, base to tip (fixed-attached links included).
+    pub fn links(&self) -> &[ChainLink] {
+        &self.links
+    }
+
+    /// Name of the base link.
+    pub fn base_link(&self) -> &str {
+        &self.base_link
+    }
+
+    /// Name of the tip link.
+    pub fn tip_link(&self) -> &str {
+        &self.tip_link
+    }
+
+    /// Index of a link of the chain by name.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    /// The motion of joint `i` at position `q` (a rotation about, or a
+    /// translation along, its axis).
+    fn motion(&self, i: usize, q: f64) -> Iso3 {
+        let j = &self.joints[i];
+        match j.kind {
+            JointKind::Revolute | JointKind::Continuous => Iso3::from_parts(
+                na::Translation3::identity(),
+                na::UnitQuaternion::from_axis_angle(&na::Unit::new_unchecked(j.axis), q),
+            ),
+            JointKind::Prismatic => Iso3::from_parts(
+                na::Translation3::from(j.axis * q),
+                na::UnitQuaternion::identity(),
+            ),
+        }
+    }
+
+    /// Frames of every movable joint after its motion, in the base frame,
+    /// written to `out[..dof]`; returns the tip pose. `q` must have `dof`
+    /// values (checked in debug builds).
+    pub fn joint_frames(&self, q: &JointVec, out: &mut [Iso3; MAX_DOF]) -> Iso3 {
+        debug_assert_eq!(q.len(), self.dof());
+        let mut t = Iso3::identity();
+        for i in 0..self.dof() {
+            t = t * self.pre[i] * self.motion(i, q[i]);
+            out[i] = t;
+        }
+        t * self.tail
+    }
+
+    /// Pose of the tip link in the base frame.
+    pub fn fk(&self, q: &JointVec) -> Iso3 {
+        let mut frames = [Iso3::identity(); MAX_DOF];
+        self.joint_frames(q, &mut frames)
+    }
+
+    /// Poses of every chain link in the base frame, in [`Chain::links`] order.
+    pub fn link_poses(&self, q: &JointVec) -> Vec<Iso3> {
+        let mut frames = [Iso3::identity(); MAX_DOF];
+        self.joint_frames(q, &mut frames);
+        self.links
+            .iter()
+            .map(|l| match l.after_joint {
+                None => l.offset,
+                Some(i) => frames[i] * l.offset,
+            })
+            .collect()
+    }
+
+    /// Pose of chain link `link` (index into [`Chain::links`]) given the joint
+    /// frames computed by [`Chain::joint_frames`].
+    pub fn link_pose_from_frames(&self, link: usize, frames: &[Iso3; MAX_DOF]) -> Iso3 {
+        let l = &self.links[link];
+        match l.after_joint {
+            None => l.offset,
+            Some(i) => frames[i] * l.offset,
+        }
+    }
+
+    /// Tip pose and geometric Jacobian (base frame, linear then angular).
+    pub fn jacobian(&self, q: &JointVec) -> (Iso3, Jacobian) {
+        let mut frames = [Iso3::identity(); MAX_DOF];
+        let tip = self.joint_frames(q, &mut frames);
+        let mut jac = Jacobian::zeros(self.dof());
+        let p_tip = tip.translation.vector;
+        for ((f, joint), col) in frames.iter().zip(&self.joints).zip(jac.cols.iter_mut()) {
+            let z = f.rotation * joint.axis;
+            *col = match joint.kind {
+                JointKind::Revolute | JointKind::Continuous => {
+                    let v = z.cross(&(p_tip - f.translation.vector));
+                    Vec6::new(v.x, v.y, v.z, z.x, z.y, z.z)
+                }
+                JointKind::Prismatic => Vec6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
+            };
+        }
+        (tip, jac)
+    }
+
+    /// An upper bound on how far the tip can be from the first joint's origin:
+    /// the sum of the lengths of every fixed offset after it (prismatic
+    /// travel included).
+    pub fn reach_bound_m(&self) -> f64 {
+        let mut r: f64 = self
+            .pre
+            .iter()
+            .skip(1)
+            .map(|p| p.translation.vector.norm())
+            .sum();
+        r += self.tail.translation.vector.norm();
+        for j in &self.joints {
+            if j.kind == JointKind::Prismatic {
+                r += j.lower.abs().max(j.upper.abs());
+            }
+        }
+        r
+    }
+
+    /// Position of the first joint's origin in the base frame (it does not
+    /// depend on `q`).
+    pub fn root_position(&self) -> Vec3 {
+        self.pre[0].translation.vector
+    }
+}

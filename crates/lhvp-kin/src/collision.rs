@@ -1,0 +1,274 @@
+//! Collision shapes of the arm links, from URDF `<collision>` elements or,
+//! for links without usable ones, capsules from config; usable with parry3d.
+
+use parry3d::shape::SharedShape;
+
+use crate::chain::{Chain, ModelError};
+use crate::math::{Iso3, MAX_DOF, Vec3, iso_from_xyz_rpy, to_parry_pose};
+use nalgebra as na;
+
+/// A primitive collision shape in its link frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CollisionShape {
+    /// A box with these half extents.
+    Box {
+        /// Half extents, metres.
+        half_extents: Vec3,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius, metres.
+        radius: f64,
+    },
+    /// A cylinder along the local z axis (URDF convention).
+    Cylinder {
+        /// Radius, metres.
+        radius: f64,
+        /// Half length, metres.
+        half_length: f64,
+    },
+    /// A capsule between two points.
+    Capsule {
+        /// First end, metres.
+        a: Vec3,
+        /// Second end, metres.
+        b: Vec3,
+        /// Radius, metres.
+        radius: f64,
+    },
+}
+
+impl CollisionShape {
+    /// The parry shape, and the extra local transform parry's axis
+    /// conventions need (parry's cylinder is along y, URDF's along z).
+    pub fn to_parry(&self) -> (SharedShape, Iso3) {
+        match self {
+            Self::Box { half_extents: h } => (
+                SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32),
+                Iso3::identity(),
+            ),
+            Self::Sphere { radius } => (SharedShape::ball(*radius as f32), Iso3::identity()),
+            Self::Cylinder {
+                radius,
+                half_length,
+            } => (
+                SharedShape::cylinder(*half_length as f32, *radius as f32),
+                // parry y → URDF z: rotate +90° about x.
+                Iso3::from_parts(
+                    na::Translation3::identity(),
+                    na::UnitQuaternion::from_euler_angles(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+                ),
+            ),
+            Self::Capsule { a, b, radius } => (
+                SharedShape::capsule(
+                    crate::math::to_parry_vec(a),
+                    crate::math::to_parry_vec(b),
+                    *radius as f32,
+                ),
+                Iso3::identity(),
+            ),
+        }
+    }
+}
+
+/// One collision shape attached to a chain link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkCollision {
+    /// Index into [`Chain::links`].
+    pub link: usize,
+    /// Pose of the shape in the link frame.
+    pub local: Iso3,
+    /// The shape.
+    pub shape: CollisionShape,
+}
+
+/// A capsule for a link, from config.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CapsuleSpec {
+    /// Link name.
+    pub link: String,
+    /// First end in the link frame, metres.
+    pub a: [f64; 3],
+    /// Second end in the link frame, metres.
+    pub b: [f64; 3],
+    /// Radius, metres.
+    pub radius_m: f64,
+}
+
+/// The collision geometry of every link that a joint of the chain moves.
+#[derive(Clone)]
+pub struct ArmCollision {
+    shapes: Vec<LinkCollision>,
+    parry: Vec<(SharedShape, Iso3)>,
+}
+
+impl std::fmt::Debug for ArmCollision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ArmCollision")
+            .field("shapes", &self.shapes)
+            .finish()
+    }
+}
+
+fn positive(owner: &str, field: &'static str, v: f64) -> Result<f64, ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(ModelError::OutOfRange {
+            owner: owner.to_string(),
+            field,
+            value: v,
+            allowed: "a finite value > 0",
+        })
+    }
+}
+
+impl ArmCollision {
+    /// Shapes of the moving links of `chain`: the link's URDF `<collision>`
+    /// primitives, replaced by the config capsules where config gives any for
+    /// that link (so a user can override coarse or mesh geometry).
+    pub fn new(
+        robot: &urdf_rs::Robot,
+        chain: &Chain,
+        capsules: &[CapsuleSpec],
+    ) -> Result<Self, ModelError> {
+        let moving: Vec<usize> = chain
+            .links()
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.after_joint.is_some())
+            .map(|(i, _)| i)
+            .collect();
+        for c in capsules {
+            let ok = moving.iter().any(|&i| chain.links()[i].name == c.link);
+            if !ok {
+                return Err(ModelError::NotInChain {
+                    what: "collision capsule link",
+                    name: c.link.clone(),
+                    available: moving
+                        .iter()
+                        .map(|&i| chain.links()[i].name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+        }
+        let mut shapes = Vec::new();
+        for &li in &moving {
+            let name = &chain.links()[li].name;
+            let from_config: Vec<&CapsuleSpec> =
+                capsules.iter().filter(|c| &c.link == name).collect();
+            if !from_config.is_empty() {
+                for c in from_config {
+                    let radius = positive(name, "radius_m", c.radius_m)?;
+                    for v in c.a.iter().chain(c.b.iter()) {
+                        if !v.is_finite() {
+                            return Err(ModelError::OutOfRange {
+                                owner: name.clone(),
+                                field: "a/b",
+                                value: *v,
+                                allowed: "finite coordinates in metres",
+                            });
+                        }
+                    }
+                    shapes.push(LinkCollision {
+                        link: li,
+                        local: Iso3::identity(),
+                        shape: CollisionShape::Capsule {
+                            a: Vec3::from(c.a),
+                            b: Vec3::from(c.b),
+                            radius,
+                        },
+                    });
+                }
+                continue;
+            }
+            let Some(link) = robot.links.iter().find(|l| &l.name == name) else {
+                continue;
+            };
+            let mut saw_mesh = false;
+            for col in &link.collision {
+                let local = iso_from_xyz_rpy(col.origin.xyz.0, col.origin.rpy.0);
+                use urdf_rs::Geometry as G;
+                let shape = match &col.geometry {
+                    G::Box { size } => {
+                        for (k, v) in size.0.iter().enumerate() {
+                            positive(name, ["box size x", "box size y", "box size z"][k], *v)?;
+                        }
+                        CollisionShape::Box {
+                            half_extents: Vec3::from(size.0) * 0.5,
+                        }
+                    }
+                    G::Sphere { radius } => CollisionShape::Sphere {
+                        radius: positive(name, "sphere radius", *radius)?,
+                    },
+                    G::Cylinder { radius, length } => CollisionShape::Cylinder {
+                        radius: positive(name, "cylinder radius", *radius)?,
+                        half_length: 0.5 * positive(name, "cylinder length", *length)?,
+                    },
+                    G::Capsule { radius, length } => {
+                        let h = 0.5 * positive(name, "capsule length", *length)?;
+                        CollisionShape::Capsule {
+                            a: Vec3::new(0.0, 0.0, -h),
+                            b: Vec3::new(0.0, 0.0, h),
+                            radius: positive(name, "capsule radius", *radius)?,
+                        }
+                    }
+                    G::Mesh { .. } => {
+                        saw_mesh = true;
+                        continue;
+                    }
+                };
+                shapes.push(LinkCollision {
+                    link: li,
+                    local,
+                    shape,
+                });
+            }
+            if saw_mesh && !shapes.iter().any(|s| s.link == li) {
+                return Err(ModelError::MeshCollisionNeedsCapsule { link: name.clone() });
+            }
+        }
+        let parry = shapes
+            .iter()
+            .map(|s| {
+                let (shape, fix) = s.shape.to_parry();
+                (shape, s.local * fix)
+            })
+            .collect();
+        Ok(Self { shapes, parry })
+    }
+
+    /// The shapes, in chain order.
+    pub fn shapes(&self) -> &[LinkCollision] {
+        &self.shapes
+    }
+
+    /// Call `f(shape index, parry shape, pose in the chain base frame)` for
+    /// every shape, given joint frames from [`Chain::joint_frames`].
+    pub fn for_each_posed(
+        &self,
+        chain: &Chain,
+        frames: &[Iso3; MAX_DOF],
+        mut f: impl FnMut(usize, &SharedShape, &Iso3),
+    ) {
+        for (i, (s, (shape, local))) in self.shapes.iter().zip(&self.parry).enumerate() {
+            let pose = chain.link_pose_from_frames(s.link, frames) * local;
+            f(i, shape, &pose);
+        }
+    }
+
+    /// Like [`ArmCollision::for_each_posed`], with the pose already in
+    /// parry's `f32` vocabulary and composed with `base_in_world`.
+    pub fn for_each_in_world(
+        &self,
+        chain: &Chain,
+        frames: &[Iso3; MAX_DOF],
+        base_in_world: &Iso3,
+        mut f: impl FnMut(usize, &SharedShape, &parry3d::math::Pose),
+    ) {
+        self.for_each_posed(chain, frames, |i, shape, pose| {
+            f(i, shape, &to_parry_pose(&(base_in_world * pose)));
+        });
+    }
+}

@@ -1,0 +1,124 @@
+//! Base paths: polylines in the floor plane, discretized into SE(2) poses.
+
+/// A base pose in the floor plane of `map`: position and heading.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose2 {
+    /// x, metres.
+    pub x_m: f64,
+    /// y, metres.
+    pub y_m: f64,
+    /// Heading about z, radians (x forward).
+    pub yaw_rad: f64,
+}
+
+/// A patrol path: a polyline the base walks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BasePath {
+    /// Name, unique in its scene.
+    pub name: String,
+    /// Vertices, metres; at least two, consecutive ones distinct.
+    pub points_m: Vec<[f64; 2]>,
+}
+
+impl BasePath {
+    /// Total length, metres.
+    pub fn length_m(&self) -> f64 {
+        self.points_m
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .sum()
+    }
+
+    /// Poses every `spacing_m` of arc length from the start (the paper's
+    /// `v_base · T_step`), heading along the segment each lies on; the end
+    /// of the path is always the last pose. Returns an empty list for a
+    /// non-positive spacing.
+    pub fn discretize(&self, spacing_m: f64) -> Vec<Pose2> {
+        if !(spacing_m > 0.0 && spacing_m.is_finite()) || self.points_m.len() < 2 {
+            return Vec::new();
+        }
+        let total = self.length_m();
+        let n = (total / spacing_m + 1e-9).floor() as usize;
+        let mut out = Vec::with_capacity(n + 2);
+        for k in 0..=n {
+            out.push(self.pose_at(k as f64 * spacing_m));
+        }
+        let last = self.pose_at(total);
+        let gap = out
+            .last()
+            .map(|p| (p.x_m - last.x_m).hypot(p.y_m - last.y_m))
+            .unwrap_or(f64::INFINITY);
+        if gap > 1e-6 {
+            out.push(last);
+        }
+        out
+    }
+
+    /// The pose at arc length `s_m` (clamped to the path).
+    pub fn pose_at(&self, s_m: f64) -> Pose2 {
+        let mut left = s_m.max(0.0);
+        let segs = self.points_m.len().saturating_sub(1);
+        for (i, w) in self.points_m.windows(2).enumerate() {
+            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+            let len = dx.hypot(dy);
+            if left <= len || i + 1 == segs {
+                let t = if len > 0.0 {
+                    (left / len).min(1.0)
+                } else {
+                    0.0
+                };
+                return Pose2 {
+                    x_m: w[0][0] + t * dx,
+                    y_m: w[0][1] + t * dy,
+                    yaw_rad: dy.atan2(dx),
+                };
+            }
+            left -= len;
+        }
+        let p = self.points_m.first().copied().unwrap_or([0.0, 0.0]);
+        Pose2 {
+            x_m: p[0],
+            y_m: p[1],
+            yaw_rad: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn l_path() -> BasePath {
+        BasePath {
+            name: "l".into(),
+            points_m: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.5]],
+        }
+    }
+
+    #[test]
+    fn spacing_and_headings() {
+        let poses = l_path().discretize(1.0);
+        // 3.5 m: poses at 0, 1, 2, 3 and the end at 3.5.
+        assert_eq!(poses.len(), 5);
+        assert!((poses[1].x_m - 1.0).abs() < 1e-12 && poses[1].yaw_rad.abs() < 1e-12);
+        assert!((poses[3].y_m - 1.0).abs() < 1e-12);
+        assert!((poses[3].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((poses[4].y_m - 1.5).abs() < 1e-12);
+        for w in poses.windows(2) {
+            let d = (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m);
+            assert!(d <= 1.0 + 1e-9);
+        }
+    }
+
+    #[test]
+    fn exact_multiple_has_no_duplicate_end() {
+        let poses = l_path().discretize(0.5);
+        assert_eq!(poses.len(), 8);
+    }
+
+    #[test]
+    fn bad_spacing_gives_nothing() {
+        assert!(l_path().discretize(0.0).is_empty());
+        assert!(l_path().discretize(f64::NAN).is_empty());
+    }
+}

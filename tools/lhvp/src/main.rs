@@ -1,0 +1,103 @@
+//! `lhvp`: the command line of lhvp, thin glue over its crates.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+
+mod robot_cmd;
+mod scene_cmd;
+
+/// lhvp: long-horizon view planning for a camera on a walking robot's arm.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Inspect the robot model.
+    Robot {
+        #[command(subcommand)]
+        command: RobotCommand,
+    },
+    /// Inspect and draw scenes.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum RobotCommand {
+    /// Print the chain, the limits and FK of the named poses, so joint signs
+    /// and offsets can be checked at a glance.
+    Check {
+        /// Robot config (robot.toml); the built-in Spot when omitted.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Print the assets, the voxel grid, the target surfaces and the paths.
+    Info {
+        /// A scene file, or a built-in scene name (triangle, linear).
+        scene: String,
+        /// Spacing of the discretized base poses, metres (v_base · T_step).
+        #[arg(long, default_value_t = 1.0)]
+        spacing_m: f64,
+    },
+    /// Draw the scene from above, with its paths and discretized poses.
+    Render {
+        /// A scene file, or a built-in scene name (triangle, linear).
+        scene: String,
+        /// The picture to write: .png or .svg.
+        #[arg(long)]
+        out: PathBuf,
+        /// Only this path (all paths when omitted).
+        #[arg(long)]
+        path: Option<String>,
+        /// Spacing of the discretized base poses, metres (v_base · T_step).
+        #[arg(long, default_value_t = 1.0)]
+        spacing_m: f64,
+    },
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Robot {
+            command: RobotCommand::Check { config },
+        } => robot_cmd::check(config.as_deref()),
+        Command::Scene {
+            command: SceneCommand::Info { scene, spacing_m },
+        } => {
+            check_spacing(spacing_m)?;
+            scene_cmd::info(&scene, spacing_m)
+        }
+        Command::Scene {
+            command:
+                SceneCommand::Render {
+                    scene,
+                    out,
+                    path,
+                    spacing_m,
+                },
+        } => {
+            check_spacing(spacing_m)?;
+            scene_cmd::render(&scene, &out, path.as_deref(), spacing_m)
+                .with_context(|| format!("rendering {}", out.display()))
+        }
+    }
+}
+
+fn check_spacing(spacing_m: f64) -> Result<()> {
+    if !(spacing_m.is_finite() && spacing_m > 0.0) {
+        bail!("--spacing-m must be a finite number > 0 (metres), got {spacing_m}");
+    }
+    Ok(())
+}

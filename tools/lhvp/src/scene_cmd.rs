@@ -1,0 +1,135 @@
+//! `lhvp scene info` and `lhvp scene render`.
+
+use std::path::Path;
+
+use anyhow::{Result, bail};
+use lhvp_io::{Overlay, load_robot, load_scene, render_top_down};
+use lhvp_world::clearance::Occupancy2d;
+use lhvp_world::{AssetSource, Role, SurfaceSamples, VoxelGrid};
+
+pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
+    let loaded = load_scene(scene_arg)?;
+    let scene = &loaded.scene;
+    println!("scene `{}` from {}", scene.name, loaded.file);
+    if !scene.description.is_empty() {
+        println!("  {}", scene.description);
+    }
+    println!();
+    println!("assets:");
+    for a in &scene.assets {
+        let kind = match &a.source {
+            AssetSource::Procedural(k) => k.name().to_string(),
+            AssetSource::Mesh { file } => format!("mesh {file}"),
+        };
+        let role = match (a.role, a.target_id) {
+            (Role::Target, Some(id)) => format!("target {id}"),
+            _ => "obstacle".into(),
+        };
+        let b = a.aabb();
+        let open = a.open_parts();
+        println!(
+            "  {:<14} {:<10} {:<20} {:>3} parts {:>6} tris  x {:>5.2}..{:>5.2} y {:>5.2}..{:>5.2} z {:>4.2}..{:>4.2}{}",
+            a.name,
+            role,
+            kind,
+            a.parts.len(),
+            a.triangle_count(),
+            b.min.x,
+            b.max.x,
+            b.min.y,
+            b.max.y,
+            b.min.z,
+            b.max.z,
+            if open > 0 {
+                format!("  WARNING: {open} open parts (voxelized as shells)")
+            } else {
+                String::new()
+            }
+        );
+    }
+    let g = scene.grid;
+    let gmax = g.max();
+    println!();
+    println!(
+        "voxel grid: {} x {} x {} = {} voxels of {:.3} m over x {:.2}..{:.2} y {:.2}..{:.2} z {:.2}..{:.2}",
+        g.dims[0],
+        g.dims[1],
+        g.dims[2],
+        g.voxel_count(),
+        g.voxel_size_m,
+        g.min.x,
+        gmax.x,
+        g.min.y,
+        gmax.y,
+        g.min.z,
+        gmax.z
+    );
+    let grid = VoxelGrid::from_scene(scene);
+    let (free, obstacle, target) = grid.census();
+    println!("  free {free}, obstacle (floor included) {obstacle}, target {target}");
+    let samples = SurfaceSamples::new(scene, 400.0, 0);
+    println!("target surfaces:");
+    for a in scene.targets() {
+        let Some(id) = a.target_id else { continue };
+        let r = grid.target_surface(id);
+        let sr = &samples.target_ranges[id as usize];
+        let area: f32 = a.parts.iter().map(|p| p.area()).sum();
+        println!(
+            "  {:<14} {:>6} surface voxels  {:>6} surface samples (400 / m^2)  mesh area {:>6.2} m^2",
+            a.name,
+            r.end - r.start,
+            sr.end - sr.start,
+            area
+        );
+    }
+    println!();
+    let robot = load_robot(None)?;
+    let half = [
+        robot.base_footprint_m[0] / 2.0,
+        robot.base_footprint_m[1] / 2.0,
+    ];
+    let occ = Occupancy2d::new(&grid, 0.05, robot.base_height_m as f32);
+    println!(
+        "paths (poses every {spacing_m} m; clearance of a {:.2} x {:.2} m body up to {:.2} m):",
+        robot.base_footprint_m[0], robot.base_footprint_m[1], robot.base_height_m
+    );
+    for p in &scene.paths {
+        let poses = p.discretize(spacing_m);
+        let (c, at) = occ.path_clearance(p, half, 0.05);
+        println!(
+            "  {:<10} {:>6.2} m, {:>3} poses, clearance {:>5.2} m at ({:.2}, {:.2}){}",
+            p.name,
+            p.length_m(),
+            poses.len(),
+            c,
+            at.x_m,
+            at.y_m,
+            if c < 0.0 { "  COLLIDES" } else { "" }
+        );
+    }
+    Ok(())
+}
+
+pub fn render(scene_arg: &str, out: &Path, path: Option<&str>, spacing_m: f64) -> Result<()> {
+    let loaded = load_scene(scene_arg)?;
+    let scene = &loaded.scene;
+    let mut overlay = Overlay::default();
+    for (i, p) in scene.paths.iter().enumerate() {
+        if path.is_none_or(|n| n == p.name) {
+            overlay.paths.push((i, p.discretize(spacing_m)));
+        }
+    }
+    if let Some(name) = path
+        && overlay.paths.is_empty()
+    {
+        let names: Vec<&str> = scene.paths.iter().map(|p| p.name.as_str()).collect();
+        bail!(
+            "scene `{}` has no path `{name}` (paths: {})",
+            scene.name,
+            names.join(", ")
+        );
+    }
+    render_top_down(scene, &overlay, out)?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
