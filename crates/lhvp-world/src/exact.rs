@@ -1,7 +1,7 @@
 //! Exact ray casting against the scene's triangle meshes (parry3d), for
 //! evaluation and for checking the voxel model.
 
-use parry3d::query::{Ray, RayCast};
+use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::TriMesh;
 
 use crate::math::Vec3;
@@ -23,6 +23,8 @@ pub struct ExactHit {
 /// All asset triangles in one BVH, and the floor plane z = 0.
 pub struct ExactScene {
     mesh: Option<TriMesh>,
+    /// One mesh per asset, for distance queries.
+    per_asset: Vec<Option<TriMesh>>,
     /// Triangle index → asset index.
     tri_asset: Vec<u32>,
     /// Asset index → target id.
@@ -45,6 +47,28 @@ impl ExactScene {
                 }
             }
         }
+        let per_asset = scene
+            .assets
+            .iter()
+            .map(|a| {
+                let mut v = Vec::new();
+                let mut ix = Vec::new();
+                for p in &a.parts {
+                    let base = v.len() as u32;
+                    v.extend_from_slice(&p.vertices);
+                    ix.extend(
+                        p.triangles
+                            .iter()
+                            .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+                    );
+                }
+                if ix.is_empty() {
+                    None
+                } else {
+                    TriMesh::new(v, ix).ok()
+                }
+            })
+            .collect();
         let mesh = if indices.is_empty() {
             None
         } else {
@@ -52,9 +76,23 @@ impl ExactScene {
         };
         Self {
             mesh,
+            per_asset,
             tri_asset,
             asset_target: scene.assets.iter().map(|a| a.target_id).collect(),
         }
+    }
+
+    /// Distance from `p` to the surface of asset `asset` (∞ if it has none).
+    pub fn distance_to_asset(&self, asset: usize, p: Vec3) -> f32 {
+        match self.per_asset.get(asset) {
+            Some(Some(m)) => (m.project_local_point(p, false).point - p).length(),
+            _ => f32::INFINITY,
+        }
+    }
+
+    /// Index of the asset that is target `id`.
+    pub fn asset_of_target(&self, id: u16) -> Option<usize> {
+        self.asset_target.iter().position(|t| *t == Some(id))
     }
 
     /// First surface along the ray from `origin` along unit `dir`, within `max_m`.

@@ -433,7 +433,7 @@ fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, labels: &mut [Label
                     if labels[i] == label {
                         continue;
                     }
-                    if tri_box_overlap(spec.center(i), half, &tri) {
+                    if surface_marks(spec.center(i), 0.5 * s, &tri) {
                         write(labels, i);
                     }
                 }
@@ -510,6 +510,56 @@ fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, labels: &mut [Label
         }
         k = end;
     }
+}
+
+/// Does a triangle mark the voxel centred at `c`? When the triangle passes
+/// within `r` (half a voxel) of the centre. Across a plane this layer is at
+/// least as thick as the ∞-norm slab `|n·(c − p)| ≤ r·max|nᵢ|`, the thinnest
+/// voxelization that no 6-connected voxel path (a DDA ray) can cross; around
+/// edges it fattens a surface by at most half a voxel, where the conservative
+/// triangle–box test would by up to √3/2 of one.
+fn surface_marks(c: Vec3, r: f32, tri: &[Vec3; 3]) -> bool {
+    let q = closest_point_on_triangle(c, tri);
+    (q - c).length_squared() <= r * r * (1.0 + 2e-3)
+}
+
+/// Closest point of a triangle to `p` (Ericson, Real-Time Collision Detection 5.1.5).
+pub fn closest_point_on_triangle(p: Vec3, tri: &[Vec3; 3]) -> Vec3 {
+    let [a, b, c] = *tri;
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
 }
 
 /// Triangle–box overlap by the separating axis theorem (Akenine-Möller).
