@@ -1,1 +1,33 @@
-//! Criterion benchmarks of lhvp live in `benches/benches/`.
+//! Criterion benchmarks of lhvp live in `benches/benches/`; this library holds
+//! their shared fixtures.
+
+use lhvp_kin::{JointVec, Robot};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Random in-limit configurations of `robot` (2% inside each limit, within ±π).
+pub fn random_configs(robot: &Robot, n: usize, rng: &mut ChaCha8Rng) -> Vec<JointVec> {
+    (0..n)
+        .map(|_| {
+            let mut q = JointVec::zeros(robot.dof());
+            for (i, l) in robot.limits.iter().enumerate() {
+                let (lo, hi) = (
+                    l.lower.max(-std::f64::consts::PI),
+                    l.upper.min(std::f64::consts::PI),
+                );
+                let m = 0.02 * (hi - lo);
+                q[i] = rng.random_range(lo + m..hi - m);
+            }
+            q
+        })
+        .collect()
+}
+
+/// Median and 99th percentile of a sample, in its unit.
+pub fn median_p99(mut v: Vec<f64>) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    (v[v.len() / 2], v[(v.len() * 99 / 100).min(v.len() - 1)])
+}

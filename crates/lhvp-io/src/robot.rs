@@ -212,10 +212,10 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
         // URDF, about poses and capsules to the robot config.
         use lhvp_kin::ModelError as M;
         let owner = match &e {
-            M::MissingDynamics { .. } | M::OutOfRange { .. } => limits_src.display(),
+            M::MissingDynamics { .. } | M::BadDynamics { .. } => limits_src.display(),
             M::NotInChain { what: "joint", .. } => limits_src.display(),
             M::Urdf { .. }
-            | M::NoPath { .. }
+            | M::BadShape { .. }
             | M::NotATree { .. }
             | M::Mimic { .. }
             | M::UnsupportedJoint { .. }
@@ -223,9 +223,14 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             | M::BadOrigin { .. }
             | M::BadLimits { .. }
             | M::TooManyJoints { .. }
-            | M::NoJoints { .. }
             | M::MeshCollisionNeedsCapsule { .. } => urdf_src.display(),
-            _ => file.clone(),
+            // Which links make the chain, its capsules and poses: the robot config.
+            M::UnknownLink { .. }
+            | M::NoPath { .. }
+            | M::NoJoints { .. }
+            | M::NotInChain { .. }
+            | M::BadCapsule { .. }
+            | M::BadPose { .. } => file.clone(),
         };
         LoadError::new(owner, e)
     })?;

@@ -147,11 +147,33 @@ pub enum ModelError {
         /// Joint name.
         joint: String,
     },
-    /// A limit or shape value is out of range.
-    #[error("{owner}: `{field}` = {value} is out of range; {allowed}")]
-    OutOfRange {
-        /// Joint, link or pose the value belongs to.
-        owner: String,
+    /// A velocity, acceleration or jerk limit is out of range.
+    #[error("joint `{joint}`: `{field}` = {value} is out of range; allowed: a finite value > 0")]
+    BadDynamics {
+        /// Joint name.
+        joint: String,
+        /// The field.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A URDF collision primitive has a size out of range.
+    #[error(
+        "link `{link}`: <collision> {field} = {value} is out of range; allowed: a finite value > 0"
+    )]
+    BadShape {
+        /// Link name.
+        link: String,
+        /// The field.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A config capsule is out of range.
+    #[error("collision capsule of link `{link}`: `{field}` = {value} is out of range; {allowed}")]
+    BadCapsule {
+        /// Link name.
+        link: String,
         /// The field.
         field: &'static str,
         /// The value given.

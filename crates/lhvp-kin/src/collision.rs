@@ -110,15 +110,14 @@ impl std::fmt::Debug for ArmCollision {
     }
 }
 
-fn positive(owner: &str, field: &'static str, v: f64) -> Result<f64, ModelError> {
+fn positive(link: &str, field: &'static str, v: f64) -> Result<f64, ModelError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(ModelError::OutOfRange {
-            owner: owner.to_string(),
+        Err(ModelError::BadShape {
+            link: link.to_string(),
             field,
             value: v,
-            allowed: "a finite value > 0",
         })
     }
 }
@@ -160,11 +159,19 @@ impl ArmCollision {
                 capsules.iter().filter(|c| &c.link == name).collect();
             if !from_config.is_empty() {
                 for c in from_config {
-                    let radius = positive(name, "radius_m", c.radius_m)?;
+                    if !(c.radius_m.is_finite() && c.radius_m > 0.0 && c.radius_m <= 2.0) {
+                        return Err(ModelError::BadCapsule {
+                            link: name.clone(),
+                            field: "radius_m",
+                            value: c.radius_m,
+                            allowed: "allowed (0, 2] m",
+                        });
+                    }
+                    let radius = c.radius_m;
                     for v in c.a.iter().chain(c.b.iter()) {
                         if !v.is_finite() {
-                            return Err(ModelError::OutOfRange {
-                                owner: name.clone(),
+                            return Err(ModelError::BadCapsule {
+                                link: name.clone(),
                                 field: "a/b",
                                 value: *v,
                                 allowed: "finite coordinates in metres",

@@ -72,11 +72,10 @@ impl Robot {
                 ("max_jerk", d.max_jerk),
             ] {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(ModelError::OutOfRange {
-                        owner: format!("joint `{}`", j.name),
+                    return Err(ModelError::BadDynamics {
+                        joint: j.name.clone(),
                         field,
                         value: v,
-                        allowed: "a finite value > 0",
                     });
                 }
             }

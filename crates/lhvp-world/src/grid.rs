@@ -369,39 +369,55 @@ impl VoxelGrid {
             }
             dstride[k] = step[k] as isize * stride[k];
         }
-        let mut idx =
+        let idx0 =
             c[0] as isize * stride[0] + c[1] as isize * stride[1] + c[2] as isize * stride[2];
+        // The walk keeps everything in scalars so it stays in registers.
         let labels = &self.labels[..];
+        let (mut tx, mut ty, mut tz) = (t_max[0], t_max[1], t_max[2]);
+        let (dx, dy, dz) = (t_delta[0], t_delta[1], t_delta[2]);
+        let (sx, sy, sz) = (dstride[0], dstride[1], dstride[2]);
+        let (mut lx, mut ly, mut lz) = (left[0], left[1], left[2]);
+        let mut idx = idx0;
         let mut t = t_enter;
         let mut steps = 0u32;
         loop {
             steps += 1;
-            // idx stays within the grid: every step is preceded by a `left` check.
+            // idx stays within the grid: every step checks the voxels left
+            // along its axis first.
             let label = labels[idx as usize];
             if label != Label::FREE {
-                return (
-                    Some(VoxelHit {
-                        index: idx as u32,
-                        label,
-                        distance_m: t,
-                    }),
-                    steps,
-                );
+                let hit = VoxelHit {
+                    index: idx as u32,
+                    label,
+                    distance_m: t,
+                };
+                return (Some(hit), steps);
             }
-            let k = if t_max[0] < t_max[1] {
-                if t_max[0] < t_max[2] { 0 } else { 2 }
-            } else if t_max[1] < t_max[2] {
-                1
+            if tx < ty && tx < tz {
+                if tx > t_exit || lx == 0 {
+                    return (None, steps);
+                }
+                t = tx;
+                lx -= 1;
+                idx += sx;
+                tx += dx;
+            } else if ty < tz {
+                if ty > t_exit || ly == 0 {
+                    return (None, steps);
+                }
+                t = ty;
+                ly -= 1;
+                idx += sy;
+                ty += dy;
             } else {
-                2
-            };
-            t = t_max[k];
-            if t > t_exit || left[k] == 0 {
-                return (None, steps);
+                if tz > t_exit || lz == 0 {
+                    return (None, steps);
+                }
+                t = tz;
+                lz -= 1;
+                idx += sz;
+                tz += dz;
             }
-            left[k] -= 1;
-            idx += dstride[k];
-            t_max[k] += t_delta[k];
         }
     }
 }

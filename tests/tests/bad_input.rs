@@ -1,0 +1,574 @@
+//! Every kind of bad input is a clear error that names the file, the key or
+//! element, and what is allowed — never a panic.
+
+use std::path::{Path, PathBuf};
+
+use lhvp_tests::{repo_root, scratch_dir, write_files};
+
+/// The Spot robot files copied into a fresh folder, with `edits` applied as
+/// (file, from, to) replacements; returns the robot.toml path.
+fn spot_with(tag: &str, edits: &[(&str, &str, &str)]) -> PathBuf {
+    let dir = scratch_dir(tag);
+    for f in ["robot.toml", "robot.urdf", "limits.toml", "camera.toml"] {
+        let mut text = std::fs::read_to_string(repo_root().join("hw/spot").join(f))
+            .unwrap_or_else(|e| panic!("{f}: {e}"));
+        for (file, from, to) in edits {
+            if *file == f {
+                assert!(text.contains(from), "fixture edit: `{from}` not in {f}");
+                text = text.replacen(from, to, 1);
+            }
+        }
+        std::fs::write(dir.join(f), text).unwrap_or_else(|e| panic!("{e}"));
+    }
+    dir.join("robot.toml")
+}
+
+/// Load, expect an error, and check it names `file` and says every one of `needles`.
+fn robot_err(path: &Path, file: &str, needles: &[&str]) {
+    match lhvp_io::load_robot(Some(path)) {
+        Ok(_) => panic!(
+            "{}: loaded, expected an error naming {file} and {needles:?}",
+            path.display()
+        ),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                e.file.ends_with(file),
+                "error names {} instead of {file}: {msg}",
+                e.file
+            );
+            for n in needles {
+                assert!(msg.contains(n), "`{n}` missing from: {msg}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_shipped_robots_load() {
+    assert!(lhvp_io::load_robot(None).is_ok());
+    assert!(lhvp_io::load_robot(Some(&repo_root().join("hw/spot/robot.toml"))).is_ok());
+    assert!(lhvp_io::load_robot(Some(&repo_root().join("hw/ur5e/robot.toml"))).is_ok());
+    // The fixture itself loads.
+    assert!(lhvp_io::load_robot(Some(&spot_with("ok", &[]))).is_ok());
+}
+
+#[test]
+fn missing_robot_config() {
+    let p = scratch_dir("missing").join("robot.toml");
+    robot_err(&p, "robot.toml", &["cannot read"]);
+}
+
+#[test]
+fn malformed_and_unknown_keys_in_robot_config() {
+    let p = spot_with(
+        "malformed",
+        &[(
+            "robot.toml",
+            "base_link = \"base_link\"",
+            "base_link = base_link\"",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["base_link"]);
+    let p = spot_with(
+        "unknown-key",
+        &[("robot.toml", "tip_link", "colour = 3\ntip_link")],
+    );
+    robot_err(&p, "robot.toml", &["unknown field `colour`", "urdf"]);
+    let p = spot_with(
+        "margin",
+        &[("robot.toml", "margin_m = 0.05", "margin_m = -0.2")],
+    );
+    robot_err(&p, "robot.toml", &["collision.margin_m", "0 ..= 1"]);
+    let p = spot_with(
+        "footprint",
+        &[(
+            "robot.toml",
+            "footprint_m = [1.10, 0.50]",
+            "footprint_m = [1.10, 0.0]",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["base.footprint_m"]);
+}
+
+#[test]
+fn missing_and_malformed_urdf() {
+    let p = spot_with(
+        "no-urdf",
+        &[(
+            "robot.toml",
+            "urdf = \"robot.urdf\"",
+            "urdf = \"nope.urdf\"",
+        )],
+    );
+    robot_err(&p, "nope.urdf", &["cannot read"]);
+    let p = spot_with(
+        "bad-urdf",
+        &[(
+            "robot.urdf",
+            "<robot name=\"spot_with_arm\">",
+            "<robot name=\"spot_with_arm\"><link>",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["invalid URDF"]);
+}
+
+#[test]
+fn unknown_link_names() {
+    let p = spot_with(
+        "tip",
+        &[(
+            "robot.toml",
+            "tip_link = \"hand_camera_optical\"",
+            "tip_link = \"hand\"",
+        )],
+    );
+    robot_err(
+        &p,
+        "robot.toml",
+        &["tip_link `hand` is not a link", "hand_camera_optical"],
+    );
+    let p = spot_with(
+        "base",
+        &[(
+            "robot.toml",
+            "base_link = \"base_link\"",
+            "base_link = \"torso\"",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["base_link `torso`"]);
+    // Base below the tip is no chain.
+    let p = spot_with(
+        "reversed",
+        &[(
+            "robot.toml",
+            "base_link = \"base_link\"",
+            "base_link = \"front_left_hip\"",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["no chain of joints"]);
+}
+
+#[test]
+fn mimic_and_unsupported_joints_are_rejected() {
+    let p = spot_with(
+        "mimic",
+        &[(
+            "robot.urdf",
+            "<axis xyz=\"0 1 0\"/>\n    <limit lower=\"0\"",
+            "<axis xyz=\"0 1 0\"/><mimic joint=\"arm_sh1\" multiplier=\"-1\"/>\n    <limit lower=\"0\"",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_el0", "mimic"]);
+    let p = spot_with(
+        "planar",
+        &[(
+            "robot.urdf",
+            "<joint name=\"arm_el1\" type=\"revolute\">",
+            "<joint name=\"arm_el1\" type=\"planar\">",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_el1", "planar", "allowed"]);
+    let p = spot_with(
+        "axis",
+        &[(
+            "robot.urdf",
+            "<axis xyz=\"1 0 0\"/>\n    <limit lower=\"-2.79253\"",
+            "<axis xyz=\"0 0 0\"/>\n    <limit lower=\"-2.79253\"",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_el1", "axis"]);
+    let p = spot_with(
+        "limits-order",
+        &[(
+            "robot.urdf",
+            "lower=\"-2.79253\" upper=\"2.79253\"",
+            "lower=\"2.79253\" upper=\"-2.79253\"",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_el1", "lower <= upper"]);
+}
+
+#[test]
+fn bad_limits_file() {
+    let p = spot_with(
+        "limits-key",
+        &[("limits.toml", "max_velocity_rps = 1.0", "max_speed = 1.0")],
+    );
+    robot_err(&p, "limits.toml", &["unknown field `max_speed`"]);
+    let p = spot_with(
+        "limits-range",
+        &[(
+            "limits.toml",
+            "max_velocity_rps = 1.0",
+            "max_velocity_rps = -1.0",
+        )],
+    );
+    robot_err(&p, "limits.toml", &["arm_sh0", "max_velocity", "> 0"]);
+    let p = spot_with(
+        "limits-missing",
+        &[("limits.toml", "[joint.arm_wr1]", "[joint.arm_wr1_typo]")],
+    );
+    robot_err(&p, "limits.toml", &["arm_wr1_typo", "not in the chain"]);
+    let p = spot_with(
+        "no-limits",
+        &[(
+            "robot.toml",
+            "limits = \"limits.toml\"",
+            "limits = \"gone.toml\"",
+        )],
+    );
+    robot_err(&p, "gone.toml", &["cannot read"]);
+}
+
+#[test]
+fn a_joint_without_limits_is_named() {
+    let dir = scratch_dir("limits-absent");
+    for f in ["robot.toml", "robot.urdf", "camera.toml"] {
+        let text = std::fs::read_to_string(repo_root().join("hw/spot").join(f)).unwrap_or_default();
+        std::fs::write(dir.join(f), text).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let limits =
+        std::fs::read_to_string(repo_root().join("hw/spot/limits.toml")).unwrap_or_default();
+    let cut = limits.find("[joint.arm_wr1]").unwrap_or(limits.len());
+    std::fs::write(dir.join("limits.toml"), &limits[..cut]).unwrap_or_else(|e| panic!("{e}"));
+    robot_err(
+        &dir.join("robot.toml"),
+        "limits.toml",
+        &["arm_wr1", "[joint.arm_wr1]"],
+    );
+}
+
+#[test]
+fn bad_camera_file() {
+    let p = spot_with(
+        "hfov",
+        &[("camera.toml", "hfov_deg = 60.2", "hfov_deg = 200.0")],
+    );
+    robot_err(&p, "camera.toml", &["hfov_deg", "200"]);
+    let p = spot_with(
+        "depth",
+        &[("camera.toml", "depth_max_m = 3.0", "depth_max_m = 0.05")],
+    );
+    robot_err(&p, "camera.toml", &["depth_max_m"]);
+    let p = spot_with(
+        "downsample",
+        &[("camera.toml", "ray_downsample = 10", "ray_downsample = 0")],
+    );
+    robot_err(&p, "camera.toml", &["ray_downsample"]);
+    let p = spot_with(
+        "cam-key",
+        &[("camera.toml", "width_px = 640", "width_px = 640\nfocus = 1")],
+    );
+    robot_err(&p, "camera.toml", &["unknown field `focus`"]);
+}
+
+#[test]
+fn bad_poses_and_capsules() {
+    let p = spot_with(
+        "pose-range",
+        &[(
+            "robot.toml",
+            "stow = [0.0, -3.1, 3.1,",
+            "stow = [0.0, -3.1, 3.5,",
+        )],
+    );
+    robot_err(
+        &p,
+        "robot.toml",
+        &["pose `stow`", "arm_el0", "outside its limits"],
+    );
+    let p = spot_with(
+        "pose-len",
+        &[(
+            "robot.toml",
+            "stow = [0.0, -3.1, 3.1, 0.0, 0.0, 0.0]",
+            "stow = [0.0, -3.1]",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["pose `stow`", "2 values", "6 joints"]);
+    let p = spot_with(
+        "capsule",
+        &[("robot.toml", "link = \"arm_tool\"", "link = \"body\"")],
+    );
+    robot_err(
+        &p,
+        "robot.toml",
+        &["collision capsule link `body`", "arm_tool"],
+    );
+    let p = spot_with(
+        "capsule-r",
+        &[("robot.toml", "radius_m = 0.04", "radius_m = 0.0")],
+    );
+    robot_err(&p, "robot.toml", &["arm_tool", "radius_m", "(0, 2] m"]);
+    let p = spot_with(
+        "box-size",
+        &[(
+            "robot.urdf",
+            "<box size=\"0.18 0.09 0.07\"/>",
+            "<box size=\"0.18 -0.09 0.07\"/>",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_link_wr1", "box size y"]);
+    let p = spot_with(
+        "mesh-collision",
+        &[(
+            "robot.urdf",
+            "<geometry><cylinder radius=\"0.045\" length=\"0.34\"/></geometry>",
+            "<geometry><mesh filename=\"upper_arm.stl\"/></geometry>",
+        )],
+    );
+    robot_err(&p, "robot.urdf", &["arm_link_sh1", "<mesh>", "capsule"]);
+}
+
+// ---------------------------------------------------------------- scenes
+
+const SCENE_OK: &str = r#"
+name = "test"
+[grid]
+voxel_size_m = 0.1
+min_m = [-3.0, -3.0]
+max_m = [3.0, 3.0]
+height_m = 2.0
+
+[[asset]]
+name = "tank"
+kind = "vertical_tank"
+role = "target"
+position_m = [0.0, 0.0]
+
+[[path]]
+name = "line"
+points_m = [[-2.5, -2.0], [2.5, -2.0]]
+"#;
+
+fn scene_err(text: &str, needles: &[&str]) {
+    let dir = write_files("scene", &[("scene.toml", text)]);
+    let p = dir.join("scene.toml");
+    match lhvp_io::load_scene(&p.to_string_lossy()) {
+        Ok(_) => panic!("loaded, expected an error with {needles:?}"),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.contains("scene.toml"), "file not named: {msg}");
+            for n in needles {
+                assert!(msg.contains(n), "`{n}` missing from: {msg}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_fixture_scene_loads() {
+    let dir = write_files("scene-ok", &[("scene.toml", SCENE_OK)]);
+    let s = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.scene.target_count(), 1);
+}
+
+#[test]
+fn unknown_scene_names_the_built_in_ones() {
+    match lhvp_io::load_scene("no_such_scene") {
+        Ok(_) => panic!("loaded"),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("no_such_scene") && msg.contains("triangle") && msg.contains("linear"),
+                "{msg}"
+            );
+        }
+    }
+}
+
+#[test]
+fn malformed_scene_and_unknown_keys() {
+    scene_err("name = \"x\"\n[[asset]\n", &["TOML", "line"]);
+    scene_err(
+        &SCENE_OK
+            .replace("yaw", "x")
+            .replace("role = \"target\"", "role = \"target\"\ncolour = 2"),
+        &["unknown field `colour`"],
+    );
+    scene_err(
+        &SCENE_OK.replace("[grid]", "[grid]\nresolution = 3"),
+        &["unknown field `resolution`"],
+    );
+}
+
+#[test]
+fn out_of_range_scene_values() {
+    scene_err(
+        &SCENE_OK.replace("vertical_tank", "teapot"),
+        &[
+            "asset[0].kind",
+            "teapot",
+            "vertical_tank",
+            "heat_exchanger",
+            "mesh",
+        ],
+    );
+    scene_err(
+        &SCENE_OK.replace("role = \"target\"", "role = \"decor\""),
+        &["asset[0].role", "target, obstacle"],
+    );
+    scene_err(
+        &SCENE_OK.replace(
+            "position_m = [0.0, 0.0]",
+            "position_m = [0.0, 0.0]\nscale = 0.0",
+        ),
+        &["asset[0].scale"],
+    );
+    scene_err(
+        &SCENE_OK.replace("position_m = [0.0, 0.0]", "position_m = [0.0]"),
+        &["asset[0].position_m", "[x, y]"],
+    );
+    scene_err(
+        &SCENE_OK.replace("voxel_size_m = 0.1", "voxel_size_m = 5.0"),
+        &["grid.voxel_size_m", "0.005 ..= 1.0"],
+    );
+    scene_err(
+        &SCENE_OK.replace("height_m = 2.0", "height_m = -1.0"),
+        &["grid.height_m"],
+    );
+    scene_err(
+        &SCENE_OK.replace("[[-2.5, -2.0], [2.5, -2.0]]", "[[-2.5, -2.0]]"),
+        &["path[0].points_m", "two points"],
+    );
+    scene_err(
+        &SCENE_OK.replace("[2.5, -2.0]]", "[9.5, -2.0]]"),
+        &["path[0].points_m[1]", "outside the voxel grid"],
+    );
+    scene_err(
+        &SCENE_OK.replace("[2.5, -2.0]]", "[-2.5, -2.0]]"),
+        &["path[0].points_m[1]", "repeats"],
+    );
+    let dup = format!(
+        "{SCENE_OK}\n[[asset]]\nname = \"tank\"\nkind = \"box\"\nrole = \"obstacle\"\nposition_m = [1.0, 1.0]\n"
+    );
+    scene_err(&dup, &["asset[1].name", "unique"]);
+}
+
+#[test]
+fn bad_mesh_assets() {
+    let mesh_scene = |file: &str| {
+        SCENE_OK.replace(
+            "kind = \"vertical_tank\"",
+            &format!("kind = \"mesh\"\nfile = \"{file}\""),
+        )
+    };
+    // No file key.
+    scene_err(
+        &SCENE_OK.replace("vertical_tank", "mesh"),
+        &["asset[0].file", ".obj or .stl"],
+    );
+    // Wrong extension.
+    scene_err(&mesh_scene("pump.ply"), &["asset[0].file", ".obj and .stl"]);
+    // Missing file: the error names the mesh.
+    let dir = write_files(
+        "mesh-missing",
+        &[("scene.toml", &mesh_scene("meshes/pump.obj"))],
+    );
+    let e = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("pump.obj") && e.contains("cannot read"), "{e}");
+    // Malformed OBJ and STL.
+    for (file, junk, needle) in [
+        ("pump.obj", "v 1 2\nf 1 2 9\n", "OBJ"),
+        ("pump.stl", "solid x\nfacet normal oops\n", "STL"),
+    ] {
+        let dir = write_files(
+            "mesh-bad",
+            &[("scene.toml", &mesh_scene(file)), (file, junk)],
+        );
+        let e = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(file) && e.contains(needle), "{e}");
+    }
+}
+
+const CUBE_OBJ: &str = "o cube\nv -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5 0.5 0\nv -0.5 -0.5 1\nv 0.5 -0.5 1\nv 0.5 0.5 1\nv -0.5 0.5 1\n\
+f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+
+fn cube_stl() -> String {
+    let v = [
+        [-0.5, -0.5, 0.0],
+        [0.5, -0.5, 0.0],
+        [0.5, 0.5, 0.0],
+        [-0.5, 0.5, 0.0],
+        [-0.5, -0.5, 1.0],
+        [0.5, -0.5, 1.0],
+        [0.5, 0.5, 1.0],
+        [-0.5, 0.5, 1.0],
+    ];
+    let tris = [
+        [0, 3, 2],
+        [0, 2, 1],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ];
+    let mut s = String::from("solid cube\n");
+    for t in tris {
+        s.push_str("facet normal 0 0 0\nouter loop\n");
+        for i in t {
+            let p: [f64; 3] = v[i];
+            s.push_str(&format!("vertex {} {} {}\n", p[0], p[1], p[2]));
+        }
+        s.push_str("endloop\nendfacet\n");
+    }
+    s.push_str("endsolid cube\n");
+    s
+}
+
+#[test]
+fn obj_and_stl_meshes_load_and_voxelize_solid() {
+    let text = format!(
+        "{SCENE_OK}\n[[asset]]\nname = \"obj\"\nkind = \"mesh\"\nfile = \"m/cube.obj\"\nrole = \"target\"\nposition_m = [1.5, 1.5]\nscale = [1.0, 1.0, 1.2]\n\
+[[asset]]\nname = \"stl\"\nkind = \"mesh\"\nfile = \"m/cube.stl\"\nrole = \"obstacle\"\nposition_m = [-1.5, 1.5]\nyaw_deg = 30.0\n"
+    );
+    let stl = cube_stl();
+    let dir = write_files(
+        "mesh-ok",
+        &[
+            ("scene.toml", &text),
+            ("m/cube.obj", CUBE_OBJ),
+            ("m/cube.stl", &stl),
+        ],
+    );
+    let s = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let scene = &s.scene;
+    assert_eq!(scene.assets.len(), 3);
+    for a in &scene.assets[1..] {
+        assert_eq!(a.triangle_count(), 12, "{}", a.name);
+        assert_eq!(
+            a.open_parts(),
+            0,
+            "{}: STL vertices must be welded into a closed part",
+            a.name
+        );
+    }
+    let b = scene.assets[1].aabb();
+    assert!((b.max.z - 1.2).abs() < 1e-5 && (b.min.x - 1.0).abs() < 1e-5);
+    let grid = lhvp_world::VoxelGrid::from_scene(scene);
+    let centre = |x: f32, y: f32| {
+        scene.grid.index(
+            scene
+                .grid
+                .voxel_of(glam::Vec3::new(x, y, 0.55))
+                .unwrap_or([0, 0, 0]),
+        )
+    };
+    assert_eq!(grid.label(centre(1.5, 1.5)), lhvp_world::Label::target(1));
+    assert_eq!(grid.label(centre(-1.5, 1.5)), lhvp_world::Label::OBSTACLE);
+}

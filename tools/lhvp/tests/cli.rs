@@ -1,0 +1,112 @@
+//! The `lhvp` binary as a user runs it.
+
+use std::process::{Command, Output};
+
+fn lhvp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn robot_check_prints_the_chain_and_poses() {
+    let o = lhvp(&["robot", "check"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for needle in [
+        "chain base_link -> hand_camera_optical: 6 movable joints",
+        "arm_sh0",
+        "arm_wr1",
+        "pose `zero`",
+        "pose `stow`",
+        "converged",
+    ] {
+        assert!(t.contains(needle), "`{needle}` missing:\n{t}");
+    }
+}
+
+#[test]
+fn scene_info_and_render_work_on_the_built_in_scene() {
+    let o = lhvp(&["scene", "info", "triangle"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for needle in [
+        "tank",
+        "instrument_panel",
+        "voxel grid: 220 x 220 x 61",
+        "straight",
+        "loop",
+        "zigzag",
+        "surface voxels",
+    ] {
+        assert!(t.contains(needle), "`{needle}` missing:\n{t}");
+    }
+    assert!(!t.contains("COLLIDES"), "{t}");
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    for ext in ["png", "svg"] {
+        let out = dir.join(format!("t.{ext}"));
+        let o = lhvp(&[
+            "scene",
+            "render",
+            "linear",
+            "--path",
+            "zigzag",
+            "--out",
+            &out.to_string_lossy(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let len = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 1000, "{} is {len} bytes", out.display());
+    }
+}
+
+#[test]
+fn bad_arguments_fail_with_a_message_not_a_panic() {
+    for (args, needle) in [
+        (&["scene", "info", "atlantis"][..], "not a built-in scene"),
+        (
+            &["scene", "render", "triangle", "--out", "/tmp/x.bmp"][..],
+            ".png or .svg",
+        ),
+        (
+            &[
+                "scene",
+                "render",
+                "triangle",
+                "--path",
+                "spiral",
+                "--out",
+                "/tmp/x.png",
+            ][..],
+            "no path `spiral`",
+        ),
+        (
+            &["scene", "info", "triangle", "--spacing-m=-1"][..],
+            "--spacing-m",
+        ),
+        (
+            &["scene", "info", "triangle", "--spacing-m", "0"][..],
+            "--spacing-m",
+        ),
+        (
+            &["robot", "check", "--config", "/nonexistent/robot.toml"][..],
+            "cannot read",
+        ),
+    ] {
+        let o = lhvp(args);
+        let t = text(&o);
+        assert!(!o.status.success(), "{args:?} succeeded:\n{t}");
+        assert!(t.contains(needle), "{args:?}: `{needle}` missing:\n{t}");
+        assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+    }
+}
