@@ -525,3 +525,124 @@ impl Chain {
         self.pre[0].translation.vector
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ik::{IkParams, IkSolver};
+    use crate::limits::{JointDynamics, JointLimits};
+
+    /// A gantry: prismatic x on a rail, a continuous turntable, a revolute
+    /// tilt, a fixed tool; plus a side branch that is not in the chain.
+    const GANTRY: &str = r#"<robot name="gantry">
+      <link name="world"/><link name="carriage"/><link name="turntable"/><link name="head"/>
+      <link name="tool"/><link name="side"/>
+      <joint name="rail" type="prismatic"><parent link="world"/><child link="carriage"/>
+        <origin xyz="0 0 1" rpy="0 0 0"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="spin" type="continuous"><parent link="carriage"/><child link="turntable"/>
+        <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/></joint>
+      <joint name="tilt" type="revolute"><parent link="turntable"/><child link="head"/>
+        <origin xyz="0.5 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+      <joint name="tool_fixed" type="fixed"><parent link="head"/><child link="tool"/>
+        <origin xyz="0.2 0 0" rpy="0 0 0"/></joint>
+      <joint name="side_fixed" type="fixed"><parent link="carriage"/><child link="side"/>
+        <origin xyz="0 1 0" rpy="0 0 0"/></joint>
+    </robot>"#;
+
+    fn gantry() -> Chain {
+        Chain::from_urdf_str(GANTRY, "world", "tool").unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn prismatic_continuous_revolute_and_fixed_joints() {
+        let c = gantry();
+        assert_eq!(c.dof(), 3);
+        let kinds: Vec<JointKind> = c.joints().iter().map(|j| j.kind).collect();
+        assert_eq!(
+            kinds,
+            [
+                JointKind::Prismatic,
+                JointKind::Continuous,
+                JointKind::Revolute
+            ]
+        );
+        assert!(c.joints()[1].lower.is_infinite() && c.joints()[1].upper.is_infinite());
+        // The side branch is not part of the chain.
+        assert!(c.link_index("side").is_none());
+        assert_eq!(c.links().len(), 5);
+        let q = JointVec::from_slice(&[0.3, std::f64::consts::FRAC_PI_2, 0.0])
+            .unwrap_or(JointVec::zeros(3));
+        let tip = c.fk(&q).translation.vector;
+        assert!((tip - Vec3::new(0.3, 0.7, 1.0)).norm() < 1e-12, "{tip}");
+        // Tilt down 90°: the tool hangs below the tilt axis.
+        let q = JointVec::from_slice(&[0.0, 0.0, std::f64::consts::FRAC_PI_2])
+            .unwrap_or(JointVec::zeros(3));
+        let tip = c.fk(&q).translation.vector;
+        assert!((tip - Vec3::new(0.5, 0.0, 0.8)).norm() < 1e-12, "{tip}");
+        // Prismatic Jacobian column is the axis, no rotation.
+        let (_, j) = c.jacobian(&q);
+        assert!((j.cols[0] - Vec6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)).norm() < 1e-12);
+        // Reach bound counts the prismatic travel.
+        assert!((c.reach_bound_m() - (0.5 + 0.2 + 1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ik_on_a_chain_with_a_prismatic_joint() {
+        let c = gantry();
+        let dynamics = JointDynamics {
+            max_velocity: 1.0,
+            max_acceleration: 1.0,
+            max_jerk: 1.0,
+        };
+        let limits: Vec<JointLimits> = c
+            .joints()
+            .iter()
+            .map(|j| JointLimits {
+                lower: j.lower,
+                upper: j.upper,
+                dynamics,
+            })
+            .collect();
+        let ik = IkSolver {
+            chain: &c,
+            limits: &limits,
+        };
+        let q_true = JointVec::from_slice(&[0.4, 2.5, -0.6]).unwrap_or(JointVec::zeros(3));
+        let target = c.fk(&q_true);
+        let seed = JointVec::from_slice(&[0.3, 2.4, -0.5]).unwrap_or(JointVec::zeros(3));
+        let sol = ik
+            .solve(&target, &seed, &IkParams::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!((c.fk(&sol.q).translation.vector - target.translation.vector).norm() < 1e-3);
+        // Beyond the rail: no solution within the limits.
+        let far = Iso3::translation(1.9, 0.0, 1.0);
+        assert!(ik.solve(&far, &seed, &IkParams::default()).is_err());
+    }
+
+    #[test]
+    fn chain_errors() {
+        assert!(matches!(
+            Chain::from_urdf_str("<robot", "a", "b"),
+            Err(ModelError::Urdf { .. })
+        ));
+        assert!(matches!(
+            Chain::from_urdf_str(GANTRY, "world", "nope"),
+            Err(ModelError::UnknownLink {
+                role: "tip_link",
+                ..
+            })
+        ));
+        assert!(matches!(
+            Chain::from_urdf_str(GANTRY, "tool", "world"),
+            Err(ModelError::NoPath { .. })
+        ));
+        assert!(matches!(
+            Chain::from_urdf_str(GANTRY, "head", "tool"),
+            Err(ModelError::NoJoints { .. })
+        ));
+        assert!(matches!(
+            Chain::from_urdf_str(GANTRY, "carriage", "side"),
+            Err(ModelError::NoJoints { .. })
+        ));
+    }
+}

@@ -279,3 +279,65 @@ impl ArmCollision {
         });
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::JointVec;
+    use parry3d::query;
+
+    const ARM: &str = r#"<robot name="arm">
+      <link name="base"/>
+      <link name="upper"><collision><origin xyz="0.25 0 0" rpy="0 1.5707963 0"/><geometry><cylinder radius="0.05" length="0.5"/></geometry></collision></link>
+      <link name="hand"><collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><mesh filename="hand.stl"/></geometry></collision></link>
+      <joint name="j0" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+      <joint name="j1" type="fixed"><parent link="upper"/><child link="hand"/><origin xyz="0.5 0 0" rpy="0 0 0"/></joint>
+    </robot>"#;
+
+    #[test]
+    fn shapes_follow_the_links_and_collide_in_parry() {
+        let robot = urdf_rs::read_from_string(ARM).unwrap_or_else(|e| panic!("{e}"));
+        let chain = Chain::from_urdf(&robot, "base", "hand").unwrap_or_else(|e| panic!("{e}"));
+        // The hand's collision is a mesh: without a capsule it is an error.
+        assert!(matches!(
+            ArmCollision::new(&robot, &chain, &[]),
+            Err(ModelError::MeshCollisionNeedsCapsule { .. })
+        ));
+        let capsule = CapsuleSpec {
+            link: "hand".into(),
+            a: [0.0; 3],
+            b: [0.1, 0.0, 0.0],
+            radius_m: 0.03,
+        };
+        let arm = ArmCollision::new(&robot, &chain, &[capsule]).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(arm.shapes().len(), 2);
+
+        let obstacle = parry3d::shape::Cuboid::new(parry3d::math::Vector::new(0.05, 0.05, 0.05));
+        let collides_at = |q0: f64, at: [f32; 3]| {
+            let q = JointVec::from_slice(&[q0]).unwrap_or(JointVec::zeros(1));
+            let mut frames = [Iso3::identity(); MAX_DOF];
+            chain.joint_frames(&q, &mut frames);
+            let obstacle_pose = parry3d::math::Pose::from_translation(parry3d::math::Vector::new(
+                at[0], at[1], at[2],
+            ));
+            let mut any = false;
+            arm.for_each_in_world(&chain, &frames, &Iso3::identity(), |_, shape, pose| {
+                any |= query::intersection_test(pose, shape.as_ref(), &obstacle_pose, &obstacle)
+                    .is_ok_and(|i| i.intersecting);
+            });
+            any
+        };
+        // Along +x at q = 0: the upper arm's cylinder (along x after the
+        // URDF-to-parry axis fix) and the hand capsule at 0.5 .. 0.6 m.
+        assert!(collides_at(0.0, [0.25, 0.0, 0.0]));
+        assert!(collides_at(0.0, [0.62, 0.0, 0.0]));
+        assert!(!collides_at(0.0, [0.25, 0.2, 0.0]));
+        assert!(
+            !collides_at(0.0, [0.25, 0.0, 0.2]),
+            "cylinder must lie along x, not z"
+        );
+        // Turned 90°, the arm lies along +y.
+        assert!(collides_at(std::f64::consts::FRAC_PI_2, [0.0, 0.3, 0.0]));
+        assert!(!collides_at(std::f64::consts::FRAC_PI_2, [0.3, 0.0, 0.0]));
+    }
+}
