@@ -493,36 +493,12 @@ const CUBE_OBJ: &str = "o cube\nv -0.5 -0.5 0\nv 0.5 -0.5 0\nv 0.5 0.5 0\nv -0.5
 f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
 
 fn cube_stl() -> String {
-    let v = [
-        [-0.5, -0.5, 0.0],
-        [0.5, -0.5, 0.0],
-        [0.5, 0.5, 0.0],
-        [-0.5, 0.5, 0.0],
-        [-0.5, -0.5, 1.0],
-        [0.5, -0.5, 1.0],
-        [0.5, 0.5, 1.0],
-        [-0.5, 0.5, 1.0],
-    ];
-    let tris = [
-        [0, 3, 2],
-        [0, 2, 1],
-        [4, 5, 6],
-        [4, 6, 7],
-        [0, 1, 5],
-        [0, 5, 4],
-        [1, 2, 6],
-        [1, 6, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [3, 0, 4],
-        [3, 4, 7],
-    ];
+    let cube = lhvp_world::assets::cuboid(glam::Vec3::new(0.0, 0.0, 0.5), glam::Vec3::splat(0.5));
     let mut s = String::from("solid cube\n");
-    for t in tris {
+    for t in 0..cube.triangles.len() {
         s.push_str("facet normal 0 0 0\nouter loop\n");
-        for i in t {
-            let p: [f64; 3] = v[i];
-            s.push_str(&format!("vertex {} {} {}\n", p[0], p[1], p[2]));
+        for p in cube.triangle(t) {
+            s.push_str(&format!("vertex {} {} {}\n", p.x, p.y, p.z));
         }
         s.push_str("endloop\nendfacet\n");
     }
