@@ -19,6 +19,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../hw/spot/camera.toml"),
     ),
     (
+        "config/planner.toml",
+        include_str!("../../../config/planner.toml"),
+    ),
+    (
         "config/scenes/triangle.toml",
         include_str!("../../../config/scenes/triangle.toml"),
     ),
@@ -30,6 +34,9 @@ pub const FILES: &[(&str, &str)] = &[
 
 /// The default robot config.
 pub const DEFAULT_ROBOT: &str = "hw/spot/robot.toml";
+
+/// The default planner settings.
+pub const DEFAULT_PLANNER: &str = "config/planner.toml";
 
 /// The built-in scene names.
 pub const SCENES: &[&str] = &["triangle", "linear"];

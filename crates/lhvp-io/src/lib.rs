@@ -11,12 +11,15 @@
 
 pub mod embedded;
 pub mod error;
+pub mod planner;
 pub mod render;
 pub mod robot;
 pub mod scene;
 pub mod source;
+pub mod views;
 
 pub use error::{LoadError, LoadErrorKind};
+pub use planner::{LoadedPlanner, load_planner};
 pub use render::{Overlay, render_top_down};
 pub use robot::{LoadedRobot, load_robot};
 pub use scene::{LoadedScene, load_scene};

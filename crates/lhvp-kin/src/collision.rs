@@ -42,6 +42,51 @@ impl CollisionShape {
     /// The parry shape, and the extra local transform parry's axis
     /// conventions need (parry's cylinder is along y, URDF's along z).
     pub fn to_parry(&self) -> (SharedShape, Iso3) {
+        self.to_parry_inflated(0.0)
+    }
+
+    /// Like [`CollisionShape::to_parry`], grown by `margin_m` in every
+    /// direction (rounded edges), so that an intersection test against it is
+    /// a clearance test against the shape.
+    pub fn to_parry_inflated(&self, margin_m: f64) -> (SharedShape, Iso3) {
+        let m = margin_m.max(0.0) as f32;
+        if m > 0.0 {
+            match self {
+                Self::Box { half_extents: h } => {
+                    return (
+                        SharedShape::round_cuboid(h.x as f32, h.y as f32, h.z as f32, m),
+                        Iso3::identity(),
+                    );
+                }
+                Self::Sphere { radius } => {
+                    return (SharedShape::ball(*radius as f32 + m), Iso3::identity());
+                }
+                Self::Cylinder {
+                    radius,
+                    half_length,
+                } => {
+                    let (_, fix) = Self::Cylinder {
+                        radius: *radius,
+                        half_length: *half_length,
+                    }
+                    .to_parry_inflated(0.0);
+                    return (
+                        SharedShape::round_cylinder(*half_length as f32, *radius as f32, m),
+                        fix,
+                    );
+                }
+                Self::Capsule { a, b, radius } => {
+                    return (
+                        SharedShape::capsule(
+                            crate::math::to_parry_vec(a),
+                            crate::math::to_parry_vec(b),
+                            *radius as f32 + m,
+                        ),
+                        Iso3::identity(),
+                    );
+                }
+            }
+        }
         match self {
             Self::Box { half_extents: h } => (
                 SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32),
@@ -244,6 +289,22 @@ impl ArmCollision {
             })
             .collect();
         Ok(Self { shapes, parry })
+    }
+
+    /// The same shapes grown by `margin_m` (for clearance tests).
+    pub fn inflated(&self, margin_m: f64) -> Self {
+        let parry = self
+            .shapes
+            .iter()
+            .map(|s| {
+                let (shape, fix) = s.shape.to_parry_inflated(margin_m);
+                (shape, s.local * fix)
+            })
+            .collect();
+        Self {
+            shapes: self.shapes.clone(),
+            parry,
+        }
     }
 
     /// The shapes, in chain order.

@@ -31,7 +31,7 @@ impl RayBundle {
 }
 
 /// A set of target surface voxels (by surface id), as a bitset.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct SeenSet {
     bits: Vec<u64>,
     count: usize,
@@ -174,82 +174,6 @@ pub fn marginal_ig_reference(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn world() -> (VoxelGrid, RayBundle) {
-        let scene = lhvp_io::load_scene("triangle")
-            .unwrap_or_else(|e| panic!("{e}"))
-            .scene;
-        let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
-        let cam = robot
-            .camera
-            .downsampled(robot.ray_downsample)
-            .unwrap_or(robot.camera);
-        (VoxelGrid::from_scene(&scene), RayBundle::new(&cam))
-    }
-
-    /// Optical frame looking from `eye` at `target`, image "down" towards −z.
-    fn look_at(eye: Vec3, target: Vec3) -> Quat {
-        let z = (target - eye).normalize();
-        let x = z.cross(Vec3::Z).normalize();
-        let y = z.cross(x);
-        Quat::from_mat3(&glam::Mat3::from_cols(x, y, z))
-    }
-
-    #[test]
-    fn matches_the_reference_and_never_counts_twice() {
-        let (grid, bundle) = world();
-        let mut scratch = IgScratch::new(&grid);
-        let mut seen = SeenSet::new(grid.surface_count());
-        let eyes = [
-            (Vec3::new(0.0, 1.2, 1.2), Vec3::new(0.0, 3.2, 1.0)),
-            (Vec3::new(-1.0, 1.5, 1.0), Vec3::new(0.0, 3.2, 1.2)),
-            (Vec3::new(-2.0, -3.8, 1.0), Vec3::new(0.0, -2.4, 0.6)),
-            (Vec3::new(0.0, 1.2, 1.2), Vec3::new(0.0, 3.2, 1.0)),
-        ];
-        let mut total = 0;
-        for (k, (eye, at)) in eyes.iter().enumerate() {
-            let rot = look_at(*eye, *at);
-            let fast = marginal_ig(&grid, &bundle, *eye, rot, &seen, &mut scratch);
-            let reference = marginal_ig_reference(&grid, &bundle, *eye, rot, &seen);
-            assert_eq!(fast as usize, reference.len(), "view {k}");
-            let mut ids = scratch.new_ids.clone();
-            ids.sort_unstable();
-            assert_eq!(
-                ids,
-                reference.iter().copied().collect::<Vec<_>>(),
-                "view {k}"
-            );
-            if k < 3 {
-                assert!(fast > 100, "view {k} sees only {fast}");
-            } else {
-                // The first view again: everything it sees is already seen.
-                assert_eq!(fast, 0);
-            }
-            for id in ids {
-                assert!(seen.insert(id), "surface voxel {id} counted twice");
-            }
-            total += fast as usize;
-        }
-        assert_eq!(seen.len(), total);
-    }
-
-    #[test]
-    fn occluded_and_out_of_range_voxels_do_not_count() {
-        let (grid, bundle) = world();
-        let mut scratch = IgScratch::new(&grid);
-        let seen = SeenSet::new(grid.surface_count());
-        // Looking at the tank from 5 m away: beyond the 3 m depth range.
-        let far = Vec3::new(0.0, -2.0, 1.0);
-        let rot = look_at(far, Vec3::new(0.0, 3.2, 1.0));
-        let n = marginal_ig(&grid, &bundle, far, rot, &seen, &mut scratch);
-        let tank = grid.target_surface(0);
-        assert!(
-            scratch.new_ids.iter().all(|id| !tank.contains(id)),
-            "saw the tank from beyond the depth range"
-        );
-        // Every counted voxel is the first thing along some ray.
-        assert!(n < bundle.dirs.len() as u32);
-    }
 
     #[test]
     fn seen_set_basics() {

@@ -2,16 +2,36 @@
 //!
 //! One job: choose, along a known base path, the camera views that see the
 //! most not-yet-seen target surface while staying reachable by the arm — the
-//! long-horizon viewpoint planning of the LHVP paper.
+//! long-horizon viewpoint planning (LHVP) of Tankasala, Martín-Martín and
+//! Pryor.
 //!
-//! Built so far: information gain ([`ig`]) — the occlusion-aware count of
-//! target surface voxels a camera pose sees first and that no earlier view
-//! has seen, with a naive reference implementation that every faster one is
-//! checked against. Candidate sampling and filtering (Algorithm 1), greedy
-//! planning (Algorithm 2), the receding window and the baselines come next.
+//! - [`candidates`]: Algorithm 1 — camera poses sampled in the sphere the
+//!   end effector can cover in one step, relative to the next base pose, over
+//!   a band of viewing directions; filtered cheapest first (camera in free
+//!   space, IK seeded at the current configuration, the per-joint TVP reach
+//!   bound, joint limits, arm and camera collision with a margin), with a
+//!   count of what each filter removed.
+//! - [`ig`]: information gain — occlusion-aware first hits of the camera's
+//!   downsampled rays on target surface voxels, not seen before; with a naive
+//!   reference every faster version is checked against.
+//! - [`planner`]: Algorithm 2 (greedy over the path), the `lhvp-nofilter`
+//!   ablation, the `nearest` baseline, a beam-search lookahead, and the
+//!   receding window the executor calls from a measured state.
 //!
-//! The crate is pure: time budgets and seeds are passed in.
+//! Key decision: the crate is pure. Seeds, budgets (a candidate count and an
+//! out-of-time predicate supplied by the caller) and the measured state are
+//! passed in; no clock is read here, so plans are bit-for-bit repeatable.
 
+pub mod candidates;
+pub mod collider;
+pub mod error;
 pub mod ig;
+pub mod params;
+pub mod planner;
 
+pub use candidates::{Candidate, FilterCounts};
+pub use collider::SceneCollider;
+pub use error::PlanError;
 pub use ig::{IgScratch, RayBundle, SeenSet};
+pub use params::PlannerParams;
+pub use planner::{MeasuredState, Method, PlannedView, Planner, ViewPlan, WindowPlan};

@@ -34,19 +34,7 @@ pub struct ExactScene {
 impl ExactScene {
     /// Build from a scene.
     pub fn new(scene: &Scene) -> Self {
-        let mut vertices = Vec::new();
-        let mut indices = Vec::new();
-        let mut tri_asset = Vec::new();
-        for (ai, a) in scene.assets.iter().enumerate() {
-            for p in &a.parts {
-                let base = vertices.len() as u32;
-                vertices.extend_from_slice(&p.vertices);
-                for t in &p.triangles {
-                    indices.push([t[0] + base, t[1] + base, t[2] + base]);
-                    tri_asset.push(ai as u32);
-                }
-            }
-        }
+        let (vertices, indices, tri_asset) = scene.triangle_soup();
         let per_asset = scene
             .assets
             .iter()

@@ -54,6 +54,29 @@ impl BasePath {
         out
     }
 
+    /// Project a point onto the path: the arc length of the nearest point
+    /// and the distance to it, metres.
+    pub fn project(&self, x_m: f64, y_m: f64) -> (f64, f64) {
+        let mut best = (0.0, f64::INFINITY);
+        let mut s0 = 0.0;
+        for w in self.points_m.windows(2) {
+            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((x_m - w[0][0]) * dx + (y_m - w[0][1]) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (px, py) = (w[0][0] + t * dx, w[0][1] + t * dy);
+            let d = (x_m - px).hypot(y_m - py);
+            if d < best.1 {
+                best = (s0 + t * len2.sqrt(), d);
+            }
+            s0 += len2.sqrt();
+        }
+        best
+    }
+
     /// The pose at arc length `s_m` (clamped to the path).
     pub fn pose_at(&self, s_m: f64) -> Pose2 {
         let mut left = s_m.max(0.0);
@@ -114,6 +137,17 @@ mod tests {
     fn exact_multiple_has_no_duplicate_end() {
         let poses = l_path().discretize(0.5);
         assert_eq!(poses.len(), 8);
+    }
+
+    #[test]
+    fn projection_finds_arc_length_and_offset() {
+        let p = l_path();
+        let (s, d) = p.project(1.2, 0.3);
+        assert!((s - 1.2).abs() < 1e-12 && (d - 0.3).abs() < 1e-12);
+        let (s, d) = p.project(2.4, 1.0);
+        assert!((s - 3.0).abs() < 1e-12 && (d - 0.4).abs() < 1e-12);
+        let (s, _) = p.project(-1.0, 0.0);
+        assert_eq!(s, 0.0);
     }
 
     #[test]

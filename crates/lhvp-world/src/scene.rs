@@ -514,6 +514,25 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Every asset triangle in one vertex and index buffer, with the index
+    /// of the asset each triangle belongs to.
+    pub fn triangle_soup(&self) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>) {
+        let mut vertices = Vec::new();
+        let mut indices = Vec::new();
+        let mut owner = Vec::new();
+        for (ai, a) in self.assets.iter().enumerate() {
+            for p in &a.parts {
+                let base = vertices.len() as u32;
+                vertices.extend_from_slice(&p.vertices);
+                for t in &p.triangles {
+                    indices.push([t[0] + base, t[1] + base, t[2] + base]);
+                    owner.push(ai as u32);
+                }
+            }
+        }
+        (vertices, indices, owner)
+    }
+
     /// The targets, in target-id order.
     pub fn targets(&self) -> impl Iterator<Item = &Asset> {
         self.assets.iter().filter(|a| a.role == Role::Target)

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod plan_cmd;
 mod robot_cmd;
 mod scene_cmd;
 
@@ -23,6 +24,8 @@ enum Command {
         #[command(subcommand)]
         command: RobotCommand,
     },
+    /// Plan camera views along a base path.
+    Plan(Box<plan_cmd::PlanArgs>),
     /// Inspect and draw scenes.
     Scene {
         #[command(subcommand)]
@@ -73,6 +76,7 @@ fn main() -> Result<()> {
         Command::Robot {
             command: RobotCommand::Check { config },
         } => robot_cmd::check(config.as_deref()),
+        Command::Plan(args) => plan_cmd::plan(&args),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {

@@ -110,3 +110,48 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
     }
 }
+
+#[test]
+fn plan_prints_steps_and_writes_views_csv() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-plan-{}", std::process::id()));
+    let o = lhvp(&[
+        "plan",
+        "--scene",
+        "linear",
+        "--path",
+        "straight",
+        "--method",
+        "lhvp",
+        "--candidates",
+        "60",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for needle in [
+        "planned coverage",
+        "per target: tank",
+        "filters over the patrol",
+        "golden hash",
+        "kept/M",
+    ] {
+        assert!(t.contains(needle), "`{needle}` missing:\n{t}");
+    }
+    let csv = std::fs::read_to_string(dir.join("views.csv")).unwrap_or_default();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("step,t_s,base_x_m"), "{}", lines[0]);
+    assert_eq!(lines.len(), 1 + 14, "header and one row per base pose");
+    let cols = lines[0].split(',').count();
+    assert!(lines.iter().all(|l| l.split(',').count() == cols));
+    // Bad methods and parameters are named.
+    for (args, needle) in [
+        (&["plan", "--method", "random"][..], "lhvp-lookahead"),
+        (&["plan", "--t-step", "0"][..], "t_step_s"),
+        (&["plan", "--path", "spiral"][..], "no path `spiral`"),
+    ] {
+        let o = lhvp(args);
+        assert!(!o.status.success());
+        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
+    }
+}

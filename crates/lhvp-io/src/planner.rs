@@ -1,0 +1,80 @@
+//! Loading planner settings (`config/planner.toml`).
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use lhvp_plan::PlannerParams;
+
+use crate::embedded;
+use crate::error::{LoadError, LoadErrorKind, parse_toml};
+use crate::source::Source;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlanner {
+    max_candidates: usize,
+    window: usize,
+    v_base_mps: f64,
+    v_eef_mps: f64,
+    t_step_s: f64,
+    omega_max_rps: Option<f64>,
+    alpha_max_rps2: Option<f64>,
+    seed: u64,
+    roll_samples: u32,
+    min_elevation_deg: f64,
+    max_elevation_deg: f64,
+    beam_width: usize,
+    start_pose: String,
+}
+
+/// Planner settings, loaded.
+#[derive(Clone, Debug)]
+pub struct LoadedPlanner {
+    /// The parameters (collision margin and IK left at their defaults; the
+    /// robot config sets the margin).
+    pub params: PlannerParams,
+    /// The named configuration a patrol starts from.
+    pub start_pose: String,
+    /// Where it came from.
+    pub file: String,
+}
+
+/// Load planner settings from `path`, or the built-in defaults.
+pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
+    let src = match path {
+        Some(p) => Source::File(p.to_path_buf()),
+        None => Source::Embedded(embedded::DEFAULT_PLANNER),
+    };
+    let file = src.display();
+    let r: RawPlanner = parse_toml(&file, &src.read_text()?)?;
+    let params = PlannerParams {
+        max_candidates: r.max_candidates,
+        window: r.window,
+        v_base_mps: r.v_base_mps,
+        v_eef_mps: r.v_eef_mps,
+        t_step_s: r.t_step_s,
+        omega_max_rps: r.omega_max_rps,
+        alpha_max_rps2: r.alpha_max_rps2,
+        seed: r.seed,
+        roll_samples: r.roll_samples,
+        min_elevation_deg: r.min_elevation_deg,
+        max_elevation_deg: r.max_elevation_deg,
+        beam_width: r.beam_width,
+        ..PlannerParams::default()
+    };
+    params.validate().map_err(|e| {
+        LoadError::new(
+            file.clone(),
+            LoadErrorKind::Invalid {
+                key: "planner".into(),
+                message: e.to_string(),
+            },
+        )
+    })?;
+    Ok(LoadedPlanner {
+        params,
+        start_pose: r.start_pose,
+        file,
+    })
+}

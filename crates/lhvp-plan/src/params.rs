@@ -1,0 +1,173 @@
+//! Planner parameters, with the paper's defaults, and their validation.
+
+use lhvp_kin::IkParams;
+
+use crate::error::PlanError;
+
+/// Everything the planner is tuned by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannerParams {
+    /// Candidate camera poses sampled per step, M (paper: 980).
+    pub max_candidates: usize,
+    /// Views the receding window plans ahead, W.
+    pub window: usize,
+    /// Base speed along the path, m/s (paper simulation: 0.5).
+    pub v_base_mps: f64,
+    /// Mean end-effector speed, m/s: candidates lie within `v_eef · T_step`
+    /// of the current camera position (paper simulation: 0.4).
+    pub v_eef_mps: f64,
+    /// Time between base poses, s (paper simulation: 2).
+    pub t_step_s: f64,
+    /// Joint velocity bound of the TVP reach filter, rad/s; `None` takes
+    /// each joint's limit.
+    pub omega_max_rps: Option<f64>,
+    /// Joint acceleration bound of the TVP reach filter, rad/s²; `None`
+    /// takes each joint's limit.
+    pub alpha_max_rps2: Option<f64>,
+    /// Seed of the ChaCha RNG (sampling, tie breaks).
+    pub seed: u64,
+    /// Camera rolls sampled per viewing direction (1: image kept level).
+    pub roll_samples: u32,
+    /// Viewing directions are sampled between these elevations, degrees.
+    pub min_elevation_deg: f64,
+    /// See `min_elevation_deg`.
+    pub max_elevation_deg: f64,
+    /// Clearance kept between the arm and the scene, m.
+    pub collision_margin_m: f64,
+    /// Apply the joint-distance (TVP) filter; `false` is the paper's
+    /// `lhvp-nofilter` ablation.
+    pub reach_filter: bool,
+    /// Beam width of `lhvp-lookahead`.
+    pub beam_width: usize,
+    /// Inverse kinematics of the candidates. The default caps it at 40
+    /// iterations: from the current configuration a reachable candidate
+    /// converges in a handful, and most of a step's samples are not
+    /// reachable at all, so the cap is what bounds the step time.
+    pub ik: IkParams,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        Self {
+            max_candidates: 980,
+            window: 3,
+            v_base_mps: 0.5,
+            v_eef_mps: 0.4,
+            t_step_s: 2.0,
+            omega_max_rps: None,
+            alpha_max_rps2: None,
+            seed: 0,
+            roll_samples: 1,
+            min_elevation_deg: -60.0,
+            max_elevation_deg: 45.0,
+            collision_margin_m: 0.05,
+            reach_filter: true,
+            beam_width: 4,
+            ik: IkParams {
+                max_iterations: 40,
+                ..IkParams::default()
+            },
+        }
+    }
+}
+
+fn check(name: &'static str, value: f64, ok: bool, allowed: &'static str) -> Result<(), PlanError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(PlanError::InvalidParam {
+            name,
+            value,
+            allowed,
+        })
+    }
+}
+
+impl PlannerParams {
+    /// Spacing of the base poses, `v_base · T_step`, m.
+    pub fn spacing_m(&self) -> f64 {
+        self.v_base_mps * self.t_step_s
+    }
+
+    /// Radius of the candidate sphere, `v_eef · T_step`, m.
+    pub fn reach_radius_m(&self) -> f64 {
+        self.v_eef_mps * self.t_step_s
+    }
+
+    /// Every value in range, or the first one that is not.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let m = self.max_candidates as f64;
+        check(
+            "max_candidates",
+            m,
+            (1..=1_000_000).contains(&self.max_candidates),
+            "1 ..= 1000000",
+        )?;
+        check(
+            "window",
+            self.window as f64,
+            (1..=100).contains(&self.window),
+            "1 ..= 100",
+        )?;
+        check(
+            "v_base_mps",
+            self.v_base_mps,
+            self.v_base_mps > 0.0 && self.v_base_mps <= 5.0,
+            "(0, 5] m/s",
+        )?;
+        check(
+            "v_eef_mps",
+            self.v_eef_mps,
+            self.v_eef_mps > 0.0 && self.v_eef_mps <= 10.0,
+            "(0, 10] m/s",
+        )?;
+        check(
+            "t_step_s",
+            self.t_step_s,
+            self.t_step_s > 0.0 && self.t_step_s <= 60.0,
+            "(0, 60] s",
+        )?;
+        if let Some(w) = self.omega_max_rps {
+            check("omega_max_rps", w, w > 0.0 && w <= 100.0, "(0, 100] rad/s")?;
+        }
+        if let Some(a) = self.alpha_max_rps2 {
+            check(
+                "alpha_max_rps2",
+                a,
+                a > 0.0 && a <= 1000.0,
+                "(0, 1000] rad/s^2",
+            )?;
+        }
+        check(
+            "roll_samples",
+            self.roll_samples as f64,
+            (1..=64).contains(&self.roll_samples),
+            "1 ..= 64",
+        )?;
+        check(
+            "min_elevation_deg",
+            self.min_elevation_deg,
+            self.min_elevation_deg >= -90.0 && self.min_elevation_deg < self.max_elevation_deg,
+            "[-90, max_elevation_deg)",
+        )?;
+        check(
+            "max_elevation_deg",
+            self.max_elevation_deg,
+            self.max_elevation_deg <= 90.0,
+            "(min_elevation_deg, 90]",
+        )?;
+        check(
+            "collision_margin_m",
+            self.collision_margin_m,
+            (0.0..=1.0).contains(&self.collision_margin_m),
+            "[0, 1] m",
+        )?;
+        check(
+            "beam_width",
+            self.beam_width as f64,
+            (1..=64).contains(&self.beam_width),
+            "1 ..= 64",
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,671 @@
+//! The planners: greedy LHVP (Algorithm 2), its ablation without the reach
+//! filter, the see-nearest baseline, a beam-search lookahead, and the
+//! receding window the executor calls.
+
+use lhvp_kin::ArmCollision;
+use lhvp_kin::{Iso3, JointVec, MAX_DOF, Robot, tvp_reach_rad};
+use lhvp_world::{BasePath, Pose2, VoxelGrid};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+use crate::candidates::{Candidate, FilterCounts, OutOfTime, base_iso};
+use crate::collider::SceneCollider;
+use crate::error::PlanError;
+use crate::ig::{IgScratch, RayBundle, SeenSet, marginal_ig};
+use crate::params::PlannerParams;
+
+/// Which planner.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Method {
+    /// Greedy long-horizon view planning with every filter (the paper's method).
+    Lhvp,
+    /// LHVP without the joint-distance filter (the paper's ablation).
+    LhvpNoFilter,
+    /// Aim at the nearest target (the paper's baseline).
+    Nearest,
+    /// Greedy-anchored beam search over the layered graph of reachable views.
+    LhvpLookahead,
+}
+
+impl Method {
+    /// Every method with its command-line name.
+    pub const ALL: [(&'static str, Self); 4] = [
+        ("lhvp", Self::Lhvp),
+        ("lhvp-nofilter", Self::LhvpNoFilter),
+        ("nearest", Self::Nearest),
+        ("lhvp-lookahead", Self::LhvpLookahead),
+    ];
+
+    /// By command-line name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|(_, m)| *m)
+    }
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(_, m)| *m == self)
+            .map(|(n, _)| *n)
+            .unwrap_or("?")
+    }
+}
+
+/// One planned view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedView {
+    /// Index of the base pose the view is taken from.
+    pub step: usize,
+    /// That base pose.
+    pub base: Pose2,
+    /// Joint configuration.
+    pub q: JointVec,
+    /// Camera optical frame in `map`.
+    pub camera: Iso3,
+    /// Marginal information gain: target surface voxels first seen here.
+    pub ig: u32,
+    /// Target surface voxels seen by this and every earlier view.
+    pub seen_total: u32,
+    /// What the filters removed at this step.
+    pub counts: FilterCounts,
+    /// No feasible candidate: the previous configuration is held.
+    pub held: bool,
+    /// The budget ran out before all candidates were sampled.
+    pub out_of_time: bool,
+}
+
+/// A plan over a path.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewPlan {
+    /// The method that made it.
+    pub method: Method,
+    /// One view per base pose.
+    pub views: Vec<PlannedView>,
+    /// Everything the plan sees.
+    pub seen: SeenSet,
+    /// Target surface voxels in the scene.
+    pub surface_total: usize,
+}
+
+impl ViewPlan {
+    /// Planned coverage of the target surface voxels, 0 ..= 1.
+    pub fn coverage(&self) -> f64 {
+        if self.surface_total == 0 {
+            0.0
+        } else {
+            self.seen.len() as f64 / self.surface_total as f64
+        }
+    }
+
+    /// FNV-1a over the bits of every view's configuration, camera pose and
+    /// gain: equal hashes mean bit-identical plans.
+    pub fn golden_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: u64| {
+            for b in v.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for v in &self.views {
+            eat(v.step as u64);
+            for q in v.q.as_slice() {
+                eat(q.to_bits());
+            }
+            for c in v
+                .camera
+                .translation
+                .vector
+                .iter()
+                .chain(v.camera.rotation.coords.iter())
+            {
+                eat(c.to_bits());
+            }
+            eat(v.ig as u64);
+            eat(v.held as u64);
+        }
+        h
+    }
+}
+
+/// The measured state the receding window plans from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasuredState {
+    /// Base pose from odometry (may be off the path, late or early).
+    pub base: Pose2,
+    /// Arm joint positions (may differ from the last plan).
+    pub q: JointVec,
+}
+
+/// The next views from a measured state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WindowPlan {
+    /// Views for the next base poses; the first is the one to commit.
+    pub views: Vec<PlannedView>,
+    /// Arc length of the measured base projected on the path, m.
+    pub progress_m: f64,
+    /// Distance of the measured base from the path, m.
+    pub off_path_m: f64,
+    /// The budget stopped planning before the window was full.
+    pub out_of_time: bool,
+}
+
+/// A planner bound to a robot and a scene.
+pub struct Planner<'a> {
+    pub(crate) robot: &'a Robot,
+    pub(crate) grid: &'a VoxelGrid,
+    pub(crate) collider: &'a SceneCollider,
+    pub(crate) bundle: &'a RayBundle,
+    pub(crate) arm: ArmCollision,
+    pub(crate) params: PlannerParams,
+    pub(crate) tvp: [f64; MAX_DOF],
+}
+
+struct Beam {
+    q: JointVec,
+    seen: SeenSet,
+    views: Vec<PlannedView>,
+}
+
+impl<'a> Planner<'a> {
+    /// Bind a planner. Fails on bad parameters or a scene without targets.
+    pub fn new(
+        robot: &'a Robot,
+        grid: &'a VoxelGrid,
+        collider: &'a SceneCollider,
+        bundle: &'a RayBundle,
+        params: PlannerParams,
+    ) -> Result<Self, PlanError> {
+        params.validate()?;
+        if grid.surface_count() == 0 {
+            return Err(PlanError::NoTargets);
+        }
+        let mut tvp = [0.0; MAX_DOF];
+        for (i, l) in robot.limits.iter().enumerate() {
+            let w = params.omega_max_rps.unwrap_or(l.dynamics.max_velocity);
+            let a = params.alpha_max_rps2.unwrap_or(l.dynamics.max_acceleration);
+            tvp[i] = tvp_reach_rad(w, a, params.t_step_s);
+        }
+        Ok(Self {
+            robot,
+            grid,
+            collider,
+            bundle,
+            arm: robot.collision.inflated(params.collision_margin_m),
+            params,
+            tvp,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PlannerParams {
+        &self.params
+    }
+
+    /// Per-joint TVP reach bound for one step, rad.
+    pub fn tvp_bound(&self) -> &[f64] {
+        &self.tvp[..self.robot.dof()]
+    }
+
+    /// A fresh seen-set for this scene.
+    pub fn empty_seen(&self) -> SeenSet {
+        SeenSet::new(self.grid.surface_count())
+    }
+
+    /// Base poses of a path at `v_base · T_step`, checked against the grid.
+    pub fn poses(&self, path: &BasePath) -> Result<Vec<Pose2>, PlanError> {
+        let spacing_m = self.params.spacing_m();
+        let poses = path.discretize(spacing_m);
+        if poses.len() < 2 {
+            return Err(PlanError::PathTooShort {
+                poses: poses.len(),
+                spacing_m,
+            });
+        }
+        for (index, p) in poses.iter().enumerate() {
+            if !self
+                .grid
+                .spec()
+                .contains_xy(glam::Vec3::new(p.x_m as f32, p.y_m as f32, 0.0))
+            {
+                return Err(PlanError::PathOutsideGrid {
+                    index,
+                    x_m: p.x_m,
+                    y_m: p.y_m,
+                });
+            }
+        }
+        Ok(poses)
+    }
+
+    fn check_start(&self, q: &JointVec, base: &Pose2) -> Result<(), PlanError> {
+        if !self.robot.within_limits(q) {
+            return Err(PlanError::BadStart {
+                reason: format!(
+                    "{:?} is not {} finite values within the joint limits",
+                    q.as_slice(),
+                    self.robot.dof()
+                ),
+            });
+        }
+        let mut frames = [Iso3::identity(); MAX_DOF];
+        self.robot.chain.joint_frames(q, &mut frames);
+        if self.collider.arm_collides(
+            self.grid,
+            &self.arm,
+            &self.robot.chain,
+            &frames,
+            &base_iso(base),
+        ) {
+            return Err(PlanError::BadStart {
+                reason: format!(
+                    "the arm collides with the scene at the first base pose ({:.2}, {:.2})",
+                    base.x_m, base.y_m
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Marginal gain of a candidate against `seen` (ids left in `scratch`).
+    fn ig_of(&self, c: &Candidate, seen: &SeenSet, scratch: &mut IgScratch) -> u32 {
+        marginal_ig(
+            self.grid,
+            self.bundle,
+            c.position(),
+            c.rotation(),
+            seen,
+            scratch,
+        )
+    }
+
+    /// The view of configuration `q` from `base`, its gain counted into `seen`.
+    fn view_at(
+        &self,
+        step: usize,
+        base: &Pose2,
+        q: &JointVec,
+        seen: &mut SeenSet,
+        scratch: &mut IgScratch,
+    ) -> PlannedView {
+        let camera = base_iso(base) * self.robot.chain.fk(q);
+        let c = Candidate { q: *q, camera };
+        let ig = self.ig_of(&c, seen, scratch);
+        for &id in &scratch.new_ids {
+            seen.insert(id);
+        }
+        PlannedView {
+            step,
+            base: *base,
+            q: *q,
+            camera,
+            ig,
+            seen_total: seen.len() as u32,
+            counts: FilterCounts::default(),
+            held: false,
+            out_of_time: false,
+        }
+    }
+
+    /// Pick among candidates: the largest marginal gain (ties by the RNG),
+    /// or for `Nearest` the gaze closest to the nearest target's centre.
+    pub(crate) fn choose(
+        &self,
+        method: Method,
+        base_next: &Pose2,
+        cands: &[Candidate],
+        seen: &SeenSet,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut IgScratch,
+    ) -> Option<usize> {
+        if cands.is_empty() {
+            return None;
+        }
+        if method == Method::Nearest {
+            let n = self.collider.target_boxes.len();
+            let target = (0..n)
+                .min_by(|&a, &b| {
+                    self.collider
+                        .target_distance_xy(a, base_next.x_m, base_next.y_m)
+                        .total_cmp(&self.collider.target_distance_xy(
+                            b,
+                            base_next.x_m,
+                            base_next.y_m,
+                        ))
+                })
+                .unwrap_or(0);
+            let centre = self.collider.target_centre(target);
+            let mut best = (f32::NEG_INFINITY, 0);
+            for (k, c) in cands.iter().enumerate() {
+                let gaze = c.rotation() * glam::Vec3::Z;
+                let want = (centre - c.position()).normalize_or_zero();
+                let score = gaze.dot(want);
+                if score > best.0 {
+                    best = (score, k);
+                }
+            }
+            return Some(best.1);
+        }
+        let mut best_ig = 0u32;
+        let mut ties: Vec<usize> = Vec::new();
+        for (k, c) in cands.iter().enumerate() {
+            let ig = self.ig_of(c, seen, scratch);
+            if ties.is_empty() || ig > best_ig {
+                best_ig = ig;
+                ties.clear();
+                ties.push(k);
+            } else if ig == best_ig {
+                ties.push(k);
+            }
+        }
+        Some(if ties.len() > 1 {
+            ties[rng.random_range(0..ties.len())]
+        } else {
+            ties[0]
+        })
+    }
+
+    /// One greedy step (Algorithm 2, lines 3–13): from `q_curr` to a view at
+    /// `base_next`, counted into `seen`. Holds `q_curr` when nothing is
+    /// feasible.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        method: Method,
+        step: usize,
+        base_next: &Pose2,
+        q_curr: &JointVec,
+        seen: &mut SeenSet,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut IgScratch,
+        out_of_time: OutOfTime<'_>,
+    ) -> PlannedView {
+        let mut cands = Vec::with_capacity(self.params.max_candidates);
+        let (counts, stopped) = self.candidates(
+            base_next,
+            q_curr,
+            self.params.max_candidates,
+            rng,
+            out_of_time,
+            &mut cands,
+        );
+        let pick = self.choose(method, base_next, &cands, seen, rng, scratch);
+        let (q, held) = match pick {
+            Some(k) => (cands[k].q, false),
+            None => (*q_curr, true),
+        };
+        let mut v = self.view_at(step, base_next, &q, seen, scratch);
+        v.counts = counts;
+        v.held = held;
+        v.out_of_time = stopped;
+        v
+    }
+
+    /// Plan a whole patrol: the start view at `poses[0]` with `q_start`,
+    /// then one view per base pose. `seen` carries what earlier patrols saw.
+    /// `on_view` is called with every view as it is planned.
+    pub fn plan_path(
+        &self,
+        method: Method,
+        poses: &[Pose2],
+        q_start: &JointVec,
+        seen: SeenSet,
+        out_of_time: OutOfTime<'_>,
+        on_view: &mut dyn FnMut(&PlannedView),
+    ) -> Result<ViewPlan, PlanError> {
+        let Some(first) = poses.first() else {
+            return Err(PlanError::PathTooShort {
+                poses: 0,
+                spacing_m: self.params.spacing_m(),
+            });
+        };
+        self.check_start(q_start, first)?;
+        if method == Method::LhvpLookahead {
+            return Ok(self.plan_beam(poses, q_start, seen, out_of_time, on_view));
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        let mut scratch = IgScratch::new(self.grid);
+        let mut seen = seen;
+        let mut views = vec![self.view_at(0, first, q_start, &mut seen, &mut scratch)];
+        on_view(&views[0]);
+        let nofilter;
+        let (p, choice) = if method == Method::LhvpNoFilter {
+            nofilter = Planner {
+                params: PlannerParams {
+                    reach_filter: false,
+                    ..self.params
+                },
+                arm: self.arm.clone(),
+                ..*self
+            };
+            (&nofilter, Method::Lhvp)
+        } else {
+            (self, method)
+        };
+        for (i, base) in poses.iter().enumerate().skip(1) {
+            let q_curr = views[views.len() - 1].q;
+            let v = p.step(
+                choice,
+                i,
+                base,
+                &q_curr,
+                &mut seen,
+                &mut rng,
+                &mut scratch,
+                out_of_time,
+            );
+            on_view(&v);
+            views.push(v);
+        }
+        Ok(ViewPlan {
+            method,
+            views,
+            seen,
+            surface_total: self.grid.surface_count(),
+        })
+    }
+
+    /// Beam search over the layered graph of reachable views. It keeps the
+    /// `beam_width` best partial view paths by total gain. Every kept path
+    /// expands M candidates, as greedy does. The first path of the beam is
+    /// greedy's own: it draws from the same RNG stream and takes the same
+    /// choice, so it reproduces the greedy plan exactly. The other paths
+    /// compete for the remaining places, and the best path at the end wins.
+    /// The lookahead can therefore never plan less than greedy, and it
+    /// plans more wherever a view with less immediate gain leads somewhere
+    /// better.
+    fn plan_beam(
+        &self,
+        poses: &[Pose2],
+        q_start: &JointVec,
+        seen: SeenSet,
+        out_of_time: OutOfTime<'_>,
+        on_view: &mut dyn FnMut(&PlannedView),
+    ) -> ViewPlan {
+        let width = self.params.beam_width;
+        let m = self.params.max_candidates;
+        let mut greedy_rng = ChaCha8Rng::seed_from_u64(self.params.seed);
+        let mut beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ 0xA5A5_5A5A_F00D_BEEF);
+        let mut scratch = IgScratch::new(self.grid);
+        let mut seen0 = seen;
+        let start = self.view_at(0, &poses[0], q_start, &mut seen0, &mut scratch);
+        on_view(&start);
+        let mut beams = vec![Beam {
+            q: *q_start,
+            seen: seen0,
+            views: vec![start],
+        }];
+        let mut cands = Vec::with_capacity(m);
+        struct Child {
+            total: u32,
+            beam: usize,
+            cand: Option<Candidate>,
+            counts: FilterCounts,
+            stopped: bool,
+        }
+        for (i, base) in poses.iter().enumerate().skip(1) {
+            let mut anchor: Option<Child> = None;
+            let mut children: Vec<Child> = Vec::new();
+            for (b, beam) in beams.iter().enumerate() {
+                cands.clear();
+                let rng = if b == 0 {
+                    &mut greedy_rng
+                } else {
+                    &mut beam_rng
+                };
+                let (counts, stopped) =
+                    self.candidates(base, &beam.q, m, rng, out_of_time, &mut cands);
+                let before = beam.seen.len() as u32;
+                let igs: Vec<u32> = cands
+                    .iter()
+                    .map(|c| self.ig_of(c, &beam.seen, &mut scratch))
+                    .collect();
+                if b == 0 {
+                    // Greedy's choice, exactly as `choose` makes it: the
+                    // first maximum, ties broken by the same RNG draw.
+                    let max = igs.iter().copied().max();
+                    let ties: Vec<usize> =
+                        (0..igs.len()).filter(|&k| Some(igs[k]) == max).collect();
+                    let pick = match ties.len() {
+                        0 => None,
+                        1 => Some(ties[0]),
+                        n => Some(ties[greedy_rng.random_range(0..n)]),
+                    };
+                    anchor = Some(Child {
+                        total: before + pick.map(|k| igs[k]).unwrap_or(0),
+                        beam: 0,
+                        cand: pick.map(|k| cands[k]),
+                        counts,
+                        stopped,
+                    });
+                }
+                let mut scored: Vec<(u32, usize)> = igs.iter().copied().zip(0..).collect();
+                // Best first; equal gains keep sampling order.
+                scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                if scored.is_empty() && b > 0 {
+                    children.push(Child {
+                        total: before,
+                        beam: b,
+                        cand: None,
+                        counts,
+                        stopped,
+                    });
+                }
+                for &(ig, k) in scored.iter().take(width) {
+                    let c = cands[k];
+                    // The anchor's own choice is already kept.
+                    if b == 0
+                        && anchor
+                            .as_ref()
+                            .is_some_and(|a| a.cand.is_some_and(|ac| ac.q == c.q))
+                    {
+                        continue;
+                    }
+                    children.push(Child {
+                        total: before + ig,
+                        beam: b,
+                        cand: Some(c),
+                        counts,
+                        stopped,
+                    });
+                }
+            }
+            children.sort_by(|a, b| b.total.cmp(&a.total).then(a.beam.cmp(&b.beam)));
+            let mut next = Vec::with_capacity(width);
+            for child in anchor
+                .into_iter()
+                .chain(children.into_iter().take(width.saturating_sub(1)))
+            {
+                let parent = &beams[child.beam];
+                let mut seen = parent.seen.clone();
+                let q = child.cand.map(|c| c.q).unwrap_or(parent.q);
+                let mut v = self.view_at(i, base, &q, &mut seen, &mut scratch);
+                v.counts = child.counts;
+                v.held = child.cand.is_none();
+                v.out_of_time = child.stopped;
+                let mut views = parent.views.clone();
+                views.push(v);
+                next.push(Beam { q, seen, views });
+            }
+            beams = next;
+            if let Some(v) = beams.first().and_then(|b| b.views.last()) {
+                on_view(v);
+            }
+        }
+        // Best total; on a tie the earlier beam (greedy's) wins.
+        let mut best = 0;
+        for (k, b) in beams.iter().enumerate() {
+            if b.seen.len() > beams[best].seen.len() {
+                best = k;
+            }
+        }
+        let b = beams.swap_remove(best);
+        ViewPlan {
+            method: Method::LhvpLookahead,
+            views: b.views,
+            seen: b.seen,
+            surface_total: self.grid.surface_count(),
+        }
+    }
+
+    /// The receding window: the next `W` views from a measured state. The
+    /// base is projected onto the path to find the next base pose (it may be
+    /// off the path, late or early); the first view's candidates are
+    /// sampled around where the measured arm actually is. `seen` is what the
+    /// executed views have seen so far. The RNG is seeded by the planner
+    /// seed and the first step, so a replan from the same state gives the
+    /// same views.
+    #[allow(clippy::too_many_arguments)]
+    pub fn plan_window(
+        &self,
+        method: Method,
+        path: &BasePath,
+        poses: &[Pose2],
+        state: &MeasuredState,
+        seen: &SeenSet,
+        out_of_time: OutOfTime<'_>,
+    ) -> WindowPlan {
+        let (progress_m, off_path_m) = path.project(state.base.x_m, state.base.y_m);
+        let spacing = self.params.spacing_m();
+        let next = ((progress_m / spacing + 1e-9).floor() as usize + 1).min(poses.len());
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            self.params.seed ^ (next as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let mut scratch = IgScratch::new(self.grid);
+        let mut seen = seen.clone();
+        let mut q = state.q;
+        let mut views = Vec::with_capacity(self.params.window);
+        let mut stopped = false;
+        let method = if method == Method::LhvpLookahead {
+            Method::Lhvp
+        } else {
+            method
+        };
+        let end = (next + self.params.window).min(poses.len());
+        for (i, base) in poses.iter().enumerate().take(end).skip(next) {
+            let v = self.step(
+                method,
+                i,
+                base,
+                &q,
+                &mut seen,
+                &mut rng,
+                &mut scratch,
+                out_of_time,
+            );
+            stopped |= v.out_of_time;
+            q = v.q;
+            views.push(v);
+            if stopped {
+                break;
+            }
+        }
+        WindowPlan {
+            views,
+            progress_m,
+            off_path_m,
+            out_of_time: stopped,
+        }
+    }
+}

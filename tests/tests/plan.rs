@@ -1,0 +1,671 @@
+//! The planner end to end: information gain against its reference, the
+//! filters, greedy choice, determinism, the receding window, bad input, and
+//! LHVP against its baselines on both layouts.
+
+use std::collections::BTreeSet;
+
+use glam::{Mat3, Quat, Vec3};
+use lhvp_kin::{JointVec, Robot};
+use lhvp_plan::ig::{marginal_ig, marginal_ig_reference};
+use lhvp_plan::{
+    IgScratch, MeasuredState, Method, PlanError, Planner, PlannerParams, RayBundle, SceneCollider,
+    SeenSet, ViewPlan,
+};
+use lhvp_world::{ExactScene, Pose2, Scene, VoxelGrid};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+struct World {
+    robot: Robot,
+    scene: Scene,
+    grid: VoxelGrid,
+    collider: SceneCollider,
+    bundle: RayBundle,
+    margin_m: f64,
+}
+
+fn world(name: &str) -> World {
+    let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
+    let scene = lhvp_io::load_scene(name)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene;
+    let camera = robot
+        .camera
+        .downsampled(robot.ray_downsample)
+        .unwrap_or_else(|e| panic!("{e}"));
+    World {
+        grid: VoxelGrid::from_scene(&scene),
+        collider: SceneCollider::new(&scene),
+        bundle: RayBundle::new(&camera),
+        margin_m: robot.collision_margin_m,
+        robot: robot.robot,
+        scene,
+    }
+}
+
+fn params(w: &World, m: usize) -> PlannerParams {
+    PlannerParams {
+        max_candidates: m,
+        collision_margin_m: w.margin_m,
+        ..PlannerParams::default()
+    }
+}
+
+fn planner(w: &World, p: PlannerParams) -> Planner<'_> {
+    Planner::new(&w.robot, &w.grid, &w.collider, &w.bundle, p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn ready(w: &World) -> JointVec {
+    w.robot
+        .pose("ready")
+        .unwrap_or_else(|| panic!("no ready pose"))
+}
+
+fn plan(w: &World, p: PlannerParams, path: &str, method: Method) -> ViewPlan {
+    let pl = planner(w, p);
+    let poses = pl
+        .poses(
+            w.scene
+                .path(path)
+                .unwrap_or_else(|| panic!("no path {path}")),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    pl.plan_path(
+        method,
+        &poses,
+        &ready(w),
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn look_at(eye: Vec3, target: Vec3) -> Quat {
+    let z = (target - eye).normalize();
+    let x = z.cross(Vec3::Z).normalize();
+    Quat::from_mat3(&Mat3::from_cols(x, z.cross(x), z))
+}
+
+#[test]
+fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
+    let w = world("triangle");
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut total = 0;
+    let mut views = Vec::new();
+    for _ in 0..40 {
+        let eye = Vec3::new(
+            rng.random_range(-4.0..4.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(0.5..1.6),
+        );
+        let at = w.collider.target_centre(rng.random_range(0..6));
+        views.push((eye, look_at(eye, at)));
+    }
+    views.push(views[0]);
+    for (k, (eye, rot)) in views.iter().enumerate() {
+        let fast = marginal_ig(&w.grid, &w.bundle, *eye, *rot, &seen, &mut scratch);
+        let reference = marginal_ig_reference(&w.grid, &w.bundle, *eye, *rot, &seen);
+        assert_eq!(fast as usize, reference.len(), "view {k}");
+        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+        assert_eq!(
+            ids.len(),
+            scratch.new_ids.len(),
+            "view {k} lists a voxel twice"
+        );
+        assert_eq!(ids, reference, "view {k}");
+        for id in ids {
+            assert!(seen.insert(id), "surface voxel {id} counted by two views");
+        }
+        total += fast as usize;
+        if k == views.len() - 1 {
+            assert_eq!(fast, 0, "a repeated view gains nothing");
+        }
+    }
+    assert_eq!(seen.len(), total);
+    assert!(total > 2000, "{total}");
+}
+
+#[test]
+fn ig_counts_only_first_hits_within_the_depth_range() {
+    // A wide target wall, a small target hidden right behind it, and a third
+    // target 4 m away, beyond the 3 m depth range.
+    let text = r#"
+name = "occlusion"
+[grid]
+voxel_size_m = 0.05
+min_m = [-3.0, -5.0]
+max_m = [3.0, 6.0]
+height_m = 2.5
+[[asset]]
+name = "wall"
+kind = "box"
+role = "target"
+position_m = [0.0, 1.5]
+scale = [3.0, 0.2, 2.2]
+[[asset]]
+name = "hidden"
+kind = "box"
+role = "target"
+position_m = [0.0, 2.0]
+scale = [0.6, 0.3, 0.8]
+[[asset]]
+name = "far"
+kind = "cylinder"
+role = "target"
+position_m = [2.5, -4.0]
+scale = [0.8, 0.8, 1.5]
+"#;
+    let w = world("triangle");
+    let spec = lhvp_world::SceneSpec::from_toml_str(text).unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::build(&spec, &[]).unwrap_or_else(|e| panic!("{e}"));
+    let grid = VoxelGrid::from_scene(&scene);
+    let mut scratch = IgScratch::new(&grid);
+    let seen = SeenSet::new(grid.surface_count());
+    let eye = Vec3::new(0.0, 0.0, 1.0);
+    // Looking at the wall: it is seen, the box behind it is not.
+    let n = marginal_ig(
+        &grid,
+        &w.bundle,
+        eye,
+        look_at(eye, Vec3::new(0.0, 1.5, 0.6)),
+        &seen,
+        &mut scratch,
+    );
+    let in_target = |s: &IgScratch, t: u16| {
+        s.new_ids
+            .iter()
+            .filter(|id| grid.target_surface(t).contains(id))
+            .count()
+    };
+    assert!(
+        n > 500 && in_target(&scratch, 0) as u32 == n,
+        "{n} {}",
+        in_target(&scratch, 0)
+    );
+    assert_eq!(in_target(&scratch, 1), 0, "saw through the wall");
+    // Looking at the far cylinder (4.7 m): beyond the depth range.
+    let n = marginal_ig(
+        &grid,
+        &w.bundle,
+        eye,
+        look_at(eye, Vec3::new(2.5, -4.0, 0.75)),
+        &seen,
+        &mut scratch,
+    );
+    assert_eq!(n, 0);
+    // From 1.5 m it is seen.
+    let near = Vec3::new(2.5, -2.5, 1.0);
+    let n = marginal_ig(
+        &grid,
+        &w.bundle,
+        near,
+        look_at(near, Vec3::new(2.5, -4.0, 0.75)),
+        &seen,
+        &mut scratch,
+    );
+    assert!(n > 100 && in_target(&scratch, 2) as u32 == n, "{n}");
+}
+
+#[test]
+fn the_reach_filter_removes_every_candidate_beyond_the_tvp_bound() {
+    let w = world("triangle");
+    let base = Pose2 {
+        x_m: -1.65,
+        y_m: -1.5,
+        yaw_rad: std::f64::consts::FRAC_PI_2,
+    };
+    let q0 = ready(&w);
+    // A slow arm: TVP reach of 0.3 rad per step.
+    let slow = PlannerParams {
+        omega_max_rps: Some(0.2),
+        alpha_max_rps2: Some(0.4),
+        ..params(&w, 600)
+    };
+    for (reach_filter, expect_violations) in [(true, false), (false, true)] {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                reach_filter,
+                ..slow
+            },
+        );
+        let bound = pl.tvp_bound().to_vec();
+        assert!((bound[0] - lhvp_kin::tvp_reach_rad(0.2, 0.4, 2.0)).abs() < 1e-12);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut out = Vec::new();
+        let (counts, stopped) = pl.candidates(&base, &q0, 600, &mut rng, &mut || false, &mut out);
+        assert!(!stopped);
+        assert_eq!(counts.sampled, 600);
+        assert_eq!(
+            counts.occupied
+                + counts.ik_failed
+                + counts.reach
+                + counts.limits
+                + counts.collision
+                + counts.kept,
+            counts.sampled
+        );
+        assert_eq!(counts.kept as usize, out.len());
+        let violating = out
+            .iter()
+            .filter(|c| (0..6).any(|i| (c.q[i] - q0[i]).abs() > bound[i]))
+            .count();
+        if expect_violations {
+            assert_eq!(counts.reach, 0);
+            assert!(
+                violating > 0,
+                "without the filter some candidates should need more than the TVP reach"
+            );
+        } else {
+            assert!(counts.reach > 0, "{counts:?}");
+            assert_eq!(
+                violating, 0,
+                "a candidate beyond the TVP bound was returned"
+            );
+        }
+        for c in &out {
+            assert!(w.robot.within_limits(&c.q));
+        }
+    }
+}
+
+#[test]
+fn colliding_candidates_are_never_returned() {
+    let w = world("triangle");
+    let exact = ExactScene::new(&w.scene);
+    // Right in front of the tank's manway, facing it.
+    let base = Pose2 {
+        x_m: 0.0,
+        y_m: 1.55,
+        yaw_rad: std::f64::consts::FRAC_PI_2,
+    };
+    let pl = planner(&w, params(&w, 980));
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut out = Vec::new();
+    let (counts, _) = pl.candidates(&base, &ready(&w), 980, &mut rng, &mut || false, &mut out);
+    assert!(
+        counts.collision + counts.occupied > 50,
+        "the tank should be in the way: {counts:?}"
+    );
+    assert!(!out.is_empty(), "{counts:?}");
+    for c in &out {
+        // The camera (inside the tool capsule of radius 0.04 m) keeps the margin.
+        let p = c.position();
+        let d = (0..w.scene.assets.len())
+            .map(|a| exact.distance_to_asset(a, p))
+            .fold(f32::INFINITY, f32::min);
+        assert!(
+            d as f64 >= 0.04 + w.margin_m - 1e-3,
+            "camera {d} m from the scene"
+        );
+        assert!(p.z as f64 >= 0.04 + w.margin_m - 1e-3);
+    }
+}
+
+#[test]
+fn greedy_takes_the_largest_gain_at_every_step() {
+    let w = world("linear");
+    let p = params(&w, 150);
+    let pl = planner(&w, p);
+    let poses = pl
+        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let result = pl.plan_path(
+        Method::Lhvp,
+        &poses,
+        &ready(&w),
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    );
+    let result = result.unwrap_or_else(|e| panic!("{e}"));
+    // Replay with the reference IG and the same RNG stream.
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let first = &result.views[0];
+    let pos = |v: &lhvp_plan::PlannedView| lhvp_kin::math::to_parry_pose(&v.camera);
+    for id in marginal_ig_reference(
+        &w.grid,
+        &w.bundle,
+        pos(first).translation,
+        pos(first).rotation,
+        &seen,
+    ) {
+        seen.insert(id);
+    }
+    for (i, v) in result.views.iter().enumerate().skip(1) {
+        let mut cands = Vec::new();
+        pl.candidates(
+            &poses[i],
+            &result.views[i - 1].q,
+            p.max_candidates,
+            &mut rng,
+            &mut || false,
+            &mut cands,
+        );
+        let igs: Vec<usize> = cands
+            .iter()
+            .map(|c| {
+                marginal_ig_reference(&w.grid, &w.bundle, c.position(), c.rotation(), &seen).len()
+            })
+            .collect();
+        let max = igs.iter().copied().max().unwrap_or(0);
+        assert_eq!(
+            v.ig as usize, max,
+            "step {i}: greedy took {} of a possible {max}",
+            v.ig
+        );
+        let ties: Vec<usize> = (0..igs.len()).filter(|&k| igs[k] == max).collect();
+        if ties.len() > 1 {
+            let pick = ties[rng.random_range(0..ties.len())];
+            assert_eq!(v.q, cands[pick].q);
+        }
+        for id in marginal_ig_reference(
+            &w.grid,
+            &w.bundle,
+            pos(v).translation,
+            pos(v).rotation,
+            &seen,
+        ) {
+            seen.insert(id);
+        }
+        assert_eq!(seen.len() as u32, v.seen_total);
+    }
+}
+
+#[test]
+fn plans_are_bit_identical_for_the_same_seed() {
+    let w = world("triangle");
+    let a = plan(&w, params(&w, 120), "zigzag", Method::Lhvp);
+    let b = plan(&w, params(&w, 120), "zigzag", Method::Lhvp);
+    assert_eq!(a, b);
+    assert_eq!(a.golden_hash(), b.golden_hash());
+    let c = plan(
+        &w,
+        PlannerParams {
+            seed: 1,
+            ..params(&w, 120)
+        },
+        "zigzag",
+        Method::Lhvp,
+    );
+    assert_ne!(a.golden_hash(), c.golden_hash(), "the seed must matter");
+    // The golden hash of this scenario: a change here means plans changed.
+    assert_eq!(
+        a.golden_hash(),
+        GOLDEN_TRIANGLE_ZIGZAG_M120,
+        "golden hash {:016x}",
+        a.golden_hash()
+    );
+}
+
+const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0x3d99_8889_1be2_aab7;
+
+#[test]
+fn the_window_recovers_from_a_perturbed_state() {
+    let w = world("triangle");
+    let p = params(&w, 300);
+    let pl = planner(&w, p);
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let seen = pl.empty_seen();
+    // Nominal: at pose 3 with the arm at ready.
+    let nominal = MeasuredState {
+        base: poses[3],
+        q: ready(&w),
+    };
+    // Perturbed: 0.3 m off the path, 0.4 m late, and the arm 0.25 rad off.
+    let mut q = ready(&w);
+    q[0] += 0.25;
+    q[4] -= 0.25;
+    let late = path.pose_at(3.0 * p.spacing_m() - 0.4);
+    let off = Pose2 {
+        x_m: late.x_m - 0.3 * late.yaw_rad.sin(),
+        y_m: late.y_m + 0.3 * late.yaw_rad.cos(),
+        yaw_rad: late.yaw_rad + 0.2,
+    };
+    let perturbed = MeasuredState { base: off, q };
+    for (state, first) in [(nominal, 4), (perturbed, 3)] {
+        let win = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
+        assert_eq!(win.views.len(), p.window);
+        assert_eq!(win.views[0].step, first, "progress {} m", win.progress_m);
+        let mut q_prev = state.q;
+        for v in &win.views {
+            assert!(!v.held, "step {}", v.step);
+            for (i, b) in pl.tvp_bound().iter().enumerate() {
+                assert!(
+                    (v.q[i] - q_prev[i]).abs() <= *b + 1e-9,
+                    "step {} joint {i}",
+                    v.step
+                );
+            }
+            assert!(v.ig > 0);
+            q_prev = v.q;
+        }
+        let again = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
+        assert_eq!(
+            win, again,
+            "replanning from the same state gives the same views"
+        );
+    }
+    // An early base: past pose 3 by 0.3 m still commits pose 4 next.
+    let early = MeasuredState {
+        base: path.pose_at(3.0 * p.spacing_m() + 0.3),
+        q: ready(&w),
+    };
+    let win = pl.plan_window(Method::Lhvp, path, &poses, &early, &seen, &mut || false);
+    assert_eq!(win.views[0].step, 4);
+}
+
+#[test]
+fn the_budget_stops_planning_and_says_so() {
+    let w = world("triangle");
+    let pl = planner(&w, params(&w, 500));
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let mut calls = 0;
+    let mut out_of_time = || {
+        calls += 1;
+        calls > 100
+    };
+    let state = MeasuredState {
+        base: poses[0],
+        q: ready(&w),
+    };
+    let win = pl.plan_window(
+        Method::Lhvp,
+        path,
+        &poses,
+        &state,
+        &pl.empty_seen(),
+        &mut out_of_time,
+    );
+    assert!(win.out_of_time);
+    assert_eq!(win.views.len(), 1, "stops after the step that ran out");
+    assert_eq!(win.views[0].counts.sampled, 100);
+}
+
+#[test]
+fn no_feasible_view_holds_the_previous_configuration() {
+    let w = world("triangle");
+    // A TVP reach of nearly zero: nothing but the current pose is reachable.
+    let p = PlannerParams {
+        omega_max_rps: Some(1e-6),
+        alpha_max_rps2: Some(1e-6),
+        ..params(&w, 50)
+    };
+    let result = plan(&w, p, "straight", Method::Lhvp);
+    for v in &result.views[1..] {
+        assert!(v.held, "step {}", v.step);
+        assert_eq!(v.q, result.views[0].q);
+        assert!(v.counts.reach > 0);
+    }
+}
+
+#[test]
+fn bad_planner_input_is_an_error() {
+    let w = world("triangle");
+    for bad in [
+        PlannerParams {
+            t_step_s: 0.0,
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            v_eef_mps: -0.4,
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            max_candidates: 0,
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            v_base_mps: f64::NAN,
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            omega_max_rps: Some(0.0),
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            min_elevation_deg: 50.0,
+            max_elevation_deg: 10.0,
+            ..PlannerParams::default()
+        },
+    ] {
+        assert!(
+            matches!(
+                Planner::new(&w.robot, &w.grid, &w.collider, &w.bundle, bad),
+                Err(PlanError::InvalidParam { .. })
+            ),
+            "{bad:?}"
+        );
+    }
+    // A path that leaves the grid.
+    let pl = planner(&w, params(&w, 10));
+    let outside = lhvp_world::BasePath {
+        name: "out".into(),
+        points_m: vec![[0.0, -4.0], [0.0, -9.0]],
+    };
+    assert!(matches!(
+        pl.poses(&outside),
+        Err(PlanError::PathOutsideGrid { .. })
+    ));
+    // A start configuration outside the limits, or in collision.
+    let poses = pl
+        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut q = ready(&w);
+    q[2] = -1.0;
+    let r = pl.plan_path(
+        Method::Lhvp,
+        &poses,
+        &q,
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    );
+    assert!(matches!(r, Err(PlanError::BadStart { .. })));
+    let into_tank = [
+        Pose2 {
+            x_m: 0.0,
+            y_m: 1.95,
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+        },
+        Pose2 {
+            x_m: 0.0,
+            y_m: 1.0,
+            yaw_rad: 0.0,
+        },
+    ];
+    let r = pl.plan_path(
+        Method::Lhvp,
+        &into_tank,
+        &ready(&w),
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    );
+    assert!(matches!(r, Err(PlanError::BadStart { .. })), "{r:?}");
+    // A scene with no targets.
+    let text = "name = \"empty\"\n[[asset]]\nname = \"wall\"\nkind = \"box\"\nrole = \"obstacle\"\nposition_m = [0.0, 2.0]\nscale = [3.0, 0.2, 2.0]\n[[path]]\nname = \"p\"\npoints_m = [[-2.0, 0.0], [2.0, 0.0]]\n";
+    let spec = lhvp_world::SceneSpec::from_toml_str(text).unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::build(&spec, &[]).unwrap_or_else(|e| panic!("{e}"));
+    let grid = VoxelGrid::from_scene(&scene);
+    let collider = SceneCollider::new(&scene);
+    assert!(matches!(
+        Planner::new(&w.robot, &grid, &collider, &w.bundle, params(&w, 10)),
+        Err(PlanError::NoTargets)
+    ));
+}
+
+#[test]
+fn a_second_patrol_looks_at_what_the_first_missed() {
+    let w = world("linear");
+    let p = params(&w, 120);
+    let pl = planner(&w, p);
+    let poses = pl
+        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let first = pl.plan_path(
+        Method::Lhvp,
+        &poses,
+        &ready(&w),
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    );
+    let first = first.unwrap_or_else(|e| panic!("{e}"));
+    let second = pl.plan_path(
+        Method::Lhvp,
+        &poses,
+        &ready(&w),
+        first.seen.clone(),
+        &mut || false,
+        &mut |_| {},
+    );
+    let second = second.unwrap_or_else(|e| panic!("{e}"));
+    let gained: u32 = second.views.iter().map(|v| v.ig).sum();
+    assert!(gained > 0);
+    assert_eq!(second.seen.len(), first.seen.len() + gained as usize);
+    assert!(first.seen.iter().all(|id| second.seen.contains(id)));
+    assert_ne!(
+        first.golden_hash(),
+        second.golden_hash(),
+        "the second patrol chooses other views"
+    );
+}
+
+#[test]
+fn lhvp_beats_nearest_and_lookahead_is_at_least_greedy_on_every_path() {
+    for layout in ["triangle", "linear"] {
+        let w = world(layout);
+        for path in ["straight", "loop", "zigzag"] {
+            let p = params(&w, 200);
+            let lhvp = plan(&w, p, path, Method::Lhvp).coverage();
+            let nearest = plan(&w, p, path, Method::Nearest).coverage();
+            let look = plan(
+                &w,
+                PlannerParams { beam_width: 2, ..p },
+                path,
+                Method::LhvpLookahead,
+            )
+            .coverage();
+            eprintln!(
+                "{layout}/{path}: lhvp {:.3} nearest {:.3} lookahead {:.3}",
+                lhvp, nearest, look
+            );
+            assert!(
+                lhvp > nearest,
+                "{layout}/{path}: lhvp {lhvp} <= nearest {nearest}"
+            );
+            assert!(
+                look >= lhvp,
+                "{layout}/{path}: lookahead {look} < lhvp {lhvp}"
+            );
+        }
+    }
+}

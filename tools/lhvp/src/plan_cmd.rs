@@ -1,0 +1,268 @@
+//! `lhvp plan`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lhvp_plan::{Method, Planner, RayBundle, SceneCollider};
+use lhvp_world::VoxelGrid;
+
+/// Plan views along a path and print what they see.
+#[derive(Args)]
+pub struct PlanArgs {
+    /// A scene file, or a built-in scene name (triangle, linear).
+    #[arg(long, default_value = "triangle")]
+    scene: String,
+    /// The base path, by name.
+    #[arg(long, default_value = "zigzag")]
+    path: String,
+    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
+    #[arg(long, default_value = "lhvp")]
+    method: String,
+    /// Folder for views.csv (not written when omitted).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Planner settings (config/planner.toml); the built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Robot config (robot.toml); the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Candidates per step (M).
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// Receding-window length (W).
+    #[arg(long)]
+    window: Option<usize>,
+    /// Base speed, m/s.
+    #[arg(long)]
+    v_base: Option<f64>,
+    /// Mean end-effector speed, m/s.
+    #[arg(long)]
+    v_eef: Option<f64>,
+    /// Time between base poses, s.
+    #[arg(long)]
+    t_step: Option<f64>,
+    /// TVP joint velocity bound, rad/s (all joints).
+    #[arg(long)]
+    omega_max: Option<f64>,
+    /// TVP joint acceleration bound, rad/s² (all joints).
+    #[arg(long)]
+    alpha_max: Option<f64>,
+    /// RNG seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Ray downsample factor of the information gain camera.
+    #[arg(long)]
+    downsample: Option<u32>,
+    /// Print only the summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub fn plan(a: &PlanArgs) -> Result<()> {
+    let Some(method) = Method::from_name(&a.method) else {
+        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
+        bail!(
+            "--method `{}` is not a method; allowed: {}",
+            a.method,
+            names.join(", ")
+        );
+    };
+    let robot = lhvp_io::load_robot(a.robot.as_deref())?;
+    let planner_cfg = lhvp_io::load_planner(a.config.as_deref())?;
+    let loaded = lhvp_io::load_scene(&a.scene)?;
+    let scene = &loaded.scene;
+    let Some(path) = scene.path(&a.path) else {
+        let names: Vec<&str> = scene.paths.iter().map(|p| p.name.as_str()).collect();
+        bail!(
+            "scene `{}` has no path `{}` (paths: {})",
+            scene.name,
+            a.path,
+            names.join(", ")
+        );
+    };
+    let mut params = planner_cfg.params;
+    params.collision_margin_m = robot.collision_margin_m;
+    if let Some(v) = a.candidates {
+        params.max_candidates = v;
+    }
+    if let Some(v) = a.window {
+        params.window = v;
+    }
+    if let Some(v) = a.v_base {
+        params.v_base_mps = v;
+    }
+    if let Some(v) = a.v_eef {
+        params.v_eef_mps = v;
+    }
+    if let Some(v) = a.t_step {
+        params.t_step_s = v;
+    }
+    if a.omega_max.is_some() {
+        params.omega_max_rps = a.omega_max;
+    }
+    if a.alpha_max.is_some() {
+        params.alpha_max_rps2 = a.alpha_max;
+    }
+    if let Some(v) = a.seed {
+        params.seed = v;
+    }
+    let downsample = a.downsample.unwrap_or(robot.ray_downsample);
+    let camera = robot
+        .camera
+        .downsampled(downsample)
+        .with_context(|| "--downsample")?;
+    let Some(q_start) = robot.robot.pose(&planner_cfg.start_pose) else {
+        bail!(
+            "{}: start_pose `{}` is not a pose of the robot config {}",
+            planner_cfg.file,
+            planner_cfg.start_pose,
+            robot.files[0]
+        );
+    };
+
+    let t0 = Instant::now();
+    let grid = VoxelGrid::from_scene(scene);
+    let collider = SceneCollider::new(scene);
+    let bundle = RayBundle::new(&camera);
+    let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?;
+    let poses = planner.poses(path)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+
+    println!(
+        "plan `{}` on {}/{}: {} base poses {:.2} m apart, M = {}, v_eef = {} m/s, T_step = {} s, {}x{} rays, seed {}",
+        method.name(),
+        scene.name,
+        path.name,
+        poses.len(),
+        params.spacing_m(),
+        params.max_candidates,
+        params.v_eef_mps,
+        params.t_step_s,
+        camera.width_px,
+        camera.height_px,
+        params.seed
+    );
+    println!(
+        "TVP reach per step (rad): {:?}",
+        planner
+            .tvp_bound()
+            .iter()
+            .map(|v| (v * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    );
+    if !a.quiet {
+        println!(
+            "{:>4} {:>7} {:>7} {:>6} {:>7} {:>8} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}",
+            "step",
+            "x_m",
+            "y_m",
+            "ig",
+            "cover%",
+            "ms",
+            "kept",
+            "M",
+            "occ",
+            "ik",
+            "reach",
+            "lim",
+            "coll"
+        );
+    }
+    let total = grid.surface_count() as f64;
+    let mut last = Instant::now();
+    let mut step_ms = Vec::new();
+    let quiet = a.quiet;
+    let mut on_view = |v: &lhvp_plan::PlannedView| {
+        let ms = last.elapsed().as_secs_f64() * 1e3;
+        last = Instant::now();
+        if v.step > 0 {
+            step_ms.push(ms);
+        }
+        if !quiet {
+            let c = &v.counts;
+            println!(
+                "{:>4} {:>7.2} {:>7.2} {:>6} {:>7.2} {:>8.1} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}{}",
+                v.step,
+                v.base.x_m,
+                v.base.y_m,
+                v.ig,
+                100.0 * v.seen_total as f64 / total,
+                ms,
+                c.kept,
+                c.sampled,
+                c.occupied,
+                c.ik_failed,
+                c.reach,
+                c.limits,
+                c.collision,
+                if v.held {
+                    "  no feasible view: holding"
+                } else {
+                    ""
+                }
+            );
+        }
+    };
+    let plan = planner.plan_path(
+        method,
+        &poses,
+        &q_start,
+        planner.empty_seen(),
+        &mut || false,
+        &mut on_view,
+    )?;
+    let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
+
+    let mut totals = lhvp_plan::FilterCounts::default();
+    for v in &plan.views {
+        totals.add(&v.counts);
+    }
+    step_ms.sort_by(f64::total_cmp);
+    let med = step_ms.get(step_ms.len() / 2).copied().unwrap_or(0.0);
+    let max = step_ms.last().copied().unwrap_or(0.0);
+    println!(
+        "planned coverage {:.2}% of {} target surface voxels; {} views, {} held; step time median {:.0} ms, max {:.0} ms; setup {:.2} s, plan {:.2} s",
+        100.0 * plan.coverage(),
+        grid.surface_count(),
+        plan.views.len(),
+        plan.views.iter().filter(|v| v.held).count(),
+        med,
+        max,
+        setup_s,
+        plan_s
+    );
+    let per_target: Vec<String> = scene
+        .targets()
+        .map(|t| {
+            let r = grid.target_surface(t.target_id.unwrap_or(0));
+            let seen = r.clone().filter(|&id| plan.seen.contains(id)).count();
+            format!(
+                "{} {:.1}%",
+                t.name,
+                100.0 * seen as f64 / (r.end - r.start).max(1) as f64
+            )
+        })
+        .collect();
+    println!("per target: {}", per_target.join(", "));
+    println!(
+        "filters over the patrol: sampled {}, camera in occupied space {}, IK failed {}, beyond TVP reach {}, joint limits {}, collision {}, kept {}",
+        totals.sampled,
+        totals.occupied,
+        totals.ik_failed,
+        totals.reach,
+        totals.limits,
+        totals.collision,
+        totals.kept
+    );
+    println!("golden hash {:016x}", plan.golden_hash());
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let file = dir.join("views.csv");
+        lhvp_io::views::write_views_csv(&file, &plan, params.t_step_s)?;
+        println!("wrote {}", file.display());
+    }
+    Ok(())
+}
