@@ -130,6 +130,50 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
 }
 
 #[test]
+fn the_ig_bound_is_never_below_the_gain() {
+    let w = world("triangle");
+    let mut bound = lhvp_plan::IgBound::new(&w.grid, 8);
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut pruned = 0;
+    for k in 0..600 {
+        let eye = Vec3::new(
+            rng.random_range(-4.5..4.5),
+            rng.random_range(-4.5..4.5),
+            rng.random_range(0.3..1.8),
+        );
+        if w.grid
+            .spec()
+            .voxel_of(eye)
+            .is_none_or(|c| !w.grid.label(w.grid.spec().index(c)).is_free())
+        {
+            continue;
+        }
+        let dir = Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-0.8..0.5),
+        );
+        let rot = look_at(eye, eye + dir);
+        let ig = marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
+        let ub = bound.bound(&w.bundle, eye, rot);
+        assert!(ub >= ig, "view {k}: bound {ub} < gain {ig}");
+        pruned += (ub < 50) as usize;
+        if k % 10 == 0 {
+            for &id in &scratch.new_ids {
+                seen.insert(id);
+            }
+            bound.update(&seen);
+        }
+    }
+    assert!(
+        pruned > 50,
+        "the bound should be tight enough to prune: {pruned}"
+    );
+}
+
+#[test]
 fn ig_counts_only_first_hits_within_the_depth_range() {
     // A wide target wall, a small target hidden right behind it, and a third
     // target 4 m away, beyond the 3 m depth range.

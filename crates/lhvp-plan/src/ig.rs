@@ -17,15 +17,21 @@ pub struct RayBundle {
     pub depth_min_m: f32,
     /// Farthest depth, metres (rays stop there).
     pub depth_max_m: f32,
+    /// Half-angle of the narrowest cone about the optical axis that holds
+    /// every ray, radians.
+    pub cone_half_angle_rad: f32,
 }
 
 impl RayBundle {
     /// The bundle of a camera (already downsampled).
     pub fn new(camera: &Camera) -> Self {
+        let dirs = camera.ray_directions();
+        let min_cos = dirs.iter().map(|d| d.z).fold(1.0f32, f32::min);
         Self {
-            dirs: camera.ray_directions(),
+            dirs,
             depth_min_m: camera.depth_min_m,
             depth_max_m: camera.depth_max_m,
+            cone_half_angle_rad: min_cos.clamp(-1.0, 1.0).acos(),
         }
     }
 }
@@ -152,6 +158,129 @@ pub fn marginal_ig(
         }
     }
     scratch.new_ids.len() as u32
+}
+
+/// An upper bound on any view's marginal gain, for pruning: the target
+/// surface voxels are grouped into clusters of nearby voxels, and a view can
+/// gain at most the unseen voxels of the clusters its ray cone reaches (and
+/// at most one per ray). A candidate whose bound is below the best gain found
+/// so far cannot be the best, nor tie with it, so skipping it leaves the
+/// greedy choice exactly as it was.
+#[derive(Clone, Debug)]
+pub struct IgBound {
+    centres: Vec<Vec3>,
+    radii: Vec<f32>,
+    /// Faces through which the cluster's voxels can be entered (bits
+    /// +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
+    faces: Vec<u8>,
+    members: Vec<Vec<u32>>,
+    unseen: Vec<u32>,
+}
+
+const FACE_DIRS: [Vec3; 6] = [
+    Vec3::X,
+    Vec3::NEG_X,
+    Vec3::Y,
+    Vec3::NEG_Y,
+    Vec3::Z,
+    Vec3::NEG_Z,
+];
+
+impl IgBound {
+    /// Cluster the grid's target surface voxels into cubes of `block`
+    /// voxels on a side, and within a cube by the faces they expose.
+    pub fn new(grid: &VoxelGrid, block: u32) -> Self {
+        let spec = grid.spec();
+        let b = block.max(1);
+        let nb = [
+            spec.dims[0].div_ceil(b),
+            spec.dims[1].div_ceil(b),
+            spec.dims[2].div_ceil(b),
+        ];
+        let free = |c: [u32; 3], k: usize| {
+            let mut n = [c[0] as i64, c[1] as i64, c[2] as i64];
+            n[k / 2] += if k.is_multiple_of(2) { 1 } else { -1 };
+            (0..3).all(|a| n[a] >= 0 && n[a] < spec.dims[a] as i64)
+                && grid
+                    .label(spec.index([n[0] as u32, n[1] as u32, n[2] as u32]))
+                    .is_free()
+        };
+        let mut by_key: std::collections::BTreeMap<(u64, u8), Vec<u32>> =
+            std::collections::BTreeMap::new();
+        for (id, &v) in grid.surface_voxels().iter().enumerate() {
+            let c = spec.coords(v as usize);
+            let block_key = (c[0] / b) as u64
+                + nb[0] as u64 * ((c[1] / b) as u64 + nb[1] as u64 * (c[2] / b) as u64);
+            let mask = (0..6)
+                .filter(|&k| free(c, k))
+                .fold(0u8, |m, k| m | (1 << k));
+            by_key.entry((block_key, mask)).or_default().push(id as u32);
+        }
+        let mut out = Self {
+            centres: Vec::new(),
+            radii: Vec::new(),
+            faces: Vec::new(),
+            members: Vec::new(),
+            unseen: Vec::new(),
+        };
+        let half = 0.5 * spec.voxel_size_m;
+        for ((_, mask), ids) in by_key {
+            let pts: Vec<Vec3> = ids
+                .iter()
+                .map(|&id| spec.center(grid.surface_voxels()[id as usize] as usize))
+                .collect();
+            let centre = pts.iter().copied().sum::<Vec3>() / pts.len() as f32;
+            let r = pts
+                .iter()
+                .map(|p| (*p - centre).length())
+                .fold(0.0f32, f32::max)
+                + half * 3f32.sqrt();
+            out.centres.push(centre);
+            out.radii.push(r);
+            out.faces.push(mask);
+            out.unseen.push(ids.len() as u32);
+            out.members.push(ids);
+        }
+        out
+    }
+
+    /// Recount the unseen voxels of every cluster.
+    pub fn update(&mut self, seen: &SeenSet) {
+        for (u, m) in self.unseen.iter_mut().zip(&self.members) {
+            *u = m.iter().filter(|&&id| !seen.contains(id)).count() as u32;
+        }
+    }
+
+    /// The bound for a camera at `position` looking along `rotation`'s z.
+    pub fn bound(&self, bundle: &RayBundle, position: Vec3, rotation: Quat) -> u32 {
+        let axis = rotation * Vec3::Z;
+        let mut total = 0u32;
+        for k in 0..self.centres.len() {
+            if self.unseen[k] == 0 {
+                continue;
+            }
+            let to = self.centres[k] - position;
+            let d = to.length();
+            let r = self.radii[k];
+            if d - r > bundle.depth_max_m {
+                continue;
+            }
+            if d > r {
+                let angle = (to.dot(axis) / d).clamp(-1.0, 1.0).acos();
+                if angle > bundle.cone_half_angle_rad + (r / d).asin() + 1e-4 {
+                    continue;
+                }
+            }
+            // A ray enters a voxel through a free face that faces the camera.
+            let facing =
+                (0..6).any(|f| self.faces[k] & (1 << f) != 0 && (-to).dot(FACE_DIRS[f]) > -r);
+            if !facing {
+                continue;
+            }
+            total += self.unseen[k];
+        }
+        total.min(bundle.dirs.len() as u32)
+    }
 }
 
 /// The naive reference of [`marginal_ig`]: every ray cast on its own into an

@@ -12,7 +12,7 @@ use rand_chacha::rand_core::SeedableRng;
 use crate::candidates::{Candidate, FilterCounts, OutOfTime, base_iso};
 use crate::collider::SceneCollider;
 use crate::error::PlanError;
-use crate::ig::{IgScratch, RayBundle, SeenSet, marginal_ig};
+use crate::ig::{IgBound, IgScratch, RayBundle, SeenSet, marginal_ig};
 use crate::params::PlannerParams;
 
 /// Which planner.
@@ -160,6 +160,7 @@ pub struct Planner<'a> {
     pub(crate) arm: ArmCollision,
     pub(crate) params: PlannerParams,
     pub(crate) tvp: [f64; MAX_DOF],
+    pub(crate) bound: IgBound,
 }
 
 struct Beam {
@@ -195,6 +196,7 @@ impl<'a> Planner<'a> {
             arm: robot.collision.inflated(params.collision_margin_m),
             params,
             tvp,
+            bound: IgBound::new(grid, 8),
         })
     }
 
@@ -347,10 +349,25 @@ impl<'a> Planner<'a> {
             }
             return Some(best.1);
         }
+        // Best bound first: once the bound of the next candidate is below the
+        // best gain found, no later one can beat or tie it. Ties are then
+        // put back in sampling order, so the RNG picks exactly what a full
+        // scan in sampling order would.
+        let mut bound = self.bound.clone();
+        bound.update(seen);
+        let mut order: Vec<(u32, usize)> = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (bound.bound(self.bundle, c.position(), c.rotation()), k))
+            .collect();
+        order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut best_ig = 0u32;
         let mut ties: Vec<usize> = Vec::new();
-        for (k, c) in cands.iter().enumerate() {
-            let ig = self.ig_of(c, seen, scratch);
+        for &(ub, k) in &order {
+            if !ties.is_empty() && ub < best_ig {
+                break;
+            }
+            let ig = self.ig_of(&cands[k], seen, scratch);
             if ties.is_empty() || ig > best_ig {
                 best_ig = ig;
                 ties.clear();
@@ -359,6 +376,7 @@ impl<'a> Planner<'a> {
                 ties.push(k);
             }
         }
+        ties.sort_unstable();
         Some(if ties.len() > 1 {
             ties[rng.random_range(0..ties.len())]
         } else {
@@ -437,6 +455,7 @@ impl<'a> Planner<'a> {
                     ..self.params
                 },
                 arm: self.arm.clone(),
+                bound: self.bound.clone(),
                 ..*self
             };
             (&nofilter, Method::Lhvp)

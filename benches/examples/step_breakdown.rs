@@ -1,0 +1,81 @@
+//! Where one planning step's time goes: candidate sampling and filtering
+//! versus information gain, over every step of the triangle zig-zag.
+
+use std::time::Instant;
+
+use lhvp_plan::{Method, Planner, PlannerParams, RayBundle, SceneCollider};
+use lhvp_world::VoxelGrid;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+
+fn main() {
+    let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
+    let scene = lhvp_io::load_scene("triangle")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene;
+    let camera = robot
+        .camera
+        .downsampled(robot.ray_downsample)
+        .unwrap_or(robot.camera);
+    let grid = VoxelGrid::from_scene(&scene);
+    let collider = SceneCollider::new(&scene);
+    let bundle = RayBundle::new(&camera);
+    let params = PlannerParams {
+        collision_margin_m: robot.collision_margin_m,
+        ..PlannerParams::default()
+    };
+    let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let poses = planner
+        .poses(scene.path("zigzag").unwrap_or_else(|| panic!()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let q0 = robot.robot.pose("ready").unwrap_or_else(|| panic!());
+    let plan = planner
+        .plan_path(
+            Method::Lhvp,
+            &poses,
+            &q0,
+            planner.empty_seen(),
+            &mut || false,
+            &mut |_| {},
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut scratch = lhvp_plan::IgScratch::new(&grid);
+    let seen = planner.empty_seen();
+    let (mut t_cand, mut t_ig, mut n) = (0.0, 0.0, 0);
+    for i in 1..poses.len() {
+        let mut out = Vec::new();
+        let t0 = Instant::now();
+        planner.candidates(
+            &poses[i],
+            &plan.views[i - 1].q,
+            980,
+            &mut rng,
+            &mut || false,
+            &mut out,
+        );
+        t_cand += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        for c in &out {
+            lhvp_plan::ig::marginal_ig(
+                &grid,
+                &bundle,
+                c.position(),
+                c.rotation(),
+                &seen,
+                &mut scratch,
+            );
+        }
+        t_ig += t1.elapsed().as_secs_f64();
+        n += out.len();
+    }
+    let steps = (poses.len() - 1) as f64;
+    println!(
+        "per step: candidates+filters {:.1} ms, IG {:.1} ms ({:.0} survivors, {:.2} ms each)",
+        1e3 * t_cand / steps,
+        1e3 * t_ig / steps,
+        n as f64 / steps,
+        1e3 * t_ig / n as f64
+    );
+}
