@@ -7,8 +7,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{Mat3, Quat, Vec3};
 use lhvp_plan::ig::marginal_ig;
-use lhvp_plan::{IgScratch, RayBundle, SeenSet};
-use lhvp_world::VoxelGrid;
+use lhvp_plan::{IgScratch, SeenSet};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -20,16 +19,8 @@ fn look_at(eye: Vec3, target: Vec3) -> Quat {
 }
 
 fn bench(c: &mut Criterion) {
-    let scene = lhvp_io::load_scene("triangle")
-        .unwrap_or_else(|e| panic!("{e}"))
-        .scene;
-    let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
-    let camera = robot
-        .camera
-        .downsampled(robot.ray_downsample)
-        .unwrap_or(robot.camera);
-    let bundle = RayBundle::new(&camera);
-    let grid = VoxelGrid::from_scene(&scene);
+    let w = lhvp_benches::World::load("triangle");
+    let (scene, grid, bundle) = (&w.scene, &w.grid, &w.bundle);
     let centres: Vec<Vec3> = scene
         .targets()
         .map(|a| 0.5 * (a.aabb().min + a.aabb().max))
@@ -45,7 +36,7 @@ fn bench(c: &mut Criterion) {
             ));
         }
     }
-    let mut scratch = IgScratch::new(&grid);
+    let mut scratch = IgScratch::new(grid);
     // Half the surface already seen, as mid-patrol.
     let mut seen = SeenSet::new(grid.surface_count());
     for id in (0..grid.surface_count() as u32).step_by(2) {
@@ -57,8 +48,8 @@ fn bench(c: &mut Criterion) {
             k = (k + 1) % views.len();
             let (eye, rot) = views[k];
             marginal_ig(
-                &grid,
-                &bundle,
+                grid,
+                bundle,
                 black_box(eye),
                 black_box(rot),
                 &seen,

@@ -5,29 +5,18 @@
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use lhvp_benches::median_p99;
-use lhvp_plan::{MeasuredState, Method, Planner, PlannerParams, RayBundle, SceneCollider};
-use lhvp_world::VoxelGrid;
+use lhvp_benches::{World, median_p99};
+use lhvp_plan::{MeasuredState, Method, Planner, PlannerParams};
 
 fn bench(c: &mut Criterion) {
-    let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
-    let scene = lhvp_io::load_scene("triangle")
-        .unwrap_or_else(|e| panic!("{e}"))
-        .scene;
-    let camera = robot
-        .camera
-        .downsampled(robot.ray_downsample)
-        .unwrap_or(robot.camera);
-    let grid = VoxelGrid::from_scene(&scene);
-    let collider = SceneCollider::new(&scene);
-    let bundle = RayBundle::new(&camera);
+    let w = World::load("triangle");
     let params = PlannerParams {
-        collision_margin_m: robot.collision_margin_m,
         window: 1,
-        ..PlannerParams::default()
+        ..w.params()
     };
-    let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)
+    let planner = Planner::new(&w.robot.robot, &w.grid, &w.collider, &w.bundle, params)
         .unwrap_or_else(|e| panic!("{e}"));
+    let (scene, robot) = (&w.scene, &w.robot);
     let path = scene.path("zigzag").unwrap_or_else(|| panic!("no zigzag"));
     let poses = planner.poses(path).unwrap_or_else(|e| panic!("{e}"));
     let q0 = robot

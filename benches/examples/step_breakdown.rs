@@ -3,28 +3,14 @@
 
 use std::time::Instant;
 
-use lhvp_plan::{Method, Planner, PlannerParams, RayBundle, SceneCollider};
-use lhvp_world::VoxelGrid;
+use lhvp_plan::{Method, Planner};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
 fn main() {
-    let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
-    let scene = lhvp_io::load_scene("triangle")
-        .unwrap_or_else(|e| panic!("{e}"))
-        .scene;
-    let camera = robot
-        .camera
-        .downsampled(robot.ray_downsample)
-        .unwrap_or(robot.camera);
-    let grid = VoxelGrid::from_scene(&scene);
-    let collider = SceneCollider::new(&scene);
-    let bundle = RayBundle::new(&camera);
-    let params = PlannerParams {
-        collision_margin_m: robot.collision_margin_m,
-        ..PlannerParams::default()
-    };
-    let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)
+    let w = lhvp_benches::World::load("triangle");
+    let (grid, bundle, robot, scene) = (&w.grid, &w.bundle, &w.robot, &w.scene);
+    let planner = Planner::new(&robot.robot, grid, &w.collider, bundle, w.params())
         .unwrap_or_else(|e| panic!("{e}"));
     let poses = planner
         .poses(scene.path("zigzag").unwrap_or_else(|| panic!()))
@@ -41,7 +27,7 @@ fn main() {
         )
         .unwrap_or_else(|e| panic!("{e}"));
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let mut scratch = lhvp_plan::IgScratch::new(&grid);
+    let mut scratch = lhvp_plan::IgScratch::new(grid);
     let seen = planner.empty_seen();
     let (mut t_cand, mut t_ig, mut n) = (0.0, 0.0, 0);
     for i in 1..poses.len() {
@@ -59,8 +45,8 @@ fn main() {
         let t1 = Instant::now();
         for c in &out {
             lhvp_plan::ig::marginal_ig(
-                &grid,
-                &bundle,
+                grid,
+                bundle,
                 c.position(),
                 c.rotation(),
                 &seen,

@@ -2,6 +2,8 @@
 //! their shared fixtures.
 
 use lhvp_kin::{JointVec, Robot};
+use lhvp_plan::{PlannerParams, RayBundle, SceneCollider};
+use lhvp_world::{Scene, VoxelGrid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -30,4 +32,47 @@ pub fn median_p99(mut v: Vec<f64>) -> (f64, f64) {
         return (f64::NAN, f64::NAN);
     }
     (v[v.len() / 2], v[(v.len() * 99 / 100).min(v.len() - 1)])
+}
+
+/// The built-in robot and a built-in scene, with everything the planner needs.
+pub struct World {
+    /// The robot config.
+    pub robot: lhvp_io::LoadedRobot,
+    /// The scene.
+    pub scene: Scene,
+    /// Its voxel grid.
+    pub grid: VoxelGrid,
+    /// Its collision geometry.
+    pub collider: SceneCollider,
+    /// The information-gain camera bundle.
+    pub bundle: RayBundle,
+}
+
+impl World {
+    /// Load a built-in scene (panics on error: benchmarks only).
+    pub fn load(scene: &str) -> Self {
+        let robot = lhvp_io::load_robot(None).unwrap_or_else(|e| panic!("{e}"));
+        let scene = lhvp_io::load_scene(scene)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .scene;
+        let camera = robot
+            .camera
+            .downsampled(robot.ray_downsample)
+            .unwrap_or(robot.camera);
+        Self {
+            grid: VoxelGrid::from_scene(&scene),
+            collider: SceneCollider::new(&scene),
+            bundle: RayBundle::new(&camera),
+            robot,
+            scene,
+        }
+    }
+
+    /// Default planner parameters with the robot's collision margin.
+    pub fn params(&self) -> PlannerParams {
+        PlannerParams {
+            collision_margin_m: self.robot.collision_margin_m,
+            ..PlannerParams::default()
+        }
+    }
 }
