@@ -263,6 +263,24 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         let file = dir.join("views.csv");
         lhvp_io::views::write_views_csv(&file, &plan, params.t_step_s)?;
         println!("wrote {}", file.display());
+        // The views from above: the path and its poses, each camera position
+        // with a short stroke along its gaze.
+        let mut overlay = lhvp_io::Overlay::default();
+        if let Some(pi) = scene.paths.iter().position(|p| p.name == path.name) {
+            overlay.paths.push((pi, poses.clone()));
+        }
+        for v in &plan.views {
+            let t = v.camera.translation.vector;
+            let g = v.camera.rotation * lhvp_kin::Vec3::z();
+            let colour = if v.held { (200, 0, 0) } else { (20, 20, 20) };
+            overlay.points.push(([t.x, t.y], colour));
+            overlay
+                .polylines
+                .push((vec![[t.x, t.y], [t.x + 0.6 * g.x, t.y + 0.6 * g.y]], colour));
+        }
+        let picture = dir.join("views.png");
+        lhvp_io::render_top_down(scene, &overlay, &picture)?;
+        println!("wrote {}", picture.display());
     }
     Ok(())
 }

@@ -138,6 +138,7 @@ fn plan_prints_steps_and_writes_views_csv() {
     ] {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
+    assert!(std::fs::metadata(dir.join("views.png")).is_ok_and(|m| m.len() > 1000));
     let csv = std::fs::read_to_string(dir.join("views.csv")).unwrap_or_default();
     let lines: Vec<&str> = csv.lines().collect();
     assert!(lines[0].starts_with("step,t_s,base_x_m"), "{}", lines[0]);
