@@ -30,17 +30,10 @@ fn main() {
     let mut scratch = lhvp_plan::IgScratch::new(grid);
     let seen = planner.empty_seen();
     let (mut t_cand, mut t_ig, mut n) = (0.0, 0.0, 0);
-    for i in 1..poses.len() {
+    for (base, prev) in poses.iter().skip(1).zip(&plan.views) {
         let mut out = Vec::new();
         let t0 = Instant::now();
-        planner.candidates(
-            &poses[i],
-            &plan.views[i - 1].q,
-            980,
-            &mut rng,
-            &mut || false,
-            &mut out,
-        );
+        planner.candidates(base, &prev.q, 980, &mut rng, &mut || false, &mut out);
         t_cand += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         for c in &out {

@@ -1,0 +1,222 @@
+//! Ruckig trajectories through lhvp-motion, checked by the independent
+//! setpoint checker.
+
+use lhvp_kin::{JointDynamics, JointLimits, JointVec};
+use lhvp_motion::{
+    Limit, MotionError, MotionGenerator, SampledTrajectory, Setpoint, SetpointChecker,
+};
+use proptest::prelude::*;
+
+const DT: f64 = 0.002;
+
+fn limits() -> Vec<JointLimits> {
+    let d = |v: f64, a: f64, j: f64| JointDynamics {
+        max_velocity: v,
+        max_acceleration: a,
+        max_jerk: j,
+    };
+    vec![
+        JointLimits {
+            lower: -2.6,
+            upper: 3.1,
+            dynamics: d(1.0, 2.0, 10.0),
+        },
+        JointLimits {
+            lower: -3.1,
+            upper: 0.5,
+            dynamics: d(1.0, 2.0, 10.0),
+        },
+        JointLimits {
+            lower: 0.0,
+            upper: 3.1,
+            dynamics: d(1.0, 2.0, 10.0),
+        },
+        JointLimits {
+            lower: -2.7,
+            upper: 2.7,
+            dynamics: d(1.5, 3.0, 15.0),
+        },
+        JointLimits {
+            lower: -1.8,
+            upper: 1.8,
+            dynamics: d(1.5, 3.0, 15.0),
+        },
+        JointLimits {
+            lower: -2.8,
+            upper: 2.8,
+            dynamics: d(1.5, 3.0, 15.0),
+        },
+    ]
+}
+
+fn q(v: &[f64]) -> JointVec {
+    JointVec::from_slice(v).unwrap_or_else(|| panic!("too many joints"))
+}
+
+fn check_all(traj: &SampledTrajectory, from: &Setpoint) -> Option<lhvp_motion::Violation> {
+    let mut checker = SetpointChecker::new(&limits(), DT, 0.01);
+    // The stream continues from the state it starts at.
+    assert!(checker.check(from).is_none());
+    traj.samples().iter().skip(1).find_map(|s| checker.check(s))
+}
+
+#[test]
+fn point_to_point_motion_meets_every_limit_and_arrives_together() {
+    let mut g = MotionGenerator::new(&limits());
+    let mut out = SampledTrajectory::with_capacity(DT, 20.0);
+    let cap = out.capacity();
+    let from = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    let target = q(&[0.8, -0.4, 1.2, 0.6, 0.3, -1.0]);
+    g.plan_into(&from, &target, &mut out)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(out.capacity(), cap, "sampling must not reallocate");
+    assert_eq!(out.samples()[0].q, from.q);
+    let last = out.at(usize::MAX).unwrap_or_else(|| panic!("empty"));
+    assert!(last.q.max_abs_diff(&target) < 1e-9);
+    assert!(last.qd.as_slice().iter().all(|v| v.abs() < 1e-9));
+    assert!(
+        check_all(&out, &from).is_none(),
+        "{:?}",
+        check_all(&out, &from)
+    );
+    // Time synchronization: every joint still moves until near the end.
+    let before_end = &out.samples()[out.len() - 3];
+    assert!(
+        (0..6)
+            .filter(|&i| (target[i] - from.q[i]).abs() > 0.1)
+            .all(|i| before_end.qd[i].abs() > 1e-6)
+    );
+    // Longest joint move 1.0 rad at 1 rad/s: at least a second.
+    assert!(
+        out.duration_s() > 1.0 && out.duration_s() < 3.0,
+        "{}",
+        out.duration_s()
+    );
+}
+
+#[test]
+fn a_stop_brings_a_moving_arm_to_rest_within_limits() {
+    let mut g = MotionGenerator::new(&limits());
+    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
+    let mut from = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    from.qd = q(&[0.9, -0.5, 0.3, 1.2, -1.0, 0.4]);
+    from.qdd = q(&[1.0, 0.5, -0.5, 2.0, 0.0, -1.0]);
+    g.stop_into(&from, &mut out)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let last = out.at(usize::MAX).unwrap_or_else(|| panic!("empty"));
+    assert!(
+        last.qd.as_slice().iter().all(|v| v.abs() < 1e-9),
+        "{:?}",
+        last.qd
+    );
+    assert!(
+        check_all(&out, &from).is_none(),
+        "{:?}",
+        check_all(&out, &from)
+    );
+}
+
+#[test]
+fn bad_requests_are_refused_and_leave_no_plan() {
+    let mut g = MotionGenerator::new(&limits());
+    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
+    let from = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    // Outside the limits.
+    let r = g.plan_into(&from, &q(&[0.0, -1.0, 3.5, 0.0, -0.9, 0.0]), &mut out);
+    assert!(
+        matches!(r, Err(MotionError::TargetOutsideLimits { joint: 2, .. })),
+        "{r:?}"
+    );
+    // Wrong length and NaN.
+    assert!(matches!(
+        g.plan_into(&from, &q(&[0.0; 5]), &mut out),
+        Err(MotionError::DofMismatch {
+            expected: 6,
+            got: 5
+        })
+    ));
+    let mut bad = from;
+    bad.qd[1] = f64::NAN;
+    assert_eq!(
+        g.plan_into(&bad, &from.q, &mut out),
+        Err(MotionError::NonFinite)
+    );
+    // Heading into the upper limit at full speed: the stop overshoots it, and
+    // Ruckig (which ignores position limits) would plan it; we refuse.
+    let mut fast = Setpoint::at_rest(q(&[0.0, 0.45, 1.9, 0.0, -0.9, 0.0]));
+    fast.qd[1] = 1.0;
+    let r = g.plan_into(&fast, &fast.q, &mut out);
+    assert!(
+        matches!(r, Err(MotionError::PathOutsideLimits { joint: 1, .. })),
+        "{r:?}"
+    );
+    assert!(out.is_empty());
+    // Too long for the buffer.
+    let mut short = SampledTrajectory::with_capacity(DT, 0.5);
+    let r = g.plan_into(&from, &q(&[2.0, -1.0, 1.9, 0.0, -0.9, 0.0]), &mut short);
+    assert!(matches!(r, Err(MotionError::TooLong { .. })), "{r:?}");
+}
+
+#[test]
+fn the_checker_catches_each_kind_of_violation() {
+    let l = limits();
+    let base = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    type Edit = Box<dyn Fn(&mut Setpoint)>;
+    let cases: Vec<(Edit, Limit)> = vec![
+        (Box::new(|s: &mut Setpoint| s.q[2] = 3.2), Limit::Position),
+        (Box::new(|s: &mut Setpoint| s.qd[0] = 1.2), Limit::Velocity),
+        (
+            Box::new(|s: &mut Setpoint| s.qdd[3] = 3.5),
+            Limit::Acceleration,
+        ),
+        // Acceleration within limits but switched on in one period: jerk 1000 rad/s³.
+        (Box::new(|s: &mut Setpoint| s.qdd[0] = 2.0), Limit::Jerk),
+        // Reported at rest but jumped 0.01 rad in 2 ms: 5 rad/s.
+        (Box::new(|s: &mut Setpoint| s.q[4] += 0.01), Limit::Velocity),
+        (
+            Box::new(|s: &mut Setpoint| s.qd[5] = f64::INFINITY),
+            Limit::Malformed,
+        ),
+    ];
+    for (edit, want) in cases {
+        let mut c = SetpointChecker::new(&l, DT, 0.01);
+        assert!(c.check(&base).is_none());
+        let mut s = base;
+        edit(&mut s);
+        let v = c.check(&s);
+        assert_eq!(v.map(|v| v.limit), Some(want), "{v:?}");
+        assert_eq!(v.map(|v| v.index), Some(1));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_planned_motion_passes_the_checker(
+        start in prop::collection::vec(0.1f64..0.9, 6),
+        goal in prop::collection::vec(0.1f64..0.9, 6),
+        vel in prop::collection::vec(-0.5f64..0.5, 6),
+    ) {
+        let l = limits();
+        let lerp = |i: usize, t: f64| l[i].lower + t * (l[i].upper - l[i].lower);
+        let mut from = Setpoint::at_rest(JointVec::zeros(6));
+        let mut target = JointVec::zeros(6);
+        for i in 0..6 {
+            from.q[i] = lerp(i, start[i]);
+            from.qd[i] = vel[i] * l[i].dynamics.max_velocity;
+            target[i] = lerp(i, goal[i]);
+        }
+        let mut g = MotionGenerator::new(&l);
+        let mut out = SampledTrajectory::with_capacity(DT, 30.0);
+        match g.plan_into(&from, &target, &mut out) {
+            Ok(()) => {
+                prop_assert!(check_all(&out, &from).is_none(), "{:?}", check_all(&out, &from));
+                prop_assert!(out.at(usize::MAX).is_some_and(|s| s.q.max_abs_diff(&target) < 1e-9));
+            }
+            // Only a start that cannot stop before a limit may be refused.
+            Err(MotionError::PathOutsideLimits { .. }) => {}
+            Err(e) => prop_assert!(false, "{e}"),
+        }
+    }
+}
