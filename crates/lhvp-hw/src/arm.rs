@@ -1,0 +1,177 @@
+//! The mock arm: tracks setpoints, reports joint state, checks every
+//! setpoint against the limits.
+
+use lhvp_kin::{JointLimits, JointVec};
+use lhvp_motion::{Setpoint, SetpointChecker, Violation};
+
+use crate::ports::{ArmDriver, JointState};
+use crate::time::TimeNs;
+
+/// How the mock arm follows setpoints.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tracking {
+    /// Exactly at the last setpoint.
+    Ideal,
+    /// First-order lag with this time constant, s.
+    Lag(f64),
+}
+
+/// How the mock arm behaves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MockArmConfig {
+    /// Tracking model.
+    pub tracking: Tracking,
+    /// Joint-state rate, Hz.
+    pub rate_hz: f64,
+    /// Period the setpoints are checked at (the executor's tick), s.
+    pub setpoint_dt_s: f64,
+    /// Relative tolerance of the setpoint checker.
+    pub tolerance: f64,
+}
+
+impl Default for MockArmConfig {
+    fn default() -> Self {
+        Self {
+            tracking: Tracking::Ideal,
+            rate_hz: 100.0,
+            setpoint_dt_s: 0.002,
+            tolerance: 0.01,
+        }
+    }
+}
+
+/// Faults to inject from a time on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ArmFault {
+    /// Stop reporting joint state (a dead driver).
+    Stall,
+    /// Report NaN positions.
+    NaN,
+}
+
+/// A simulated arm.
+pub struct MockArm {
+    cfg: MockArmConfig,
+    q: JointVec,
+    qd: JointVec,
+    target: Setpoint,
+    last_update: TimeNs,
+    next_pub: TimeNs,
+    seq: u64,
+    latest: Option<JointState>,
+    checker: SetpointChecker,
+    violations: Vec<Violation>,
+    received: u64,
+    faults: Vec<(TimeNs, ArmFault)>,
+}
+
+impl MockArm {
+    /// An arm at rest at `q0`.
+    pub fn new(limits: &[JointLimits], q0: JointVec, cfg: MockArmConfig) -> Self {
+        Self {
+            checker: SetpointChecker::new(limits, cfg.setpoint_dt_s, cfg.tolerance),
+            cfg,
+            q: q0,
+            qd: JointVec::zeros(q0.len()),
+            target: Setpoint::at_rest(q0),
+            last_update: TimeNs(0),
+            next_pub: TimeNs(0),
+            seq: 0,
+            latest: None,
+            violations: Vec::new(),
+            received: 0,
+            faults: Vec::new(),
+        }
+    }
+
+    /// Inject `fault` from time `at` on.
+    pub fn inject(&mut self, at: TimeNs, fault: ArmFault) {
+        self.faults.push((at, fault));
+    }
+
+    /// Every limit violation found in the setpoints received so far.
+    pub fn violations(&self) -> &[Violation] {
+        &self.violations
+    }
+
+    /// Setpoints received.
+    pub fn received(&self) -> u64 {
+        self.received
+    }
+
+    /// True joint positions now.
+    pub fn q(&self) -> JointVec {
+        self.q
+    }
+
+    fn advance(&mut self, now: TimeNs) {
+        let dt = now.since(self.last_update) as f64 * 1e-9;
+        if dt <= 0.0 {
+            return;
+        }
+        self.last_update = now;
+        match self.cfg.tracking {
+            Tracking::Ideal => {
+                self.q = self.target.q;
+                self.qd = self.target.qd;
+            }
+            Tracking::Lag(tau) => {
+                let a = 1.0 - (-dt / tau.max(1e-6)).exp();
+                for i in 0..self.q.len() {
+                    let prev = self.q[i];
+                    self.q[i] += a * (self.target.q[i] - self.q[i]);
+                    self.qd[i] = (self.q[i] - prev) / dt;
+                }
+            }
+        }
+    }
+}
+
+impl ArmDriver for MockArm {
+    fn send(&mut self, now: TimeNs, setpoint: &Setpoint) {
+        self.advance(now);
+        self.received += 1;
+        if let Some(v) = self.checker.check(setpoint) {
+            self.violations.push(v);
+        }
+        if setpoint.is_finite() && setpoint.q.len() == self.q.len() {
+            self.target = *setpoint;
+            if self.cfg.tracking == Tracking::Ideal {
+                self.q = setpoint.q;
+                self.qd = setpoint.qd;
+            }
+        }
+    }
+
+    fn poll(&mut self, now: TimeNs) -> Option<JointState> {
+        self.advance(now);
+        let period = TimeNs::from_secs(1.0 / self.cfg.rate_hz).0.max(1);
+        while self.next_pub <= now {
+            let at = self.next_pub;
+            self.next_pub = self.next_pub.plus_ns(period);
+            let stalled = self
+                .faults
+                .iter()
+                .any(|(t, f)| at >= *t && *f == ArmFault::Stall);
+            if stalled {
+                continue;
+            }
+            let nan = self
+                .faults
+                .iter()
+                .any(|(t, f)| at >= *t && *f == ArmFault::NaN);
+            let mut q = self.q;
+            if nan {
+                q[0] = f64::NAN;
+            }
+            self.seq += 1;
+            self.latest = Some(JointState {
+                seq: self.seq,
+                stamp: at,
+                q,
+                qd: self.qd,
+            });
+        }
+        self.latest
+    }
+}
