@@ -20,8 +20,10 @@
 //!   sequence against the limits from the sequence itself (reported values
 //!   and finite differences), for tests and for the mock arm.
 
+pub mod brake;
 pub mod check;
 pub mod generator;
 
+pub use brake::Brake;
 pub use check::{Limit, SetpointChecker, Violation};
 pub use generator::{MotionError, MotionGenerator, SampledTrajectory, Setpoint};

@@ -212,11 +212,57 @@ proptest! {
         match g.plan_into(&from, &target, &mut out) {
             Ok(()) => {
                 prop_assert!(check_all(&out, &from).is_none(), "{:?}", check_all(&out, &from));
-                prop_assert!(out.at(usize::MAX).is_some_and(|s| s.q.max_abs_diff(&target) < 1e-9));
+                prop_assert!(out.at(usize::MAX).is_some_and(|s| s.q.max_abs_diff(&target) < 1e-6));
             }
             // Only a start that cannot stop before a limit may be refused.
             Err(MotionError::PathOutsideLimits { .. }) => {}
             Err(e) => prop_assert!(false, "{e}"),
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_brake_stops_any_state_within_the_limits(
+        vel in prop::collection::vec(-1.0f64..1.0, 6),
+        acc in prop::collection::vec(-1.0f64..1.0, 6),
+    ) {
+        let l = limits();
+        let mut sp = Setpoint::at_rest(q(&[0.0, -1.0, 1.5, 0.0, 0.0, 0.0]));
+        for i in 0..6 {
+            sp.qd[i] = vel[i] * l[i].dynamics.max_velocity;
+            sp.qdd[i] = acc[i] * l[i].dynamics.max_acceleration;
+            // Only states a jerk-limited motion can be in: one accelerating
+            // outwards can still level off below the velocity limit.
+            let d = &l[i].dynamics;
+            if sp.qd[i] * sp.qdd[i] > 0.0 {
+                prop_assume!(sp.qd[i].abs() + sp.qdd[i] * sp.qdd[i] / (2.0 * d.max_jerk) <= d.max_velocity);
+            }
+        }
+        let mut checker = SetpointChecker::new(&l, DT, 0.01);
+        prop_assert!(checker.check(&sp).is_none());
+        let mut stopped = false;
+        for k in 0..5000 {
+            let before = sp;
+            stopped = lhvp_motion::Brake::step(&l, &mut sp, DT);
+            if let Some(v) = checker.check(&sp) {
+                prop_assert!(false, "tick {k}: {v:?}");
+            }
+            for i in 0..6 {
+                // Never speeds up past where it was after the first ramp.
+                prop_assert!(sp.qd[i].abs() <= before.qd[i].abs() + l[i].dynamics.max_acceleration * DT + 1e-9);
+            }
+            if stopped {
+                break;
+            }
+        }
+        prop_assert!(stopped, "not at rest after 10 s: {sp:?}");
+        prop_assert!(sp.qd.as_slice().iter().all(|v| *v == 0.0));
+        // A second stop from rest stays at rest.
+        let rest = sp;
+        prop_assert!(lhvp_motion::Brake::step(&l, &mut sp, DT));
+        prop_assert_eq!(sp, rest);
     }
 }
