@@ -250,9 +250,9 @@ proptest! {
             if let Some(v) = checker.check(&sp) {
                 prop_assert!(false, "tick {k}: {v:?}");
             }
-            for i in 0..6 {
-                // Never speeds up past where it was after the first ramp.
-                prop_assert!(sp.qd[i].abs() <= before.qd[i].abs() + l[i].dynamics.max_acceleration * DT + 1e-9);
+            for (i, li) in l.iter().enumerate() {
+                // Never speeds up by more than one period at full acceleration.
+                prop_assert!(sp.qd[i].abs() <= before.qd[i].abs() + li.dynamics.max_acceleration * DT + 1e-9);
             }
             if stopped {
                 break;
