@@ -86,6 +86,15 @@ impl SampledTrajectory {
         &self.samples
     }
 
+    /// Offset the position of joint 0 at sample `k` by `dq` (fault injection
+    /// in tests; never used by lhvp itself).
+    #[doc(hidden)]
+    pub fn corrupt_for_test(&mut self, k: usize, dq: f64) {
+        if let Some(s) = self.samples.get_mut(k) {
+            s.q[0] += dq;
+        }
+    }
+
     /// How many samples fit without reallocating.
     pub fn capacity(&self) -> usize {
         self.samples.capacity()

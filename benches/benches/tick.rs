@@ -1,0 +1,123 @@
+//! One executor tick, in steady state (streaming a trajectory) and at a
+//! target switch (adopting the next one). Prints the percentiles of the tick
+//! compute time over a run (target: p99.9 under 50 µs at 500 Hz).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lhvp_exec::{Core, ExecConfig, TickInput};
+use lhvp_hw::{JointState, Odometry, TimeNs};
+use lhvp_kin::JointVec;
+use lhvp_motion::{MotionGenerator, SampledTrajectory};
+use lhvp_world::Pose2;
+
+fn inputs(k: u64, period: u64, q: JointVec) -> TickInput {
+    let now = TimeNs(k * period);
+    TickInput {
+        now,
+        odom: Some(Odometry {
+            seq: k + 1,
+            stamp: now,
+            pose: Pose2 {
+                x_m: 0.001 * k as f64,
+                y_m: 0.0,
+                yaw_rad: 0.0,
+            },
+            v_mps: 0.5,
+            yaw_rate_rps: 0.0,
+        }),
+        joints: Some(JointState {
+            seq: k + 1,
+            stamp: now,
+            q,
+            qd: JointVec::zeros(q.len()),
+        }),
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let w = lhvp_benches::World::load("triangle");
+    let robot = &w.robot.robot;
+    let cfg = ExecConfig::default();
+    let period = cfg.period_ns();
+    let q0 = robot
+        .pose("ready")
+        .unwrap_or_else(|| panic!("no ready pose"));
+    let far = robot.pose("stow").unwrap_or(q0);
+    let mut core = Core::new(cfg, &robot.limits, 30.0);
+    let mut motion = MotionGenerator::new(&robot.limits);
+    let mut k = 0u64;
+    core.tick(&inputs(k, period, q0));
+    k += 1;
+    let from = core.setpoint_at(k);
+    motion
+        .plan_into(&from, &far, core.next_slot())
+        .unwrap_or_else(|e| panic!("{e}"));
+    core.adopt_at(k);
+
+    // The figure: every tick of a stream with a target switch every 100 ticks.
+    let mut times = Vec::with_capacity(20_000);
+    let mut spare = SampledTrajectory::with_capacity(1.0 / cfg.tick_hz, 30.0);
+    for n in 0..20_000u64 {
+        if n % 100 == 50 {
+            let at = core.next_tick() + 1;
+            let from = core.setpoint_at(at);
+            let target = if (n / 100) % 2 == 0 { q0 } else { far };
+            motion
+                .plan_into(&from, &target, &mut spare)
+                .unwrap_or_else(|e| panic!("{e}"));
+            std::mem::swap(core.next_slot(), &mut spare);
+            core.adopt_at(at);
+        }
+        let inp = inputs(k, period, core.setpoint().q);
+        let t0 = Instant::now();
+        black_box(core.tick(black_box(&inp)));
+        times.push(t0.elapsed().as_nanos() as f64 / 1e3);
+        k += 1;
+    }
+    let adopted = core.counters().adopted;
+    times.sort_by(f64::total_cmp);
+    let pct = |p: f64| times[((times.len() as f64 * p) as usize).min(times.len() - 1)];
+    println!(
+        "FIGURE tick_compute: p50 {:.2} us, p99 {:.2} us, p99.9 {:.2} us, max {:.2} us over {} ticks ({adopted} target switches)",
+        pct(0.5),
+        pct(0.99),
+        pct(0.999),
+        times[times.len() - 1],
+        times.len()
+    );
+
+    c.bench_function("tick_steady_state", |b| {
+        b.iter(|| {
+            let inp = inputs(k, period, core.setpoint().q);
+            k += 1;
+            core.tick(black_box(&inp))
+        })
+    });
+    c.bench_function("tick_at_target_switch", |b| {
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                // Off the tick: the next trajectory, adopted at the next tick.
+                let at = core.next_tick();
+                let from = core.setpoint_at(at);
+                let target = if at % 2 == 0 { q0 } else { far };
+                motion
+                    .plan_into(&from, &target, &mut spare)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                std::mem::swap(core.next_slot(), &mut spare);
+                core.adopt_at(at);
+                let inp = inputs(k, period, core.setpoint().q);
+                k += 1;
+                let t0 = Instant::now();
+                black_box(core.tick(black_box(&inp)));
+                total += t0.elapsed();
+            }
+            total
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

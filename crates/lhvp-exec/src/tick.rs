@@ -1,0 +1,400 @@
+//! The tick: inputs in, one setpoint out, deterministic.
+
+use lhvp_hw::{JointState, Odometry, TimeNs};
+use lhvp_kin::{JointLimits, JointVec};
+use lhvp_motion::{Brake, SampledTrajectory, Setpoint, SetpointChecker};
+
+/// Executor settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExecConfig {
+    /// Tick rate, Hz (100 ..= 1000).
+    pub tick_hz: f64,
+    /// Odometry older than this puts the executor in Holding, ns.
+    pub odom_timeout_ns: u64,
+    /// Joint state older than this puts the executor in Holding, ns.
+    pub joints_timeout_ns: u64,
+    /// No joint state for this long means the driver is dead: Faulted, ns.
+    pub driver_dead_ns: u64,
+    /// Camera stream trigger rate, Hz.
+    pub camera_rate_hz: f64,
+    /// Relative tolerance of the outgoing setpoint check.
+    pub check_tolerance: f64,
+}
+
+impl Default for ExecConfig {
+    fn default() -> Self {
+        Self {
+            tick_hz: 500.0,
+            odom_timeout_ns: 100_000_000,
+            joints_timeout_ns: 50_000_000,
+            driver_dead_ns: 500_000_000,
+            camera_rate_hz: 10.0,
+            check_tolerance: 0.01,
+        }
+    }
+}
+
+impl ExecConfig {
+    /// Tick period, ns.
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.tick_hz).round() as u64
+    }
+}
+
+/// The supervisor's mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// No valid joint state yet.
+    Init,
+    /// Inputs valid, at rest, waiting for a trajectory.
+    Ready,
+    /// Streaming a trajectory.
+    Running,
+    /// Braking to, or holding at, rest until inputs are valid and a new
+    /// trajectory is adopted.
+    Holding,
+    /// Latched until [`Core::reset`]; nothing is streamed.
+    Faulted,
+}
+
+/// Why the executor holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HoldReason {
+    /// Not holding.
+    None,
+    /// Odometry is missing or too old.
+    StaleOdometry,
+    /// Joint state is too old.
+    StaleJoints,
+    /// An input was rejected (non-finite, wrong size, sequence backwards,
+    /// stamped in the future).
+    InvalidInput,
+    /// The trajectory ended and no new one was adopted.
+    NoPlan,
+}
+
+/// Why the executor faulted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultReason {
+    /// Not faulted.
+    None,
+    /// A setpoint about to leave broke a limit; it was not sent.
+    LimitViolation,
+    /// No joint state for longer than the driver timeout.
+    DriverDead,
+}
+
+/// What the tick gets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickInput {
+    /// Now, from the runtime's clock.
+    pub now: TimeNs,
+    /// The latest odometry received, if any.
+    pub odom: Option<Odometry>,
+    /// The latest joint state received, if any.
+    pub joints: Option<JointState>,
+}
+
+/// What the tick gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickOutput {
+    /// Tick index.
+    pub tick: u64,
+    /// Mode after this tick.
+    pub mode: Mode,
+    /// Why it holds, if it does.
+    pub hold: HoldReason,
+    /// Why it faulted, if it did.
+    pub fault: FaultReason,
+    /// The setpoint; sent only when `publish`.
+    pub setpoint: Setpoint,
+    /// Send the setpoint to the driver.
+    pub publish: bool,
+    /// The arm reached the end of the adopted trajectory (a view) this tick.
+    pub view_trigger: bool,
+    /// A camera stream frame is due this tick.
+    pub stream_trigger: bool,
+}
+
+/// Counters the tick keeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Odometry messages rejected.
+    pub odom_rejected: u64,
+    /// Joint states rejected.
+    pub joints_rejected: u64,
+    /// Ticks spent holding.
+    pub holding_ticks: u64,
+    /// Trajectories adopted.
+    pub adopted: u64,
+    /// Trajectories refused at adoption (not starting where the arm is).
+    pub refused: u64,
+}
+
+/// The executor's tick state machine.
+pub struct Core {
+    cfg: ExecConfig,
+    limits: Vec<JointLimits>,
+    checker: SetpointChecker,
+    mode: Mode,
+    hold: HoldReason,
+    fault: FaultReason,
+    tick: u64,
+    setpoint: Setpoint,
+    last_odom_seq: Option<u64>,
+    last_joints_seq: Option<u64>,
+    last_joints_at: Option<TimeNs>,
+    traj: SampledTrajectory,
+    traj_start: u64,
+    traj_done: bool,
+    next: SampledTrajectory,
+    next_start: Option<u64>,
+    stream_every: u64,
+    counters: Counters,
+}
+
+impl Core {
+    /// A core for an arm with these limits, trajectories of up to
+    /// `max_trajectory_s`. Allocates its buffers here, once.
+    pub fn new(cfg: ExecConfig, limits: &[JointLimits], max_trajectory_s: f64) -> Self {
+        let dt = 1.0 / cfg.tick_hz;
+        let dofs = limits.len();
+        Self {
+            checker: SetpointChecker::new(limits, dt, cfg.check_tolerance),
+            limits: limits.to_vec(),
+            mode: Mode::Init,
+            hold: HoldReason::None,
+            fault: FaultReason::None,
+            tick: 0,
+            setpoint: Setpoint::at_rest(JointVec::zeros(dofs)),
+            last_odom_seq: None,
+            last_joints_seq: None,
+            last_joints_at: None,
+            traj: SampledTrajectory::with_capacity(dt, max_trajectory_s),
+            traj_start: 0,
+            traj_done: true,
+            next: SampledTrajectory::with_capacity(dt, max_trajectory_s),
+            next_start: None,
+            stream_every: (cfg.tick_hz / cfg.camera_rate_hz).round().max(1.0) as u64,
+            cfg,
+            counters: Counters::default(),
+        }
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The last commanded setpoint (the state a new trajectory must start from).
+    pub fn setpoint(&self) -> &Setpoint {
+        &self.setpoint
+    }
+
+    /// The next tick's index.
+    pub fn next_tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Off the tick: the slot to write the next trajectory into. Its first
+    /// sample must be the setpoint the current trajectory commands at the
+    /// adoption tick.
+    pub fn next_slot(&mut self) -> &mut SampledTrajectory {
+        self.next_start = None;
+        &mut self.next
+    }
+
+    /// The setpoint the current trajectory commands at `tick` (where a
+    /// trajectory adopted then must start).
+    pub fn setpoint_at(&self, tick: u64) -> Setpoint {
+        if self.mode == Mode::Running && !self.traj_done {
+            self.traj
+                .at((tick.saturating_sub(self.traj_start)) as usize)
+                .copied()
+                .unwrap_or(self.setpoint)
+        } else {
+            self.setpoint
+        }
+    }
+
+    /// Adopt the trajectory in [`Core::next_slot`] at tick `at` (deterministic
+    /// whatever the planner's timing).
+    pub fn adopt_at(&mut self, at: u64) {
+        self.next_start = Some(at);
+    }
+
+    /// Leave Faulted: back to Init, waiting for valid inputs.
+    pub fn reset(&mut self) {
+        self.mode = Mode::Init;
+        self.fault = FaultReason::None;
+        self.hold = HoldReason::None;
+        self.traj_done = true;
+        self.next_start = None;
+        self.checker.reset();
+    }
+
+    fn odom_ok(&mut self, now: TimeNs, o: &Option<Odometry>) -> Result<(), HoldReason> {
+        let Some(o) = o else {
+            return Err(HoldReason::StaleOdometry);
+        };
+        if self.last_odom_seq != Some(o.seq) {
+            let valid = o.pose.x_m.is_finite()
+                && o.pose.y_m.is_finite()
+                && o.pose.yaw_rad.is_finite()
+                && o.v_mps.is_finite()
+                && o.stamp <= now
+                && self.last_odom_seq.is_none_or(|s| o.seq > s);
+            if !valid {
+                self.counters.odom_rejected += 1;
+                return Err(HoldReason::InvalidInput);
+            }
+            self.last_odom_seq = Some(o.seq);
+        }
+        if now.since(o.stamp) > self.cfg.odom_timeout_ns {
+            return Err(HoldReason::StaleOdometry);
+        }
+        Ok(())
+    }
+
+    fn joints_ok(&mut self, now: TimeNs, j: &Option<JointState>) -> Result<(), HoldReason> {
+        let Some(j) = j else {
+            return Err(HoldReason::StaleJoints);
+        };
+        if self.last_joints_seq != Some(j.seq) {
+            let valid = j.q.len() == self.limits.len()
+                && j.qd.len() == self.limits.len()
+                && j.q.is_finite()
+                && j.qd.is_finite()
+                && j.stamp <= now
+                && self.last_joints_seq.is_none_or(|s| j.seq > s);
+            if !valid {
+                self.counters.joints_rejected += 1;
+                return Err(HoldReason::InvalidInput);
+            }
+            self.last_joints_seq = Some(j.seq);
+            self.last_joints_at = Some(j.stamp);
+        }
+        if now.since(j.stamp) > self.cfg.joints_timeout_ns {
+            return Err(HoldReason::StaleJoints);
+        }
+        Ok(())
+    }
+
+    /// One tick. Allocation-free.
+    pub fn tick(&mut self, input: &TickInput) -> TickOutput {
+        let tick = self.tick;
+        self.tick += 1;
+        let now = input.now;
+        let mut view_trigger = false;
+
+        if self.mode == Mode::Faulted {
+            return self.output(tick, false, false);
+        }
+        let joints = self.joints_ok(now, &input.joints);
+        // A driver that has not reported for too long is dead.
+        let dead = match self.last_joints_at {
+            Some(t) => now.since(t) > self.cfg.driver_dead_ns,
+            None => false,
+        };
+        if dead && self.mode != Mode::Init {
+            self.mode = Mode::Faulted;
+            self.fault = FaultReason::DriverDead;
+            return self.output(tick, false, false);
+        }
+        if self.mode == Mode::Init {
+            match (joints, &input.joints) {
+                (Ok(()), Some(j)) => {
+                    self.setpoint = Setpoint::at_rest(j.q);
+                    self.checker.reset();
+                    self.mode = Mode::Ready;
+                }
+                _ => return self.output(tick, false, false),
+            }
+        }
+        let odom = self.odom_ok(now, &input.odom);
+        let inputs = joints.and(odom);
+
+        // Adopt a prepared trajectory at its tick, if it starts where we are.
+        if self.next_start == Some(tick) {
+            self.next_start = None;
+            // It must start in the state the current one commands now.
+            let here = self.setpoint_at(tick);
+            let starts_here = self.next.at(0).is_some_and(|s| {
+                s.q.max_abs_diff(&here.q) < 1e-9
+                    && s.qd.max_abs_diff(&here.qd) < 1e-9
+                    && s.qdd.max_abs_diff(&here.qdd) < 1e-9
+            });
+            if starts_here && inputs.is_ok() {
+                std::mem::swap(&mut self.traj, &mut self.next);
+                self.traj_start = tick;
+                self.traj_done = false;
+                self.mode = Mode::Running;
+                self.hold = HoldReason::None;
+                self.counters.adopted += 1;
+            } else {
+                self.counters.refused += 1;
+            }
+        }
+
+        let mut next = self.setpoint;
+        match (self.mode, inputs) {
+            (Mode::Running, Ok(())) => {
+                let k = (tick - self.traj_start) as usize;
+                if let Some(s) = self.traj.at(k) {
+                    next = *s;
+                }
+                if k + 1 >= self.traj.len() && !self.traj_done {
+                    self.traj_done = true;
+                    view_trigger = true;
+                }
+            }
+            (Mode::Running, Err(reason)) | (Mode::Holding, Err(reason)) => {
+                self.mode = Mode::Holding;
+                self.hold = reason;
+                Brake::step(&self.limits, &mut next, 1.0 / self.cfg.tick_hz);
+            }
+            (Mode::Holding, Ok(())) | (Mode::Ready, _) => {
+                // At rest (or braking to it) until a trajectory is adopted.
+                Brake::step(&self.limits, &mut next, 1.0 / self.cfg.tick_hz);
+                if self.mode == Mode::Ready {
+                    self.hold = inputs.err().unwrap_or(HoldReason::None);
+                }
+            }
+            _ => {}
+        }
+        // The view is reached and nothing new was adopted: hold there.
+        if self.mode == Mode::Running && self.traj_done && !view_trigger {
+            self.mode = Mode::Holding;
+            self.hold = HoldReason::NoPlan;
+        }
+        if self.mode == Mode::Holding {
+            self.counters.holding_ticks += 1;
+        }
+        // Nothing leaves that breaks a limit.
+        if self.checker.check(&next).is_some() {
+            self.mode = Mode::Faulted;
+            self.fault = FaultReason::LimitViolation;
+            return self.output(tick, false, false);
+        }
+        self.setpoint = next;
+        self.output(tick, true, view_trigger)
+    }
+
+    fn output(&self, tick: u64, publish: bool, view_trigger: bool) -> TickOutput {
+        TickOutput {
+            tick,
+            mode: self.mode,
+            hold: self.hold,
+            fault: self.fault,
+            setpoint: self.setpoint,
+            publish,
+            view_trigger,
+            stream_trigger: publish && tick.is_multiple_of(self.stream_every),
+        }
+    }
+}
