@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         if n % 100 == 50 {
             let at = core.next_tick() + 1;
             let from = core.setpoint_at(at);
-            let target = if (n / 100) % 2 == 0 { q0 } else { far };
+            let target = if (n / 100).is_multiple_of(2) { q0 } else { far };
             motion
                 .plan_into(&from, &target, &mut spare)
                 .unwrap_or_else(|e| panic!("{e}"));
@@ -102,7 +102,7 @@ fn bench(c: &mut Criterion) {
                 // Off the tick: the next trajectory, adopted at the next tick.
                 let at = core.next_tick();
                 let from = core.setpoint_at(at);
-                let target = if at % 2 == 0 { q0 } else { far };
+                let target = if at.is_multiple_of(2) { q0 } else { far };
                 motion
                     .plan_into(&from, &target, &mut spare)
                     .unwrap_or_else(|e| panic!("{e}"));
