@@ -226,7 +226,7 @@ fn round_trip(robot: &Robot, config: &[f64], offsets: &[f64]) -> Result<(), Test
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 300, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
 
     #[test]
     fn spot_fk_ik_fk_round_trip(

@@ -447,7 +447,7 @@ fn plans_are_bit_identical_for_the_same_seed() {
     );
 }
 
-const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0x3d99_8889_1be2_aab7;
+const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0xbed1_faee_ba79_ad09;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {

@@ -7,7 +7,7 @@ use nalgebra as na;
 
 use crate::chain::Chain;
 use crate::limits::JointLimits;
-use crate::math::{Iso3, JointVec, Vec6};
+use crate::math::{Iso3, JointVec, MAX_DOF, Vec6};
 
 /// Parameters of the IK solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -155,6 +155,9 @@ impl IkSolver<'_> {
         let mut cost = 0.5 * ew.norm_squared();
         let mut mu = 1.0_f64;
         let mut iterations = 0;
+        let mut kicks = 0u32;
+        // Progress check: the cost should halve every few iterations.
+        let (mut ref_cost, mut ref_iter) = (cost, 0u32);
         loop {
             let (ep, er) = norms(&e);
             if ep <= params.tol_position_m && er <= params.tol_orientation_rad {
@@ -164,6 +167,32 @@ impl IkSolver<'_> {
                     residual_m: ep,
                     residual_rad: er,
                 });
+            }
+            // Stalled: no halving of the cost in 8 iterations, or every step
+            // rejected. Near a singularity (the elbow almost straight, or two
+            // wrist axes aligned) the iterate can slide along a badly
+            // conditioned valley into a joint limit, away from the solution
+            // next to the seed; start again from the seed, nudged
+            // (deterministically) and more damped.
+            let stalled = mu > 1e8 || iterations.saturating_sub(ref_iter) >= 8;
+            if stalled && kicks < 3 && iterations < params.max_iterations {
+                kicks += 1;
+                for i in 0..n {
+                    let sign = if (i + kicks as usize).is_multiple_of(2) {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    q[i] = self.limits[i].clamp(seed[i] + sign * 0.02 * kicks as f64);
+                }
+                let (tip, j) = self.chain.jacobian(&q);
+                jac = j;
+                e = pose_error(target, &tip);
+                ew = weighted(&e, w);
+                cost = 0.5 * ew.norm_squared();
+                (ref_cost, ref_iter) = (cost, iterations);
+                mu = 100.0;
+                continue;
             }
             if iterations >= params.max_iterations || mu > 1e12 {
                 return Err(IkError::NotConverged {
@@ -175,21 +204,47 @@ impl IkSolver<'_> {
             iterations += 1;
 
             // dq = Jwᵀ (Jw Jwᵀ + λ I)⁻¹ ew, with Jw the weighted Jacobian.
+            // A joint at a limit that the step would push further out is
+            // taken out of the Jacobian and the step solved again (an active
+            // set), so the other joints do the work instead of stalling.
             let lambda = mu * cost + 1e-9;
-            let mut a = na::Matrix6::<f64>::identity() * lambda;
-            for c in &jac.cols[..n] {
-                let cw = weighted(c, w);
-                a += cw * cw.transpose();
+            let mut active = [true; MAX_DOF];
+            let mut cand = q;
+            let mut solved = false;
+            for _pass in 0..2 {
+                let mut a = na::Matrix6::<f64>::identity() * lambda;
+                for (i, c) in jac.cols[..n].iter().enumerate() {
+                    if active[i] {
+                        let cw = weighted(c, w);
+                        a += cw * cw.transpose();
+                    }
+                }
+                let Some(chol) = a.cholesky() else { break };
+                let y = chol.solve(&ew);
+                let mut blocked = false;
+                for i in 0..n {
+                    let step = if active[i] {
+                        weighted(&jac.cols[i], w).dot(&y)
+                    } else {
+                        0.0
+                    };
+                    let l = &self.limits[i];
+                    if active[i]
+                        && ((q[i] <= l.lower && step < 0.0) || (q[i] >= l.upper && step > 0.0))
+                    {
+                        active[i] = false;
+                        blocked = true;
+                    }
+                    cand[i] = l.clamp(q[i] + step);
+                }
+                solved = true;
+                if !blocked {
+                    break;
+                }
             }
-            let Some(chol) = a.cholesky() else {
+            if !solved {
                 mu *= 10.0;
                 continue;
-            };
-            let y = chol.solve(&ew);
-            let mut cand = q;
-            for i in 0..n {
-                let step = weighted(&jac.cols[i], w).dot(&y);
-                cand[i] = self.limits[i].clamp(q[i] + step);
             }
             let (cand_tip, cand_jac) = self.chain.jacobian(&cand);
             let cand_e = pose_error(target, &cand_tip);
@@ -202,6 +257,9 @@ impl IkSolver<'_> {
                 ew = cand_ew;
                 cost = cand_cost;
                 mu = (mu * 0.3).max(1e-6);
+                if cost < 0.5 * ref_cost {
+                    (ref_cost, ref_iter) = (cost, iterations);
+                }
             } else {
                 mu *= 10.0;
             }
