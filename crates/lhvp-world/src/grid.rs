@@ -578,41 +578,6 @@ pub fn closest_point_on_triangle(p: Vec3, tri: &[Vec3; 3]) -> Vec3 {
     a + ab * (vb * denom) + ac * (vc * denom)
 }
 
-/// Triangle–box overlap by the separating axis theorem (Akenine-Möller).
-pub fn tri_box_overlap(center: Vec3, half: Vec3, tri: &[Vec3; 3]) -> bool {
-    let v0 = tri[0] - center;
-    let v1 = tri[1] - center;
-    let v2 = tri[2] - center;
-    let e = [v1 - v0, v2 - v1, v0 - v2];
-    // The 9 edge cross axes.
-    for edge in e {
-        for axis in [
-            Vec3::new(0.0, -edge.z, edge.y),
-            Vec3::new(edge.z, 0.0, -edge.x),
-            Vec3::new(-edge.y, edge.x, 0.0),
-        ] {
-            let p0 = v0.dot(axis);
-            let p1 = v1.dot(axis);
-            let p2 = v2.dot(axis);
-            let r = half.x * axis.x.abs() + half.y * axis.y.abs() + half.z * axis.z.abs();
-            if p0.min(p1).min(p2) > r || p0.max(p1).max(p2) < -r {
-                return false;
-            }
-        }
-    }
-    // The box face normals.
-    for k in 0..3 {
-        if v0[k].min(v1[k]).min(v2[k]) > half[k] || v0[k].max(v1[k]).max(v2[k]) < -half[k] {
-            return false;
-        }
-    }
-    // The triangle normal.
-    let n = e[0].cross(e[1]);
-    let d = n.dot(v0);
-    let r = half.x * n.x.abs() + half.y * n.y.abs() + half.z * n.z.abs();
-    d.abs() <= r
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -686,31 +651,5 @@ mod tests {
         });
         assert_eq!(h.label, Label::OBSTACLE);
         assert!((h.distance_m - 0.8 / d.z.abs()).abs() < 1e-4);
-    }
-
-    #[test]
-    fn sat_overlap_basics() {
-        let tri = [
-            Vec3::new(-1.0, -1.0, 0.0),
-            Vec3::new(1.0, -1.0, 0.0),
-            Vec3::new(0.0, 1.0, 0.0),
-        ];
-        assert!(tri_box_overlap(Vec3::ZERO, Vec3::splat(0.1), &tri));
-        assert!(!tri_box_overlap(
-            Vec3::new(0.0, 0.0, 0.2),
-            Vec3::splat(0.1),
-            &tri
-        ));
-        assert!(!tri_box_overlap(
-            Vec3::new(2.0, 2.0, 0.0),
-            Vec3::splat(0.1),
-            &tri
-        ));
-        // Box touching the plane exactly.
-        assert!(tri_box_overlap(
-            Vec3::new(0.0, 0.0, 0.1),
-            Vec3::splat(0.1),
-            &tri
-        ));
     }
 }

@@ -34,4 +34,4 @@ pub use grid::{GridSpec, Label, VoxelGrid, VoxelHit};
 pub use mesh::{MeshError, Part};
 pub use path::{BasePath, Pose2};
 pub use samples::SurfaceSamples;
-pub use scene::{Asset, AssetKind, AssetSource, Role, Scene, SceneError, SceneSpec};
+pub use scene::{Asset, AssetSource, Role, Scene, SceneError, SceneSpec};

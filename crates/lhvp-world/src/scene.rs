@@ -34,9 +34,6 @@ pub enum AssetSource {
     },
 }
 
-/// Display kind of an asset.
-pub type AssetKind = AssetSource;
-
 /// A validated asset entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AssetSpec {
