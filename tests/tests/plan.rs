@@ -82,6 +82,26 @@ fn plan(w: &World, p: PlannerParams, path: &str, method: Method) -> ViewPlan {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
+fn path_poses(pl: &Planner<'_>, w: &World, path: &str) -> Vec<Pose2> {
+    let path = w
+        .scene
+        .path(path)
+        .unwrap_or_else(|| panic!("no path {path}"));
+    pl.poses(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn patrol(pl: &Planner<'_>, w: &World, poses: &[Pose2], seen: SeenSet) -> ViewPlan {
+    pl.plan_path(
+        Method::Lhvp,
+        poses,
+        &ready(w),
+        seen,
+        &mut || false,
+        &mut |_| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn look_at(eye: Vec3, target: Vec3) -> Quat {
     let z = (target - eye).normalize();
     let x = z.cross(Vec3::Z).normalize();
@@ -355,18 +375,8 @@ fn greedy_takes_the_largest_gain_at_every_step() {
     let w = world("linear");
     let p = params(&w, 150);
     let pl = planner(&w, p);
-    let poses = pl
-        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let result = pl.plan_path(
-        Method::Lhvp,
-        &poses,
-        &ready(&w),
-        pl.empty_seen(),
-        &mut || false,
-        &mut |_| {},
-    );
-    let result = result.unwrap_or_else(|e| panic!("{e}"));
+    let poses = path_poses(&pl, &w, "straight");
+    let result = patrol(&pl, &w, &poses, pl.empty_seen());
     // Replay with the reference IG and the same RNG stream.
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let mut seen = SeenSet::new(w.grid.surface_count());
@@ -599,9 +609,7 @@ fn bad_planner_input_is_an_error() {
         Err(PlanError::PathOutsideGrid { .. })
     ));
     // A start configuration outside the limits, or in collision.
-    let poses = pl
-        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
-        .unwrap_or_else(|e| panic!("{e}"));
+    let poses = path_poses(&pl, &w, "straight");
     let mut q = ready(&w);
     q[2] = -1.0;
     let r = pl.plan_path(
@@ -651,27 +659,9 @@ fn a_second_patrol_looks_at_what_the_first_missed() {
     let w = world("linear");
     let p = params(&w, 120);
     let pl = planner(&w, p);
-    let poses = pl
-        .poses(w.scene.path("straight").unwrap_or_else(|| panic!()))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let first = pl.plan_path(
-        Method::Lhvp,
-        &poses,
-        &ready(&w),
-        pl.empty_seen(),
-        &mut || false,
-        &mut |_| {},
-    );
-    let first = first.unwrap_or_else(|e| panic!("{e}"));
-    let second = pl.plan_path(
-        Method::Lhvp,
-        &poses,
-        &ready(&w),
-        first.seen.clone(),
-        &mut || false,
-        &mut |_| {},
-    );
-    let second = second.unwrap_or_else(|e| panic!("{e}"));
+    let poses = path_poses(&pl, &w, "straight");
+    let first = patrol(&pl, &w, &poses, pl.empty_seen());
+    let second = patrol(&pl, &w, &poses, first.seen.clone());
     let gained: u32 = second.views.iter().map(|v| v.ig).sum();
     assert!(gained > 0);
     assert_eq!(second.seen.len(), first.seen.len() + gained as usize);

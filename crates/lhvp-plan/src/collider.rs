@@ -19,11 +19,7 @@ impl SceneCollider {
     /// Build from a scene.
     pub fn new(scene: &Scene) -> Self {
         let (vertices, indices, _) = scene.triangle_soup();
-        let mesh = if indices.is_empty() {
-            None
-        } else {
-            TriMesh::new(vertices, indices).ok()
-        };
+        let mesh = lhvp_world::exact::trimesh(vertices, indices);
         Self {
             mesh,
             target_boxes: scene.targets().map(|a| a.aabb()).collect(),

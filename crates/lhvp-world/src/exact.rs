@@ -20,6 +20,16 @@ pub struct ExactHit {
     pub point: Vec3,
 }
 
+/// A parry triangle mesh (with its BVH) of these buffers; `None` when empty
+/// or degenerate.
+pub fn trimesh(vertices: Vec<Vec3>, indices: Vec<[u32; 3]>) -> Option<TriMesh> {
+    if indices.is_empty() {
+        None
+    } else {
+        TriMesh::new(vertices, indices).ok()
+    }
+}
+
 /// All asset triangles in one BVH, and the floor plane z = 0.
 pub struct ExactScene {
     mesh: Option<TriMesh>,
@@ -50,18 +60,10 @@ impl ExactScene {
                             .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
                     );
                 }
-                if ix.is_empty() {
-                    None
-                } else {
-                    TriMesh::new(v, ix).ok()
-                }
+                trimesh(v, ix)
             })
             .collect();
-        let mesh = if indices.is_empty() {
-            None
-        } else {
-            TriMesh::new(vertices, indices).ok()
-        };
+        let mesh = trimesh(vertices, indices);
         Self {
             mesh,
             per_asset,
