@@ -57,6 +57,7 @@ fn bench(c: &mut Criterion) {
     let state = MeasuredState {
         base: poses[5],
         q: plan.views[5].q,
+        progress_m: None,
     };
     let seen = plan
         .views

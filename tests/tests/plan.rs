@@ -471,6 +471,7 @@ fn the_window_recovers_from_a_perturbed_state() {
     let nominal = MeasuredState {
         base: poses[3],
         q: ready(&w),
+        progress_m: None,
     };
     // Perturbed: 0.3 m off the path, 0.4 m late, and the arm 0.25 rad off.
     let mut q = ready(&w);
@@ -482,7 +483,11 @@ fn the_window_recovers_from_a_perturbed_state() {
         y_m: late.y_m + 0.3 * late.yaw_rad.cos(),
         yaw_rad: late.yaw_rad + 0.2,
     };
-    let perturbed = MeasuredState { base: off, q };
+    let perturbed = MeasuredState {
+        base: off,
+        q,
+        progress_m: None,
+    };
     for (state, first) in [(nominal, 4), (perturbed, 3)] {
         let win = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
         assert_eq!(win.views.len(), p.window);
@@ -510,6 +515,7 @@ fn the_window_recovers_from_a_perturbed_state() {
     let early = MeasuredState {
         base: path.pose_at(3.0 * p.spacing_m() + 0.3),
         q: ready(&w),
+        progress_m: None,
     };
     let win = pl.plan_window(Method::Lhvp, path, &poses, &early, &seen, &mut || false);
     assert_eq!(win.views[0].step, 4);
@@ -529,6 +535,7 @@ fn the_budget_stops_planning_and_says_so() {
     let state = MeasuredState {
         base: poses[0],
         q: ready(&w),
+        progress_m: None,
     };
     let win = pl.plan_window(
         Method::Lhvp,

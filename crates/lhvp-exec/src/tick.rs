@@ -19,6 +19,10 @@ pub struct ExecConfig {
     pub camera_rate_hz: f64,
     /// Relative tolerance of the outgoing setpoint check.
     pub check_tolerance: f64,
+    /// How long the arm may rest at a reached view with no new trajectory
+    /// before the executor holds for want of a plan, ns. Resting at a view
+    /// until the next one is adopted is normal operation.
+    pub dwell_timeout_ns: u64,
 }
 
 impl Default for ExecConfig {
@@ -30,6 +34,7 @@ impl Default for ExecConfig {
             driver_dead_ns: 500_000_000,
             camera_rate_hz: 10.0,
             check_tolerance: 0.01,
+            dwell_timeout_ns: 3_000_000_000,
         }
     }
 }
@@ -69,7 +74,8 @@ pub enum HoldReason {
     /// An input was rejected (non-finite, wrong size, sequence backwards,
     /// stamped in the future).
     InvalidInput,
-    /// The trajectory ended and no new one was adopted.
+    /// The arm rested at its last view for longer than the dwell timeout
+    /// and no new trajectory was adopted.
     NoPlan,
 }
 
@@ -110,8 +116,9 @@ pub struct TickOutput {
     pub setpoint: Setpoint,
     /// Send the setpoint to the driver.
     pub publish: bool,
-    /// The arm reached the end of the adopted trajectory (a view) this tick.
-    pub view_trigger: bool,
+    /// The setpoint reached the end of the adopted trajectory (the view it
+    /// leads to) this tick.
+    pub arrived: bool,
     /// A camera stream frame is due this tick.
     pub stream_trigger: bool,
 }
@@ -147,6 +154,7 @@ pub struct Core {
     traj: SampledTrajectory,
     traj_start: u64,
     traj_done: bool,
+    traj_end: u64,
     next: SampledTrajectory,
     next_start: Option<u64>,
     stream_every: u64,
@@ -173,6 +181,7 @@ impl Core {
             traj: SampledTrajectory::with_capacity(dt, max_trajectory_s),
             traj_start: 0,
             traj_done: true,
+            traj_end: 0,
             next: SampledTrajectory::with_capacity(dt, max_trajectory_s),
             next_start: None,
             stream_every: (cfg.tick_hz / cfg.camera_rate_hz).round().max(1.0) as u64,
@@ -290,7 +299,7 @@ impl Core {
         let tick = self.tick;
         self.tick += 1;
         let now = input.now;
-        let mut view_trigger = false;
+        let mut arrived = false;
 
         if self.mode == Mode::Faulted {
             return self.output(tick, false, false);
@@ -350,7 +359,8 @@ impl Core {
                 }
                 if k + 1 >= self.traj.len() && !self.traj_done {
                     self.traj_done = true;
-                    view_trigger = true;
+                    self.traj_end = tick;
+                    arrived = true;
                 }
             }
             (Mode::Running, Err(reason)) | (Mode::Holding, Err(reason)) => {
@@ -367,8 +377,9 @@ impl Core {
             }
             _ => {}
         }
-        // The view is reached and nothing new was adopted: hold there.
-        if self.mode == Mode::Running && self.traj_done && !view_trigger {
+        // At the view for too long with nothing new adopted: hold there.
+        let dwell_ns = (tick - self.traj_end) * self.cfg.period_ns();
+        if self.mode == Mode::Running && self.traj_done && dwell_ns > self.cfg.dwell_timeout_ns {
             self.mode = Mode::Holding;
             self.hold = HoldReason::NoPlan;
         }
@@ -382,10 +393,10 @@ impl Core {
             return self.output(tick, false, false);
         }
         self.setpoint = next;
-        self.output(tick, true, view_trigger)
+        self.output(tick, true, arrived)
     }
 
-    fn output(&self, tick: u64, publish: bool, view_trigger: bool) -> TickOutput {
+    fn output(&self, tick: u64, publish: bool, arrived: bool) -> TickOutput {
         TickOutput {
             tick,
             mode: self.mode,
@@ -393,7 +404,7 @@ impl Core {
             fault: self.fault,
             setpoint: self.setpoint,
             publish,
-            view_trigger,
+            arrived,
             stream_trigger: publish && tick.is_multiple_of(self.stream_every),
         }
     }

@@ -120,12 +120,12 @@ fn init_ready_running_and_the_view_is_reached() {
     assert_eq!(rig.run(5).mode, Mode::Ready, "not before its tick");
     let out = rig.step();
     assert_eq!(out.mode, Mode::Running);
-    // Run to the end; the view trigger fires exactly once.
+    // Run to the end; it arrives exactly once, and rests at the view.
     rig.run(2000);
-    let triggers = rig.outputs.iter().filter(|o| o.view_trigger).count();
+    let triggers = rig.outputs.iter().filter(|o| o.arrived).count();
     assert_eq!(triggers, 1);
     let last = rig.outputs.last().copied().unwrap_or_else(|| panic!());
-    assert_eq!((last.mode, last.hold), (Mode::Holding, HoldReason::NoPlan));
+    assert_eq!((last.mode, last.hold), (Mode::Running, HoldReason::None));
     assert!(rig.arm.q().max_abs_diff(&jv(&[0.8, 0.4, -0.5])) < 1e-6);
     assert!(
         rig.arm.violations().is_empty(),
@@ -137,8 +137,11 @@ fn init_ready_running_and_the_view_is_reached() {
     // A second view, from rest.
     rig.command(&[0.0, 0.0, 0.0], 3);
     rig.run(2000);
-    assert_eq!(rig.outputs.iter().filter(|o| o.view_trigger).count(), 2);
+    assert_eq!(rig.outputs.iter().filter(|o| o.arrived).count(), 2);
     assert_eq!(rig.core.counters().adopted, 2);
+    // Nothing new for longer than the dwell timeout: hold for want of a plan.
+    let last = rig.run(1500);
+    assert_eq!((last.mode, last.hold), (Mode::Holding, HoldReason::NoPlan));
 }
 
 #[test]

@@ -24,6 +24,10 @@ pub struct PlannerParams {
     /// Joint acceleration bound of the TVP reach filter, rad/s²; `None`
     /// takes each joint's limit.
     pub alpha_max_rps2: Option<f64>,
+    /// Time the arm has to reach a view, for the TVP bound, s; `None` takes
+    /// `t_step_s`. The executor sets it to `T_step` less its planning
+    /// budget, because a view's motion starts only when its plan is adopted.
+    pub reach_time_s: Option<f64>,
     /// Seed of the ChaCha RNG (sampling, tie breaks).
     pub seed: u64,
     /// Camera rolls sampled per viewing direction (1: image kept level).
@@ -56,6 +60,7 @@ impl Default for PlannerParams {
             t_step_s: 2.0,
             omega_max_rps: None,
             alpha_max_rps2: None,
+            reach_time_s: None,
             seed: 0,
             roll_samples: 1,
             min_elevation_deg: -60.0,
@@ -127,6 +132,14 @@ impl PlannerParams {
             self.t_step_s > 0.0 && self.t_step_s <= 60.0,
             "(0, 60] s",
         )?;
+        if let Some(t) = self.reach_time_s {
+            check(
+                "reach_time_s",
+                t,
+                t > 0.0 && t <= self.t_step_s,
+                "(0, t_step_s] s",
+            )?;
+        }
         if let Some(w) = self.omega_max_rps {
             check("omega_max_rps", w, w > 0.0 && w <= 100.0, "(0, 100] rad/s")?;
         }

@@ -136,6 +136,11 @@ pub struct MeasuredState {
     pub base: Pose2,
     /// Arm joint positions (may differ from the last plan).
     pub q: JointVec,
+    /// Arc length of the base along the path, as tracked by the caller
+    /// (see [`lhvp_world::BasePath::project_between`]); `None` projects the
+    /// base onto the whole path, which is ambiguous where a path crosses
+    /// itself.
+    pub progress_m: Option<f64>,
 }
 
 /// The next views from a measured state.
@@ -186,7 +191,7 @@ impl<'a> Planner<'a> {
         for (i, l) in robot.limits.iter().enumerate() {
             let w = params.omega_max_rps.unwrap_or(l.dynamics.max_velocity);
             let a = params.alpha_max_rps2.unwrap_or(l.dynamics.max_acceleration);
-            tvp[i] = tvp_reach_rad(w, a, params.t_step_s);
+            tvp[i] = tvp_reach_rad(w, a, params.reach_time_s.unwrap_or(params.t_step_s));
         }
         Ok(Self {
             robot,
@@ -628,6 +633,14 @@ impl<'a> Planner<'a> {
         }
     }
 
+    /// What a view from base pose `base` with the arm at `q` sees that
+    /// `seen` has not: marks it seen and returns how many voxels that is.
+    /// The executor feeds its executed views back through this.
+    pub fn observe(&self, base: &Pose2, q: &JointVec, seen: &mut SeenSet) -> u32 {
+        let mut scratch = IgScratch::new(self.grid);
+        self.view_at(0, base, q, seen, &mut scratch).ig
+    }
+
     /// The receding window: the next `W` views from a measured state. The
     /// base is projected onto the path to find the next base pose (it may be
     /// off the path, late or early); the first view's candidates are
@@ -645,7 +658,13 @@ impl<'a> Planner<'a> {
         seen: &SeenSet,
         out_of_time: OutOfTime<'_>,
     ) -> WindowPlan {
-        let (progress_m, off_path_m) = path.project(state.base.x_m, state.base.y_m);
+        let (progress_m, off_path_m) = match state.progress_m {
+            Some(s) => {
+                let (_, d) = path.project_between(state.base.x_m, state.base.y_m, s, s);
+                (s, d)
+            }
+            None => path.project(state.base.x_m, state.base.y_m),
+        };
         let spacing = self.params.spacing_m();
         let next = ((progress_m / spacing + 1e-9).floor() as usize + 1).min(poses.len());
         let mut rng = ChaCha8Rng::seed_from_u64(

@@ -77,6 +77,32 @@ impl BasePath {
         best
     }
 
+    /// Like [`BasePath::project`], but only onto the part of the path
+    /// between arc lengths `from_m` and `to_m`: tracking progress from the
+    /// last known arc length, so that where a path crosses or doubles back
+    /// on itself the base is not taken to have jumped to the other pass.
+    /// Allocation-free.
+    pub fn project_between(&self, x_m: f64, y_m: f64, from_m: f64, to_m: f64) -> (f64, f64) {
+        let mut best = (from_m.max(0.0).min(self.length_m()), f64::INFINITY);
+        let mut s0 = 0.0;
+        for w in self.points_m.windows(2) {
+            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+            let len = dx.hypot(dy);
+            let (lo, hi) = (from_m.max(s0), to_m.min(s0 + len));
+            if len > 0.0 && lo <= hi {
+                let t = (((x_m - w[0][0]) * dx + (y_m - w[0][1]) * dy) / (len * len))
+                    .clamp((lo - s0) / len, (hi - s0) / len);
+                let (px, py) = (w[0][0] + t * dx, w[0][1] + t * dy);
+                let d = (x_m - px).hypot(y_m - py);
+                if d < best.1 {
+                    best = (s0 + t * len, d);
+                }
+            }
+            s0 += len;
+        }
+        best
+    }
+
     /// The pose at arc length `s_m` (clamped to the path).
     pub fn pose_at(&self, s_m: f64) -> Pose2 {
         let mut left = s_m.max(0.0);
@@ -148,6 +174,22 @@ mod tests {
         assert!((s - 3.0).abs() < 1e-12 && (d - 0.4).abs() < 1e-12);
         let (s, _) = p.project(-1.0, 0.0);
         assert_eq!(s, 0.0);
+    }
+
+    #[test]
+    fn windowed_projection_stays_on_its_pass() {
+        // Out and back along the x axis: the two passes coincide.
+        let p = BasePath {
+            name: "back".into(),
+            points_m: vec![[0.0, 0.0], [4.0, 0.0], [0.0, 0.0]],
+        };
+        let (s, _) = p.project(1.0, 0.1);
+        assert!((s - 1.0).abs() < 1e-12);
+        let (s, d) = p.project_between(1.0, 0.1, 5.0, 8.0);
+        assert!((s - 7.0).abs() < 1e-12 && (d - 0.1).abs() < 1e-12);
+        // Outside the window the nearest point is its end.
+        let (s, _) = p.project_between(3.5, 0.0, 0.0, 2.0);
+        assert!((s - 2.0).abs() < 1e-12);
     }
 
     #[test]
