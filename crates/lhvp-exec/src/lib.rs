@@ -12,6 +12,18 @@
 //! Next: the planner worker thread and its handoff, telemetry, recording
 //! (MCAP) and replay, and the simulation and iceoryx2 runtimes.
 
+pub mod executor;
+pub mod record;
+pub mod replay;
+pub mod run_folder;
+pub mod sim;
+pub mod telemetry;
 pub mod tick;
+pub mod wire;
+pub mod worker;
 
+pub use executor::{
+    Delivery, ExecCounters, ExecOutput, ExecutedView, Executor, PlanRequest, PlanResult,
+    PlanStatus, Trigger, ViewEvent, ViewOutcome,
+};
 pub use tick::{Core, ExecConfig, FaultReason, HoldReason, Mode, TickInput, TickOutput};

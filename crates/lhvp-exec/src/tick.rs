@@ -195,6 +195,11 @@ impl Core {
         self.mode
     }
 
+    /// Why it faulted (`None` when it did not).
+    pub fn fault(&self) -> FaultReason {
+        self.fault
+    }
+
     /// The counters.
     pub fn counters(&self) -> Counters {
         self.counters
@@ -203,6 +208,12 @@ impl Core {
     /// The last commanded setpoint (the state a new trajectory must start from).
     pub fn setpoint(&self) -> &Setpoint {
         &self.setpoint
+    }
+
+    /// True when the setpoint rests at the end of the adopted trajectory
+    /// (the arm has been commanded all the way to its view).
+    pub fn at_end(&self) -> bool {
+        self.traj_done && matches!(self.mode, Mode::Running | Mode::Holding)
     }
 
     /// The next tick's index.

@@ -28,4 +28,4 @@ pub use ik::{IkError, IkParams, IkSolution, IkSolver};
 pub use limits::{JointDynamics, JointLimits};
 pub use math::{Iso3, JointVec, MAX_DOF, UnitQuat, Vec3};
 pub use robot::{Robot, RobotSpec};
-pub use tvp::tvp_reach_rad;
+pub use tvp::{jerk_reach_rad, tvp_reach_rad};

@@ -25,9 +25,65 @@ pub fn tvp_reach_rad(omega_max: f64, alpha_max: f64, t_s: f64) -> f64 {
     }
 }
 
+/// Like [`tvp_reach_rad`], for the jerk-limited motion the executor really
+/// streams: the farthest a joint can go from rest to rest in `t_s` with
+/// velocity, acceleration and jerk bounded by `omega_max`, `alpha_max`
+/// and `jerk_max` (the time-optimal double-S profile). With `v_p` the peak
+/// velocity and `T_a(v) = v/α + α/j` (or `2·sqrt(v/j)` when α is never
+/// reached, `v < α²/j`) the time to reach it:
+///
+/// ```text
+/// reach = ω·(t − T_a(ω))     if 2·T_a(ω) ≤ t   (cruises at ω)
+///       = v_p·t/2            otherwise, with 2·T_a(v_p) = t
+/// ```
+///
+/// It is below the TVP bound by about `ω·α/j`, which is what a plan that
+/// ignores jerk loses per view. Non-positive or non-finite inputs give 0.
+pub fn jerk_reach_rad(omega_max: f64, alpha_max: f64, jerk_max: f64, t_s: f64) -> f64 {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !(ok(omega_max) && ok(alpha_max) && ok(jerk_max) && ok(t_s)) {
+        return 0.0;
+    }
+    let t_a = |v: f64| {
+        if v >= alpha_max * alpha_max / jerk_max {
+            v / alpha_max + alpha_max / jerk_max
+        } else {
+            2.0 * (v / jerk_max).sqrt()
+        }
+    };
+    if 2.0 * t_a(omega_max) <= t_s {
+        return omega_max * (t_s - t_a(omega_max));
+    }
+    // Peak velocity with an accelerating phase of exactly t/2.
+    let half = 0.5 * t_s;
+    let v_p = if half >= 2.0 * alpha_max / jerk_max {
+        alpha_max * (half - alpha_max / jerk_max)
+    } else {
+        jerk_max * (0.5 * half) * (0.5 * half)
+    };
+    v_p * half
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn jerk_reach_is_continuous_and_below_tvp() {
+        let (w, a, j) = (1.0, 2.0, 10.0);
+        let mut last = 0.0;
+        for i in 1..400 {
+            let t = i as f64 * 0.01;
+            let r = jerk_reach_rad(w, a, j, t);
+            assert!(r <= tvp_reach_rad(w, a, t) + 1e-12, "t {t}");
+            assert!(r >= last - 1e-12, "monotone at t {t}");
+            assert!(r - last < 2.0 * w * 0.01, "continuous at t {t}");
+            last = r;
+        }
+        // Cruising: ω·(t − ω/α − α/j).
+        assert!((jerk_reach_rad(w, a, j, 3.0) - (3.0 - 0.5 - 0.2)).abs() < 1e-12);
+        assert_eq!(jerk_reach_rad(w, a, 0.0, 1.0), 0.0);
+    }
 
     #[test]
     fn both_branches() {

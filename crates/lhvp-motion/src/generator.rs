@@ -53,6 +53,22 @@ impl SampledTrajectory {
         }
     }
 
+    /// Refill from recorded samples (replay): `duration_s` as recorded.
+    /// Fails, leaving the buffer empty, when they do not fit its capacity.
+    pub fn fill_from(&mut self, samples: &[Setpoint], duration_s: f64) -> Result<(), MotionError> {
+        self.samples.clear();
+        self.duration_s = 0.0;
+        if samples.len() > self.samples.capacity() {
+            return Err(MotionError::TooLong {
+                duration_s,
+                capacity_s: self.samples.capacity().saturating_sub(2) as f64 * self.dt_s,
+            });
+        }
+        self.samples.extend_from_slice(samples);
+        self.duration_s = duration_s;
+        Ok(())
+    }
+
     /// Sample period, s.
     pub fn dt_s(&self) -> f64 {
         self.dt_s

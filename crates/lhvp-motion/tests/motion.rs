@@ -266,3 +266,42 @@ proptest! {
         prop_assert_eq!(sp, rest);
     }
 }
+
+/// The planner's jerk-limited reach bound is what Ruckig really does: a
+/// rest-to-rest move of just under the bound fits in the time, one just
+/// over it does not.
+#[test]
+fn the_jerk_reach_bound_matches_ruckig_durations() {
+    let cases = [
+        (1.0, 2.0, 10.0),
+        (1.5, 3.0, 15.0),
+        (2.0, 1.0, 50.0),
+        (0.5, 4.0, 8.0),
+    ];
+    for (w, a, j) in cases {
+        let l = vec![JointLimits {
+            lower: -100.0,
+            upper: 100.0,
+            dynamics: JointDynamics {
+                max_velocity: w,
+                max_acceleration: a,
+                max_jerk: j,
+            },
+        }];
+        let mut g = MotionGenerator::new(&l);
+        let mut out = SampledTrajectory::with_capacity(DT, 60.0);
+        for t in [0.3, 0.8, 1.2, 1.6, 2.0, 4.0] {
+            let reach = lhvp_kin::jerk_reach_rad(w, a, j, t);
+            let from = Setpoint::at_rest(JointVec::zeros(1));
+            let duration = |d: f64, g: &mut MotionGenerator, out: &mut SampledTrajectory| {
+                g.plan_into(&from, &q(&[d]), out)
+                    .unwrap_or_else(|e| panic!("{e}"));
+                out.duration_s()
+            };
+            let under = duration(reach * 0.999, &mut g, &mut out);
+            let over = duration(reach * 1.01, &mut g, &mut out);
+            assert!(under <= t + 1e-9, "w {w} a {a} j {j} t {t}: {under} s");
+            assert!(over > t, "w {w} a {a} j {j} t {t}: {over} s");
+        }
+    }
+}

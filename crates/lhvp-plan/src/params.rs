@@ -28,6 +28,11 @@ pub struct PlannerParams {
     /// `t_step_s`. The executor sets it to `T_step` less its planning
     /// budget, because a view's motion starts only when its plan is adopted.
     pub reach_time_s: Option<f64>,
+    /// Bound the reach filter by the jerk-limited motion (each joint's
+    /// jerk limit) instead of the paper's jerk-free TVP of Eq. 1. The
+    /// executor sets it: its motions are jerk-limited, and a view the TVP
+    /// admits can take longer than a step to reach.
+    pub jerk_limited_reach: bool,
     /// Seed of the ChaCha RNG (sampling, tie breaks).
     pub seed: u64,
     /// Camera rolls sampled per viewing direction (1: image kept level).
@@ -61,6 +66,7 @@ impl Default for PlannerParams {
             omega_max_rps: None,
             alpha_max_rps2: None,
             reach_time_s: None,
+            jerk_limited_reach: false,
             seed: 0,
             roll_samples: 1,
             min_elevation_deg: -60.0,

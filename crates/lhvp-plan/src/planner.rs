@@ -3,7 +3,7 @@
 //! receding window the executor calls.
 
 use lhvp_kin::ArmCollision;
-use lhvp_kin::{Iso3, JointVec, MAX_DOF, Robot, tvp_reach_rad};
+use lhvp_kin::{Iso3, JointVec, MAX_DOF, Robot, jerk_reach_rad, tvp_reach_rad};
 use lhvp_world::{BasePath, Pose2, VoxelGrid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -191,7 +191,12 @@ impl<'a> Planner<'a> {
         for (i, l) in robot.limits.iter().enumerate() {
             let w = params.omega_max_rps.unwrap_or(l.dynamics.max_velocity);
             let a = params.alpha_max_rps2.unwrap_or(l.dynamics.max_acceleration);
-            tvp[i] = tvp_reach_rad(w, a, params.reach_time_s.unwrap_or(params.t_step_s));
+            let t = params.reach_time_s.unwrap_or(params.t_step_s);
+            tvp[i] = if params.jerk_limited_reach {
+                jerk_reach_rad(w, a, l.dynamics.max_jerk, t)
+            } else {
+                tvp_reach_rad(w, a, t)
+            };
         }
         Ok(Self {
             robot,

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod plan_cmd;
 mod robot_cmd;
 mod scene_cmd;
+mod sim_cmd;
 
 /// lhvp: long-horizon view planning for a camera on a walking robot's arm.
 #[derive(Parser)]
@@ -26,6 +27,14 @@ enum Command {
     },
     /// Plan camera views along a base path.
     Plan(Box<plan_cmd::PlanArgs>),
+    /// One closed-loop patrol in simulation (manual clock, mock base and
+    /// arm), written to a run folder.
+    Sim(Box<sim_cmd::SimArgs>),
+    /// Re-execute a recording's ticks and check the outputs are bit-identical.
+    Replay {
+        /// recording.mcap of a run.
+        file: PathBuf,
+    },
     /// Inspect and draw scenes.
     Scene {
         #[command(subcommand)]
@@ -77,6 +86,8 @@ fn main() -> Result<()> {
             command: RobotCommand::Check { config },
         } => robot_cmd::check(config.as_deref()),
         Command::Plan(args) => plan_cmd::plan(&args),
+        Command::Sim(args) => sim_cmd::sim(&args),
+        Command::Replay { file } => sim_cmd::replay(&file),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {

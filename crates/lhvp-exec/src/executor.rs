@@ -1,0 +1,529 @@
+//! The executor's tick: the [`Core`] plus what ties it to the patrol —
+//! progress along the base path, the exchange with the planner worker, and
+//! the account of every committed view.
+//!
+//! One [`Executor::tick`] per period, on the tick thread. It allocates
+//! nothing, locks nothing, never blocks and never logs: a plan arrives as a
+//! preallocated [`PlanResult`] the runtime hands in, and a request leaves as
+//! a plain value in [`ExecOutput::request`] that the runtime pushes to the
+//! worker without waiting.
+//!
+//! The step timeline, for base poses `P_0 … P_{N-1}` at arc lengths
+//! `s_0 … s_{N-1}`:
+//! - when the tracked progress reaches `s_k` (a *step boundary*), the tick
+//!   requests the next views from the measured state, naming in advance the
+//!   tick at which the result will be adopted: `budget_ticks` later;
+//! - the worker plans the window, and the motion to its first view from the
+//!   setpoint the tick will command at that adoption tick;
+//! - the tick adopts it there (the core refuses a trajectory that does not
+//!   start in the state it commands then); a result that arrives after its
+//!   adoption tick is late: it is dropped and counted, and the arm stays at
+//!   the view it has;
+//! - when progress reaches `s_{k+1}`, the view committed for `k + 1` is due:
+//!   on time if the arm has arrived, late if it arrives after, missed if it
+//!   was never adopted or the next boundary comes first.
+
+use lhvp_hw::{JointState, Odometry};
+use lhvp_kin::{JointLimits, JointVec};
+use lhvp_motion::{SampledTrajectory, Setpoint};
+use lhvp_world::{BasePath, Pose2};
+
+use crate::tick::{Core, ExecConfig, Mode, TickInput, TickOutput};
+
+/// How far back and ahead of the tracked progress odometry is projected
+/// onto the path, m. Wide enough for any honest motion in one odometry
+/// period and for localization noise; narrow enough that a path crossing
+/// itself is not mistaken for a jump.
+const TRACK_BACK_M: f64 = 0.25;
+const TRACK_AHEAD_M: f64 = 1.0;
+
+/// What the tick asks of the planner worker at a step boundary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanRequest {
+    /// Request number, from 0.
+    pub id: u64,
+    /// The base pose just reached.
+    pub step: usize,
+    /// The tick at which the result will be adopted.
+    pub at_tick: u64,
+    /// The setpoint the tick will command at `at_tick`: where the motion to
+    /// the next view must start.
+    pub start: Setpoint,
+    /// Measured base pose.
+    pub base: Pose2,
+    /// Tracked arc length along the path, m.
+    pub progress_m: f64,
+    /// The view executed since the previous request, if any, so the worker
+    /// knows what has really been seen.
+    pub executed: Option<ExecutedView>,
+}
+
+/// A view as executed: where the base and the arm really were when it was
+/// taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExecutedView {
+    /// Its step.
+    pub step: usize,
+    /// Measured base pose.
+    pub base: Pose2,
+    /// Measured joint positions.
+    pub q: JointVec,
+}
+
+/// What the worker made of a request.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanStatus {
+    /// A view and the motion to it.
+    Planned,
+    /// The window is empty: the path ends.
+    PathEnd,
+    /// The motion to the view could not be computed.
+    MotionFailed,
+}
+
+/// A planner result: a preallocated buffer passed between the worker and
+/// the tick and reused, so that the exchange allocates nothing.
+#[derive(Debug)]
+pub struct PlanResult {
+    /// The request it answers.
+    pub request: u64,
+    /// Its adoption tick (the request's).
+    pub at_tick: u64,
+    /// Outcome.
+    pub status: PlanStatus,
+    /// Step of the committed view (valid when `Planned`).
+    pub step: usize,
+    /// Joint configuration of the committed view.
+    pub target: JointVec,
+    /// The sampled motion to it (valid when `Planned`).
+    pub traj: SampledTrajectory,
+}
+
+impl PlanResult {
+    /// An empty result with room for trajectories of `max_trajectory_s`.
+    pub fn with_capacity(dt_s: f64, max_trajectory_s: f64) -> Self {
+        Self {
+            request: 0,
+            at_tick: 0,
+            status: PlanStatus::PathEnd,
+            step: 0,
+            target: JointVec::zeros(0),
+            traj: SampledTrajectory::with_capacity(dt_s, max_trajectory_s),
+        }
+    }
+}
+
+/// What became of a committed view when it fell due.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViewOutcome {
+    /// The arm was there when the base reached the view's pose.
+    OnTime,
+    /// The arm arrived this many ticks after the base reached the pose.
+    Late {
+        /// Ticks late.
+        ticks: u64,
+    },
+    /// No trajectory to it was adopted (the plan was late, refused, or
+    /// the executor was holding).
+    NotAdopted,
+    /// The base reached the next pose before the arm arrived.
+    Overtaken,
+}
+
+/// A view falling due.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewEvent {
+    /// Its step.
+    pub step: usize,
+    /// What became of it.
+    pub outcome: ViewOutcome,
+    /// Largest joint error of the measured state against the view, rad
+    /// (NaN when there is none).
+    pub q_err_rad: f64,
+}
+
+/// A camera frame to keep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Trigger {
+    /// None this tick.
+    None,
+    /// A planned view.
+    View,
+    /// A stream frame at the camera rate.
+    Stream,
+}
+
+/// What became of a result handed to the tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Delivery {
+    /// None this tick.
+    None,
+    /// Prepared for adoption at its tick.
+    Accepted,
+    /// Arrived after its adoption tick; dropped.
+    Late,
+    /// Not for the outstanding request; dropped.
+    Stale,
+    /// No view or no motion; nothing to adopt.
+    Empty,
+}
+
+/// What the executor tick gives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExecOutput {
+    /// The core's output (mode, setpoint, publish, …).
+    pub core: TickOutput,
+    /// Tracked arc length, m.
+    pub progress_m: f64,
+    /// Last step boundary reached.
+    pub step: usize,
+    /// A request to push to the worker.
+    pub request: Option<PlanRequest>,
+    /// What became of the result handed in.
+    pub delivery: Delivery,
+    /// The view that fell due this tick (the base reached its pose).
+    pub view: Option<ViewEvent>,
+    /// An earlier view settled this tick: it arrived late, or the base
+    /// reached the next pose first.
+    pub settled: Option<ViewEvent>,
+    /// The camera frame to keep.
+    pub trigger: Trigger,
+}
+
+/// Counters of the patrol.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ExecCounters {
+    /// Requests issued.
+    pub requests: u64,
+    /// Results accepted for adoption.
+    pub accepted: u64,
+    /// Results that arrived after their adoption tick.
+    pub late_plans: u64,
+    /// Results with no view or no motion.
+    pub empty_plans: u64,
+    /// Views reached on time.
+    pub views_on_time: u64,
+    /// Views reached late (after the base reached their pose).
+    pub views_late: u64,
+    /// Views never adopted.
+    pub views_not_adopted: u64,
+    /// Views overtaken by the next base pose.
+    pub views_overtaken: u64,
+    /// Step boundaries at which no request could be issued (one was
+    /// outstanding, or the executor was faulted).
+    pub requests_skipped: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Commit {
+    step: usize,
+    target: JointVec,
+}
+
+/// The executor's tick state.
+pub struct Executor {
+    core: Core,
+    path: BasePath,
+    pose_s: Vec<f64>,
+    budget_ticks: u64,
+    progress_m: f64,
+    step: Option<usize>,
+    next_id: u64,
+    pending: Option<(u64, u64)>,
+    prepared: Option<(u64, Commit)>,
+    commit: Option<Commit>,
+    due: Option<(usize, u64)>,
+    executed: Option<ExecutedView>,
+    last_joints: Option<JointVec>,
+    counters: ExecCounters,
+}
+
+impl Executor {
+    /// An executor for an arm with these limits, walking `path` with base
+    /// poses at arc lengths `pose_s` (increasing, from 0), adopting plans
+    /// `budget_ticks` after each request. Allocates its buffers here, once.
+    pub fn new(
+        cfg: ExecConfig,
+        limits: &[JointLimits],
+        max_trajectory_s: f64,
+        path: BasePath,
+        pose_s: Vec<f64>,
+        budget_ticks: u64,
+    ) -> Self {
+        Self {
+            core: Core::new(cfg, limits, max_trajectory_s),
+            path,
+            pose_s,
+            budget_ticks: budget_ticks.max(1),
+            progress_m: 0.0,
+            step: None,
+            next_id: 0,
+            pending: None,
+            prepared: None,
+            commit: None,
+            due: None,
+            executed: None,
+            last_joints: None,
+            counters: ExecCounters::default(),
+        }
+    }
+
+    /// The core.
+    pub fn core(&self) -> &Core {
+        &self.core
+    }
+
+    /// The core, to reset it after a fault.
+    pub fn core_mut(&mut self) -> &mut Core {
+        &mut self.core
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> ExecCounters {
+        self.counters
+    }
+
+    /// The outstanding request and its adoption tick, if any.
+    pub fn pending(&self) -> Option<(u64, u64)> {
+        self.pending
+    }
+
+    /// Arc lengths of the base poses, m.
+    pub fn pose_s(&self) -> &[f64] {
+        &self.pose_s
+    }
+
+    /// The path.
+    pub fn path(&self) -> &BasePath {
+        &self.path
+    }
+
+    /// Ticks from a request to its adoption.
+    pub fn budget_ticks(&self) -> u64 {
+        self.budget_ticks
+    }
+
+    /// True once the last base pose is reached and its view accounted for.
+    pub fn finished(&self) -> bool {
+        self.step.is_some_and(|k| k + 1 >= self.pose_s.len()) && self.due.is_none()
+    }
+
+    fn track(&mut self, odom: &Option<Odometry>) {
+        let Some(o) = odom else { return };
+        if !(o.pose.x_m.is_finite() && o.pose.y_m.is_finite()) {
+            return;
+        }
+        let (s, _) = self.path.project_between(
+            o.pose.x_m,
+            o.pose.y_m,
+            self.progress_m - TRACK_BACK_M,
+            self.progress_m + TRACK_AHEAD_M,
+        );
+        // Progress only goes forward: noise does not walk it back.
+        if s > self.progress_m {
+            self.progress_m = s;
+        }
+    }
+
+    fn measured_q(&self, j: &Option<JointState>) -> Option<JointVec> {
+        j.filter(|j| j.q.is_finite())
+            .map(|j| j.q)
+            .or(self.last_joints)
+    }
+
+    fn settle(
+        &mut self,
+        step: usize,
+        outcome: ViewOutcome,
+        q: Option<JointVec>,
+        base: Pose2,
+    ) -> ViewEvent {
+        let q_err_rad = match (q, self.commit) {
+            (Some(q), Some(c)) if c.step == step => q.max_abs_diff(&c.target),
+            _ => f64::NAN,
+        };
+        match outcome {
+            ViewOutcome::OnTime => self.counters.views_on_time += 1,
+            ViewOutcome::Late { .. } => self.counters.views_late += 1,
+            ViewOutcome::NotAdopted => self.counters.views_not_adopted += 1,
+            ViewOutcome::Overtaken => self.counters.views_overtaken += 1,
+        }
+        if matches!(outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. })
+            && let Some(q) = q
+        {
+            self.executed = Some(ExecutedView { step, base, q });
+        }
+        ViewEvent {
+            step,
+            outcome,
+            q_err_rad,
+        }
+    }
+
+    /// One tick. `delivery` is a result the runtime took from the worker
+    /// since the last tick; the executor swaps its trajectory out (the
+    /// buffer handed back holds the old one, for reuse). Allocation-free.
+    pub fn tick(&mut self, input: &TickInput, delivery: Option<&mut PlanResult>) -> ExecOutput {
+        let tick = self.core.next_tick();
+        let mut delivered = Delivery::None;
+        if let Some(r) = delivery {
+            delivered = self.receive(tick, r);
+        }
+        let adopted_before = self.core.counters().adopted;
+        let core = self.core.tick(input);
+        if self.core.counters().adopted > adopted_before
+            && let Some((_, c)) = self.prepared.take()
+        {
+            self.commit = Some(c);
+        }
+        if self
+            .prepared
+            .is_some_and(|(at, _)| at <= tick && self.core.counters().adopted == adopted_before)
+        {
+            // Refused at its tick (the core counts it): it is gone.
+            self.prepared = None;
+        }
+        if let Some(j) = input.joints.filter(|j| j.q.is_finite()) {
+            self.last_joints = Some(j.q);
+        }
+        self.track(&input.odom);
+
+        let q_meas = self.measured_q(&input.joints);
+        let base = input.odom.map(|o| o.pose).unwrap_or(Pose2 {
+            x_m: f64::NAN,
+            y_m: f64::NAN,
+            yaw_rad: f64::NAN,
+        });
+        let mut view = None;
+        let mut settled = None;
+        let mut request = None;
+
+        // A late view arrives.
+        if let Some((k, since)) = self.due
+            && core.arrived
+            && self.commit.is_some_and(|c| c.step == k)
+        {
+            self.due = None;
+            settled = Some(self.settle(
+                k,
+                ViewOutcome::Late {
+                    ticks: tick - since,
+                },
+                q_meas,
+                base,
+            ));
+        }
+
+        // Step boundaries. The first is reached as soon as the executor is
+        // ready with fresh inputs.
+        let ready = matches!(core.mode, Mode::Ready | Mode::Running | Mode::Holding)
+            && core.hold == crate::tick::HoldReason::None;
+        let mut reached = None;
+        match self.step {
+            None if ready => {
+                self.step = Some(0);
+                reached = Some(0);
+            }
+            Some(k)
+                if k + 1 < self.pose_s.len() && self.progress_m >= self.pose_s[k + 1] - 1e-9 =>
+            {
+                self.step = Some(k + 1);
+                reached = Some(k + 1);
+            }
+            _ => {}
+        }
+        if let Some(k) = reached {
+            if k > 0 {
+                // The view for k falls due; one still outstanding is overtaken.
+                if let Some((late_k, _)) = self.due.take() {
+                    settled = Some(self.settle(late_k, ViewOutcome::Overtaken, q_meas, base));
+                }
+                let committed = self.commit.is_some_and(|c| c.step == k);
+                // Its plan may still be on its way (a pose that came sooner
+                // than the budget, like a short last segment): then it is
+                // late, not missed, if the arm gets there before the next.
+                let coming =
+                    self.pending.is_some() || self.prepared.is_some_and(|(_, c)| c.step == k);
+                if !committed && !coming {
+                    view = Some(self.settle(k, ViewOutcome::NotAdopted, q_meas, base));
+                } else if !committed {
+                    self.due = Some((k, tick));
+                } else if self.core.at_end() {
+                    view = Some(self.settle(k, ViewOutcome::OnTime, q_meas, base));
+                } else {
+                    self.due = Some((k, tick));
+                }
+            }
+            if k + 1 < self.pose_s.len() {
+                if self.pending.is_none() && core.mode != Mode::Faulted {
+                    let at_tick = tick + self.budget_ticks;
+                    let r = PlanRequest {
+                        id: self.next_id,
+                        step: k,
+                        at_tick,
+                        start: self.core.setpoint_at(at_tick),
+                        base,
+                        progress_m: self.progress_m,
+                        executed: self.executed.take(),
+                    };
+                    self.next_id += 1;
+                    self.pending = Some((r.id, at_tick));
+                    self.counters.requests += 1;
+                    request = Some(r);
+                } else {
+                    self.counters.requests_skipped += 1;
+                }
+            }
+        }
+
+        let taken = |v: Option<ViewEvent>| {
+            v.is_some_and(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
+        };
+        let trigger = if taken(view) || taken(settled) {
+            Trigger::View
+        } else if core.stream_trigger {
+            Trigger::Stream
+        } else {
+            Trigger::None
+        };
+        ExecOutput {
+            core,
+            progress_m: self.progress_m,
+            step: self.step.unwrap_or(0),
+            request,
+            delivery: delivered,
+            view,
+            settled,
+            trigger,
+        }
+    }
+
+    fn receive(&mut self, tick: u64, r: &mut PlanResult) -> Delivery {
+        let Some((id, at)) = self.pending else {
+            return Delivery::Stale;
+        };
+        if r.request != id {
+            return Delivery::Stale;
+        }
+        self.pending = None;
+        if at < tick {
+            self.counters.late_plans += 1;
+            return Delivery::Late;
+        }
+        if r.status != PlanStatus::Planned {
+            self.counters.empty_plans += 1;
+            return Delivery::Empty;
+        }
+        std::mem::swap(self.core.next_slot(), &mut r.traj);
+        self.core.adopt_at(at);
+        self.prepared = Some((
+            at,
+            Commit {
+                step: r.step,
+                target: r.target,
+            },
+        ));
+        self.counters.accepted += 1;
+        Delivery::Accepted
+    }
+}

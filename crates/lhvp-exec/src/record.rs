@@ -1,0 +1,467 @@
+//! Recording, off the tick: every tick's inputs and outputs, and every plan
+//! the tick was handed, into `recording.mcap`; and, from the same stream,
+//! the run's `setpoints.csv` and `camera_poses.csv`.
+//!
+//! The tick pushes a fixed-size [`TickRecord`] into a wait-free ring; the
+//! recorder thread encodes it ([`crate::wire`]) and writes it. Plans come
+//! from the worker over a channel and are written just before the first
+//! tick that was handed them, so the file's order follows the tick's alone
+//! and two runs of the same inputs write the same bytes.
+//!
+//! Topics (message encoding [`ENCODING`], no schema):
+//! - `/lhvp/init`: one [`ExecInit`], everything a replay needs to rebuild
+//!   the executor;
+//! - `/lhvp/plan`: a [`PlanRecord`] per plan handed to the tick;
+//! - `/lhvp/tick`: a [`TickRecord`] per tick, log time = the tick's `now`.
+
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::Duration;
+
+use lhvp_kin::{Iso3, JointVec, Robot};
+use lhvp_plan::candidates::base_iso;
+use rtrb::Consumer;
+
+use crate::executor::{ExecOutput, Trigger};
+use crate::tick::TickInput;
+use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
+use crate::worker::PlanLog;
+
+/// Message encoding of every topic.
+pub const ENCODING: &str = "lhvp-wire-v1";
+/// Topic of the executor's settings.
+pub const TOPIC_INIT: &str = "/lhvp/init";
+/// Topic of the plans handed to the tick.
+pub const TOPIC_PLAN: &str = "/lhvp/plan";
+/// Topic of the ticks.
+pub const TOPIC_TICK: &str = "/lhvp/tick";
+
+/// One tick as recorded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickRecord {
+    /// What the tick read.
+    pub input: TickInput,
+    /// The request id of the plan handed to it, if any.
+    pub delivered: Option<u64>,
+    /// What it gave.
+    pub output: ExecOutput,
+}
+
+impl Wire for TickRecord {
+    fn put(&self, e: &mut Enc<'_>) {
+        self.input.put(e);
+        self.delivered.put(e);
+        self.output.put(e);
+    }
+    fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
+        Ok(TickRecord {
+            input: TickInput::get(d)?,
+            delivered: Option::get(d)?,
+            output: ExecOutput::get(d)?,
+        })
+    }
+}
+
+/// Why a recording could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// Writing a file failed.
+    #[error("{file}: {why}")]
+    Io {
+        /// The file.
+        file: String,
+        /// What the OS said.
+        why: String,
+    },
+    /// The MCAP layer failed.
+    #[error("MCAP: {0}")]
+    Mcap(String),
+    /// A payload did not decode.
+    #[error("topic {topic}, message {index}: {err}")]
+    Wire {
+        /// Topic.
+        topic: &'static str,
+        /// Message index on it.
+        index: u64,
+        /// The decoding error.
+        err: WireError,
+    },
+    /// Something a recording must hold is missing.
+    #[error("{0}")]
+    Missing(String),
+}
+
+fn mcap_err(e: mcap::McapError) -> RecordError {
+    RecordError::Mcap(e.to_string())
+}
+
+/// A camera frame of the executed trajectory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraFrame {
+    /// Time, s.
+    pub t_s: f64,
+    /// Camera optical frame in `map`.
+    pub pose: Iso3,
+    /// A planned view (not a stream frame).
+    pub viewpoint: bool,
+}
+
+/// Where the recorder writes.
+pub struct RecorderJob<'a, W: Write + Seek> {
+    /// The MCAP file.
+    pub mcap: W,
+    /// `setpoints.csv`, if wanted.
+    pub setpoints: Option<Box<dyn Write + Send + 'a>>,
+    /// `camera_poses.csv`, if wanted.
+    pub camera_poses: Option<Box<dyn Write + Send + 'a>>,
+    /// The robot, for the camera poses.
+    pub robot: &'a Robot,
+    /// The executor's settings (the first message).
+    pub init: ExecInit,
+    /// Run metadata (scene, path, method, seed, …), as an MCAP metadata
+    /// record named `lhvp`.
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// What the recorder saw.
+pub struct Recorded<W> {
+    /// The MCAP sink, finished.
+    pub mcap: W,
+    /// Ticks written.
+    pub ticks: u64,
+    /// Every plan the worker logged, in request order.
+    pub plans: Vec<PlanLog>,
+    /// Camera frames of the executed trajectory.
+    pub frames: Vec<CameraFrame>,
+}
+
+struct Sink<'a> {
+    file: &'static str,
+    w: Option<Box<dyn Write + Send + 'a>>,
+}
+
+impl Sink<'_> {
+    fn line(&mut self, s: &str) -> Result<(), RecordError> {
+        if let Some(w) = &mut self.w {
+            w.write_all(s.as_bytes())
+                .and_then(|_| w.write_all(b"\n"))
+                .map_err(|e| RecordError::Io {
+                    file: self.file.into(),
+                    why: e.to_string(),
+                })?;
+        }
+        Ok(())
+    }
+    fn flush(&mut self) -> Result<(), RecordError> {
+        if let Some(w) = &mut self.w {
+            w.flush().map_err(|e| RecordError::Io {
+                file: self.file.into(),
+                why: e.to_string(),
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// The header of `setpoints.csv` for `dof` joints.
+pub fn setpoints_header(dof: usize) -> String {
+    let mut h = String::from("t_s");
+    for p in ["q", "qd", "qdd"] {
+        for i in 0..dof {
+            h.push_str(&format!(",{p}{i}"));
+        }
+    }
+    h
+}
+
+/// The header of `camera_poses.csv`.
+pub const CAMERA_POSES_HEADER: &str = "t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint";
+
+/// Run the recorder until `stop` is set and the ring is empty. Every write
+/// is flushed at the end, also when a write fails midway: what was written
+/// up to the fault stays readable.
+pub fn run_recorder<W: Write + Seek>(
+    job: RecorderJob<'_, W>,
+    mut ticks: Consumer<TickRecord>,
+    plans: Receiver<PlanLog>,
+    stop: &AtomicBool,
+) -> Result<Recorded<W>, RecordError> {
+    let mut mcap = mcap::WriteOptions::new()
+        .compression(None)
+        .library("lhvp")
+        .profile("")
+        .create(job.mcap)
+        .map_err(mcap_err)?;
+    let no_meta = BTreeMap::new();
+    let ch_init = mcap
+        .add_channel(0, TOPIC_INIT, ENCODING, &no_meta)
+        .map_err(mcap_err)?;
+    let ch_plan = mcap
+        .add_channel(0, TOPIC_PLAN, ENCODING, &no_meta)
+        .map_err(mcap_err)?;
+    let ch_tick = mcap
+        .add_channel(0, TOPIC_TICK, ENCODING, &no_meta)
+        .map_err(mcap_err)?;
+    mcap.write_metadata(&mcap::records::Metadata {
+        name: "lhvp".into(),
+        metadata: job.metadata.clone(),
+    })
+    .map_err(mcap_err)?;
+    let mut buf = Vec::with_capacity(4096);
+    job.init.put(&mut Enc(&mut buf));
+    let header = |channel_id, sequence, t| mcap::records::MessageHeader {
+        channel_id,
+        sequence,
+        log_time: t,
+        publish_time: t,
+    };
+    mcap.write_to_known_channel(&header(ch_init, 0, 0), &buf)
+        .map_err(mcap_err)?;
+
+    let dof = job.init.limits.len();
+    let mut setpoints = Sink {
+        file: "setpoints.csv",
+        w: job.setpoints,
+    };
+    let mut cameras = Sink {
+        file: "camera_poses.csv",
+        w: job.camera_poses,
+    };
+    setpoints.line(&setpoints_header(dof))?;
+    cameras.line(CAMERA_POSES_HEADER)?;
+
+    let mut logs: BTreeMap<u64, PlanLog> = BTreeMap::new();
+    let mut written_plans = std::collections::BTreeSet::new();
+    let mut frames = Vec::new();
+    let mut last_q: Option<JointVec> = None;
+    let (mut n_ticks, mut n_plans) = (0u64, 0u32);
+    let mut line = String::with_capacity(512);
+    let mut result = Ok(());
+    'run: loop {
+        let rec = match ticks.pop() {
+            Ok(r) => r,
+            Err(_) => {
+                if stop.load(Ordering::Acquire) && ticks.is_empty() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_micros(200));
+                continue;
+            }
+        };
+        let t = rec.input.now.0;
+        if let Some(id) = rec.delivered
+            && !written_plans.contains(&id)
+        {
+            // The worker logs a plan before handing it over, so it is here
+            // or on its way.
+            while !logs.contains_key(&id) {
+                match plans.recv_timeout(Duration::from_secs(10)) {
+                    Ok(l) => {
+                        logs.insert(l.request.id, l);
+                    }
+                    Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
+                        result = Err(RecordError::Missing(format!(
+                            "the plan for request {id} was handed to tick {} but never logged",
+                            rec.output.core.tick
+                        )));
+                        break 'run;
+                    }
+                }
+            }
+            if let Some(l) = logs.get(&id) {
+                let p = PlanRecord {
+                    request: id,
+                    at_tick: l.request.at_tick,
+                    status: l.status,
+                    step: l.window.views.first().map(|v| v.step).unwrap_or(0),
+                    target: l
+                        .window
+                        .views
+                        .first()
+                        .map(|v| v.q)
+                        .unwrap_or(JointVec::zeros(0)),
+                    duration_s: l.duration_s,
+                    samples: l.samples.clone(),
+                };
+                buf.clear();
+                p.put(&mut Enc(&mut buf));
+                if let Err(e) = mcap.write_to_known_channel(&header(ch_plan, n_plans, t), &buf) {
+                    result = Err(mcap_err(e));
+                    break;
+                }
+                n_plans += 1;
+                written_plans.insert(id);
+            }
+        }
+        buf.clear();
+        rec.put(&mut Enc(&mut buf));
+        if let Err(e) = mcap.write_to_known_channel(&header(ch_tick, n_ticks as u32, t), &buf) {
+            result = Err(mcap_err(e));
+            break;
+        }
+        n_ticks += 1;
+
+        let t_s = rec.input.now.secs();
+        let sp = &rec.output.core.setpoint;
+        if rec.output.core.publish {
+            line.clear();
+            line.push_str(&format!("{t_s:.6}"));
+            for v in [&sp.q, &sp.qd, &sp.qdd] {
+                for x in v.as_slice() {
+                    line.push_str(&format!(",{x}"));
+                }
+            }
+            if let Err(e) = setpoints.line(&line) {
+                result = Err(e);
+                break;
+            }
+        }
+        if let Some(j) = rec.input.joints.filter(|j| j.q.is_finite()) {
+            last_q = Some(j.q);
+        }
+        if rec.output.trigger != Trigger::None
+            && let (Some(o), Some(q)) = (rec.input.odom, last_q)
+            && o.pose.x_m.is_finite()
+            && o.pose.y_m.is_finite()
+            && o.pose.yaw_rad.is_finite()
+        {
+            let pose = base_iso(&o.pose) * job.robot.chain.fk(&q);
+            let viewpoint = rec.output.trigger == Trigger::View;
+            frames.push(CameraFrame {
+                t_s,
+                pose,
+                viewpoint,
+            });
+            let (p, r) = (pose.translation.vector, pose.rotation);
+            let row = format!(
+                "{t_s:.6},{},{},{},{},{},{},{},{}",
+                p.x, p.y, p.z, r.w, r.i, r.j, r.k, viewpoint as u8
+            );
+            if let Err(e) = cameras.line(&row) {
+                result = Err(e);
+                break;
+            }
+        }
+    }
+    // Whatever happened, close the files so they hold everything so far.
+    while let Ok(l) = plans.try_recv() {
+        logs.insert(l.request.id, l);
+    }
+    let f1 = setpoints.flush();
+    let f2 = cameras.flush();
+    let fin = mcap.finish().map_err(mcap_err);
+    result?;
+    f1?;
+    f2?;
+    fin?;
+    Ok(Recorded {
+        mcap: mcap.into_inner(),
+        ticks: n_ticks,
+        plans: logs.into_values().collect(),
+        frames,
+    })
+}
+
+/// A recording read back.
+pub struct Recording {
+    /// The executor's settings.
+    pub init: ExecInit,
+    /// Plans by request id.
+    pub plans: BTreeMap<u64, PlanRecord>,
+    /// Ticks, in order, with the exact bytes of each output.
+    pub ticks: Vec<(TickRecord, Vec<u8>)>,
+    /// Run metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// Set when the file ends early (a run that stopped at a fault): the
+    /// messages before it were read.
+    pub truncated: Option<String>,
+}
+
+/// Read a recording.
+pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
+    let mut init = None;
+    let mut plans = BTreeMap::new();
+    let mut ticks = Vec::new();
+    let mut truncated = None;
+    let stream = mcap::MessageStream::new(bytes).map_err(mcap_err)?;
+    let (mut n_plan, mut n_tick) = (0u64, 0u64);
+    for m in stream {
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => {
+                truncated = Some(e.to_string());
+                break;
+            }
+        };
+        match m.channel.topic.as_str() {
+            TOPIC_INIT => {
+                let v = crate::wire::from_bytes::<ExecInit>(&m.data, "init").map_err(|err| {
+                    RecordError::Wire {
+                        topic: TOPIC_INIT,
+                        index: 0,
+                        err,
+                    }
+                })?;
+                init = Some(v);
+            }
+            TOPIC_PLAN => {
+                let p = crate::wire::from_bytes::<PlanRecord>(&m.data, "plan").map_err(|err| {
+                    RecordError::Wire {
+                        topic: TOPIC_PLAN,
+                        index: n_plan,
+                        err,
+                    }
+                })?;
+                n_plan += 1;
+                plans.insert(p.request, p);
+            }
+            TOPIC_TICK => {
+                let mut d = Dec::new(&m.data);
+                let wire = |err| RecordError::Wire {
+                    topic: TOPIC_TICK,
+                    index: n_tick,
+                    err,
+                };
+                let input = TickInput::get(&mut d).map_err(wire)?;
+                let delivered = Option::<u64>::get(&mut d).map_err(wire)?;
+                let at = d.pos();
+                let output = ExecOutput::get(&mut d).map_err(wire)?;
+                ticks.push((
+                    TickRecord {
+                        input,
+                        delivered,
+                        output,
+                    },
+                    m.data[at..].to_vec(),
+                ));
+                n_tick += 1;
+            }
+            _ => {}
+        }
+    }
+    let metadata = read_metadata(bytes);
+    Ok(Recording {
+        init: init.ok_or_else(|| RecordError::Missing(format!("no {TOPIC_INIT} message")))?,
+        plans,
+        ticks,
+        metadata,
+        truncated,
+    })
+}
+
+fn read_metadata(bytes: &[u8]) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    let Ok(reader) = mcap::read::LinearReader::new(bytes) else {
+        return out;
+    };
+    for rec in reader {
+        match rec {
+            Ok(mcap::records::Record::Metadata(m)) if m.name == "lhvp" => out = m.metadata,
+            Err(_) => break,
+            _ => {}
+        }
+    }
+    out
+}

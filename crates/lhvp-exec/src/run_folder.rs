@@ -1,0 +1,406 @@
+//! A run folder: `summary.json`, `camera_poses.csv`, `setpoints.csv`,
+//! `views.csv`, `recording.mcap`, `scene.obj` and `top_down.png` (the
+//! scene, the path, the committed views and the executed camera path).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use lhvp_plan::ViewPlan;
+use serde::Serialize;
+
+use crate::executor::ViewOutcome;
+use crate::sim::{Patrol, SimConfig, SimError, SimRun, SimSinks, run_sim};
+use crate::telemetry::Percentiles;
+
+/// `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// `sim` (manual clock) or `hil`/`run` (real clock).
+    pub runtime: String,
+    /// Scene name.
+    pub scene: String,
+    /// Path name.
+    pub path: String,
+    /// Method.
+    pub method: String,
+    /// Planner and executor parameters.
+    pub params: SummaryParams,
+    /// The camera, full resolution.
+    pub camera: SummaryCamera,
+    /// Base poses (steps) of the patrol.
+    pub base_poses: usize,
+    /// What became of the committed views.
+    pub views: SummaryViews,
+    /// The planner handoff.
+    pub plans: SummaryPlans,
+    /// The supervisor.
+    pub safety: SummarySafety,
+    /// Coverage in the planner's voxel model (the evaluation against exact
+    /// meshes is separate).
+    pub coverage_voxel: SummaryCoverage,
+    /// Timing percentiles.
+    pub timing: SummaryTiming,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Simulated time, s.
+    pub sim_s: f64,
+    /// Wall time, s.
+    pub wall_s: f64,
+}
+
+/// Parameters in the summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryParams {
+    /// M.
+    pub max_candidates: usize,
+    /// W.
+    pub window: usize,
+    /// m/s.
+    pub v_base_mps: f64,
+    /// m/s.
+    pub v_eef_mps: f64,
+    /// s.
+    pub t_step_s: f64,
+    /// Time the arm has per view, s.
+    pub reach_time_s: f64,
+    /// Planning budget per step, s.
+    pub budget_s: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Hz.
+    pub tick_hz: f64,
+    /// Hz.
+    pub camera_rate_hz: f64,
+    /// Ray downsample of the information gain.
+    pub ray_downsample: u32,
+}
+
+/// Camera intrinsics.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryCamera {
+    /// px.
+    pub width_px: u32,
+    /// px.
+    pub height_px: u32,
+    /// px.
+    pub fx: f32,
+    /// px.
+    pub fy: f32,
+    /// px.
+    pub cx: f32,
+    /// px.
+    pub cy: f32,
+    /// m.
+    pub depth_min_m: f32,
+    /// m.
+    pub depth_max_m: f32,
+}
+
+/// Views.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryViews {
+    /// Views that fell due.
+    pub due: usize,
+    /// Reached before the base reached their pose.
+    pub on_time: u64,
+    /// Reached after the base reached their pose, before the next.
+    pub late: u64,
+    /// Never adopted.
+    pub not_adopted: u64,
+    /// The base reached the next pose first.
+    pub overtaken: u64,
+    /// Largest lateness, s.
+    pub max_late_s: f64,
+    /// Largest joint error of the measured arm at a view, rad.
+    pub max_q_err_rad: f64,
+    /// One line per view that was not on time, saying why.
+    pub misses: Vec<String>,
+}
+
+/// Plans.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryPlans {
+    /// Requests.
+    pub requests: u64,
+    /// Accepted for adoption.
+    pub accepted: u64,
+    /// Adopted by the tick.
+    pub adopted: u64,
+    /// Refused at adoption (not starting where the arm was).
+    pub refused: u64,
+    /// Arrived after their adoption tick.
+    pub late: u64,
+    /// Wall-clock time over budget (on a manual clock these are waited
+    /// for; on the real clock they would be late).
+    pub over_budget: u64,
+    /// No view or no motion.
+    pub empty: u64,
+    /// Boundaries with a request still outstanding.
+    pub skipped: u64,
+}
+
+/// Safety.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummarySafety {
+    /// Mode at the end.
+    pub final_mode: String,
+    /// Fault, if any.
+    pub fault: String,
+    /// Ticks spent holding.
+    pub holding_ticks: u64,
+    /// Odometry messages rejected.
+    pub odom_rejected: u64,
+    /// Joint states rejected.
+    pub joints_rejected: u64,
+    /// Setpoints checked by the mock arm.
+    pub setpoints_checked: u64,
+    /// Of them, beyond a limit.
+    pub limit_violations: usize,
+    /// Tick deadlines missed (real clock only).
+    pub deadline_misses: u64,
+}
+
+/// Coverage.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryCoverage {
+    /// The committed views as planned.
+    pub planned: f64,
+    /// The views as executed.
+    pub executed: f64,
+}
+
+/// Timing.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryTiming {
+    /// Tick compute.
+    pub tick_compute: Option<Percentiles>,
+    /// Tick start against its deadline (real clock only).
+    pub tick_jitter: Option<Percentiles>,
+    /// Planner (views and motion) per request.
+    pub planner: Option<Percentiles>,
+    /// Time past the budget, of the plans over it.
+    pub plan_over_budget: Option<Percentiles>,
+}
+
+/// The summary of a simulated run.
+pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> Summary {
+    let c = &run.counters;
+    let dt = 1.0 / cfg.exec.tick_hz;
+    let mut max_late_s: f64 = 0.0;
+    let mut max_q_err_rad: f64 = 0.0;
+    let mut misses = Vec::new();
+    for v in &run.views {
+        if v.q_err_rad.is_finite() {
+            max_q_err_rad = max_q_err_rad.max(v.q_err_rad);
+        }
+        match v.outcome {
+            ViewOutcome::OnTime => {}
+            ViewOutcome::Late { ticks } => {
+                max_late_s = max_late_s.max(ticks as f64 * dt);
+                misses.push(format!(
+                    "view {}: the arm arrived {:.3} s after the base reached its pose",
+                    v.step,
+                    ticks as f64 * dt
+                ));
+            }
+            ViewOutcome::NotAdopted => misses.push(format!(
+                "view {}: no motion to it was adopted (its plan was late, empty or refused, or the executor was holding)",
+                v.step
+            )),
+            ViewOutcome::Overtaken => misses.push(format!(
+                "view {}: the base reached the next pose before the arm arrived",
+                v.step
+            )),
+        }
+    }
+    let cam = &patrol.robot.camera;
+    let p = &run.params;
+    Summary {
+        runtime: "sim".into(),
+        scene: patrol.scene.scene.name.clone(),
+        path: patrol.path.name.clone(),
+        method: cfg.method.name().into(),
+        params: SummaryParams {
+            max_candidates: p.max_candidates,
+            window: p.window,
+            v_base_mps: p.v_base_mps,
+            v_eef_mps: p.v_eef_mps,
+            t_step_s: p.t_step_s,
+            reach_time_s: p.reach_time_s.unwrap_or(p.t_step_s),
+            budget_s: run.budget_s,
+            seed: p.seed,
+            tick_hz: cfg.exec.tick_hz,
+            camera_rate_hz: cfg.exec.camera_rate_hz,
+            ray_downsample: patrol.robot.ray_downsample,
+        },
+        camera: SummaryCamera {
+            width_px: cam.width_px,
+            height_px: cam.height_px,
+            fx: cam.fx,
+            fy: cam.fy,
+            cx: cam.cx,
+            cy: cam.cy,
+            depth_min_m: cam.depth_min_m,
+            depth_max_m: cam.depth_max_m,
+        },
+        base_poses: run.poses.len(),
+        views: SummaryViews {
+            due: run.views.len(),
+            on_time: c.views_on_time,
+            late: c.views_late,
+            not_adopted: c.views_not_adopted,
+            overtaken: c.views_overtaken,
+            max_late_s,
+            max_q_err_rad,
+            misses,
+        },
+        plans: SummaryPlans {
+            requests: c.requests,
+            accepted: c.accepted,
+            adopted: run.core.adopted,
+            refused: run.core.refused,
+            late: c.late_plans,
+            over_budget: run.over_budget,
+            empty: c.empty_plans,
+            skipped: c.requests_skipped,
+        },
+        safety: SummarySafety {
+            final_mode: format!("{:?}", run.final_mode),
+            fault: format!("{:?}", run.fault),
+            holding_ticks: run.core.holding_ticks,
+            odom_rejected: run.core.odom_rejected,
+            joints_rejected: run.core.joints_rejected,
+            setpoints_checked: run.setpoints_checked,
+            limit_violations: run.violations.len(),
+            deadline_misses: 0,
+        },
+        coverage_voxel: SummaryCoverage {
+            planned: run.planned_coverage,
+            executed: run.executed_coverage,
+        },
+        timing: SummaryTiming {
+            tick_compute: run.telemetry.tick_compute.percentiles(),
+            tick_jitter: run.telemetry.tick_jitter.percentiles(),
+            planner: run.telemetry.planner.percentiles(),
+            plan_over_budget: run.telemetry.plan_lateness.percentiles(),
+        },
+        ticks: run.ticks,
+        sim_s: run.sim_s,
+        wall_s: run.wall_s,
+    }
+}
+
+fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, SimError> {
+    let file = dir.join(name);
+    File::create(&file)
+        .map(BufWriter::new)
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", file.display())))
+}
+
+/// The files of a run folder.
+#[derive(Clone, Debug)]
+pub struct RunFiles {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Every file written, in order.
+    pub files: Vec<PathBuf>,
+}
+
+/// Run one simulated patrol and write its run folder into `dir`. The
+/// recording and the CSV files stream as the run goes, so they hold
+/// everything up to a failure; the other files follow the run.
+pub fn sim_to_folder(
+    patrol: &Patrol,
+    cfg: &SimConfig,
+    dir: &Path,
+) -> Result<(Summary, SimRun<BufWriter<File>>, RunFiles), SimError> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.display())))?;
+    let mut metadata = BTreeMap::new();
+    metadata.insert("runtime".into(), "sim".into());
+    metadata.insert("scene".into(), patrol.scene.scene.name.clone());
+    metadata.insert("path".into(), patrol.path.name.clone());
+    metadata.insert("method".into(), cfg.method.name().into());
+    metadata.insert("seed".into(), patrol.params.seed.to_string());
+    let sinks = SimSinks {
+        mcap: create(dir, "recording.mcap")?,
+        setpoints: Some(Box::new(create(dir, "setpoints.csv")?)),
+        camera_poses: Some(Box::new(create(dir, "camera_poses.csv")?)),
+        metadata,
+    };
+    let mut run = run_sim(patrol, cfg, sinks)?;
+    run.recorded
+        .mcap
+        .flush()
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("recording.mcap").display())))?;
+    let summary = summarize(patrol, cfg, &run);
+
+    // views.csv: the committed view of every plan.
+    let views: Vec<_> = run
+        .recorded
+        .plans
+        .iter()
+        .filter_map(|p| p.window.views.first().cloned())
+        .collect();
+    let plan = ViewPlan {
+        method: cfg.method,
+        views,
+        seen: patrol.planner(run.params)?.empty_seen(),
+        surface_total: patrol.grid.surface_count(),
+    };
+    lhvp_io::views::write_views_csv(&dir.join("views.csv"), &plan, run.params.t_step_s)?;
+    lhvp_io::obj::write_scene_obj(&dir.join("scene.obj"), &patrol.scene.scene)?;
+
+    // The picture: path and poses, committed views, executed camera path.
+    let scene = &patrol.scene.scene;
+    let mut overlay = lhvp_io::Overlay::default();
+    if let Some(pi) = scene.paths.iter().position(|p| p.name == patrol.path.name) {
+        overlay.paths.push((pi, run.poses.clone()));
+    }
+    let track: Vec<[f64; 2]> = run
+        .recorded
+        .frames
+        .iter()
+        .map(|f| [f.pose.translation.vector.x, f.pose.translation.vector.y])
+        .collect();
+    if track.len() > 1 {
+        overlay.polylines.push((track, (0, 110, 220)));
+    }
+    for f in run.recorded.frames.iter().filter(|f| f.viewpoint) {
+        let t = f.pose.translation.vector;
+        let g = f.pose.rotation * lhvp_kin::Vec3::z();
+        overlay.points.push(([t.x, t.y], (20, 20, 20)));
+        overlay.polylines.push((
+            vec![[t.x, t.y], [t.x + 0.6 * g.x, t.y + 0.6 * g.y]],
+            (20, 20, 20),
+        ));
+    }
+    lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
+
+    let json = serde_json::to_string_pretty(&summary)
+        .map_err(|e| SimError::Invalid(format!("summary.json: {e}")))?;
+    std::fs::write(dir.join("summary.json"), json + "\n")
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("summary.json").display())))?;
+    let files = [
+        "summary.json",
+        "camera_poses.csv",
+        "setpoints.csv",
+        "views.csv",
+        "recording.mcap",
+        "scene.obj",
+        "top_down.png",
+    ]
+    .iter()
+    .map(|f| dir.join(f))
+    .collect();
+    Ok((
+        summary,
+        run,
+        RunFiles {
+            dir: dir.to_path_buf(),
+            files,
+        },
+    ))
+}

@@ -1,0 +1,485 @@
+//! The simulation runtime: the tick, the planner worker and the mock
+//! hardware in one process on a manual clock, faster than real time and
+//! bit-for-bit repeatable.
+//!
+//! Repeatable because nothing depends on how fast the worker is: the tick
+//! takes a plan only at the adoption tick the request named (as the
+//! real-time runtime does), and at that tick the manual clock waits for the
+//! worker instead of declaring the plan late; the worker's budget is work
+//! (M candidates per view), not wall time. Wall-clock planner times are
+//! still measured, and the plans that would have missed their budget on
+//! the real clock are counted.
+
+use std::io::{Seek, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use lhvp_hw::{
+    ArmDriver, MockArm, MockArmConfig, MockBase, MockBaseConfig, OdometrySource, TimeNs,
+};
+use lhvp_io::{LoadedRobot, LoadedScene};
+use lhvp_kin::JointVec;
+use lhvp_motion::Violation;
+use lhvp_plan::{Method, PlanError, Planner, PlannerParams, RayBundle, SceneCollider};
+use lhvp_world::{BasePath, Camera, Pose2, VoxelGrid};
+use rtrb::RingBuffer;
+
+use crate::executor::{ExecCounters, ExecutedView, Executor, Trigger, ViewEvent, ViewOutcome};
+use crate::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
+use crate::telemetry::Telemetry;
+use crate::tick::{Counters, ExecConfig, FaultReason, Mode, TickInput};
+use crate::wire::ExecInit;
+use crate::worker::{Budget, WorkerJob, handoff, run_worker};
+
+/// Why a patrol could not be set up or run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A file did not load.
+    #[error(transparent)]
+    Load(#[from] lhvp_io::LoadError),
+    /// The planner refused its inputs.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// The recording failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// A name or setting is not valid.
+    #[error("{0}")]
+    Invalid(String),
+    /// A thread of the runtime died.
+    #[error("the {0} thread stopped unexpectedly")]
+    Thread(&'static str),
+}
+
+/// What to load for a patrol.
+#[derive(Clone, Debug, Default)]
+pub struct PatrolSpec {
+    /// A scene file, or a built-in scene name.
+    pub scene: String,
+    /// The path, by name.
+    pub path: String,
+    /// Robot config; the built-in Spot when `None`.
+    pub robot: Option<PathBuf>,
+    /// Planner config; the built-in defaults when `None`.
+    pub planner: Option<PathBuf>,
+}
+
+/// A loaded patrol: the robot, the scene and its models, the path, the
+/// planner parameters and the start configuration.
+pub struct Patrol {
+    /// The robot and its camera.
+    pub robot: LoadedRobot,
+    /// The scene.
+    pub scene: LoadedScene,
+    /// The path walked.
+    pub path: BasePath,
+    /// Planner parameters (the robot's collision margin applied).
+    pub params: PlannerParams,
+    /// The information-gain camera (downsampled).
+    pub camera: Camera,
+    /// Arm configuration at the start.
+    pub q_start: JointVec,
+    /// Labeled voxel grid.
+    pub grid: VoxelGrid,
+    /// Exact scene collider.
+    pub collider: SceneCollider,
+    /// Camera rays.
+    pub bundle: RayBundle,
+}
+
+impl Patrol {
+    /// Load everything a patrol needs.
+    pub fn load(spec: &PatrolSpec) -> Result<Self, SimError> {
+        let robot = lhvp_io::load_robot(spec.robot.as_deref())?;
+        let planner_cfg = lhvp_io::load_planner(spec.planner.as_deref())?;
+        let scene = lhvp_io::load_scene(&spec.scene)?;
+        let Some(path) = scene.scene.path(&spec.path).cloned() else {
+            let names: Vec<&str> = scene.scene.paths.iter().map(|p| p.name.as_str()).collect();
+            return Err(SimError::Invalid(format!(
+                "scene `{}` has no path `{}` (paths: {})",
+                scene.scene.name,
+                spec.path,
+                names.join(", ")
+            )));
+        };
+        let mut params = planner_cfg.params;
+        params.collision_margin_m = robot.collision_margin_m;
+        let camera = robot
+            .camera
+            .downsampled(robot.ray_downsample)
+            .map_err(|e| SimError::Invalid(format!("{}: {e}", robot.files[3])))?;
+        let Some(q_start) = robot.robot.pose(&planner_cfg.start_pose) else {
+            return Err(SimError::Invalid(format!(
+                "{}: start_pose `{}` is not a pose of the robot config {}",
+                planner_cfg.file, planner_cfg.start_pose, robot.files[0]
+            )));
+        };
+        let grid = VoxelGrid::from_scene(&scene.scene);
+        let collider = SceneCollider::new(&scene.scene);
+        let bundle = RayBundle::new(&camera);
+        Ok(Self {
+            robot,
+            scene,
+            path,
+            params,
+            camera,
+            q_start,
+            grid,
+            collider,
+            bundle,
+        })
+    }
+
+    /// The planner over this patrol's models, with `params`.
+    pub fn planner(&self, params: PlannerParams) -> Result<Planner<'_>, PlanError> {
+        Planner::new(
+            &self.robot.robot,
+            &self.grid,
+            &self.collider,
+            &self.bundle,
+            params,
+        )
+    }
+}
+
+/// How a simulated patrol runs.
+#[derive(Clone, Copy, Debug)]
+pub struct SimConfig {
+    /// Executor settings.
+    pub exec: ExecConfig,
+    /// Mock base (its speed is set from the planner's `v_base`).
+    pub base: MockBaseConfig,
+    /// Mock arm.
+    pub arm: MockArmConfig,
+    /// Planning method.
+    pub method: Method,
+    /// The planning budget as a fraction of `T_step` (issue default 0.2):
+    /// a plan is adopted this long after its request.
+    pub budget_fraction: f64,
+    /// Time the run goes on after the base has finished or the executor
+    /// faulted, s.
+    pub tail_s: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            exec: ExecConfig::default(),
+            base: MockBaseConfig::default(),
+            arm: MockArmConfig::default(),
+            method: Method::Lhvp,
+            budget_fraction: 0.2,
+            tail_s: 0.5,
+        }
+    }
+}
+
+/// Where a simulated run writes.
+pub struct SimSinks<'a, W: Write + Seek> {
+    /// The MCAP recording.
+    pub mcap: W,
+    /// `setpoints.csv`.
+    pub setpoints: Option<Box<dyn Write + Send + 'a>>,
+    /// `camera_poses.csv`.
+    pub camera_poses: Option<Box<dyn Write + Send + 'a>>,
+    /// Metadata for the recording.
+    pub metadata: std::collections::BTreeMap<String, String>,
+}
+
+/// What a simulated run did.
+pub struct SimRun<W> {
+    /// What the recorder wrote and saw.
+    pub recorded: Recorded<W>,
+    /// Histograms.
+    pub telemetry: Telemetry,
+    /// Patrol counters.
+    pub counters: ExecCounters,
+    /// Tick counters.
+    pub core: Counters,
+    /// Setpoints the mock arm found beyond a limit (the independent check).
+    pub violations: Vec<Violation>,
+    /// Setpoints the mock arm received and checked.
+    pub setpoints_checked: u64,
+    /// Mode at the end.
+    pub final_mode: Mode,
+    /// Fault, if any.
+    pub fault: FaultReason,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Every view that fell due.
+    pub views: Vec<ViewEvent>,
+    /// Where the base and arm were at each view taken.
+    pub executed: Vec<ExecutedView>,
+    /// The planner parameters used.
+    pub params: PlannerParams,
+    /// Plans whose wall-clock time exceeded the budget (they would have
+    /// been late on the real clock).
+    pub over_budget: u64,
+    /// The budget, s.
+    pub budget_s: f64,
+    /// Base poses.
+    pub poses: Vec<Pose2>,
+    /// Simulated time, s.
+    pub sim_s: f64,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Voxel-model coverage of the committed views as planned.
+    pub planned_coverage: f64,
+    /// Voxel-model coverage of the views as executed (measured base and arm).
+    pub executed_coverage: f64,
+}
+
+/// Run one closed-loop patrol.
+pub fn run_sim<W: Write + Seek + Send>(
+    patrol: &Patrol,
+    cfg: &SimConfig,
+    sinks: SimSinks<'_, W>,
+) -> Result<SimRun<W>, SimError> {
+    if !(cfg.exec.tick_hz >= 100.0 && cfg.exec.tick_hz <= 1000.0) {
+        return Err(SimError::Invalid(format!(
+            "tick rate {} Hz: allowed 100 ..= 1000 Hz",
+            cfg.exec.tick_hz
+        )));
+    }
+    if !(cfg.budget_fraction > 0.0 && cfg.budget_fraction < 1.0) {
+        return Err(SimError::Invalid(format!(
+            "budget fraction {}: allowed (0, 1)",
+            cfg.budget_fraction
+        )));
+    }
+    let mut params = patrol.params;
+    let budget_s = params.t_step_s * cfg.budget_fraction;
+    params.reach_time_s = Some(params.t_step_s - budget_s);
+    params.jerk_limited_reach = true;
+    let planner = patrol.planner(params)?;
+    let poses = planner.poses(&patrol.path)?;
+    let spacing = params.spacing_m();
+    let total = patrol.path.length_m();
+    let pose_s: Vec<f64> = (0..poses.len())
+        .map(|k| (k as f64 * spacing).min(total))
+        .collect();
+
+    let mut exec_cfg = cfg.exec;
+    exec_cfg.dwell_timeout_ns = exec_cfg
+        .dwell_timeout_ns
+        .max((1.5 * params.t_step_s * 1e9) as u64);
+    let period = exec_cfg.period_ns();
+    let dt = 1.0 / exec_cfg.tick_hz;
+    let budget_ticks = (budget_s * exec_cfg.tick_hz).round() as u64;
+    let max_traj_s = 3.0 * params.t_step_s;
+    let limits = patrol.robot.robot.limits.clone();
+    let mut exec = Executor::new(
+        exec_cfg,
+        &limits,
+        max_traj_s,
+        patrol.path.clone(),
+        pose_s.clone(),
+        budget_ticks,
+    );
+    let init = ExecInit {
+        cfg: exec_cfg,
+        limits: limits.clone(),
+        max_trajectory_s: max_traj_s,
+        path: patrol.path.clone(),
+        pose_s,
+        budget_ticks,
+    };
+    let base_cfg = MockBaseConfig {
+        v_mps: params.v_base_mps,
+        ..cfg.base
+    };
+    let mut base = MockBase::new(patrol.path.clone(), base_cfg);
+    let arm_cfg = MockArmConfig {
+        setpoint_dt_s: dt,
+        ..cfg.arm
+    };
+    let mut arm = MockArm::new(&limits, patrol.q_start, arm_cfg);
+
+    let (mut tick_side, worker_side) = handoff(3, dt, max_traj_s);
+    let (mut rec_tx, rec_rx) = RingBuffer::<TickRecord>::new(8192);
+    let (log_tx, log_rx) = std::sync::mpsc::channel();
+    let stop_worker = AtomicBool::new(false);
+    let stop_recorder = AtomicBool::new(false);
+    let mut telemetry = Telemetry::default();
+    let mut views = Vec::new();
+    let mut executed = Vec::new();
+    let wall = Instant::now();
+    let tail_ticks = (cfg.tail_s * exec_cfg.tick_hz).ceil() as u64;
+    // A hard stop: the walk, plus slack for stops and a late arm.
+    let walk_s = total / params.v_base_mps
+        + if base_cfg.stop_every_m > 0.0 {
+            (total / base_cfg.stop_every_m + 1.0) * base_cfg.stop_s
+        } else {
+            0.0
+        };
+    let max_ticks = ((walk_s + 4.0 * params.t_step_s + 10.0) * exec_cfg.tick_hz) as u64;
+
+    let job = WorkerJob {
+        planner: &planner,
+        method: cfg.method,
+        path: &patrol.path,
+        poses: &poses,
+        limits: &limits,
+        budget: Budget::Work,
+    };
+    let rjob = RecorderJob {
+        mcap: sinks.mcap,
+        setpoints: sinks.setpoints,
+        camera_poses: sinks.camera_poses,
+        robot: &patrol.robot.robot,
+        init,
+        metadata: sinks.metadata,
+    };
+
+    let (ticks, recorded, thread_err) = std::thread::scope(|s| {
+        let worker = s.spawn(|| run_worker(job, worker_side, log_tx, &stop_worker));
+        let recorder = s.spawn(|| run_recorder(rjob, rec_rx, log_rx, &stop_recorder));
+        let mut end_at: Option<u64> = None;
+        let mut thread_err = None;
+        let mut k = 0u64;
+        while k < max_ticks && end_at.is_none_or(|e| k < e) {
+            let now = TimeNs(k * period);
+            // A plan due now: the manual clock waits for it.
+            let due = exec.pending().is_some_and(|(_, at)| at <= k);
+            if due {
+                while !tick_side.ready() {
+                    if worker.is_finished() {
+                        thread_err = Some(SimError::Thread("planner worker"));
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_micros(20));
+                }
+                if thread_err.is_some() {
+                    break;
+                }
+            }
+            let input = TickInput {
+                now,
+                odom: base.poll(now),
+                joints: arm.poll(now),
+            };
+            let t0 = Instant::now();
+            let delivery = if due { tick_side.take() } else { None };
+            let delivered = delivery.as_ref().map(|r| r.request);
+            let out = exec.tick(&input, delivery);
+            tick_side.recycle();
+            if let Some(r) = out.request {
+                // One request is outstanding at a time, so the ring has room.
+                let _ = tick_side.send(r);
+            }
+            if out.core.publish {
+                arm.send(now, &out.core.setpoint);
+            }
+            telemetry
+                .tick_compute
+                .record(t0.elapsed().as_nanos() as u64);
+
+            let mut rec = TickRecord {
+                input,
+                delivered,
+                output: out,
+            };
+            // The manual clock may wait for the recorder too.
+            while let Err(rtrb::PushError::Full(r)) = rec_tx.push(rec) {
+                if recorder.is_finished() {
+                    thread_err = Some(SimError::Thread("recorder"));
+                    break;
+                }
+                rec = r;
+                std::thread::sleep(Duration::from_micros(50));
+            }
+            if thread_err.is_some() {
+                break;
+            }
+            views.extend(out.settled);
+            views.extend(out.view);
+            if out.trigger == Trigger::View
+                && let (Some(o), Some(j)) = (input.odom, input.joints)
+            {
+                let step = [out.settled, out.view]
+                    .into_iter()
+                    .flatten()
+                    .filter(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
+                    .map(|v| v.step)
+                    .next_back()
+                    .unwrap_or(0);
+                executed.push(ExecutedView {
+                    step,
+                    base: o.pose,
+                    q: j.q,
+                });
+            }
+            if end_at.is_none()
+                && ((exec.finished() && base.finished(now)) || out.core.mode == Mode::Faulted)
+            {
+                end_at = Some(k + 1 + tail_ticks);
+            }
+            k += 1;
+        }
+        stop_worker.store(true, Ordering::Release);
+        stop_recorder.store(true, Ordering::Release);
+        let w = worker.join();
+        let r = recorder.join();
+        if w.is_err() && thread_err.is_none() {
+            thread_err = Some(SimError::Thread("planner worker"));
+        }
+        let recorded = match r {
+            Ok(r) => r.map_err(SimError::from),
+            Err(_) => Err(SimError::Thread("recorder")),
+        };
+        (k, recorded, thread_err)
+    });
+    let recorded = recorded?;
+    if let Some(e) = thread_err {
+        return Err(e);
+    }
+
+    let budget_ns = (budget_s * 1e9) as u64;
+    let mut over_budget = 0;
+    for p in &recorded.plans {
+        let ns = p.plan_ns + p.motion_ns;
+        telemetry.planner.record(ns);
+        if ns > budget_ns {
+            over_budget += 1;
+            telemetry.plan_lateness.record(ns - budget_ns);
+        }
+    }
+    // Coverage in the planner's voxel model: the committed views as
+    // planned, and as executed.
+    let total_vox = patrol.grid.surface_count().max(1) as f64;
+    let mut seen = planner.empty_seen();
+    for p in &recorded.plans {
+        if let Some(v) = p.window.views.first() {
+            planner.observe(&v.base, &v.q, &mut seen);
+        }
+    }
+    let planned_coverage = seen.len() as f64 / total_vox;
+    let mut seen = planner.empty_seen();
+    for e in &executed {
+        planner.observe(&e.base, &e.q, &mut seen);
+    }
+    let executed_coverage = seen.len() as f64 / total_vox;
+
+    Ok(SimRun {
+        recorded,
+        telemetry,
+        counters: exec.counters(),
+        core: exec.core().counters(),
+        violations: arm.violations().to_vec(),
+        setpoints_checked: arm.received(),
+        final_mode: exec.core().mode(),
+        fault: exec.core().fault(),
+        ticks,
+        views,
+        executed,
+        params,
+        over_budget,
+        budget_s,
+        poses,
+        sim_s: ticks as f64 * dt,
+        wall_s: wall.elapsed().as_secs_f64(),
+        planned_coverage,
+        executed_coverage,
+    })
+}

@@ -1,0 +1,256 @@
+//! The planner worker: a thread of its own that answers the tick's
+//! requests with the next views and the motion to the first, and the
+//! wait-free handoff between it and the tick.
+//!
+//! The handoff is three single-producer single-consumer rings (`rtrb`):
+//! requests from the tick, results to the tick, and empty result buffers
+//! back to the worker. Results are boxed [`PlanResult`]s allocated once, at
+//! start, and passed back and forth; pushing and popping moves a pointer.
+//! Nothing on the tick side allocates, locks or waits.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Sender;
+use std::time::{Duration, Instant};
+
+use lhvp_kin::JointLimits;
+use lhvp_motion::{MotionError, MotionGenerator, Setpoint};
+use lhvp_plan::{MeasuredState, Method, Planner, WindowPlan};
+use lhvp_world::{BasePath, Pose2};
+use rtrb::{Consumer, Producer, RingBuffer};
+
+use crate::executor::{PlanRequest, PlanResult, PlanStatus};
+
+/// How the worker's planning time is bounded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// By work only (M candidates per view): the simulation runtime, where
+    /// the clock waits for the plan, so a run is repeatable.
+    Work,
+    /// By the wall clock: stop sampling this long after the request was
+    /// taken (the real-time runtime).
+    Wall {
+        /// Nanoseconds.
+        ns: u64,
+    },
+}
+
+/// The tick's end of the handoff.
+pub struct TickSide {
+    requests: Producer<PlanRequest>,
+    results: Consumer<Box<PlanResult>>,
+    free: Producer<Box<PlanResult>>,
+    held: Option<Box<PlanResult>>,
+}
+
+/// The worker's end of the handoff.
+pub struct WorkerSide {
+    requests: Consumer<PlanRequest>,
+    results: Producer<Box<PlanResult>>,
+    free: Consumer<Box<PlanResult>>,
+    dt_s: f64,
+    max_trajectory_s: f64,
+}
+
+/// The handoff, with `pool` result buffers for trajectories of up to
+/// `max_trajectory_s` sampled every `dt_s`. Allocates everything here.
+pub fn handoff(pool: usize, dt_s: f64, max_trajectory_s: f64) -> (TickSide, WorkerSide) {
+    let pool = pool.max(2);
+    let (req_tx, req_rx) = RingBuffer::new(4);
+    let (res_tx, res_rx) = RingBuffer::new(pool);
+    let (mut free_tx, free_rx) = RingBuffer::new(pool);
+    for _ in 0..pool {
+        let _ = free_tx.push(Box::new(PlanResult::with_capacity(dt_s, max_trajectory_s)));
+    }
+    (
+        TickSide {
+            requests: req_tx,
+            results: res_rx,
+            free: free_tx,
+            held: None,
+        },
+        WorkerSide {
+            requests: req_rx,
+            results: res_tx,
+            free: free_rx,
+            dt_s,
+            max_trajectory_s,
+        },
+    )
+}
+
+impl TickSide {
+    /// Send a request; false if the ring is full (never waits).
+    pub fn send(&mut self, r: PlanRequest) -> bool {
+        self.requests.push(r).is_ok()
+    }
+
+    /// True when a result is waiting.
+    pub fn ready(&self) -> bool {
+        self.held.is_some() || !self.results.is_empty()
+    }
+
+    /// The next result, if one has arrived, to hand to
+    /// [`crate::Executor::tick`]. Call [`TickSide::recycle`] after the tick.
+    pub fn take(&mut self) -> Option<&mut PlanResult> {
+        if self.held.is_none() {
+            self.held = self.results.pop().ok();
+        }
+        self.held.as_deref_mut()
+    }
+
+    /// Give the buffer of the last result back to the worker.
+    pub fn recycle(&mut self) {
+        if let Some(b) = self.held.take() {
+            // The pool is sized so this ring never fills; if it did, the
+            // buffer is kept for the next call rather than dropped.
+            if let Err(rtrb::PushError::Full(b)) = self.free.push(b) {
+                self.held = Some(b);
+            }
+        }
+    }
+}
+
+/// What the worker did for one request, for the run's records (sent off
+/// the tick, over a channel, to the recorder).
+#[derive(Clone, Debug)]
+pub struct PlanLog {
+    /// The request.
+    pub request: PlanRequest,
+    /// The window planned (its first view is the committed one).
+    pub window: WindowPlan,
+    /// Outcome.
+    pub status: PlanStatus,
+    /// The motion error, if the motion failed.
+    pub motion_error: Option<MotionError>,
+    /// Time spent planning views, ns (wall clock).
+    pub plan_ns: u64,
+    /// Time spent computing the motion, ns (wall clock).
+    pub motion_ns: u64,
+    /// Voxels the executed view reported with the request added.
+    pub observed: u32,
+    /// The trajectory as delivered (for the recording and replay).
+    pub samples: Vec<Setpoint>,
+    /// Its duration, s.
+    pub duration_s: f64,
+}
+
+/// What the worker plans with.
+pub struct WorkerJob<'a> {
+    /// The planner.
+    pub planner: &'a Planner<'a>,
+    /// Method.
+    pub method: Method,
+    /// The path.
+    pub path: &'a BasePath,
+    /// Its base poses.
+    pub poses: &'a [Pose2],
+    /// Joint limits of the motion (the generator, a C++ object that may
+    /// not cross threads, is made on the worker's own).
+    pub limits: &'a [JointLimits],
+    /// Budget.
+    pub budget: Budget,
+}
+
+/// Run the worker until `stop` is set: take each request, plan the window
+/// from the measured state, compute the motion to its first view from the
+/// request's start setpoint, hand the result to the tick and the log to
+/// `log`. The seen-set is what the executed views (reported with the
+/// requests) have seen.
+pub fn run_worker(
+    job: WorkerJob<'_>,
+    mut side: WorkerSide,
+    log: Sender<PlanLog>,
+    stop: &AtomicBool,
+) {
+    let mut motion = MotionGenerator::new(job.limits);
+    let mut seen = job.planner.empty_seen();
+    while !stop.load(Ordering::Acquire) {
+        let Ok(req) = side.requests.pop() else {
+            std::thread::sleep(Duration::from_micros(100));
+            continue;
+        };
+        let t0 = Instant::now();
+        let mut observed = 0;
+        if let Some(e) = req.executed
+            && e.q.is_finite()
+            && e.base.x_m.is_finite()
+            && e.base.y_m.is_finite()
+            && e.base.yaw_rad.is_finite()
+        {
+            observed = job.planner.observe(&e.base, &e.q, &mut seen);
+        }
+        let deadline = match job.budget {
+            Budget::Work => None,
+            Budget::Wall { ns } => Some(t0 + Duration::from_nanos(ns)),
+        };
+        let mut out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
+        let state = MeasuredState {
+            base: req.base,
+            q: req.start.q,
+            progress_m: Some(req.progress_m),
+        };
+        let window = job.planner.plan_window(
+            job.method,
+            job.path,
+            job.poses,
+            &state,
+            &seen,
+            &mut out_of_time,
+        );
+        let plan_ns = t0.elapsed().as_nanos() as u64;
+
+        // A buffer: the pool's, or (should the pool be empty) a new one,
+        // since the worker may allocate.
+        let mut buf = side.free.pop().unwrap_or_else(|_| {
+            Box::new(PlanResult::with_capacity(side.dt_s, side.max_trajectory_s))
+        });
+        let t1 = Instant::now();
+        buf.request = req.id;
+        buf.at_tick = req.at_tick;
+        let mut motion_error = None;
+        buf.status = match window.views.first() {
+            None => PlanStatus::PathEnd,
+            Some(v) => {
+                buf.step = v.step;
+                buf.target = v.q;
+                match motion.plan_into(&req.start, &v.q, &mut buf.traj) {
+                    Ok(()) => PlanStatus::Planned,
+                    Err(e) => {
+                        motion_error = Some(e);
+                        PlanStatus::MotionFailed
+                    }
+                }
+            }
+        };
+        let motion_ns = t1.elapsed().as_nanos() as u64;
+        let entry = PlanLog {
+            request: req,
+            status: buf.status,
+            motion_error,
+            plan_ns,
+            motion_ns,
+            observed,
+            samples: if buf.status == PlanStatus::Planned {
+                buf.traj.samples().to_vec()
+            } else {
+                Vec::new()
+            },
+            duration_s: buf.traj.duration_s(),
+            window,
+        };
+        // The log first: the recorder must have the trajectory before it
+        // sees the tick that received it.
+        if log.send(entry).is_err() {
+            break;
+        }
+        // One request is outstanding at a time, so the ring has room; the
+        // worker (not the tick) would wait if it had not.
+        while let Err(rtrb::PushError::Full(b)) = side.results.push(buf) {
+            if stop.load(Ordering::Acquire) {
+                return;
+            }
+            buf = b;
+            std::thread::sleep(Duration::from_micros(100));
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! `lhvp sim` and `lhvp replay`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lhvp_exec::run_folder::{Summary, sim_to_folder};
+use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_plan::Method;
+
+/// One closed-loop patrol on a manual clock: the executor, the planner
+/// worker and the mock base and arm in one process.
+#[derive(Args)]
+pub struct SimArgs {
+    /// A scene file, or a built-in scene name (triangle, linear).
+    #[arg(long, default_value = "triangle")]
+    scene: String,
+    /// The base path, by name.
+    #[arg(long, default_value = "zigzag")]
+    path: String,
+    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
+    #[arg(long, default_value = "lhvp")]
+    method: String,
+    /// The run folder (default: runs/sim-SCENE-PATH-METHOD).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Planner settings (config/planner.toml); the built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Robot config (robot.toml); the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Candidates per step (M).
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// RNG seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Tick rate, Hz (100 ..= 1000).
+    #[arg(long, default_value_t = 500.0)]
+    tick_hz: f64,
+}
+
+pub fn sim(a: &SimArgs) -> Result<()> {
+    let Some(method) = Method::from_name(&a.method) else {
+        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
+        bail!(
+            "--method `{}` is not a method; allowed: {}",
+            a.method,
+            names.join(", ")
+        );
+    };
+    if !(100.0..=1000.0).contains(&a.tick_hz) {
+        bail!("--tick-hz {}: allowed 100 ..= 1000", a.tick_hz);
+    }
+    let mut patrol = Patrol::load(&PatrolSpec {
+        scene: a.scene.clone(),
+        path: a.path.clone(),
+        robot: a.robot.clone(),
+        planner: a.config.clone(),
+    })?;
+    if let Some(m) = a.candidates {
+        patrol.params.max_candidates = m;
+    }
+    if let Some(s) = a.seed {
+        patrol.params.seed = s;
+    }
+    let mut cfg = SimConfig {
+        method,
+        ..SimConfig::default()
+    };
+    cfg.exec.tick_hz = a.tick_hz;
+    cfg.exec.camera_rate_hz = patrol.robot.camera_rate_hz;
+    let dir = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/sim-{}-{}-{}",
+            patrol.scene.scene.name,
+            patrol.path.name,
+            method.name()
+        ))
+    });
+    println!(
+        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}",
+        method.name(),
+        patrol.scene.scene.name,
+        patrol.path.name,
+        cfg.exec.tick_hz,
+        patrol.params.max_candidates,
+        patrol.params.window,
+        patrol.params.t_step_s,
+        patrol.params.seed
+    );
+    let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
+    print_summary(&summary);
+    println!("run folder {}", files.dir.display());
+    for f in &files.files {
+        println!(
+            "  {}",
+            f.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default()
+        );
+    }
+    if summary.safety.limit_violations > 0 {
+        bail!(
+            "{} setpoints broke a limit on the mock arm",
+            summary.safety.limit_violations
+        );
+    }
+    Ok(())
+}
+
+/// Print a run's summary.
+pub fn print_summary(s: &Summary) {
+    let v = &s.views;
+    let p = &s.plans;
+    let f = &s.safety;
+    println!(
+        "{} base poses; views: {} due, {} on time, {} late (max {:.3} s), {} not adopted, {} overtaken; max joint error at a view {:.4} rad",
+        s.base_poses,
+        v.due,
+        v.on_time,
+        v.late,
+        v.max_late_s,
+        v.not_adopted,
+        v.overtaken,
+        v.max_q_err_rad
+    );
+    for m in &v.misses {
+        println!("  {m}");
+    }
+    println!(
+        "plans: {} requested, {} adopted, {} refused, {} late, {} over the {:.0} ms budget (wall clock), {} empty, {} skipped",
+        p.requests,
+        p.adopted,
+        p.refused,
+        p.late,
+        p.over_budget,
+        s.params.budget_s * 1e3,
+        p.empty,
+        p.skipped
+    );
+    println!(
+        "safety: final mode {}, fault {}, {} ticks holding, {} odometry and {} joint states rejected; {} setpoints checked on the arm, {} beyond a limit",
+        f.final_mode,
+        f.fault,
+        f.holding_ticks,
+        f.odom_rejected,
+        f.joints_rejected,
+        f.setpoints_checked,
+        f.limit_violations
+    );
+    let show = |name: &str, p: &Option<lhvp_exec::telemetry::Percentiles>| match p {
+        Some(p) => println!("{name:>16}: {p}"),
+        None => println!("{name:>16}: none"),
+    };
+    show("tick compute", &s.timing.tick_compute);
+    show("tick jitter", &s.timing.tick_jitter);
+    show("planner", &s.timing.planner);
+    show("over budget by", &s.timing.plan_over_budget);
+    println!(
+        "coverage (voxel model): planned {:.2}%, executed {:.2}%; {} ticks, {:.1} s simulated in {:.1} s",
+        100.0 * s.coverage_voxel.planned,
+        100.0 * s.coverage_voxel.executed,
+        s.ticks,
+        s.sim_s,
+        s.wall_s
+    );
+}
+
+/// Re-execute a recording's ticks and check every output is bit-identical.
+pub fn replay(file: &Path) -> Result<()> {
+    let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+    let rec = lhvp_exec::record::read_recording(&bytes)
+        .with_context(|| format!("reading the recording {}", file.display()))?;
+    let report =
+        lhvp_exec::replay::replay(&rec).with_context(|| format!("replaying {}", file.display()))?;
+    let meta: Vec<String> = rec
+        .metadata
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
+    println!("{}: {}", file.display(), meta.join(" "));
+    if let Some(t) = &report.truncated {
+        println!("the recording ends early ({t}); the ticks before were replayed");
+    }
+    println!(
+        "replayed {} ticks with {} plans: {} outputs differ",
+        report.ticks, report.plans, report.mismatches
+    );
+    if let Some(m) = report.first_mismatch {
+        bail!(
+            "not bit-identical: first difference at tick {}, byte {} of its output",
+            m.tick,
+            m.byte
+        );
+    }
+    println!("bit-identical");
+    Ok(())
+}
