@@ -1,6 +1,8 @@
-//! The tick allocates nothing: a counting global allocator around every
-//! `Core::tick` call, in steady state and across a trajectory switch and a
-//! hold.
+//! The tick allocates nothing: a counting global allocator (counting on the
+//! tick thread only) around every `Core::tick` call, in steady state and
+//! across a trajectory switch and a hold; and around the whole tick-thread
+//! side of a patrol (handoff, `Executor::tick`, request, recording push)
+//! while the planner worker plans on its own thread.
 // A global allocator needs `unsafe impl GlobalAlloc`; it only forwards to the
 // system allocator and counts.
 #![allow(unsafe_code)]
@@ -127,8 +129,8 @@ fn steady_state_ticks_allocate_nothing() {
             arm.send(now, &out.setpoint);
         }
     }
-    // Ready, running with a target switch in mid-motion at tick 703, holding
-    // at the end of the view, then holding on stale odometry.
+    // Ready, running with a target switch in mid-motion at tick 703, resting
+    // at the view, then holding on stale odometry.
     assert_eq!(modes, [Mode::Ready, Mode::Running, Mode::Holding]);
     assert_eq!(core.counters().adopted, 2, "{:?}", core.counters());
     assert!(core.counters().holding_ticks > 900);
@@ -136,4 +138,98 @@ fn steady_state_ticks_allocate_nothing() {
     // The counter works: an allocation inside `counted` is seen.
     let (_, n) = counted(|| std::hint::black_box(vec![1u8; 16]));
     assert!(n >= 1);
+}
+
+#[test]
+fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
+    use lhvp_exec::record::TickRecord;
+    use lhvp_exec::sim::{Patrol, PatrolSpec};
+    use lhvp_exec::worker::{Budget, WorkerJob, handoff, run_worker};
+    use lhvp_exec::{Executor, Trigger};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    let mut patrol = Patrol::load(&PatrolSpec {
+        scene: "triangle".into(),
+        path: "zigzag".into(),
+        ..PatrolSpec::default()
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    patrol.params.max_candidates = 120;
+    let mut params = patrol.params;
+    params.reach_time_s = Some(1.6);
+    params.jerk_limited_reach = true;
+    let planner = patrol.planner(params).unwrap_or_else(|e| panic!("{e}"));
+    let poses = planner
+        .poses(&patrol.path)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let spacing = params.spacing_m();
+    let pose_s: Vec<f64> = (0..poses.len()).map(|k| k as f64 * spacing).collect();
+    let cfg = ExecConfig::default();
+    let limits = patrol.robot.robot.limits.clone();
+    let budget_ticks = 200;
+    let mut exec = Executor::new(cfg, &limits, 6.0, patrol.path.clone(), pose_s, budget_ticks);
+    let mut base = MockBase::new(patrol.path.clone(), MockBaseConfig::default());
+    let mut arm = MockArm::new(&limits, patrol.q_start, MockArmConfig::default());
+    let (mut tick_side, worker_side) = handoff(3, 1.0 / cfg.tick_hz, 6.0);
+    let (mut rec_tx, mut rec_rx) = rtrb::RingBuffer::<TickRecord>::new(64);
+    let (log_tx, log_rx) = std::sync::mpsc::channel();
+    let stop = AtomicBool::new(false);
+    let period = cfg.period_ns();
+    let (mut allocations, mut ticks, mut views) = (0u64, 0u64, 0u64);
+    std::thread::scope(|s| {
+        let job = WorkerJob {
+            planner: &planner,
+            method: lhvp_plan::Method::Lhvp,
+            path: &patrol.path,
+            poses: &poses,
+            limits: &limits,
+            budget: Budget::Work,
+        };
+        s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
+        for k in 0..6000u64 {
+            let now = TimeNs(k * period);
+            let due = exec.pending().is_some_and(|(_, at)| at <= k);
+            while due && !tick_side.ready() {
+                std::thread::sleep(std::time::Duration::from_micros(50));
+            }
+            let input = TickInput {
+                now,
+                odom: base.poll(now),
+                joints: arm.poll(now),
+            };
+            let (out, n) = counted(|| {
+                let delivery = if due { tick_side.take() } else { None };
+                let delivered = delivery.as_ref().map(|r| r.request);
+                let out = exec.tick(&input, delivery);
+                tick_side.recycle();
+                if let Some(r) = out.request {
+                    assert!(tick_side.send(r));
+                }
+                let _ = rec_tx.push(TickRecord {
+                    input,
+                    delivered,
+                    output: out,
+                });
+                out
+            });
+            allocations += n;
+            ticks += 1;
+            views += (out.trigger == Trigger::View) as u64;
+            if out.core.publish {
+                arm.send(now, &out.core.setpoint);
+            }
+            while rec_rx.pop().is_ok() {}
+        }
+        stop.store(true, Ordering::Release);
+    });
+    let plans = log_rx.try_iter().count();
+    // 12 s of patrol: six steps planned, adopted and viewed.
+    assert!(plans >= 6, "{plans} plans");
+    assert!(
+        exec.core().counters().adopted >= 5,
+        "{:?}",
+        exec.core().counters()
+    );
+    assert!(views >= 5, "{views} views");
+    assert_eq!(allocations, 0, "{allocations} allocations in {ticks} ticks");
 }

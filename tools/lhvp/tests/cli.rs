@@ -156,3 +156,78 @@ fn plan_prints_steps_and_writes_views_csv() {
         assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
     }
 }
+
+#[test]
+fn sim_writes_the_run_folder_and_replay_checks_it() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-sim-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_string_lossy().into_owned();
+    let o = lhvp(&[
+        "sim",
+        "--scene",
+        "linear",
+        "--path",
+        "straight",
+        "--candidates",
+        "150",
+        "--out",
+        &d,
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for needle in [
+        "views:",
+        "on time",
+        "tick compute: p50",
+        "planner: p50",
+        "0 beyond a limit",
+    ] {
+        assert!(t.contains(needle), "`{needle}` missing:\n{t}");
+    }
+    for f in [
+        "summary.json",
+        "camera_poses.csv",
+        "setpoints.csv",
+        "views.csv",
+        "recording.mcap",
+        "scene.obj",
+        "top_down.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let rec = dir.join("recording.mcap");
+    let o = lhvp(&["replay", &rec.to_string_lossy()]);
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("bit-identical"), "{t}");
+
+    // A recording cut short (a run that died) replays up to the cut.
+    let bytes = std::fs::read(&rec).unwrap_or_else(|e| panic!("{e}"));
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap_or_else(|e| panic!("{e}"));
+    let o = lhvp(&["replay", &cut.to_string_lossy()]);
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("ends early"), "{t}");
+
+    // Not a recording at all.
+    let o = lhvp(&["replay", &dir.join("views.csv").to_string_lossy()]);
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("views.csv"), "{t}");
+    assert!(!t.contains("panicked"), "{t}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sim_rejects_bad_arguments_with_a_message() {
+    for (args, needle) in [
+        (vec!["sim", "--method", "best"], "allowed: lhvp"),
+        (vec!["sim", "--path", "nowhere"], "has no path `nowhere`"),
+        (vec!["sim", "--tick-hz", "5000"], "allowed 100 ..= 1000"),
+        (vec!["replay", "/no/such/file.mcap"], "/no/such/file.mcap"),
+    ] {
+        let o = lhvp(&args);
+        let t = text(&o);
+        assert!(!o.status.success(), "{args:?}: {t}");
+        assert!(t.contains(needle), "{args:?}: `{needle}` missing:\n{t}");
+        assert!(!t.contains("panicked"), "{t}");
+    }
+}
