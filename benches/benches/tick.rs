@@ -119,5 +119,42 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The whole executor tick (core, path tracking, handoff, view accounting)
+/// over a full simulated patrol, with the planner worker and the recorder
+/// busy on the other core.
+fn patrol_figure(_c: &mut Criterion) {
+    use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig, SimSinks, run_sim};
+    let patrol = Patrol::load(&PatrolSpec {
+        scene: "triangle".into(),
+        path: "zigzag".into(),
+        ..PatrolSpec::default()
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let sinks = SimSinks {
+        mcap: std::io::Cursor::new(Vec::new()),
+        setpoints: None,
+        camera_poses: None,
+        metadata: Default::default(),
+    };
+    let run = run_sim(&patrol, &SimConfig::default(), sinks).unwrap_or_else(|e| panic!("{e}"));
+    if let Some(p) = run.telemetry.tick_compute.percentiles() {
+        println!(
+            "FIGURE executor_tick_compute (sim patrol triangle/zigzag, 500 Hz): p50 {:.2} us, p99 {:.2} us, p99.9 {:.2} us, max {:.2} us over {} ticks, {} plans adopted",
+            p.p50_us, p.p99_us, p.p999_us, p.max_us, p.count, run.core.adopted
+        );
+    }
+    if let Some(p) = run.telemetry.planner.percentiles() {
+        println!(
+            "FIGURE planner_per_request (W = 3, M = 980, views and motion): p50 {:.1} ms, p99 {:.1} ms, max {:.1} ms over {} requests; budget {:.0} ms, {} over",
+            p.p50_us / 1e3,
+            p.p99_us / 1e3,
+            p.max_us / 1e3,
+            p.count,
+            run.budget_s * 1e3,
+            run.over_budget
+        );
+    }
+}
+
+criterion_group!(benches, bench, patrol_figure);
 criterion_main!(benches);
