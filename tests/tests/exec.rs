@@ -228,3 +228,36 @@ fn a_different_seed_gives_a_different_patrol() {
     let b = run(&patrol, "seed7");
     assert!(a != b, "the seed changes the plan, so the setpoints");
 }
+
+/// A base that stops at every pose for a second, with 2 cm of odometry
+/// noise, 20 ms of latency and 5 % dropouts, and an arm that lags its
+/// setpoints: progress is tracked from the odometry, so views still fall
+/// due when the base really reaches their poses; nothing breaks a limit.
+#[test]
+fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 150;
+    let spacing = patrol.params.spacing_m();
+    let mut cfg = SimConfig::default();
+    cfg.base.stop_every_m = spacing;
+    cfg.base.stop_s = 1.0;
+    cfg.base.noise_m = 0.02;
+    cfg.base.latency_s = 0.02;
+    cfg.base.dropout = 0.05;
+    cfg.arm.tracking = lhvp_hw::Tracking::Lag(0.03);
+    let dir = out_dir("late");
+    let (summary, run, _) = sim_to_folder(&patrol, &cfg, &dir).unwrap_or_else(|e| panic!("{e}"));
+    assert!(run.violations.is_empty(), "{:?}", run.violations);
+    assert_eq!(run.final_mode, lhvp_exec::Mode::Running, "{:?}", run.fault);
+    let steps = run.poses.len() - 1;
+    assert_eq!(run.views.len(), steps, "{:?}", run.views);
+    // Stopping only gives the arm more time.
+    assert!(
+        summary.views.on_time as usize >= steps - 1,
+        "{:?}",
+        summary.views
+    );
+    // The walk took a second longer per pose (the last segment is short).
+    assert!(run.sim_s > (steps - 1) as f64 * (patrol.params.t_step_s + 1.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,16 +1,22 @@
 //! # lhvp-exec — the executor
 //!
-//! One job: the loop that runs on the robot. Built so far is its core, the
-//! [`tick::Core`]: a deterministic state machine called at a fixed rate with
-//! the time and the latest inputs, that validates them, runs the safety
-//! supervisor (`Init → Ready → Running ⇄ Holding → Faulted`), streams the
-//! adopted jerk-limited trajectory (or brakes), checks every setpoint before
-//! it leaves, and raises camera triggers. It allocates nothing, locks
-//! nothing, never blocks and never logs; trajectories are computed off the
-//! tick into a preallocated slot and adopted at a tick named in advance.
+//! One job: the loop that runs on the robot.
 //!
-//! Next: the planner worker thread and its handoff, telemetry, recording
-//! (MCAP) and replay, and the simulation and iceoryx2 runtimes.
+//! - [`tick::Core`]: a deterministic state machine called at a fixed rate
+//!   with the time and the latest inputs; it validates them, runs the safety
+//!   supervisor (`Init → Ready → Running ⇄ Holding → Faulted`), streams the
+//!   adopted jerk-limited trajectory (or brakes), and checks every setpoint
+//!   before it leaves.
+//! - [`executor::Executor`]: the core plus the patrol — progress along the
+//!   path from odometry, requests to and results from the planner worker,
+//!   adoption at a tick named in advance, and the account of every view.
+//!   Its [`Executor::tick`] allocates nothing, locks nothing, never blocks
+//!   and never logs.
+//! - [`worker`]: the planner thread and its wait-free handoff.
+//! - [`telemetry`], [`wire`], [`record`], [`replay`]: histograms, the exact
+//!   binary encoding, MCAP recording off the tick, and bit-identical replay.
+//! - [`sim`] and [`run_folder`]: the manual-clock runtime with the mock
+//!   hardware, and the run folder it writes.
 
 pub mod executor;
 pub mod record;

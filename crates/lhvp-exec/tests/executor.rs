@@ -1,0 +1,182 @@
+//! The executor tick's handoff and view accounting, driven by hand on a
+//! manual clock: a plan on time is adopted at its tick, a late or stale one
+//! is dropped and counted, a view with no plan is counted as not adopted.
+
+use lhvp_exec::{
+    Delivery, ExecConfig, Executor, Mode, PlanResult, PlanStatus, TickInput, Trigger, ViewOutcome,
+};
+use lhvp_hw::{JointState, Odometry, TimeNs};
+use lhvp_kin::{JointDynamics, JointLimits, JointVec};
+use lhvp_motion::MotionGenerator;
+use lhvp_world::{BasePath, Pose2};
+
+fn limits() -> Vec<JointLimits> {
+    vec![
+        JointLimits {
+            lower: -3.0,
+            upper: 3.0,
+            dynamics: JointDynamics {
+                max_velocity: 1.0,
+                max_acceleration: 2.0,
+                max_jerk: 10.0,
+            },
+        };
+        2
+    ]
+}
+
+fn jv(v: &[f64]) -> JointVec {
+    JointVec::from_slice(v).unwrap_or(JointVec::zeros(0))
+}
+
+/// A straight 4 m path, poses 1 m apart, walked at 0.5 m/s; the arm holds
+/// wherever it is commanded (ideal tracking).
+struct Bench {
+    exec: Executor,
+    period: u64,
+    q: JointVec,
+}
+
+impl Bench {
+    fn new() -> Self {
+        let cfg = ExecConfig::default();
+        let path = BasePath {
+            name: "line".into(),
+            points_m: vec![[0.0, 0.0], [4.0, 0.0]],
+        };
+        Self {
+            exec: Executor::new(
+                cfg,
+                &limits(),
+                10.0,
+                path,
+                vec![0.0, 1.0, 2.0, 3.0, 4.0],
+                200,
+            ),
+            period: cfg.period_ns(),
+            q: jv(&[0.0, 0.0]),
+        }
+    }
+
+    fn tick(&mut self, delivery: Option<&mut PlanResult>) -> lhvp_exec::ExecOutput {
+        let k = self.exec.core().next_tick();
+        let now = TimeNs(k * self.period);
+        let x = 0.5 * now.secs();
+        let input = TickInput {
+            now,
+            odom: Some(Odometry {
+                seq: k + 1,
+                stamp: now,
+                pose: Pose2 {
+                    x_m: x,
+                    y_m: 0.02,
+                    yaw_rad: 0.0,
+                },
+                v_mps: 0.5,
+                yaw_rate_rps: 0.0,
+            }),
+            joints: Some(JointState {
+                seq: k + 1,
+                stamp: now,
+                q: self.q,
+                qd: JointVec::zeros(2),
+            }),
+        };
+        let out = self.exec.tick(&input, delivery);
+        if out.core.publish {
+            self.q = out.core.setpoint.q;
+        }
+        out
+    }
+
+    /// Answer a request as the worker would: the motion to `target`.
+    fn answer(&self, req: &lhvp_exec::PlanRequest, target: &[f64]) -> PlanResult {
+        let mut r = PlanResult::with_capacity(0.002, 10.0);
+        r.request = req.id;
+        r.at_tick = req.at_tick;
+        r.step = req.step + 1;
+        r.target = jv(target);
+        r.status = PlanStatus::Planned;
+        MotionGenerator::new(&limits())
+            .plan_into(&req.start, &r.target, &mut r.traj)
+            .unwrap_or_else(|e| panic!("{e}"));
+        r
+    }
+}
+
+#[test]
+fn on_time_plans_are_adopted_at_their_tick_and_their_views_reached() {
+    let mut b = Bench::new();
+    let first = b.tick(None);
+    assert_eq!(first.core.mode, Mode::Ready);
+    let req = first
+        .request
+        .unwrap_or_else(|| panic!("a request at the first boundary"));
+    assert_eq!((req.step, req.at_tick), (0, 200));
+    let mut res = b.answer(&req, &[0.6, -0.4]);
+    for _ in 1..200 {
+        assert!(b.tick(None).request.is_none());
+    }
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Accepted);
+    assert_eq!(out.core.mode, Mode::Running, "adopted at its tick");
+    // The base reaches P_1 at 2 s (tick 1000); the arm got there before.
+    let mut view = None;
+    for _ in 201..1100 {
+        let o = b.tick(None);
+        if let Some(v) = o.view {
+            assert_eq!(o.trigger, Trigger::View);
+            view = Some((o.core.tick, v));
+            break;
+        }
+    }
+    let (tick, v) = view.unwrap_or_else(|| panic!("view 1 never fell due"));
+    assert!((999..=1001).contains(&tick), "at P_1: tick {tick}");
+    assert_eq!((v.step, v.outcome), (1, ViewOutcome::OnTime));
+    assert!(v.q_err_rad < 1e-9);
+    assert_eq!(b.exec.counters().views_on_time, 1);
+}
+
+#[test]
+fn a_late_plan_is_dropped_and_counted_and_its_view_not_adopted() {
+    let mut b = Bench::new();
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut res = b.answer(&req, &[0.6, -0.4]);
+    for _ in 1..=200 {
+        b.tick(None);
+    }
+    // One tick after its adoption tick.
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Late);
+    assert_eq!(out.core.mode, Mode::Ready, "the arm keeps what it has");
+    assert_eq!(b.exec.counters().late_plans, 1);
+    assert!(b.exec.pending().is_none());
+    // A result for no outstanding request is stale.
+    assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Stale);
+    let mut outcome = None;
+    for _ in 0..1000 {
+        if let Some(v) = b.tick(None).view {
+            outcome = Some(v.outcome);
+            break;
+        }
+    }
+    assert_eq!(outcome, Some(ViewOutcome::NotAdopted));
+    assert_eq!(b.exec.counters().views_not_adopted, 1);
+    // The next boundary asks again.
+    assert_eq!(b.exec.counters().requests, 2);
+}
+
+#[test]
+fn a_plan_that_does_not_start_where_the_arm_will_be_is_refused_at_its_tick() {
+    let mut b = Bench::new();
+    let mut req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    req.start.q = jv(&[0.3, 0.3]);
+    let mut res = b.answer(&req, &[0.6, -0.4]);
+    for _ in 1..200 {
+        b.tick(None);
+    }
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Accepted);
+    assert_eq!(out.core.mode, Mode::Ready);
+    assert_eq!(b.exec.core().counters().refused, 1);
+}
