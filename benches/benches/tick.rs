@@ -33,6 +33,8 @@ fn inputs(k: u64, period: u64, q: JointVec) -> TickInput {
             q,
             qd: JointVec::zeros(q.len()),
         }),
+        driver_dead: false,
+        stop: false,
     }
 }
 

@@ -19,6 +19,7 @@
 //!   hardware, and the run folder it writes.
 
 pub mod executor;
+pub mod ipc;
 pub mod record;
 pub mod replay;
 pub mod run_folder;

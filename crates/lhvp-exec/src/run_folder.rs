@@ -186,8 +186,20 @@ pub struct SummaryTiming {
 
 /// The summary of a simulated run.
 pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> Summary {
+    summarize_as(patrol, "sim", cfg.method, &cfg.exec, 0, run)
+}
+
+/// The summary of a run on any runtime.
+pub fn summarize_as(
+    patrol: &Patrol,
+    runtime: &str,
+    method: lhvp_plan::Method,
+    exec: &crate::tick::ExecConfig,
+    deadline_misses: u64,
+    run: &SimRun<impl Sized>,
+) -> Summary {
     let c = &run.counters;
-    let dt = 1.0 / cfg.exec.tick_hz;
+    let dt = 1.0 / exec.tick_hz;
     let mut max_late_s: f64 = 0.0;
     let mut max_q_err_rad: f64 = 0.0;
     let mut misses = Vec::new();
@@ -218,10 +230,10 @@ pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> 
     let cam = &patrol.robot.camera;
     let p = &run.params;
     Summary {
-        runtime: "sim".into(),
+        runtime: runtime.into(),
         scene: patrol.scene.scene.name.clone(),
         path: patrol.path.name.clone(),
-        method: cfg.method.name().into(),
+        method: method.name().into(),
         params: SummaryParams {
             max_candidates: p.max_candidates,
             window: p.window,
@@ -231,8 +243,8 @@ pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> 
             reach_time_s: p.reach_time_s.unwrap_or(p.t_step_s),
             budget_s: run.budget_s,
             seed: p.seed,
-            tick_hz: cfg.exec.tick_hz,
-            camera_rate_hz: cfg.exec.camera_rate_hz,
+            tick_hz: exec.tick_hz,
+            camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,
         },
         camera: SummaryCamera {
@@ -274,7 +286,7 @@ pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> 
             joints_rejected: run.core.joints_rejected,
             setpoints_checked: run.setpoints_checked,
             limit_violations: run.violations.len(),
-            deadline_misses: 0,
+            deadline_misses,
         },
         coverage_voxel: SummaryCoverage {
             planned: run.planned_coverage,
@@ -337,6 +349,39 @@ pub fn sim_to_folder(
         .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("recording.mcap").display())))?;
     let summary = summarize(patrol, cfg, &run);
 
+    write_rest(patrol, cfg.method, &run, &summary, dir)?;
+    let files = [
+        "summary.json",
+        "camera_poses.csv",
+        "setpoints.csv",
+        "views.csv",
+        "recording.mcap",
+        "scene.obj",
+        "top_down.png",
+    ]
+    .iter()
+    .map(|f| dir.join(f))
+    .collect();
+    Ok((
+        summary,
+        run,
+        RunFiles {
+            dir: dir.to_path_buf(),
+            files,
+        },
+    ))
+}
+
+/// The files of a run folder that follow the run: `views.csv`,
+/// `scene.obj`, `top_down.png` and `summary.json`.
+pub fn write_rest<W>(
+    patrol: &Patrol,
+    method: lhvp_plan::Method,
+    run: &SimRun<W>,
+    summary: &Summary,
+    dir: &Path,
+) -> Result<(), SimError> {
+    let cfg_method = method;
     // views.csv: the committed view of every plan.
     let views: Vec<_> = run
         .recorded
@@ -345,7 +390,7 @@ pub fn sim_to_folder(
         .filter_map(|p| p.window.views.first().cloned())
         .collect();
     let plan = ViewPlan {
-        method: cfg.method,
+        method: cfg_method,
         views,
         seen: patrol.planner(run.params)?.empty_seen(),
         surface_total: patrol.grid.surface_count(),
@@ -379,28 +424,9 @@ pub fn sim_to_folder(
     }
     lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
 
-    let json = serde_json::to_string_pretty(&summary)
+    let json = serde_json::to_string_pretty(summary)
         .map_err(|e| SimError::Invalid(format!("summary.json: {e}")))?;
     std::fs::write(dir.join("summary.json"), json + "\n")
         .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("summary.json").display())))?;
-    let files = [
-        "summary.json",
-        "camera_poses.csv",
-        "setpoints.csv",
-        "views.csv",
-        "recording.mcap",
-        "scene.obj",
-        "top_down.png",
-    ]
-    .iter()
-    .map(|f| dir.join(f))
-    .collect();
-    Ok((
-        summary,
-        run,
-        RunFiles {
-            dir: dir.to_path_buf(),
-            files,
-        },
-    ))
+    Ok(())
 }

@@ -230,26 +230,48 @@ pub struct SimRun<W> {
     pub executed_coverage: f64,
 }
 
-/// Run one closed-loop patrol.
-pub fn run_sim<W: Write + Seek + Send>(
-    patrol: &Patrol,
-    cfg: &SimConfig,
-    sinks: SimSinks<'_, W>,
-) -> Result<SimRun<W>, SimError> {
-    if !(cfg.exec.tick_hz >= 100.0 && cfg.exec.tick_hz <= 1000.0) {
+/// What every runtime derives from a patrol: the executor's planner
+/// parameters (reach bounded by the time the arm has after the budget, and
+/// by the jerk-limited motion), its base poses and their arc lengths, and
+/// the executor settings.
+pub struct Setup<'a> {
+    /// Planner parameters as the executor uses them.
+    pub params: PlannerParams,
+    /// The planner.
+    pub planner: Planner<'a>,
+    /// Base poses.
+    pub poses: Vec<Pose2>,
+    /// Executor settings.
+    pub exec_cfg: ExecConfig,
+    /// Planning budget, s.
+    pub budget_s: f64,
+    /// Longest trajectory the buffers hold, s.
+    pub max_traj_s: f64,
+    /// Joint limits.
+    pub limits: Vec<lhvp_kin::JointLimits>,
+    /// The executor's construction, as recorded.
+    pub init: ExecInit,
+}
+
+/// Derive a runtime's [`Setup`].
+pub fn setup<'a>(
+    patrol: &'a Patrol,
+    exec: &ExecConfig,
+    budget_fraction: f64,
+) -> Result<Setup<'a>, SimError> {
+    if !(exec.tick_hz >= 100.0 && exec.tick_hz <= 1000.0) {
         return Err(SimError::Invalid(format!(
             "tick rate {} Hz: allowed 100 ..= 1000 Hz",
-            cfg.exec.tick_hz
+            exec.tick_hz
         )));
     }
-    if !(cfg.budget_fraction > 0.0 && cfg.budget_fraction < 1.0) {
+    if !(budget_fraction > 0.0 && budget_fraction < 1.0) {
         return Err(SimError::Invalid(format!(
-            "budget fraction {}: allowed (0, 1)",
-            cfg.budget_fraction
+            "budget fraction {budget_fraction}: allowed (0, 1)"
         )));
     }
     let mut params = patrol.params;
-    let budget_s = params.t_step_s * cfg.budget_fraction;
+    let budget_s = params.t_step_s * budget_fraction;
     params.reach_time_s = Some(params.t_step_s - budget_s);
     params.jerk_limited_reach = true;
     let planner = patrol.planner(params)?;
@@ -259,24 +281,13 @@ pub fn run_sim<W: Write + Seek + Send>(
     let pose_s: Vec<f64> = (0..poses.len())
         .map(|k| (k as f64 * spacing).min(total))
         .collect();
-
-    let mut exec_cfg = cfg.exec;
+    let mut exec_cfg = *exec;
     exec_cfg.dwell_timeout_ns = exec_cfg
         .dwell_timeout_ns
         .max((1.5 * params.t_step_s * 1e9) as u64);
-    let period = exec_cfg.period_ns();
-    let dt = 1.0 / exec_cfg.tick_hz;
     let budget_ticks = (budget_s * exec_cfg.tick_hz).round() as u64;
     let max_traj_s = 3.0 * params.t_step_s;
     let limits = patrol.robot.robot.limits.clone();
-    let mut exec = Executor::new(
-        exec_cfg,
-        &limits,
-        max_traj_s,
-        patrol.path.clone(),
-        pose_s.clone(),
-        budget_ticks,
-    );
     let init = ExecInit {
         cfg: exec_cfg,
         limits: limits.clone(),
@@ -285,6 +296,45 @@ pub fn run_sim<W: Write + Seek + Send>(
         pose_s,
         budget_ticks,
     };
+    Ok(Setup {
+        params,
+        planner,
+        poses,
+        exec_cfg,
+        budget_s,
+        max_traj_s,
+        limits,
+        init,
+    })
+}
+
+/// Run one closed-loop patrol.
+pub fn run_sim<W: Write + Seek + Send>(
+    patrol: &Patrol,
+    cfg: &SimConfig,
+    sinks: SimSinks<'_, W>,
+) -> Result<SimRun<W>, SimError> {
+    let Setup {
+        params,
+        planner,
+        poses,
+        exec_cfg,
+        budget_s,
+        max_traj_s,
+        limits,
+        init,
+    } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
+    let total = patrol.path.length_m();
+    let period = exec_cfg.period_ns();
+    let dt = 1.0 / exec_cfg.tick_hz;
+    let mut exec = Executor::new(
+        exec_cfg,
+        &limits,
+        max_traj_s,
+        patrol.path.clone(),
+        init.pose_s.clone(),
+        init.budget_ticks,
+    );
     let base_cfg = MockBaseConfig {
         v_mps: params.v_base_mps,
         ..cfg.base
@@ -358,6 +408,8 @@ pub fn run_sim<W: Write + Seek + Send>(
                 now,
                 odom: base.poll(now),
                 joints: arm.poll(now),
+                driver_dead: false,
+                stop: false,
             };
             let t0 = Instant::now();
             let delivery = if due { tick_side.take() } else { None };
@@ -435,32 +487,14 @@ pub fn run_sim<W: Write + Seek + Send>(
         return Err(e);
     }
 
-    let budget_ns = (budget_s * 1e9) as u64;
-    let mut over_budget = 0;
-    for p in &recorded.plans {
-        let ns = p.plan_ns + p.motion_ns;
-        telemetry.planner.record(ns);
-        if ns > budget_ns {
-            over_budget += 1;
-            telemetry.plan_lateness.record(ns - budget_ns);
-        }
-    }
-    // Coverage in the planner's voxel model: the committed views as
-    // planned, and as executed.
-    let total_vox = patrol.grid.surface_count().max(1) as f64;
-    let mut seen = planner.empty_seen();
-    for p in &recorded.plans {
-        if let Some(v) = p.window.views.first() {
-            planner.observe(&v.base, &v.q, &mut seen);
-        }
-    }
-    let planned_coverage = seen.len() as f64 / total_vox;
-    let mut seen = planner.empty_seen();
-    for e in &executed {
-        planner.observe(&e.base, &e.q, &mut seen);
-    }
-    let executed_coverage = seen.len() as f64 / total_vox;
-
+    let (over_budget, planned_coverage, executed_coverage) = account(
+        patrol,
+        &planner,
+        budget_s,
+        &recorded,
+        &executed,
+        &mut telemetry,
+    );
     Ok(SimRun {
         recorded,
         telemetry,
@@ -482,4 +516,44 @@ pub fn run_sim<W: Write + Seek + Send>(
         planned_coverage,
         executed_coverage,
     })
+}
+
+/// After a run: planner times into the histograms, the plans over budget,
+/// and the voxel-model coverage of the committed views as planned and as
+/// executed.
+pub(crate) fn account<W>(
+    patrol: &Patrol,
+    planner: &Planner<'_>,
+    budget_s: f64,
+    recorded: &Recorded<W>,
+    executed: &[ExecutedView],
+    telemetry: &mut Telemetry,
+) -> (u64, f64, f64) {
+    let budget_ns = (budget_s * 1e9) as u64;
+    let mut over_budget = 0;
+    for p in &recorded.plans {
+        let ns = p.plan_ns + p.motion_ns;
+        telemetry.planner.record(ns);
+        if ns > budget_ns {
+            over_budget += 1;
+            telemetry.plan_lateness.record(ns - budget_ns);
+        }
+    }
+    // Coverage in the planner's voxel model: the committed views as
+    // planned, and as executed.
+    let total_vox = patrol.grid.surface_count().max(1) as f64;
+    let mut seen = planner.empty_seen();
+    for p in &recorded.plans {
+        if let Some(v) = p.window.views.first() {
+            planner.observe(&v.base, &v.q, &mut seen);
+        }
+    }
+    let planned_coverage = seen.len() as f64 / total_vox;
+    let mut seen = planner.empty_seen();
+    for e in executed {
+        planner.observe(&e.base, &e.q, &mut seen);
+    }
+    let executed_coverage = seen.len() as f64 / total_vox;
+
+    (over_budget, planned_coverage, executed_coverage)
 }

@@ -77,6 +77,8 @@ pub enum HoldReason {
     /// The arm rested at its last view for longer than the dwell timeout
     /// and no new trajectory was adopted.
     NoPlan,
+    /// Shutting down: braking to rest, nothing new adopted.
+    Shutdown,
 }
 
 /// Why the executor faulted.
@@ -99,6 +101,12 @@ pub struct TickInput {
     pub odom: Option<Odometry>,
     /// The latest joint state received, if any.
     pub joints: Option<JointState>,
+    /// The runtime's liveness watch found the arm driver's process dead
+    /// (a subscriber is never told its publisher died): Faulted at once.
+    pub driver_dead: bool,
+    /// A clean shutdown was asked for (SIGINT/SIGTERM): stop with a
+    /// jerk-limited brake and stay at rest.
+    pub stop: bool,
 }
 
 /// What the tick gives.
@@ -317,10 +325,11 @@ impl Core {
         }
         let joints = self.joints_ok(now, &input.joints);
         // A driver that has not reported for too long is dead.
-        let dead = match self.last_joints_at {
-            Some(t) => now.since(t) > self.cfg.driver_dead_ns,
-            None => false,
-        };
+        let dead = input.driver_dead
+            || match self.last_joints_at {
+                Some(t) => now.since(t) > self.cfg.driver_dead_ns,
+                None => false,
+            };
         if dead && self.mode != Mode::Init {
             self.mode = Mode::Faulted;
             self.fault = FaultReason::DriverDead;
@@ -337,7 +346,11 @@ impl Core {
             }
         }
         let odom = self.odom_ok(now, &input.odom);
-        let inputs = joints.and(odom);
+        let inputs = if input.stop {
+            Err(HoldReason::Shutdown)
+        } else {
+            joints.and(odom)
+        };
 
         // Adopt a prepared trajectory at its tick, if it starts where we are.
         if self.next_start == Some(tick) {

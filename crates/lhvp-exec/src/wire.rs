@@ -254,12 +254,16 @@ impl Wire for TickInput {
         self.now.put(e);
         self.odom.put(e);
         self.joints.put(e);
+        self.driver_dead.put(e);
+        self.stop.put(e);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
         Ok(TickInput {
             now: TimeNs::get(d)?,
             odom: Option::get(d)?,
             joints: Option::get(d)?,
+            driver_dead: bool::get(d)?,
+            stop: bool::get(d)?,
         })
     }
 }
@@ -300,7 +304,8 @@ wire_enum!(
         HoldReason::StaleOdometry,
         HoldReason::StaleJoints,
         HoldReason::InvalidInput,
-        HoldReason::NoPlan
+        HoldReason::NoPlan,
+        HoldReason::Shutdown
     ]
 );
 wire_enum!(

@@ -101,6 +101,8 @@ fn steady_state_ticks_allocate_nothing() {
             now,
             odom: base.poll(now),
             joints: arm.poll(now),
+            driver_dead: false,
+            stop: false,
         };
         // Off the tick: plan the next view now and then.
         if k == 10 || k == 700 {
@@ -196,6 +198,8 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
                 now,
                 odom: base.poll(now),
                 joints: arm.poll(now),
+                driver_dead: false,
+                stop: false,
             };
             let (out, n) = counted(|| {
                 let delivery = if due { tick_side.take() } else { None };

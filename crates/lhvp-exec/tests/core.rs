@@ -36,6 +36,8 @@ struct Rig {
     motion: MotionGenerator,
     period: u64,
     outputs: Vec<TickOutput>,
+    driver_dead: bool,
+    stop: bool,
 }
 
 impl Rig {
@@ -59,6 +61,8 @@ impl Rig {
             motion: MotionGenerator::new(&limits()),
             period: cfg.period_ns(),
             outputs: Vec::new(),
+            driver_dead: false,
+            stop: false,
         }
     }
 
@@ -72,6 +76,8 @@ impl Rig {
             now,
             odom: self.base.poll(now),
             joints: self.arm.poll(now),
+            driver_dead: self.driver_dead,
+            stop: self.stop,
         };
         let out = self.core.tick(&input);
         if out.publish {
@@ -308,4 +314,46 @@ fn the_same_inputs_give_bit_identical_outputs() {
             .collect::<Vec<u64>>()
     };
     assert_eq!(run(), run());
+}
+
+#[test]
+fn a_dead_driver_process_faults_at_once() {
+    let mut rig = Rig::new();
+    rig.run(10);
+    rig.command(&[0.8, 0.4, -0.5], 2);
+    rig.run(50);
+    rig.driver_dead = true;
+    let out = rig.step();
+    assert_eq!(
+        (out.mode, out.fault),
+        (Mode::Faulted, FaultReason::DriverDead)
+    );
+    assert!(!out.publish, "nothing streams once faulted");
+}
+
+#[test]
+fn a_stop_request_brakes_to_rest_and_holds() {
+    let mut rig = Rig::new();
+    rig.run(10);
+    rig.command(&[2.5, -2.0, 2.0], 2);
+    rig.run(400);
+    assert!(
+        rig.core.setpoint().qd.max_abs_diff(&JointVec::zeros(3)) > 0.1,
+        "moving"
+    );
+    rig.stop = true;
+    let out = rig.run(1500);
+    assert_eq!((out.mode, out.hold), (Mode::Holding, HoldReason::Shutdown));
+    assert!(
+        out.setpoint.qd.max_abs_diff(&JointVec::zeros(3)) < 1e-12,
+        "at rest"
+    );
+    assert!(
+        rig.arm.violations().is_empty(),
+        "{:?}",
+        rig.arm.violations()
+    );
+    // Nothing new is adopted while stopping.
+    rig.command(&[0.0, 0.0, 0.0], 2);
+    assert_eq!(rig.run(10).mode, Mode::Holding);
 }

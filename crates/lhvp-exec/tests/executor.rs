@@ -81,6 +81,8 @@ impl Bench {
                 q: self.q,
                 qd: JointVec::zeros(2),
             }),
+            driver_dead: false,
+            stop: false,
         };
         let out = self.exec.tick(&input, delivery);
         if out.core.publish {

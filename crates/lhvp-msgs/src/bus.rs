@@ -110,7 +110,8 @@ impl Bus {
         iceoryx2::prelude::set_log_level(LogLevel::Error);
         let services = Services::new(prefix)?;
         let name = services.node_name(role);
-        let node_name = NodeName::new(&name).map_err(|e| ipc_err(format!("node name `{name}`"), e))?;
+        let node_name =
+            NodeName::new(&name).map_err(|e| ipc_err(format!("node name `{name}`"), e))?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -128,8 +129,10 @@ impl Bus {
     fn service<T: Debug + ZeroCopySend + Copy + 'static>(
         &self,
         name: &str,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError>
-    {
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        IpcError,
+    > {
         let sn: ServiceName = name
             .try_into()
             .map_err(|e| ipc_err(format!("service name `{name}`"), e))?;
@@ -219,5 +222,7 @@ pub fn publish<T: Debug + ZeroCopySend + Copy + 'static>(
     p: &Publisher<ipc::Service, T, ()>,
     v: T,
 ) -> Result<(), IpcError> {
-    p.send_copy(v).map(|_| ()).map_err(|e| ipc_err("publishing", e))
+    p.send_copy(v)
+        .map(|_| ())
+        .map_err(|e| ipc_err("publishing", e))
 }

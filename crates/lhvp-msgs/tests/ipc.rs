@@ -32,8 +32,12 @@ fn a_message_round_trips_in_one_process_and_is_validated() {
     let b = Bus::join(&p, "sub").unwrap_or_else(|e| panic!("{e}"));
     let name = a.services().odometry();
     assert_eq!(name, format!("{p}/base/odometry"));
-    let sub = b.subscriber::<OdometryMsg>(&name).unwrap_or_else(|e| panic!("{e}"));
-    let pubr = a.publisher::<OdometryMsg>(&name).unwrap_or_else(|e| panic!("{e}"));
+    let sub = b
+        .subscriber::<OdometryMsg>(&name)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let pubr = a
+        .publisher::<OdometryMsg>(&name)
+        .unwrap_or_else(|e| panic!("{e}"));
     for seq in 1..=3 {
         publish(&pubr, odom(seq)).unwrap_or_else(|e| panic!("{e}"));
     }
@@ -47,7 +51,10 @@ fn a_message_round_trips_in_one_process_and_is_validated() {
         .unwrap_or_else(|e| panic!("{e:?}"));
     assert_eq!(o.pose.y_m, -1.25);
     // The same message again is a sequence going backwards.
-    assert!(v.odometry(&got.unwrap_or_default(), monotonic_ns()).is_err());
+    assert!(
+        v.odometry(&got.unwrap_or_default(), monotonic_ns())
+            .is_err()
+    );
     assert_eq!(v.rejected().seq_backwards, 1);
     // Nothing new: nothing.
     assert_eq!(latest(&sub).unwrap_or_else(|e| panic!("{e}")), None);
@@ -56,7 +63,9 @@ fn a_message_round_trips_in_one_process_and_is_validated() {
 #[test]
 fn a_bad_prefix_is_refused_with_what_is_allowed() {
     for bad in ["", "/lhvp", "lhvp/", "robot one", "a*b"] {
-        let e = Bus::join(bad, "x").err().unwrap_or_else(|| panic!("`{bad}` accepted"));
+        let e = Bus::join(bad, "x")
+            .err()
+            .unwrap_or_else(|| panic!("`{bad}` accepted"));
         assert!(e.to_string().contains("allowed"), "{e}");
     }
 }
@@ -103,7 +112,9 @@ fn a_message_crosses_processes() {
     let mut got = None;
     while t0.elapsed() < Duration::from_secs(20) {
         if let Some(m) = latest(&sub).unwrap_or_else(|e| panic!("{e}")) {
-            let s = v.joint_state(&m, monotonic_ns()).unwrap_or_else(|e| panic!("{e:?}"));
+            let s = v
+                .joint_state(&m, monotonic_ns())
+                .unwrap_or_else(|e| panic!("{e:?}"));
             // The other process's stamps are on the same clock.
             assert!(monotonic_ns() >= s.stamp.0);
             assert!((s.q[0] - m.seq as f64 * 0.001).abs() < 1e-15);
@@ -118,5 +129,9 @@ fn a_message_crosses_processes() {
     let _ = child.wait();
     assert!(got.is_some_and(|s| s > 20), "received up to {got:?}");
     // The child's node shows up under the prefix (alive or, once killed, dead).
-    assert!(bus.peers().iter().any(|p| p.name.ends_with(":parent") && p.alive));
+    assert!(
+        bus.peers()
+            .iter()
+            .any(|p| p.name.ends_with(":parent") && p.alive)
+    );
 }

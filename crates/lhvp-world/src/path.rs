@@ -103,6 +103,32 @@ impl BasePath {
         best
     }
 
+    /// The first `len_m` of the path (the whole path if it is shorter).
+    pub fn truncated(&self, len_m: f64) -> BasePath {
+        let mut points_m = vec![self.points_m[0]];
+        let mut left = len_m.max(0.0);
+        for w in self.points_m.windows(2) {
+            let len = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            if left >= len {
+                points_m.push(w[1]);
+                left -= len;
+            } else {
+                let t = left / len;
+                if t > 0.0 {
+                    points_m.push([
+                        w[0][0] + t * (w[1][0] - w[0][0]),
+                        w[0][1] + t * (w[1][1] - w[0][1]),
+                    ]);
+                }
+                break;
+            }
+        }
+        BasePath {
+            name: self.name.clone(),
+            points_m,
+        }
+    }
+
     /// The pose at arc length `s_m` (clamped to the path).
     pub fn pose_at(&self, s_m: f64) -> Pose2 {
         let mut left = s_m.max(0.0);
@@ -190,6 +216,14 @@ mod tests {
         // Outside the window the nearest point is its end.
         let (s, _) = p.project_between(3.5, 0.0, 0.0, 2.0);
         assert!((s - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn truncation_keeps_the_first_metres() {
+        let t = l_path().truncated(2.5);
+        assert!((t.length_m() - 2.5).abs() < 1e-12);
+        assert_eq!(t.points_m.last(), Some(&[2.0, 0.5]));
+        assert_eq!(l_path().truncated(10.0), l_path());
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod hil_cmd;
 mod plan_cmd;
 mod robot_cmd;
 mod scene_cmd;
@@ -30,6 +31,15 @@ enum Command {
     /// One closed-loop patrol in simulation (manual clock, mock base and
     /// arm), written to a run folder.
     Sim(Box<sim_cmd::SimArgs>),
+    /// The executor on iceoryx2 and the real clock (on the robot, or in HIL).
+    Run(Box<hil_cmd::RunArgs>),
+    /// The mock base as a process on iceoryx2.
+    MockBase(Box<hil_cmd::MockArgs>),
+    /// The mock arm as a process on iceoryx2.
+    MockArm(Box<hil_cmd::MockArgs>),
+    /// Hardware in the loop: the executor, the mock base and the mock arm as
+    /// three processes; one run folder.
+    Hil(Box<hil_cmd::HilArgs>),
     /// Re-execute a recording's ticks and check the outputs are bit-identical.
     Replay {
         /// recording.mcap of a run.
@@ -88,6 +98,10 @@ fn main() -> Result<()> {
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
         Command::Replay { file } => sim_cmd::replay(&file),
+        Command::Run(args) => hil_cmd::run(&args),
+        Command::MockBase(args) => hil_cmd::mock_base(&args),
+        Command::MockArm(args) => hil_cmd::mock_arm(&args),
+        Command::Hil(args) => hil_cmd::hil(&args),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {

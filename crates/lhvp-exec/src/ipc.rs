@@ -1,0 +1,677 @@
+//! The iceoryx2 runtime: the executor on the real clock between processes
+//! (`lhvp run`), and the mock base and mock arm as processes of their own
+//! (`lhvp mock-base`, `lhvp mock-arm`), all on the services of
+//! [`lhvp_msgs`].
+//!
+//! Times: every process stamps with `CLOCK_MONOTONIC` (one clock per host);
+//! the executor works, records and writes its run folder in time relative
+//! to the patrol's start, `start_ns`, which all three processes are given.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use lhvp_hw::{
+    ArmDriver, MockArm, MockArmConfig, MockBase, MockBaseConfig, OdometrySource, TimeNs,
+};
+use lhvp_msgs::bus::{latest, publish};
+use lhvp_msgs::clock::sleep_until_ns;
+use lhvp_msgs::validate::to_array;
+use lhvp_msgs::{
+    Bus, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, TriggerMsg, Validator,
+    monotonic_ns,
+};
+use lhvp_plan::Method;
+use rtrb::RingBuffer;
+use serde::Serialize;
+
+use crate::executor::{Executor, Trigger};
+use crate::record::{RecorderJob, TickRecord, run_recorder};
+use crate::run_folder::{Summary, summarize_as, write_rest};
+use crate::sim::{Patrol, Setup, SimError, setup};
+use crate::telemetry::{Latency, Percentiles, Telemetry};
+use crate::tick::{ExecConfig, Mode, TickInput};
+use crate::worker::{Budget, WorkerJob, handoff, run_worker};
+
+fn ipc(e: lhvp_msgs::IpcError) -> SimError {
+    SimError::Invalid(e.to_string())
+}
+
+/// The role name of the arm driver's node, watched for liveness.
+pub const ARM_ROLE: &str = "arm";
+/// The role name of the base's node.
+pub const BASE_ROLE: &str = "base";
+/// The role name of the executor's node.
+pub const EXECUTOR_ROLE: &str = "executor";
+
+/// Real-time requests; what the OS grants is reported, not assumed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RealTime {
+    /// SCHED_FIFO priority of the tick thread.
+    pub fifo_priority: Option<i32>,
+    /// Lock all memory (no page faults on the tick).
+    pub lock_memory: bool,
+    /// Pin the tick thread to this CPU.
+    pub cpu: Option<usize>,
+}
+
+/// What was asked and what was granted, one line each.
+pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
+    let mut out = Vec::new();
+    if rt.lock_memory {
+        let r = rustix::mm::mlockall(
+            rustix::mm::MlockAllFlags::CURRENT | rustix::mm::MlockAllFlags::FUTURE,
+        );
+        out.push(match r {
+            Ok(()) => "memory locking: granted".into(),
+            Err(e) => format!("memory locking: NOT granted ({e}); going on without it"),
+        });
+    } else {
+        out.push("memory locking: not requested".into());
+    }
+    if let Some(cpu) = rt.cpu {
+        let mut set = rustix::thread::CpuSet::new();
+        set.set(cpu);
+        out.push(match rustix::thread::sched_setaffinity(None, &set) {
+            Ok(()) => format!("CPU pinning to {cpu}: granted"),
+            Err(e) => format!("CPU pinning to {cpu}: NOT granted ({e}); going on without it"),
+        });
+    } else {
+        out.push("CPU pinning: not requested".into());
+    }
+    match rt.fifo_priority {
+        Some(p) => out.push(format!(
+            "SCHED_FIFO priority {p}: NOT granted (not supported by this build: it would need an unsafe libc call); going on with the default scheduler"
+        )),
+        None => out.push("real-time scheduling: not requested".into()),
+    }
+    out
+}
+
+/// How the executor process runs.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    /// Service prefix.
+    pub prefix: String,
+    /// Method.
+    pub method: Method,
+    /// Executor settings.
+    pub exec: ExecConfig,
+    /// Planning budget as a fraction of T_step.
+    pub budget_fraction: f64,
+    /// The run folder.
+    pub out: PathBuf,
+    /// Patrol start, monotonic ns (now when `None`).
+    pub start_ns: Option<u64>,
+    /// Give up after this long, s.
+    pub max_s: f64,
+    /// Real-time requests.
+    pub realtime: RealTime,
+}
+
+/// What the executor process measured beyond the summary.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RunLatency {
+    /// Wake-up method of the tick.
+    pub wakeup: String,
+    /// Tick start against its deadline.
+    pub tick_jitter: Option<Percentiles>,
+    /// Tick compute.
+    pub tick_compute: Option<Percentiles>,
+    /// Odometry publish to the first setpoint publish that used it.
+    pub e2e_odometry: Option<Percentiles>,
+    /// Joint-state publish to the first setpoint publish that used it.
+    pub e2e_joint_state: Option<Percentiles>,
+    /// Ticks more than one period late.
+    pub deadline_misses: u64,
+    /// Time from the liveness watch seeing the arm driver dead to Faulted,
+    /// ms (if it died).
+    pub driver_death_to_fault_ms: Option<f64>,
+    /// When the executor went Faulted, CLOCK_MONOTONIC ns (0: never).
+    pub faulted_at_ns: u64,
+    /// Setpoints published after the executor went Faulted (must be 0).
+    pub published_after_fault: u64,
+    /// Tick records the recorder could not take (ring full).
+    pub recording_dropped: u64,
+}
+
+/// Run the executor until the patrol is done (or `stop` is set, or the
+/// driver dies): then brake to rest, flush the recording and write the run
+/// folder.
+pub fn run_executor(
+    patrol: &Patrol,
+    cfg: &RunConfig,
+    stop: &AtomicBool,
+    log: &mut dyn FnMut(&str),
+) -> Result<(Summary, RunLatency), SimError> {
+    let Setup {
+        params,
+        planner,
+        poses,
+        exec_cfg,
+        budget_s,
+        max_traj_s,
+        limits,
+        init,
+    } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
+    std::fs::create_dir_all(&cfg.out)
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", cfg.out.display())))?;
+    for line in apply_realtime(&cfg.realtime) {
+        log(&line);
+    }
+    let bus = Bus::join(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
+    let s = bus.services().clone();
+    let odom_sub = bus.subscriber::<OdometryMsg>(&s.odometry()).map_err(ipc)?;
+    let joints_sub = bus
+        .subscriber::<JointStateMsg>(&s.joint_state())
+        .map_err(ipc)?;
+    let sp_pub = bus
+        .publisher::<JointSetpointMsg>(&s.joint_setpoint())
+        .map_err(ipc)?;
+    let status_pub = bus.publisher::<StatusMsg>(&s.status()).map_err(ipc)?;
+    let trig_pub = bus.publisher::<TriggerMsg>(&s.trigger()).map_err(ipc)?;
+
+    let dof = limits.len();
+    let period = exec_cfg.period_ns();
+    let mut exec = Executor::new(
+        exec_cfg,
+        &limits,
+        max_traj_s,
+        patrol.path.clone(),
+        init.pose_s.clone(),
+        init.budget_ticks,
+    );
+    let create = |name: &str| {
+        let f = cfg.out.join(name);
+        File::create(&f)
+            .map(BufWriter::new)
+            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))
+    };
+    let mut metadata = BTreeMap::new();
+    metadata.insert("runtime".into(), "run".into());
+    metadata.insert("scene".into(), patrol.scene.scene.name.clone());
+    metadata.insert("path".into(), patrol.path.name.clone());
+    metadata.insert("method".into(), cfg.method.name().into());
+    metadata.insert("seed".into(), params.seed.to_string());
+    let rjob = RecorderJob {
+        mcap: create("recording.mcap")?,
+        setpoints: Some(Box::new(create("setpoints.csv")?)),
+        camera_poses: Some(Box::new(create("camera_poses.csv")?)),
+        robot: &patrol.robot.robot,
+        init,
+        metadata,
+    };
+    let (mut tick_side, worker_side) = handoff(3, 1.0 / exec_cfg.tick_hz, max_traj_s);
+    let (mut rec_tx, rec_rx) = RingBuffer::<TickRecord>::new(16_384);
+    let (log_tx, log_rx) = std::sync::mpsc::channel();
+    let stop_worker = AtomicBool::new(false);
+    let stop_recorder = AtomicBool::new(false);
+    let stop_watch = AtomicBool::new(false);
+    let arm_dead = AtomicBool::new(false);
+    let arm_dead_at = std::sync::atomic::AtomicU64::new(0);
+    let mut telemetry = Telemetry::default();
+    let mut e2e_odom = Latency::new();
+    let mut e2e_joints = Latency::new();
+    let mut lat = RunLatency {
+        wakeup: "sleep (clock_nanosleep, absolute deadline)".into(),
+        ..RunLatency::default()
+    };
+    let mut views = Vec::new();
+    let mut executed = Vec::new();
+    let job = WorkerJob {
+        planner: &planner,
+        method: cfg.method,
+        path: &patrol.path,
+        poses: &poses,
+        limits: &limits,
+        budget: Budget::Wall {
+            ns: (0.9 * budget_s * 1e9) as u64,
+        },
+    };
+    let t0 = cfg
+        .start_ns
+        .unwrap_or_else(monotonic_ns)
+        .max(monotonic_ns());
+    let prefix = cfg.prefix.clone();
+    let (recorded, ticks, fault_ms) = std::thread::scope(|sc| {
+        let worker = sc.spawn(|| run_worker(job, worker_side, log_tx, &stop_worker));
+        let recorder = sc.spawn(|| run_recorder(rjob, rec_rx, log_rx, &stop_recorder));
+        // Liveness, off the tick: the arm driver's node, once seen alive,
+        // must stay alive. A subscriber is never told its publisher died.
+        sc.spawn(|| {
+            let Ok(watch) = Bus::join(&prefix, "executor-watch") else {
+                return;
+            };
+            let arm = watch.services().node_name(ARM_ROLE);
+            let mut seen = false;
+            while !stop_watch.load(Ordering::Acquire) {
+                let alive = watch.peers().iter().any(|p| p.name == arm && p.alive);
+                if alive {
+                    seen = true;
+                } else if seen {
+                    arm_dead_at.store(monotonic_ns(), Ordering::Release);
+                    arm_dead.store(true, Ordering::Release);
+                    watch.cleanup_dead();
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        });
+
+        let mut odom_v = Validator::new(0, 50_000);
+        let mut joints_v = Validator::new(dof, 50_000);
+        let (mut last_odom, mut last_joints) = (None, None);
+        let (mut odom_pub_ns, mut joints_pub_ns) = (0u64, 0u64);
+        let (mut fresh_odom, mut fresh_joints) = (false, false);
+        let mut seq = 0u64;
+        let mut deadline = monotonic_ns().max(t0);
+        let max_ticks = (cfg.max_s * exec_cfg.tick_hz) as u64;
+        let mut stopping_since: Option<u64> = None;
+        let mut fault_ms = None;
+        let mut k = 0u64;
+        while k < max_ticks {
+            deadline += period;
+            sleep_until_ns(deadline);
+            let wake = monotonic_ns();
+            let late = wake.saturating_sub(deadline);
+            telemetry.tick_jitter.record(late);
+            if late > period {
+                lat.deadline_misses += 1;
+                // Keep the absolute schedule, but do not try to catch up a
+                // backlog of ticks.
+                deadline = wake;
+            }
+            let t_start = std::time::Instant::now();
+            let now_abs = wake;
+            let rel = |ns: u64| TimeNs(ns.saturating_sub(t0));
+            if let Ok(Some(m)) = latest(&odom_sub)
+                && let Ok(mut o) = odom_v.odometry(&m, now_abs)
+            {
+                o.stamp = rel(o.stamp.0);
+                last_odom = Some(o);
+                odom_pub_ns = m.publish_ns;
+                fresh_odom = true;
+            }
+            if let Ok(Some(m)) = latest(&joints_sub)
+                && let Ok(mut j) = joints_v.joint_state(&m, now_abs)
+            {
+                j.stamp = rel(j.stamp.0);
+                last_joints = Some(j);
+                joints_pub_ns = m.publish_ns;
+                fresh_joints = true;
+            }
+            let finishing = exec.finished() || stop.load(Ordering::Acquire);
+            let input = TickInput {
+                now: rel(now_abs),
+                odom: last_odom,
+                joints: last_joints,
+                driver_dead: arm_dead.load(Ordering::Acquire),
+                stop: finishing,
+            };
+            let due = exec.pending().is_some_and(|(_, at)| at <= k);
+            let delivery = if due { tick_side.take() } else { None };
+            let delivered = delivery.as_ref().map(|r| r.request);
+            let out = exec.tick(&input, delivery);
+            tick_side.recycle();
+            if let Some(r) = out.request {
+                let _ = tick_side.send(r);
+            }
+            if out.core.publish {
+                seq += 1;
+                let sp = &out.core.setpoint;
+                let msg = JointSetpointMsg {
+                    seq,
+                    stamp_ns: now_abs,
+                    n_joints: dof as u32,
+                    reserved: 0,
+                    q: to_array(&sp.q),
+                    qd: to_array(&sp.qd),
+                    qdd: to_array(&sp.qdd),
+                    odom_publish_ns: odom_pub_ns,
+                    joints_publish_ns: joints_pub_ns,
+                    fresh: fresh_odom as u32 | (fresh_joints as u32) << 1,
+                    reserved2: 0,
+                };
+                let _ = publish(&sp_pub, msg);
+                let sent = monotonic_ns();
+                // Samples from before the patrol started were waiting, not
+                // in flight.
+                if fresh_odom && odom_pub_ns >= t0 {
+                    e2e_odom.record(sent.saturating_sub(odom_pub_ns));
+                }
+                if fresh_joints && joints_pub_ns >= t0 {
+                    e2e_joints.record(sent.saturating_sub(joints_pub_ns));
+                }
+                fresh_odom = false;
+                fresh_joints = false;
+            }
+            if out.trigger != Trigger::None {
+                let _ = publish(
+                    &trig_pub,
+                    TriggerMsg {
+                        seq: k,
+                        stamp_ns: now_abs,
+                        kind: if out.trigger == Trigger::View { 1 } else { 2 },
+                        step: out.view.map(|v| v.step as u32).unwrap_or(0),
+                    },
+                );
+            }
+            if k.is_multiple_of(10) || out.core.mode == Mode::Faulted {
+                let c = exec.counters();
+                let _ = publish(
+                    &status_pub,
+                    StatusMsg {
+                        seq: k,
+                        stamp_ns: now_abs,
+                        tick: k,
+                        mode: out.core.mode as u8,
+                        hold: out.core.hold as u8,
+                        fault: out.core.fault as u8,
+                        finished: exec.finished() as u8,
+                        step: out.step as u32,
+                        views_on_time: c.views_on_time as u32,
+                        views_late: c.views_late as u32,
+                        views_missed: (c.views_not_adopted + c.views_overtaken) as u32,
+                        adopted: exec.core().counters().adopted as u32,
+                        late_plans: c.late_plans as u32,
+                        rejected: (odom_v.rejected().total() + joints_v.rejected().total()) as u32,
+                        reserved: 0,
+                    },
+                );
+            }
+            telemetry
+                .tick_compute
+                .record(t_start.elapsed().as_nanos() as u64);
+            if rec_tx
+                .push(TickRecord {
+                    input,
+                    delivered,
+                    output: out,
+                })
+                .is_err()
+            {
+                lat.recording_dropped += 1;
+            }
+            views.extend(out.settled);
+            views.extend(out.view);
+            if out.trigger == Trigger::View
+                && let (Some(o), Some(j)) = (input.odom, input.joints)
+            {
+                executed.push(crate::executor::ExecutedView {
+                    step: out.view.map(|v| v.step).unwrap_or(0),
+                    base: o.pose,
+                    q: j.q,
+                });
+            }
+            k += 1;
+            if out.core.mode == Mode::Faulted {
+                if out.core.publish {
+                    lat.published_after_fault += 1;
+                }
+                if fault_ms.is_none() {
+                    lat.faulted_at_ns = wake;
+                    let at = arm_dead_at.load(Ordering::Acquire);
+                    if at > 0 {
+                        fault_ms = Some(wake.saturating_sub(at) as f64 / 1e6);
+                    } else {
+                        fault_ms = Some(f64::NAN);
+                    }
+                }
+                // Keep the recording going a little, then leave.
+                if stopping_since.is_none() {
+                    stopping_since = Some(k);
+                }
+            }
+            if finishing && stopping_since.is_none() {
+                stopping_since = Some(k);
+            }
+            if let Some(since) = stopping_since {
+                let at_rest = out.core.setpoint.qd.as_slice().iter().all(|v| *v == 0.0);
+                let waited = k - since;
+                if (at_rest && waited > 10) || waited as f64 > 3.0 * exec_cfg.tick_hz {
+                    break;
+                }
+            }
+        }
+        stop_watch.store(true, Ordering::Release);
+        stop_worker.store(true, Ordering::Release);
+        stop_recorder.store(true, Ordering::Release);
+        let _ = worker.join();
+        let recorded = match recorder.join() {
+            Ok(r) => r.map_err(SimError::from),
+            Err(_) => Err(SimError::Thread("recorder")),
+        };
+        (recorded, k, fault_ms)
+    });
+    let mut recorded = recorded?;
+    recorded
+        .mcap
+        .flush()
+        .map_err(|e| SimError::Invalid(format!("recording.mcap: {e}")))?;
+    lat.driver_death_to_fault_ms = fault_ms.filter(|v| v.is_finite());
+    lat.tick_jitter = telemetry.tick_jitter.percentiles();
+    lat.tick_compute = telemetry.tick_compute.percentiles();
+    lat.e2e_odometry = e2e_odom.percentiles();
+    lat.e2e_joint_state = e2e_joints.percentiles();
+    let (over_budget, planned_coverage, executed_coverage) = crate::sim::account(
+        patrol,
+        &planner,
+        budget_s,
+        &recorded,
+        &executed,
+        &mut telemetry,
+    );
+    let run = crate::sim::SimRun {
+        recorded,
+        telemetry,
+        counters: exec.counters(),
+        core: exec.core().counters(),
+        violations: Vec::new(),
+        setpoints_checked: 0,
+        final_mode: exec.core().mode(),
+        fault: exec.core().fault(),
+        ticks,
+        views,
+        executed,
+        params,
+        over_budget,
+        budget_s,
+        poses,
+        sim_s: ticks as f64 / exec_cfg.tick_hz,
+        wall_s: monotonic_ns().saturating_sub(t0) as f64 * 1e-9,
+        planned_coverage,
+        executed_coverage,
+    };
+    let summary = summarize_as(
+        patrol,
+        "run",
+        cfg.method,
+        &exec_cfg,
+        lat.deadline_misses,
+        &run,
+    );
+    write_rest(patrol, cfg.method, &run, &summary, &cfg.out)?;
+    let lj = serde_json::to_string_pretty(&lat)
+        .map_err(|e| SimError::Invalid(format!("latency.json: {e}")))?;
+    std::fs::write(cfg.out.join("latency.json"), lj + "\n")
+        .map_err(|e| SimError::Invalid(format!("latency.json: {e}")))?;
+    Ok((summary, lat))
+}
+
+/// How a mock process runs.
+#[derive(Clone, Debug)]
+pub struct MockConfig {
+    /// Service prefix.
+    pub prefix: String,
+    /// Patrol start, monotonic ns.
+    pub start_ns: Option<u64>,
+    /// Publish rate, Hz.
+    pub rate_hz: f64,
+    /// Stop after this long, s.
+    pub max_s: f64,
+    /// Where the mock arm writes its report (setpoints checked, violations).
+    pub report: Option<PathBuf>,
+    /// Executor tick rate, Hz (the mock arm checks setpoints at this period).
+    pub tick_hz: f64,
+}
+
+/// The mock base as a process: walks the patrol path at `v_base` on the
+/// real clock and publishes odometry, until `stop` or `max_s`.
+pub fn run_mock_base(
+    patrol: &Patrol,
+    base_cfg: MockBaseConfig,
+    cfg: &MockConfig,
+    stop: &AtomicBool,
+) -> Result<u64, SimError> {
+    let bus = Bus::join(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
+    let p = bus
+        .publisher::<OdometryMsg>(&bus.services().odometry())
+        .map_err(ipc)?;
+    let mut base = MockBase::new(
+        patrol.path.clone(),
+        MockBaseConfig {
+            v_mps: patrol.params.v_base_mps,
+            rate_hz: cfg.rate_hz,
+            ..base_cfg
+        },
+    );
+    let t0 = cfg.start_ns.unwrap_or_else(monotonic_ns);
+    let period = (1e9 / cfg.rate_hz) as u64;
+    let mut deadline = monotonic_ns();
+    let end = t0 + (cfg.max_s * 1e9) as u64;
+    let mut sent = 0;
+    let mut last_seq = None;
+    while !stop.load(Ordering::Acquire) && deadline < end {
+        deadline += period;
+        sleep_until_ns(deadline);
+        let now = monotonic_ns();
+        let t = TimeNs(now.saturating_sub(t0));
+        if let Some(o) = base.poll(t)
+            && last_seq != Some(o.seq)
+        {
+            last_seq = Some(o.seq);
+            publish(
+                &p,
+                OdometryMsg {
+                    seq: o.seq + 1,
+                    stamp_ns: t0 + o.stamp.0,
+                    x_m: o.pose.x_m,
+                    y_m: o.pose.y_m,
+                    yaw_rad: o.pose.yaw_rad,
+                    v_mps: o.v_mps,
+                    yaw_rate_rps: o.yaw_rate_rps,
+                    publish_ns: monotonic_ns(),
+                },
+            )
+            .map_err(ipc)?;
+            sent += 1;
+        }
+    }
+    Ok(sent)
+}
+
+/// The mock arm's report.
+#[derive(Clone, Debug, Serialize)]
+pub struct ArmReport {
+    /// Setpoints received and checked.
+    pub setpoints_checked: u64,
+    /// Setpoints rejected by validation.
+    pub rejected: u64,
+    /// Limit violations the independent checker found.
+    pub violations: Vec<String>,
+    /// Joint states published.
+    pub joint_states: u64,
+}
+
+/// The mock arm as a process: takes every setpoint in order, tracks it,
+/// checks it with the independent checker, publishes joint state at its
+/// rate; on `stop` writes its report.
+pub fn run_mock_arm(
+    patrol: &Patrol,
+    arm_cfg: MockArmConfig,
+    cfg: &MockConfig,
+    stop: &AtomicBool,
+) -> Result<ArmReport, SimError> {
+    let bus = Bus::join(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
+    let s = bus.services().clone();
+    let sub = bus
+        .subscriber::<JointSetpointMsg>(&s.joint_setpoint())
+        .map_err(ipc)?;
+    let p = bus
+        .publisher::<JointStateMsg>(&s.joint_state())
+        .map_err(ipc)?;
+    let limits = &patrol.robot.robot.limits;
+    let dof = limits.len();
+    let mut arm = MockArm::new(
+        limits,
+        patrol.q_start,
+        MockArmConfig {
+            rate_hz: cfg.rate_hz,
+            setpoint_dt_s: 1.0 / cfg.tick_hz,
+            ..arm_cfg
+        },
+    );
+    let mut v = Validator::new(dof, 50_000);
+    let t0 = cfg.start_ns.unwrap_or_else(monotonic_ns);
+    let end = t0 + (cfg.max_s * 1e9) as u64;
+    let mut seq = 0u64;
+    let mut last_state = None;
+    let mut report_err = None;
+    while !stop.load(Ordering::Acquire) && monotonic_ns() < end {
+        let now = monotonic_ns();
+        let t = TimeNs(now.saturating_sub(t0));
+        // Every setpoint, in order: the checker differentiates the sequence.
+        loop {
+            match sub.receive() {
+                Ok(Some(m)) => {
+                    if let Ok(sp) = v.setpoint(&m, now) {
+                        arm.send(t, &sp);
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    report_err = Some(format!("{e:?}"));
+                    break;
+                }
+            }
+        }
+        if let Some(j) = arm.poll(t)
+            && last_state != Some(j.seq)
+        {
+            last_state = Some(j.seq);
+            seq += 1;
+            let _ = publish(
+                &p,
+                JointStateMsg {
+                    seq,
+                    stamp_ns: t0 + j.stamp.0,
+                    n_joints: dof as u32,
+                    reserved: 0,
+                    q: to_array(&j.q),
+                    qd: to_array(&j.qd),
+                    publish_ns: monotonic_ns(),
+                },
+            );
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let report = ArmReport {
+        setpoints_checked: arm.received(),
+        rejected: v.rejected().total(),
+        violations: arm.violations().iter().map(|x| format!("{x:?}")).collect(),
+        joint_states: seq,
+    };
+    if let Some(f) = &cfg.report {
+        let json = serde_json::to_string_pretty(&report)
+            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))?;
+        std::fs::write(f, json + "\n")
+            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))?;
+    }
+    if let Some(e) = report_err {
+        return Err(SimError::Invalid(format!("receiving setpoints: {e}")));
+    }
+    Ok(report)
+}

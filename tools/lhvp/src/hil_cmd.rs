@@ -1,0 +1,480 @@
+//! `lhvp run`, `lhvp mock-base`, `lhvp mock-arm` and `lhvp hil`: the
+//! executor and the mock hardware as processes on iceoryx2.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lhvp_exec::ipc::{MockConfig, RealTime, RunConfig, run_executor, run_mock_arm, run_mock_base};
+use lhvp_exec::sim::{Patrol, PatrolSpec};
+use lhvp_hw::{MockArmConfig, MockBaseConfig};
+use lhvp_plan::Method;
+
+/// What every process of a HIL setup shares.
+#[derive(Args, Clone, Debug)]
+pub struct Common {
+    /// A scene file, or a built-in scene name (triangle, linear).
+    #[arg(long, default_value = "triangle")]
+    scene: String,
+    /// The base path, by name.
+    #[arg(long, default_value = "zigzag")]
+    path: String,
+    /// Walk only the first N steps of the path (N base poses after the start).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Robot config; the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Planner settings; the built-in defaults when omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Service prefix (two robots on one host need two prefixes).
+    #[arg(long, default_value = "lhvp")]
+    prefix: String,
+    /// Patrol start, CLOCK_MONOTONIC ns (now when omitted); `lhvp hil`
+    /// gives all three processes the same.
+    #[arg(long)]
+    start_ns: Option<u64>,
+    /// Candidates per step (M).
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// Executor tick rate, Hz (100 ..= 1000).
+    #[arg(long, default_value_t = 500.0)]
+    tick_hz: f64,
+}
+
+impl Common {
+    fn args(&self) -> Vec<String> {
+        let mut v = vec![
+            "--scene".into(),
+            self.scene.clone(),
+            "--path".into(),
+            self.path.clone(),
+            "--prefix".into(),
+            self.prefix.clone(),
+            "--tick-hz".into(),
+            self.tick_hz.to_string(),
+        ];
+        if let Some(n) = self.steps {
+            v.extend(["--steps".into(), n.to_string()]);
+        }
+        if let Some(r) = &self.robot {
+            v.extend(["--robot".into(), r.display().to_string()]);
+        }
+        if let Some(c) = &self.config {
+            v.extend(["--config".into(), c.display().to_string()]);
+        }
+        if let Some(s) = self.start_ns {
+            v.extend(["--start-ns".into(), s.to_string()]);
+        }
+        if let Some(m) = self.candidates {
+            v.extend(["--candidates".into(), m.to_string()]);
+        }
+        v
+    }
+
+    fn patrol(&self) -> Result<Patrol> {
+        if !(100.0..=1000.0).contains(&self.tick_hz) {
+            bail!("--tick-hz {}: allowed 100 ..= 1000", self.tick_hz);
+        }
+        let mut p = Patrol::load(&PatrolSpec {
+            scene: self.scene.clone(),
+            path: self.path.clone(),
+            robot: self.robot.clone(),
+            planner: self.config.clone(),
+        })?;
+        if let Some(m) = self.candidates {
+            p.params.max_candidates = m;
+        }
+        if let Some(n) = self.steps {
+            if n == 0 {
+                bail!("--steps 0: allowed 1 or more");
+            }
+            p.path = p.path.truncated(n as f64 * p.params.spacing_m());
+        }
+        Ok(p)
+    }
+
+    fn patrol_s(&self, p: &Patrol) -> f64 {
+        p.path.length_m() / p.params.v_base_mps
+    }
+}
+
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("installing signal handlers")?;
+    }
+    Ok(stop)
+}
+
+/// The executor on iceoryx2 and the real clock.
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
+    #[arg(long, default_value = "lhvp")]
+    method: String,
+    /// The run folder.
+    #[arg(long, default_value = "runs/run")]
+    out: PathBuf,
+    /// Lock all memory (mlockall); reported if not granted.
+    #[arg(long)]
+    lock_memory: bool,
+    /// Pin the tick thread to this CPU; reported if not granted.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// SCHED_FIFO priority for the tick thread; reported if not granted.
+    #[arg(long)]
+    fifo_priority: Option<i32>,
+}
+
+fn method(name: &str) -> Result<Method> {
+    Method::from_name(name).with_context(|| {
+        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
+        format!(
+            "--method `{name}` is not a method; allowed: {}",
+            names.join(", ")
+        )
+    })
+}
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    let method = method(&a.method)?;
+    let patrol = a.common.patrol()?;
+    let stop = stop_flag()?;
+    let mut exec = lhvp_exec::ExecConfig {
+        tick_hz: a.common.tick_hz,
+        camera_rate_hz: patrol.robot.camera_rate_hz,
+        ..lhvp_exec::ExecConfig::default()
+    };
+    exec.camera_rate_hz = patrol.robot.camera_rate_hz;
+    let cfg = RunConfig {
+        prefix: a.common.prefix.clone(),
+        method,
+        exec,
+        budget_fraction: 0.2,
+        out: a.out.clone(),
+        start_ns: a.common.start_ns,
+        max_s: a.common.patrol_s(&patrol) + 60.0,
+        realtime: RealTime {
+            fifo_priority: a.fifo_priority,
+            lock_memory: a.lock_memory,
+            cpu: a.cpu,
+        },
+    };
+    println!(
+        "run `{}` on {}/{} over iceoryx2 (prefix `{}`), {} Hz tick",
+        method.name(),
+        patrol.scene.scene.name,
+        patrol.path.name,
+        cfg.prefix,
+        cfg.exec.tick_hz
+    );
+    let (summary, lat) = run_executor(&patrol, &cfg, &stop, &mut |l| println!("{l}"))?;
+    crate::sim_cmd::print_summary(&summary);
+    if let Some(p) = lat.e2e_joint_state {
+        println!("{:>16}: {p}", "e2e joint state");
+    }
+    if let Some(p) = lat.e2e_odometry {
+        println!("{:>16}: {p}", "e2e odometry");
+    }
+    println!(
+        "wake-up: {}; {} deadline misses; {} tick records dropped",
+        lat.wakeup, lat.deadline_misses, lat.recording_dropped
+    );
+    if let Some(ms) = lat.driver_death_to_fault_ms {
+        println!("the arm driver died: Faulted {ms:.1} ms later, streaming stopped");
+    }
+    println!("run folder {}", cfg.out.display());
+    Ok(())
+}
+
+/// The mock base or arm as a process.
+#[derive(Args)]
+pub struct MockArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Publish rate, Hz (base default 50, arm default 100).
+    #[arg(long)]
+    rate_hz: Option<f64>,
+    /// (mock-arm) Write the report (setpoints checked, violations) here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+fn mock_cfg(a: &MockArgs, patrol: &Patrol, default_rate: f64) -> Result<MockConfig> {
+    let rate_hz = a.rate_hz.unwrap_or(default_rate);
+    if !(rate_hz > 0.0 && rate_hz <= 10_000.0) {
+        bail!("--rate-hz {rate_hz}: allowed (0, 10000]");
+    }
+    Ok(MockConfig {
+        prefix: a.common.prefix.clone(),
+        start_ns: a.common.start_ns,
+        rate_hz,
+        max_s: a.common.patrol_s(patrol) + 120.0,
+        report: a.report.clone(),
+        tick_hz: a.common.tick_hz,
+    })
+}
+
+pub fn mock_base(a: &MockArgs) -> Result<()> {
+    let patrol = a.common.patrol()?;
+    let stop = stop_flag()?;
+    let cfg = mock_cfg(a, &patrol, 50.0)?;
+    let n = run_mock_base(&patrol, MockBaseConfig::default(), &cfg, &stop)?;
+    println!("mock-base: {n} odometry messages published");
+    Ok(())
+}
+
+pub fn mock_arm(a: &MockArgs) -> Result<()> {
+    let patrol = a.common.patrol()?;
+    let stop = stop_flag()?;
+    let cfg = mock_cfg(a, &patrol, 100.0)?;
+    let r = run_mock_arm(&patrol, MockArmConfig::default(), &cfg, &stop)?;
+    println!(
+        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected, {} joint states published",
+        r.setpoints_checked,
+        r.violations.len(),
+        r.rejected,
+        r.joint_states
+    );
+    if !r.violations.is_empty() {
+        bail!("{} setpoints broke a limit", r.violations.len());
+    }
+    Ok(())
+}
+
+/// Hardware in the loop: the executor, the mock base and the mock arm as
+/// three processes on iceoryx2 and the real clock.
+#[derive(Args)]
+pub struct HilArgs {
+    #[command(flatten)]
+    common: Common,
+    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
+    #[arg(long, default_value = "lhvp")]
+    method: String,
+    /// The run folder (default: runs/hil-SCENE-PATH-METHOD).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// (testing) Kill the mock arm with SIGKILL this many seconds into the
+    /// patrol, to see the executor fault.
+    #[arg(long)]
+    kill_arm_after_s: Option<f64>,
+}
+
+struct Procs {
+    children: Vec<(&'static str, Child)>,
+}
+
+impl Procs {
+    fn spawn(&mut self, name: &'static str, args: &[String]) -> Result<()> {
+        let exe = std::env::current_exe().context("finding the lhvp binary")?;
+        let child = Command::new(exe)
+            .args(args)
+            .spawn()
+            .with_context(|| format!("starting {name}"))?;
+        self.children.push((name, child));
+        Ok(())
+    }
+
+    fn child(&mut self, name: &str) -> Option<&mut Child> {
+        self.children
+            .iter_mut()
+            .find(|(n, _)| *n == name)
+            .map(|(_, c)| c)
+    }
+
+    /// SIGTERM everyone still running, then SIGKILL after a grace period.
+    fn shutdown(&mut self) {
+        for (_, c) in &mut self.children {
+            if matches!(c.try_wait(), Ok(None)) {
+                let pid = rustix::process::Pid::from_raw(c.id() as i32);
+                if let Some(pid) = pid {
+                    let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
+                }
+            }
+        }
+        let t0 = Instant::now();
+        for (_, c) in &mut self.children {
+            while matches!(c.try_wait(), Ok(None)) && t0.elapsed() < Duration::from_secs(3) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Procs {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+pub fn hil(a: &HilArgs) -> Result<()> {
+    let method = method(&a.method)?;
+    let patrol = a.common.patrol()?;
+    let dir = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/hil-{}-{}-{}",
+            patrol.scene.scene.name,
+            patrol.path.name,
+            method.name()
+        ))
+    });
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut common = a.common.clone();
+    if common.prefix == "lhvp" {
+        common.prefix = format!("lhvp-hil-{}", std::process::id());
+    }
+    // Everyone loads the scene first; the patrol starts together.
+    common.start_ns = Some(lhvp_msgs::monotonic_ns() + 2_000_000_000);
+    let patrol_s = common.patrol_s(&patrol);
+    println!(
+        "hil `{}` on {}/{}: {:.1} m, about {:.0} s of patrol; prefix `{}`",
+        method.name(),
+        patrol.scene.scene.name,
+        patrol.path.name,
+        patrol.path.length_m(),
+        patrol_s,
+        common.prefix
+    );
+    let stop = stop_flag()?;
+    let mut procs = Procs {
+        children: Vec::new(),
+    };
+    let mut arm_args = vec!["mock-arm".to_string()];
+    arm_args.extend(common.args());
+    arm_args.extend([
+        "--report".into(),
+        dir.join("arm_report.json").display().to_string(),
+    ]);
+    procs.spawn("mock-arm", &arm_args)?;
+    let mut base_args = vec!["mock-base".to_string()];
+    base_args.extend(common.args());
+    procs.spawn("mock-base", &base_args)?;
+    let mut run_args = vec!["run".to_string()];
+    run_args.extend(common.args());
+    run_args.extend([
+        "--method".into(),
+        method.name().into(),
+        "--out".into(),
+        dir.display().to_string(),
+    ]);
+    procs.spawn("executor", &run_args)?;
+
+    let t0 = Instant::now();
+    let mut killed = false;
+    let mut killed_at_ns = 0u64;
+    let status = loop {
+        if stop.load(std::sync::atomic::Ordering::Acquire) {
+            procs.shutdown();
+            bail!("interrupted");
+        }
+        if let Some(s) = a.kill_arm_after_s
+            && !killed
+            && t0.elapsed().as_secs_f64() > 2.0 + s
+        {
+            if let Some(c) = procs.child("mock-arm") {
+                killed_at_ns = lhvp_msgs::monotonic_ns();
+                let _ = c.kill();
+                let _ = c.wait();
+                println!("hil: killed the mock arm with SIGKILL");
+            }
+            killed = true;
+        }
+        let Some(exec) = procs.child("executor") else {
+            bail!("no executor process");
+        };
+        if let Ok(Some(st)) = exec.try_wait() {
+            break st;
+        }
+        for name in ["mock-arm", "mock-base"] {
+            if killed && name == "mock-arm" {
+                continue;
+            }
+            if let Some(c) = procs.child(name)
+                && let Ok(Some(st)) = c.try_wait()
+            {
+                procs.shutdown();
+                bail!("{name} exited early ({st}); the other processes were stopped");
+            }
+        }
+        if t0.elapsed().as_secs_f64() > patrol_s + 120.0 {
+            procs.shutdown();
+            bail!("the patrol did not finish in {:.0} s", patrol_s + 120.0);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    procs.shutdown();
+    // Anything a killed process left behind goes now.
+    if let Ok(bus) = lhvp_msgs::Bus::join(&common.prefix, "hil") {
+        bus.cleanup_dead();
+    }
+    if !status.success() {
+        bail!("the executor failed ({status})");
+    }
+    report(&dir, killed.then_some(killed_at_ns))
+}
+
+fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
+    let killed = killed_at_ns.is_some();
+    if let Some(k) = killed_at_ns {
+        let file = dir.join("latency.json");
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("reading {}", file.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("reading {}", file.display()))?;
+        let at = v["faulted_at_ns"].as_u64().unwrap_or(0);
+        if at == 0 {
+            bail!("the mock arm was killed but the executor never faulted");
+        }
+        let ms = at.saturating_sub(k) as f64 / 1e6;
+        println!(
+            "hil: the executor went Faulted {ms:.1} ms after the mock arm's SIGKILL; {} setpoints published after",
+            v["published_after_fault"]
+        );
+        let mut with = v.clone();
+        with["kill_to_fault_ms"] = ms.into();
+        let out = serde_json::to_string_pretty(&with).context("latency.json")?;
+        std::fs::write(&file, out + "\n").with_context(|| format!("writing {}", file.display()))?;
+    }
+    let arm = std::fs::read_to_string(dir.join("arm_report.json"));
+    match arm {
+        Ok(text) => {
+            let v: serde_json::Value =
+                serde_json::from_str(&text).context("reading arm_report.json")?;
+            let n = v["violations"].as_array().map(|a| a.len()).unwrap_or(0);
+            println!(
+                "hil: mock arm checked {} setpoints independently: {} beyond a limit",
+                v["setpoints_checked"], n
+            );
+            // The arm's independent check goes into the run's summary.
+            let file = dir.join("summary.json");
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("reading {}", file.display()))?;
+            let mut s: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("reading {}", file.display()))?;
+            s["runtime"] = "hil".into();
+            s["safety"]["setpoints_checked"] = v["setpoints_checked"].clone();
+            s["safety"]["limit_violations"] = n.into();
+            let out = serde_json::to_string_pretty(&s).context("summary.json")?;
+            std::fs::write(&file, out + "\n")
+                .with_context(|| format!("writing {}", file.display()))?;
+            if n > 0 {
+                bail!("{n} setpoints broke a limit on the mock arm");
+            }
+        }
+        Err(_) if killed => println!("hil: the mock arm was killed, so it left no report"),
+        Err(e) => bail!("{}: {e}", dir.join("arm_report.json").display()),
+    }
+    println!("run folder {}", dir.display());
+    Ok(())
+}
