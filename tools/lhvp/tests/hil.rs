@@ -1,0 +1,134 @@
+//! Hardware in the loop: the executor, the mock base and the mock arm as
+//! three processes on iceoryx2, on the real clock.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::Duration;
+
+fn lhvp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lhvp-hil-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn hil(prefix: &str, out: &Path, extra: &[&str]) -> Output {
+    let o = out.to_string_lossy().into_owned();
+    let mut args = vec![
+        "hil",
+        "--scene",
+        "triangle",
+        "--path",
+        "zigzag",
+        "--steps",
+        "2",
+        "--candidates",
+        "200",
+        "--prefix",
+        prefix,
+        "--out",
+        &o,
+    ];
+    args.extend_from_slice(extra);
+    lhvp(&args)
+}
+
+#[test]
+fn a_short_hil_patrol_passes_the_arm_side_check_and_writes_the_sim_run_folder() {
+    let prefix = format!("lhvp-t-ok-{}", std::process::id());
+    let out = dir("ok");
+    let o = hil(&prefix, &out, &[]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("0 beyond a limit"), "{t}");
+    // The files of `lhvp sim`, plus the latency figures and the arm's report.
+    for f in [
+        "summary.json",
+        "camera_poses.csv",
+        "setpoints.csv",
+        "views.csv",
+        "recording.mcap",
+        "scene.obj",
+        "top_down.png",
+        "latency.json",
+        "arm_report.json",
+    ] {
+        let len = std::fs::metadata(out.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} missing or empty:\n{t}");
+    }
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["runtime"], "hil");
+    assert_eq!(s["safety"]["limit_violations"], 0);
+    assert!(
+        s["safety"]["setpoints_checked"].as_u64().unwrap_or(0) > 1000,
+        "{s}"
+    );
+    assert_eq!(s["views"]["due"], 2, "{s}");
+    let arm = json(&out.join("arm_report.json"));
+    assert_eq!(arm["violations"].as_array().map(|a| a.len()), Some(0));
+    // The recording of a real-clock run replays bit-identically too.
+    let rec = out.join("recording.mcap");
+    let o = lhvp(&["replay", &rec.to_string_lossy()]);
+    assert!(
+        o.status.success() && text(&o).contains("bit-identical"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn killing_the_mock_arm_faults_the_executor_within_100_ms_and_a_restart_needs_no_cleanup() {
+    let prefix = format!("lhvp-t-kill-{}", std::process::id());
+    let out = dir("kill");
+    let o = hil(&prefix, &out, &["--kill-arm-after-s", "1.5"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let lat = json(&out.join("latency.json"));
+    let ms = lat["kill_to_fault_ms"].as_f64().unwrap_or(f64::INFINITY);
+    println!("Faulted {ms:.1} ms after SIGKILL of the mock arm");
+    assert!(ms < 100.0, "Faulted {ms} ms after the kill:\n{t}");
+    assert_eq!(lat["published_after_fault"], 0, "streaming stopped");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["final_mode"], "Faulted");
+    assert_eq!(s["safety"]["fault"], "DriverDead");
+
+    // A mock base killed outright leaves its node behind; the next start on
+    // the same prefix cleans up and runs.
+    let mut base = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args(["mock-base", "--steps", "2", "--prefix", &prefix])
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(Duration::from_secs(2));
+    let _ = base.kill();
+    let _ = base.wait();
+    let again = dir("again");
+    let o = hil(&prefix, &again, &[]);
+    let t = text(&o);
+    assert!(o.status.success(), "restart after SIGKILL:\n{t}");
+    assert_eq!(
+        json(&again.join("summary.json"))["safety"]["final_mode"],
+        "Holding"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&again);
+}
