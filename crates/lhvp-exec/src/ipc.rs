@@ -91,6 +91,31 @@ pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
     out
 }
 
+/// How the tick thread waits for its deadline.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Wakeup {
+    /// `clock_nanosleep` to the absolute deadline.
+    Sleep,
+    /// Sleep to this many µs before the deadline, then busy-poll the clock
+    /// (less jitter, one core busy for that margin every tick).
+    SleepThenSpin {
+        /// Margin, µs.
+        spin_us: u64,
+    },
+}
+
+impl Wakeup {
+    /// Its name in reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Wakeup::Sleep => "sleep (clock_nanosleep to the absolute deadline)".into(),
+            Wakeup::SleepThenSpin { spin_us } => format!(
+                "sleep then spin (clock_nanosleep to {spin_us} us before the deadline, then busy poll)"
+            ),
+        }
+    }
+}
+
 /// How the executor process runs.
 #[derive(Clone, Debug)]
 pub struct RunConfig {
@@ -110,6 +135,11 @@ pub struct RunConfig {
     pub max_s: f64,
     /// Real-time requests.
     pub realtime: RealTime,
+    /// How the tick waits.
+    pub wakeup: Wakeup,
+    /// Busy-poll `<prefix>/bench/ping` on a thread of its own and measure
+    /// iceoryx2's raw publish→receive latency (the benchmark's reference).
+    pub ping: bool,
 }
 
 /// What the executor process measured beyond the summary.
@@ -136,6 +166,11 @@ pub struct RunLatency {
     pub published_after_fault: u64,
     /// Tick records the recorder could not take (ring full).
     pub recording_dropped: u64,
+    /// iceoryx2's raw publish→receive latency between the mock arm and the
+    /// executor processes (busy-polling receiver), if measured.
+    pub ipc_raw: Option<Percentiles>,
+    /// Tick rate, Hz.
+    pub tick_hz: f64,
 }
 
 /// Run the executor until the patrol is done (or `stop` is set, or the
@@ -216,7 +251,8 @@ pub fn run_executor(
     let mut e2e_odom = Latency::new();
     let mut e2e_joints = Latency::new();
     let mut lat = RunLatency {
-        wakeup: "sleep (clock_nanosleep, absolute deadline)".into(),
+        wakeup: cfg.wakeup.describe(),
+        tick_hz: exec_cfg.tick_hz,
         ..RunLatency::default()
     };
     let mut views = Vec::new();
@@ -236,7 +272,27 @@ pub fn run_executor(
         .unwrap_or_else(monotonic_ns)
         .max(monotonic_ns());
     let prefix = cfg.prefix.clone();
+    let mut ipc_raw = Latency::new();
     let (recorded, ticks, fault_ms) = std::thread::scope(|sc| {
+        if cfg.ping {
+            let prefix = prefix.clone();
+            let stop_watch = &stop_watch;
+            let ipc_raw = &mut ipc_raw;
+            sc.spawn(move || {
+                let Ok(bus) = Bus::join(&prefix, "executor-ping") else {
+                    return;
+                };
+                let Ok(sub) = bus.subscriber::<lhvp_msgs::PingMsg>(&bus.services().ping()) else {
+                    return;
+                };
+                while !stop_watch.load(Ordering::Acquire) {
+                    while let Ok(Some(m)) = sub.receive() {
+                        ipc_raw.record(monotonic_ns().saturating_sub(m.publish_ns));
+                    }
+                    std::hint::spin_loop();
+                }
+            });
+        }
         let worker = sc.spawn(|| run_worker(job, worker_side, log_tx, &stop_worker));
         let recorder = sc.spawn(|| run_recorder(rjob, rec_rx, log_rx, &stop_recorder));
         // Liveness, off the tick: the arm driver's node, once seen alive,
@@ -274,7 +330,15 @@ pub fn run_executor(
         let mut k = 0u64;
         while k < max_ticks {
             deadline += period;
-            sleep_until_ns(deadline);
+            match cfg.wakeup {
+                Wakeup::Sleep => sleep_until_ns(deadline),
+                Wakeup::SleepThenSpin { spin_us } => {
+                    sleep_until_ns(deadline.saturating_sub(spin_us * 1000));
+                    while monotonic_ns() < deadline {
+                        std::hint::spin_loop();
+                    }
+                }
+            }
             let wake = monotonic_ns();
             let late = wake.saturating_sub(deadline);
             telemetry.tick_jitter.record(late);
@@ -456,6 +520,7 @@ pub fn run_executor(
     lat.tick_compute = telemetry.tick_compute.percentiles();
     lat.e2e_odometry = e2e_odom.percentiles();
     lat.e2e_joint_state = e2e_joints.percentiles();
+    lat.ipc_raw = ipc_raw.percentiles();
     let (over_budget, planned_coverage, executed_coverage) = crate::sim::account(
         patrol,
         &planner,
@@ -516,6 +581,8 @@ pub struct MockConfig {
     pub report: Option<PathBuf>,
     /// Executor tick rate, Hz (the mock arm checks setpoints at this period).
     pub tick_hz: f64,
+    /// (mock arm) Publish `<prefix>/bench/ping` at this rate, Hz.
+    pub ping_hz: Option<f64>,
 }
 
 /// The mock base as a process: walks the patrol path at `v_base` on the
@@ -603,6 +670,16 @@ pub fn run_mock_arm(
     let p = bus
         .publisher::<JointStateMsg>(&s.joint_state())
         .map_err(ipc)?;
+    let ping = match cfg.ping_hz {
+        Some(_) => Some(
+            bus.publisher::<lhvp_msgs::PingMsg>(&s.ping())
+                .map_err(ipc)?,
+        ),
+        None => None,
+    };
+    let ping_period = cfg.ping_hz.map(|h| (1e9 / h) as u64).unwrap_or(u64::MAX);
+    let mut next_ping = monotonic_ns();
+    let mut ping_seq = 0;
     let limits = &patrol.robot.robot.limits;
     let dof = limits.len();
     let mut arm = MockArm::new(
@@ -655,6 +732,19 @@ pub fn run_mock_arm(
                     publish_ns: monotonic_ns(),
                 },
             );
+        }
+        if let Some(pp) = &ping
+            && monotonic_ns() >= next_ping
+        {
+            ping_seq += 1;
+            let _ = publish(
+                pp,
+                lhvp_msgs::PingMsg {
+                    seq: ping_seq,
+                    publish_ns: monotonic_ns(),
+                },
+            );
+            next_ping += ping_period;
         }
         std::thread::sleep(Duration::from_micros(200));
     }

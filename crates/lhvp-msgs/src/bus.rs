@@ -79,6 +79,10 @@ impl Services {
     pub fn trigger(&self) -> String {
         format!("{}/camera/trigger", self.prefix)
     }
+    /// `<prefix>/bench/ping`.
+    pub fn ping(&self) -> String {
+        format!("{}/bench/ping", self.prefix)
+    }
     /// The node name of a process role (`executor`, `mock-base`, …).
     pub fn node_name(&self, role: &str) -> String {
         format!("{}:{role}", self.prefix)

@@ -19,5 +19,7 @@ pub mod validate;
 
 pub use bus::{Bus, IpcError, Services};
 pub use clock::monotonic_ns;
-pub use types::{JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg, StatusMsg, TriggerMsg};
+pub use types::{
+    JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg, PingMsg, StatusMsg, TriggerMsg,
+};
 pub use validate::{Reject, Rejected, Validator};

@@ -134,3 +134,15 @@ pub struct TriggerMsg {
     /// The view's step (for kind 1).
     pub step: u32,
 }
+
+/// `<prefix>/bench/ping`: a stamp, for the raw publish→receive latency
+/// between two processes (the reference of the latency benchmark).
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("lhvp::PingMsg::v1")]
+pub struct PingMsg {
+    /// Sequence number.
+    pub seq: u64,
+    /// When it was published, ns.
+    pub publish_ns: u64,
+}

@@ -133,6 +133,21 @@ pub struct RunArgs {
     /// SCHED_FIFO priority for the tick thread; reported if not granted.
     #[arg(long)]
     fifo_priority: Option<i32>,
+    /// How the tick waits: `sleep` (to the absolute deadline) or `spin`
+    /// (sleep to 200 µs before it, then busy poll).
+    #[arg(long, default_value = "sleep")]
+    wakeup: String,
+    /// Busy-poll `<prefix>/bench/ping` and measure iceoryx2's raw latency.
+    #[arg(long)]
+    ping: bool,
+}
+
+fn wakeup(name: &str) -> Result<lhvp_exec::ipc::Wakeup> {
+    match name {
+        "sleep" => Ok(lhvp_exec::ipc::Wakeup::Sleep),
+        "spin" => Ok(lhvp_exec::ipc::Wakeup::SleepThenSpin { spin_us: 200 }),
+        _ => bail!("--wakeup `{name}`: allowed: sleep, spin"),
+    }
 }
 
 fn method(name: &str) -> Result<Method> {
@@ -168,6 +183,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
             lock_memory: a.lock_memory,
             cpu: a.cpu,
         },
+        wakeup: wakeup(&a.wakeup)?,
+        ping: a.ping,
     };
     println!(
         "run `{}` on {}/{} over iceoryx2 (prefix `{}`), {} Hz tick",
@@ -207,6 +224,9 @@ pub struct MockArgs {
     /// (mock-arm) Write the report (setpoints checked, violations) here.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// (mock-arm) Publish `<prefix>/bench/ping` at this rate, Hz.
+    #[arg(long)]
+    ping_hz: Option<f64>,
 }
 
 fn mock_cfg(a: &MockArgs, patrol: &Patrol, default_rate: f64) -> Result<MockConfig> {
@@ -221,6 +241,7 @@ fn mock_cfg(a: &MockArgs, patrol: &Patrol, default_rate: f64) -> Result<MockConf
         max_s: a.common.patrol_s(patrol) + 120.0,
         report: a.report.clone(),
         tick_hz: a.common.tick_hz,
+        ping_hz: a.ping_hz,
     })
 }
 
@@ -267,6 +288,13 @@ pub struct HilArgs {
     /// patrol, to see the executor fault.
     #[arg(long)]
     kill_arm_after_s: Option<f64>,
+    /// How the executor's tick waits: sleep or spin.
+    #[arg(long, default_value = "sleep")]
+    wakeup: String,
+    /// Measure iceoryx2's raw latency too: the mock arm publishes pings at
+    /// this rate, the executor busy-polls them.
+    #[arg(long)]
+    ping_hz: Option<f64>,
 }
 
 struct Procs {
@@ -319,6 +347,10 @@ impl Drop for Procs {
 }
 
 pub fn hil(a: &HilArgs) -> Result<()> {
+    hil_cmd_inner(a)
+}
+
+fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
     let dir = a.out.clone().unwrap_or_else(|| {
@@ -356,6 +388,9 @@ pub fn hil(a: &HilArgs) -> Result<()> {
         "--report".into(),
         dir.join("arm_report.json").display().to_string(),
     ]);
+    if let Some(h) = a.ping_hz {
+        arm_args.extend(["--ping-hz".into(), h.to_string()]);
+    }
     procs.spawn("mock-arm", &arm_args)?;
     let mut base_args = vec!["mock-base".to_string()];
     base_args.extend(common.args());
@@ -367,7 +402,13 @@ pub fn hil(a: &HilArgs) -> Result<()> {
         method.name().into(),
         "--out".into(),
         dir.display().to_string(),
+        "--wakeup".into(),
+        a.wakeup.clone(),
     ]);
+    if a.ping_hz.is_some() {
+        run_args.push("--ping".into());
+    }
+    wakeup(&a.wakeup)?;
     procs.spawn("executor", &run_args)?;
 
     let t0 = Instant::now();
@@ -476,5 +517,97 @@ fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
         Err(e) => bail!("{}: {e}", dir.join("arm_report.json").display()),
     }
     println!("run folder {}", dir.display());
+    Ok(())
+}
+
+/// `lhvp bench latency`: the HIL setup at a tick rate for a while, and its
+/// latency figures.
+#[derive(Args)]
+pub struct LatencyArgs {
+    /// Tick rate, Hz.
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Seconds of patrol (rounded up to whole steps).
+    #[arg(long, default_value_t = 20.0)]
+    seconds: f64,
+    /// How the tick waits: sleep or spin.
+    #[arg(long, default_value = "sleep")]
+    wakeup: String,
+    /// The JSON file of figures (default: runs/bench-latency-RATE-WAKEUP.json).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
+    if !(100.0..=1000.0).contains(&a.rate) {
+        bail!("--rate {}: allowed 100 ..= 1000", a.rate);
+    }
+    if !(a.seconds > 0.0 && a.seconds <= 3600.0) {
+        bail!("--seconds {}: allowed (0, 3600]", a.seconds);
+    }
+    wakeup(&a.wakeup)?;
+    let t_step = lhvp_io::load_planner(None)?.params.t_step_s;
+    let steps = (a.seconds / t_step).ceil().max(1.0) as usize;
+    let dir = PathBuf::from(format!("runs/bench-latency-{}-{}", a.rate, a.wakeup));
+    let hil = HilArgs {
+        common: Common {
+            scene: "linear".into(),
+            path: "loop".into(),
+            steps: Some(steps),
+            robot: None,
+            config: None,
+            prefix: "lhvp".into(),
+            start_ns: None,
+            candidates: None,
+            tick_hz: a.rate,
+        },
+        method: "lhvp".into(),
+        out: Some(dir.clone()),
+        kill_arm_after_s: None,
+        wakeup: a.wakeup.clone(),
+        ping_hz: Some(1000.0),
+    };
+    hil_cmd_inner(&hil)?;
+    let lat_file = dir.join("latency.json");
+    let text = std::fs::read_to_string(&lat_file)
+        .with_context(|| format!("reading {}", lat_file.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).context("latency.json")?;
+    let period_us = 1e6 / a.rate;
+    println!();
+    println!(
+        "latency at {} Hz (period {period_us:.0} us), wake-up: {}",
+        a.rate, v["wakeup"]
+    );
+    let show = |name: &str, key: &str| {
+        let p = &v[key];
+        if p.is_null() {
+            println!("{name:>28}: none");
+        } else {
+            println!(
+                "{name:>28}: p50 {:.1} us  p99 {:.1} us  p99.9 {:.1} us  max {:.1} us  (n = {})",
+                p["p50_us"].as_f64().unwrap_or(f64::NAN),
+                p["p99_us"].as_f64().unwrap_or(f64::NAN),
+                p["p999_us"].as_f64().unwrap_or(f64::NAN),
+                p["max_us"].as_f64().unwrap_or(f64::NAN),
+                p["count"]
+            );
+        }
+    };
+    show("tick jitter vs deadline", "tick_jitter");
+    show("tick compute", "tick_compute");
+    show("e2e joint state -> setpoint", "e2e_joint_state");
+    show("e2e odometry -> setpoint", "e2e_odometry");
+    show("iceoryx2 raw pub -> recv", "ipc_raw");
+    println!(
+        "{:>28}: {} (targets: jitter p99.9 < 200 us; e2e p99 < {:.0} us)",
+        "deadline misses",
+        v["deadline_misses"],
+        period_us + 50.0
+    );
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!("runs/bench-latency-{}-{}.json", a.rate, a.wakeup))
+    });
+    std::fs::write(&out, text).with_context(|| format!("writing {}", out.display()))?;
+    println!("wrote {}", out.display());
     Ok(())
 }

@@ -40,6 +40,11 @@ enum Command {
     /// Hardware in the loop: the executor, the mock base and the mock arm as
     /// three processes; one run folder.
     Hil(Box<hil_cmd::HilArgs>),
+    /// Benchmarks run as processes.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
     /// Re-execute a recording's ticks and check the outputs are bit-identical.
     Replay {
         /// recording.mcap of a run.
@@ -50,6 +55,14 @@ enum Command {
         #[command(subcommand)]
         command: SceneCommand,
     },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// The HIL setup at a tick rate: tick jitter, tick compute, end-to-end
+    /// latency from an input's publish to the setpoint that used it, and
+    /// iceoryx2's raw latency between the same processes.
+    Latency(hil_cmd::LatencyArgs),
 }
 
 #[derive(Subcommand)]
@@ -102,6 +115,9 @@ fn main() -> Result<()> {
         Command::MockBase(args) => hil_cmd::mock_base(&args),
         Command::MockArm(args) => hil_cmd::mock_arm(&args),
         Command::Hil(args) => hil_cmd::hil(&args),
+        Command::Bench {
+            command: BenchCommand::Latency(args),
+        } => hil_cmd::bench_latency(&args),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {
