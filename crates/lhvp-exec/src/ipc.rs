@@ -58,7 +58,8 @@ pub struct RealTime {
     pub cpu: Option<usize>,
 }
 
-/// What was asked and what was granted, one line each.
+/// Apply to the calling thread (memory locking to the process) what can be
+/// granted; what was asked and what was granted, one line each.
 pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
     let mut out = Vec::new();
     if rt.lock_memory {
@@ -83,11 +84,37 @@ pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
         out.push("CPU pinning: not requested".into());
     }
     match rt.fifo_priority {
-        Some(p) => out.push(format!(
-            "SCHED_FIFO priority {p}: NOT granted (not supported by this build: it would need an unsafe libc call); going on with the default scheduler"
-        )),
+        Some(p) => {
+            use thread_priority::{
+                RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue,
+                ThreadSchedulePolicy, set_thread_priority_and_policy, thread_native_id,
+            };
+            let r = ThreadPriorityValue::try_from(p.clamp(1, 99) as u8)
+                .map_err(|e| format!("{e:?}"))
+                .and_then(|v| {
+                    set_thread_priority_and_policy(
+                        thread_native_id(),
+                        ThreadPriority::Crossplatform(v),
+                        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+                    )
+                    .map_err(|e| format!("{e:?}"))
+                });
+            out.push(match r {
+                Ok(()) => format!("SCHED_FIFO priority {p} for the tick thread: granted"),
+                Err(e) => format!(
+                    "SCHED_FIFO priority {p}: NOT granted ({e}); going on with the default scheduler"
+                ),
+            });
+        }
         None => out.push("real-time scheduling: not requested".into()),
     }
+    // The tick's timer: no slack (the default lets a sleep end 50 µs late).
+    out.push(
+        match rustix::thread::set_current_timer_slack(std::num::NonZeroU64::new(1)) {
+            Ok(()) => "timer slack 1 ns: granted".into(),
+            Err(e) => format!("timer slack: NOT granted ({e})"),
+        },
+    );
     out
 }
 
@@ -167,7 +194,9 @@ pub struct RunLatency {
     /// Tick records the recorder could not take (ring full).
     pub recording_dropped: u64,
     /// iceoryx2's raw publish→receive latency between the mock arm and the
-    /// executor processes (busy-polling receiver), if measured.
+    /// executor processes (busy-polling receiver), if measured: in the
+    /// seconds before the patrol starts, so the busy poll does not disturb
+    /// the patrol's own figures.
     pub ipc_raw: Option<Percentiles>,
     /// Tick rate, Hz.
     pub tick_hz: f64,
@@ -194,9 +223,6 @@ pub fn run_executor(
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
     std::fs::create_dir_all(&cfg.out)
         .map_err(|e| SimError::Invalid(format!("{}: {e}", cfg.out.display())))?;
-    for line in apply_realtime(&cfg.realtime) {
-        log(&line);
-    }
     let bus = Bus::join(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
     let odom_sub = bus.subscriber::<OdometryMsg>(&s.odometry()).map_err(ipc)?;
@@ -285,7 +311,9 @@ pub fn run_executor(
                 let Ok(sub) = bus.subscriber::<lhvp_msgs::PingMsg>(&bus.services().ping()) else {
                     return;
                 };
-                while !stop_watch.load(Ordering::Acquire) {
+                // Before the patrol starts, so the busy poll does not take
+                // a core from the patrol it would be the reference for.
+                while !stop_watch.load(Ordering::Acquire) && monotonic_ns() < t0 {
                     while let Ok(Some(m)) = sub.receive() {
                         ipc_raw.record(monotonic_ns().saturating_sub(m.publish_ns));
                     }
@@ -317,6 +345,11 @@ pub fn run_executor(
             }
         });
 
+        // Only the tick thread: the worker, recorder and watch threads were
+        // started before, so they keep the default scheduler.
+        for line in apply_realtime(&cfg.realtime) {
+            log(&line);
+        }
         let mut odom_v = Validator::new(0, 50_000);
         let mut joints_v = Validator::new(dof, 50_000);
         let (mut last_odom, mut last_joints) = (None, None);
@@ -581,7 +614,8 @@ pub struct MockConfig {
     pub report: Option<PathBuf>,
     /// Executor tick rate, Hz (the mock arm checks setpoints at this period).
     pub tick_hz: f64,
-    /// (mock arm) Publish `<prefix>/bench/ping` at this rate, Hz.
+    /// (mock arm) Publish `<prefix>/bench/ping` at this rate, Hz, until the
+    /// patrol starts.
     pub ping_hz: Option<f64>,
 }
 
@@ -651,6 +685,8 @@ pub struct ArmReport {
     pub violations: Vec<String>,
     /// Joint states published.
     pub joint_states: u64,
+    /// Gaps in the setpoint sequence (setpoints lost on the way).
+    pub gaps: u64,
 }
 
 /// The mock arm as a process: takes every setpoint in order, tracks it,
@@ -696,6 +732,7 @@ pub fn run_mock_arm(
     let end = t0 + (cfg.max_s * 1e9) as u64;
     let mut seq = 0u64;
     let mut last_state = None;
+    let mut last_sp_seq: Option<u64> = None;
     let mut report_err = None;
     while !stop.load(Ordering::Acquire) && monotonic_ns() < end {
         let now = monotonic_ns();
@@ -705,6 +742,10 @@ pub fn run_mock_arm(
             match sub.receive() {
                 Ok(Some(m)) => {
                     if let Ok(sp) = v.setpoint(&m, now) {
+                        if last_sp_seq.is_some_and(|s| m.seq != s + 1) {
+                            arm.gap();
+                        }
+                        last_sp_seq = Some(m.seq);
                         arm.send(t, &sp);
                     }
                 }
@@ -735,6 +776,7 @@ pub fn run_mock_arm(
         }
         if let Some(pp) = &ping
             && monotonic_ns() >= next_ping
+            && monotonic_ns() < t0
         {
             ping_seq += 1;
             let _ = publish(
@@ -753,6 +795,7 @@ pub fn run_mock_arm(
         rejected: v.rejected().total(),
         violations: arm.violations().iter().map(|x| format!("{x:?}")).collect(),
         joint_states: seq,
+        gaps: arm.gaps(),
     };
     if let Some(f) = &cfg.report {
         let json = serde_json::to_string_pretty(&report)

@@ -62,6 +62,7 @@ pub struct MockArm {
     checker: SetpointChecker,
     violations: Vec<Violation>,
     received: u64,
+    gaps: u64,
     faults: Vec<(TimeNs, ArmFault)>,
 }
 
@@ -80,6 +81,7 @@ impl MockArm {
             latest: None,
             violations: Vec::new(),
             received: 0,
+            gaps: 0,
             faults: Vec::new(),
         }
     }
@@ -97,6 +99,20 @@ impl MockArm {
     /// Setpoints received.
     pub fn received(&self) -> u64 {
         self.received
+    }
+
+    /// Setpoints were lost on the way (a gap in their sequence numbers):
+    /// the checker's finite differences restart from the next one, so the
+    /// gap is not mistaken for a jump; the limits each setpoint reports are
+    /// still checked. Counted in [`MockArm::gaps`].
+    pub fn gap(&mut self) {
+        self.checker.reset();
+        self.gaps += 1;
+    }
+
+    /// Gaps seen.
+    pub fn gaps(&self) -> u64 {
+        self.gaps
     }
 
     /// True joint positions now.

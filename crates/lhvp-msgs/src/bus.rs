@@ -146,7 +146,7 @@ impl Bus {
             .max_publishers(2)
             .max_subscribers(4)
             .max_nodes(8)
-            .subscriber_max_buffer_size(16)
+            .subscriber_max_buffer_size(64)
             .history_size(0)
             .open_or_create()
             .map_err(|e| ipc_err(format!("opening service `{name}`"), e))

@@ -260,10 +260,11 @@ pub fn mock_arm(a: &MockArgs) -> Result<()> {
     let cfg = mock_cfg(a, &patrol, 100.0)?;
     let r = run_mock_arm(&patrol, MockArmConfig::default(), &cfg, &stop)?;
     println!(
-        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected, {} joint states published",
+        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected, {} gaps in their sequence, {} joint states published",
         r.setpoints_checked,
         r.violations.len(),
         r.rejected,
+        r.gaps,
         r.joint_states
     );
     if !r.violations.is_empty() {
@@ -295,6 +296,10 @@ pub struct HilArgs {
     /// this rate, the executor busy-polls them.
     #[arg(long)]
     ping_hz: Option<f64>,
+    /// Ask for real-time scheduling (SCHED_FIFO 80) of the executor's tick
+    /// and locked memory; what the OS grants is printed.
+    #[arg(long)]
+    rt: bool,
 }
 
 struct Procs {
@@ -408,6 +413,13 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     if a.ping_hz.is_some() {
         run_args.push("--ping".into());
     }
+    if a.rt {
+        run_args.extend([
+            "--fifo-priority".into(),
+            "80".into(),
+            "--lock-memory".into(),
+        ]);
+    }
     wakeup(&a.wakeup)?;
     procs.spawn("executor", &run_args)?;
 
@@ -494,8 +506,8 @@ fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
                 serde_json::from_str(&text).context("reading arm_report.json")?;
             let n = v["violations"].as_array().map(|a| a.len()).unwrap_or(0);
             println!(
-                "hil: mock arm checked {} setpoints independently: {} beyond a limit",
-                v["setpoints_checked"], n
+                "hil: mock arm checked {} setpoints independently: {} beyond a limit, {} gaps in their sequence",
+                v["setpoints_checked"], n, v["gaps"]
             );
             // The arm's independent check goes into the run's summary.
             let file = dir.join("summary.json");
@@ -536,6 +548,9 @@ pub struct LatencyArgs {
     /// The JSON file of figures (default: runs/bench-latency-RATE-WAKEUP.json).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Do not ask for real-time scheduling and locked memory.
+    #[arg(long)]
+    no_rt: bool,
 }
 
 pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
@@ -566,6 +581,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         kill_arm_after_s: None,
         wakeup: a.wakeup.clone(),
         ping_hz: Some(1000.0),
+        rt: !a.no_rt,
     };
     hil_cmd_inner(&hil)?;
     let lat_file = dir.join("latency.json");
