@@ -200,6 +200,11 @@ pub struct RunLatency {
     pub ipc_raw: Option<Percentiles>,
     /// Tick rate, Hz.
     pub tick_hz: f64,
+    /// Odometry payloads rejected by validation (non-finite, sequence
+    /// backwards, from the future).
+    pub rejected_odometry: u64,
+    /// Joint-state payloads rejected (also: wrong joint count).
+    pub rejected_joint_state: u64,
 }
 
 /// Run the executor until the patrol is done (or `stop` is set, or the
@@ -541,6 +546,8 @@ pub fn run_executor(
             Ok(r) => r.map_err(SimError::from),
             Err(_) => Err(SimError::Thread("recorder")),
         };
+        lat.rejected_odometry = odom_v.rejected().total();
+        lat.rejected_joint_state = joints_v.rejected().total();
         (recorded, k, fault_ms)
     });
     let mut recorded = recorded?;

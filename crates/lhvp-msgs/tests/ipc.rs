@@ -58,6 +58,25 @@ fn a_message_round_trips_in_one_process_and_is_validated() {
     assert_eq!(v.rejected().seq_backwards, 1);
     // Nothing new: nothing.
     assert_eq!(latest(&sub).unwrap_or_else(|e| panic!("{e}")), None);
+
+    // Bad payloads through the bus are rejected and counted by kind.
+    let mut nan = odom(4);
+    nan.x_m = f64::NAN;
+    let mut future = odom(5);
+    future.stamp_ns += 10_000_000_000;
+    for (m, _) in [(nan, "nan"), (future, "future"), (odom(2), "backwards")] {
+        publish(&pubr, m).unwrap_or_else(|e| panic!("{e}"));
+        let got = latest(&sub)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .unwrap_or_default();
+        assert!(v.odometry(&got, monotonic_ns()).is_err());
+    }
+    let r = v.rejected();
+    assert_eq!(
+        (r.non_finite, r.from_future, r.seq_backwards),
+        (1, 1, 2),
+        "{r:?}"
+    );
 }
 
 #[test]

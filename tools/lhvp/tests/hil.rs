@@ -132,3 +132,72 @@ fn killing_the_mock_arm_faults_the_executor_within_100_ms_and_a_restart_needs_no
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&again);
 }
+
+#[test]
+fn sigterm_stops_the_executor_cleanly_with_a_complete_recording() {
+    let prefix = format!("lhvp-t-term-{}", std::process::id());
+    let out = dir("term");
+    let o = out.to_string_lossy().into_owned();
+    let start = (lhvp_msgs::monotonic_ns() + 1_500_000_000).to_string();
+    let common = [
+        "--steps",
+        "10",
+        "--candidates",
+        "200",
+        "--prefix",
+        &prefix,
+        "--start-ns",
+        &start,
+    ];
+    let spawn = |what: &str, extra: &[&str]| {
+        let mut args = vec![what];
+        args.extend_from_slice(&common);
+        args.extend_from_slice(extra);
+        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args(&args)
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let mut arm = spawn("mock-arm", &[]);
+    let mut base = spawn("mock-base", &[]);
+    let exec = spawn("run", &["--out", &o]);
+    std::thread::sleep(Duration::from_secs(5));
+    let pid = rustix::process::Pid::from_raw(exec.id() as i32).unwrap_or_else(|| panic!("pid"));
+    rustix::process::kill_process(pid, rustix::process::Signal::TERM)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let status = exec
+        .wait_with_output()
+        .unwrap_or_else(|e| panic!("{e}"))
+        .status;
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    assert!(status.success(), "exit {status}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["final_mode"], "Holding", "{s}");
+    // Stopped mid-patrol: not every view fell due.
+    assert!(s["views"]["due"].as_u64().unwrap_or(99) < 10, "{s}");
+    // The recording holds every tick up to the stop, and replays.
+    let rec = out.join("recording.mcap");
+    let o = lhvp(&["replay", &rec.to_string_lossy()]);
+    let t = text(&o);
+    assert!(o.status.success() && t.contains("bit-identical"), "{t}");
+    assert!(!t.contains("ends early"), "{t}");
+    // The last setpoint streamed is at rest: it stopped with a brake.
+    let csv = std::fs::read_to_string(out.join("setpoints.csv")).unwrap_or_default();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap_or("")
+        .split(',')
+        .map(|x| x.parse().unwrap_or(f64::NAN))
+        .collect();
+    let dof = (last.len() - 1) / 3;
+    assert!(
+        last[1 + dof..1 + 2 * dof].iter().all(|v| *v == 0.0),
+        "{last:?}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
