@@ -29,9 +29,9 @@ pub struct Common {
     /// Robot config; the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
-    /// Planner settings; the built-in defaults when omitted.
+    /// Planner settings (config/planner.toml); the built-in defaults when omitted.
     #[arg(long)]
-    config: Option<PathBuf>,
+    planner: Option<PathBuf>,
     /// Service prefix (two robots on one host need two prefixes).
     #[arg(long, default_value = "lhvp")]
     prefix: String,
@@ -65,8 +65,8 @@ impl Common {
         if let Some(r) = &self.robot {
             v.extend(["--robot".into(), r.display().to_string()]);
         }
-        if let Some(c) = &self.config {
-            v.extend(["--config".into(), c.display().to_string()]);
+        if let Some(c) = &self.planner {
+            v.extend(["--planner".into(), c.display().to_string()]);
         }
         if let Some(s) = self.start_ns {
             v.extend(["--start-ns".into(), s.to_string()]);
@@ -85,7 +85,7 @@ impl Common {
             scene: self.scene.clone(),
             path: self.path.clone(),
             robot: self.robot.clone(),
-            planner: self.config.clone(),
+            planner: self.planner.clone(),
         })?;
         if let Some(m) = self.candidates {
             p.params.max_candidates = m;
@@ -116,6 +116,10 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
 /// The executor on iceoryx2 and the real clock.
 #[derive(Args)]
 pub struct RunArgs {
+    /// Run settings (see config/run.toml); keys set there win over the
+    /// flags' defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
     #[command(flatten)]
     common: Common,
     /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
@@ -160,7 +164,105 @@ fn method(name: &str) -> Result<Method> {
     })
 }
 
+/// `config/run.toml`.
+#[derive(serde::Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RunFile {
+    prefix: Option<String>,
+    scene: Option<String>,
+    path: Option<String>,
+    steps: Option<usize>,
+    method: Option<String>,
+    robot: Option<PathBuf>,
+    planner: Option<PathBuf>,
+    tick_hz: Option<f64>,
+    wakeup: Option<String>,
+    out: Option<PathBuf>,
+    realtime: Option<RealTimeFile>,
+}
+
+#[derive(serde::Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RealTimeFile {
+    fifo_priority: Option<i32>,
+    lock_memory: Option<bool>,
+    cpu: Option<usize>,
+}
+
+/// The flags, with a run file's keys laid over them.
+fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
+    let mut r = RunArgs {
+        config: None,
+        common: a.common.clone(),
+        method: a.method.clone(),
+        out: a.out.clone(),
+        lock_memory: a.lock_memory,
+        cpu: a.cpu,
+        fifo_priority: a.fifo_priority,
+        wakeup: a.wakeup.clone(),
+        ping: a.ping,
+    };
+    let Some(file) = &a.config else {
+        return Ok(r);
+    };
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let f: RunFile =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let base = file.parent().unwrap_or(Path::new("."));
+    let rel = |p: PathBuf| if p.is_absolute() { p } else { base.join(p) };
+    let c = &mut r.common;
+    if let Some(v) = f.prefix {
+        c.prefix = v;
+    }
+    if let Some(v) = f.scene {
+        // A built-in name stays a name; a file is relative to the run file.
+        c.scene = if base.join(&v).is_file() {
+            base.join(&v).display().to_string()
+        } else {
+            v
+        };
+    }
+    if let Some(v) = f.path {
+        c.path = v;
+    }
+    if f.steps.is_some() {
+        c.steps = f.steps;
+    }
+    if let Some(v) = f.robot {
+        c.robot = Some(rel(v));
+    }
+    if let Some(v) = f.planner {
+        c.planner = Some(rel(v));
+    }
+    if let Some(v) = f.tick_hz {
+        c.tick_hz = v;
+    }
+    if let Some(v) = f.method {
+        r.method = v;
+    }
+    if let Some(v) = f.wakeup {
+        r.wakeup = v;
+    }
+    if let Some(v) = f.out {
+        r.out = rel(v);
+    }
+    if let Some(rt) = f.realtime {
+        if rt.fifo_priority.is_some() {
+            r.fifo_priority = rt.fifo_priority;
+        }
+        if let Some(v) = rt.lock_memory {
+            r.lock_memory = v;
+        }
+        if rt.cpu.is_some() {
+            r.cpu = rt.cpu;
+        }
+    }
+    Ok(r)
+}
+
 pub fn run(a: &RunArgs) -> Result<()> {
+    let a = &with_run_file(a)?;
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
     let stop = stop_flag()?;
@@ -570,7 +672,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
             path: "loop".into(),
             steps: Some(steps),
             robot: None,
-            config: None,
+            planner: None,
             prefix: "lhvp".into(),
             start_ns: None,
             candidates: None,

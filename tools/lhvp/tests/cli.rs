@@ -231,3 +231,26 @@ fn sim_rejects_bad_arguments_with_a_message() {
         assert!(!t.contains("panicked"), "{t}");
     }
 }
+
+#[test]
+fn run_config_errors_name_the_file_and_the_key() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-runcfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    for (body, needle) in [
+        ("tick_rate = 5\n", "unknown field `tick_rate`"),
+        ("wakeup = \"fast\"\n", "allowed: sleep, spin"),
+        ("tick_hz = 5000.0\n", "allowed 100 ..= 1000"),
+        ("[realtime]\nlock = true\n", "unknown field `lock`"),
+    ] {
+        let f = dir.join("run.toml");
+        std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
+        let o = lhvp(&["run", "--config", &f.to_string_lossy()]);
+        let t = text(&o);
+        assert!(!o.status.success(), "{body}: {t}");
+        assert!(t.contains(needle), "{body}: `{needle}` missing:\n{t}");
+        if needle.contains("field") {
+            assert!(t.contains("run.toml"), "names the file:\n{t}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
