@@ -121,6 +121,27 @@ fn killing_the_mock_arm_faults_the_executor_within_100_ms_and_a_restart_needs_no
     std::thread::sleep(Duration::from_secs(2));
     let _ = base.kill();
     let _ = base.wait();
+    // And so does an executor killed outright.
+    let run_dir = dir("killed-run");
+    let mut run = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args([
+            "run",
+            "--steps",
+            "2",
+            "--candidates",
+            "100",
+            "--prefix",
+            &prefix,
+            "--out",
+        ])
+        .arg(&run_dir)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(Duration::from_secs(2));
+    let _ = run.kill();
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&run_dir);
     let again = dir("again");
     let o = hil(&prefix, &again, &[]);
     let t = text(&o);
