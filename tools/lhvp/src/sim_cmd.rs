@@ -140,15 +140,17 @@ pub fn print_summary(s: &Summary) {
         p.empty,
         p.skipped
     );
+    let arm = if s.runtime == "sim" {
+        format!(
+            "{} setpoints checked on the arm, {} beyond a limit",
+            f.setpoints_checked, f.limit_violations
+        )
+    } else {
+        "the arm driver checks the setpoints it receives".to_string()
+    };
     println!(
-        "safety: final mode {}, fault {}, {} ticks holding, {} odometry and {} joint states rejected; {} setpoints checked on the arm, {} beyond a limit",
-        f.final_mode,
-        f.fault,
-        f.holding_ticks,
-        f.odom_rejected,
-        f.joints_rejected,
-        f.setpoints_checked,
-        f.limit_violations
+        "safety: final mode {}, fault {}, {} ticks holding, {} odometry and {} joint states rejected; {arm}",
+        f.final_mode, f.fault, f.holding_ticks, f.odom_rejected, f.joints_rejected
     );
     let show = |name: &str, p: &Option<lhvp_exec::telemetry::Percentiles>| match p {
         Some(p) => println!("{name:>16}: {p}"),
