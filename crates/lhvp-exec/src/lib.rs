@@ -17,6 +17,8 @@
 //!   binary encoding, MCAP recording off the tick, and bit-identical replay.
 //! - [`sim`] and [`run_folder`]: the manual-clock runtime with the mock
 //!   hardware, and the run folder it writes.
+//! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
+//!   the mock base and mock arm as processes.
 
 pub mod executor;
 pub mod ipc;
