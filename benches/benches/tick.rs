@@ -1,6 +1,7 @@
-//! One executor tick, in steady state (streaming a trajectory) and at a
-//! target switch (adopting the next one). Prints the percentiles of the tick
-//! compute time over a run (target: p99.9 under 50 µs at 500 Hz).
+//! One tick — the core alone, and the whole `Executor::tick` — in steady
+//! state (streaming a trajectory) and at a target switch (adopting the next
+//! one). Prints the percentiles of the tick compute time over a run and
+//! over a simulated patrol (target: p99.9 under 50 µs at 500 Hz).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -121,6 +122,126 @@ fn bench(c: &mut Criterion) {
     });
 }
 
+/// A straight patrol driven by hand, the plans answered at once off the
+/// clock: for timing `Executor::tick` alone, in steady state and at the
+/// tick that is handed a plan.
+struct Patrol1d {
+    exec: lhvp_exec::Executor,
+    motion: MotionGenerator,
+    period: u64,
+    k: u64,
+    q: JointVec,
+    targets: [JointVec; 2],
+    pending: Option<lhvp_exec::PlanResult>,
+    spare: Option<lhvp_exec::PlanResult>,
+}
+
+impl Patrol1d {
+    fn new(robot: &lhvp_kin::Robot, q0: JointVec, far: JointVec) -> Self {
+        let cfg = ExecConfig::default();
+        let path = lhvp_world::BasePath {
+            name: "line".into(),
+            points_m: vec![[0.0, 0.0], [100_000.0, 0.0]],
+        };
+        let pose_s: Vec<f64> = (0..100_000).map(|i| i as f64).collect();
+        Self {
+            exec: lhvp_exec::Executor::new(cfg, &robot.limits, 6.0, path, pose_s, 200),
+            motion: MotionGenerator::new(&robot.limits),
+            period: cfg.period_ns(),
+            k: 0,
+            q: q0,
+            targets: [far, q0],
+            pending: None,
+            spare: Some(lhvp_exec::PlanResult::with_capacity(1.0 / cfg.tick_hz, 6.0)),
+        }
+    }
+
+    /// One tick; returns its compute time and whether it was handed a plan.
+    fn step(&mut self) -> (std::time::Duration, bool) {
+        let mut inp = inputs(self.k, self.period, self.q);
+        if let Some(o) = &mut inp.odom {
+            o.pose.x_m = 0.5 * inp.now.secs();
+        }
+        let due = self
+            .pending
+            .as_ref()
+            .is_some_and(|r| r.at_tick <= self.exec.core().next_tick());
+        let mut handed = if due { self.pending.take() } else { None };
+        let t0 = Instant::now();
+        let out = black_box(self.exec.tick(black_box(&inp), handed.as_mut()));
+        let dt = t0.elapsed();
+        if let Some(r) = handed {
+            self.spare = Some(r);
+        }
+        if out.core.publish {
+            self.q = out.core.setpoint.q;
+        }
+        if let Some(req) = out.request
+            && let Some(mut r) = self.spare.take()
+        {
+            let target = self.targets[(req.id % 2) as usize];
+            r.request = req.id;
+            r.at_tick = req.at_tick;
+            r.step = req.step + 1;
+            r.target = target;
+            r.status = lhvp_exec::PlanStatus::Planned;
+            if self
+                .motion
+                .plan_into(&req.start, &target, &mut r.traj)
+                .is_err()
+            {
+                r.status = lhvp_exec::PlanStatus::MotionFailed;
+            }
+            self.pending = Some(r);
+        }
+        self.k += 1;
+        (dt, due)
+    }
+}
+
+fn executor_bench(c: &mut Criterion) {
+    let w = lhvp_benches::World::load("triangle");
+    let robot = &w.robot.robot;
+    let q0 = robot
+        .pose("ready")
+        .unwrap_or_else(|| panic!("no ready pose"));
+    let far = robot.pose("stow").unwrap_or(q0);
+    let mut p = Patrol1d::new(robot, q0, far);
+    // Into the patrol: a few plans adopted.
+    for _ in 0..3000 {
+        p.step();
+    }
+    assert!(p.exec.core().counters().adopted >= 1, "plans are adopted");
+    c.bench_function("executor_tick_steady_state", |b| {
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            let mut n = 0;
+            while n < iters {
+                let (dt, handed) = p.step();
+                if !handed {
+                    total += dt;
+                    n += 1;
+                }
+            }
+            total
+        })
+    });
+    c.bench_function("executor_tick_handed_a_plan", |b| {
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            let mut n = 0;
+            while n < iters {
+                let (dt, handed) = p.step();
+                if handed {
+                    total += dt;
+                    n += 1;
+                }
+            }
+            total
+        })
+    });
+}
+
 /// The whole executor tick (core, path tracking, handoff, view accounting)
 /// over a full simulated patrol, with the planner worker and the recorder
 /// busy on the other core.
@@ -158,5 +279,5 @@ fn patrol_figure(_c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench, patrol_figure);
+criterion_group!(benches, bench, executor_bench, patrol_figure);
 criterion_main!(benches);
