@@ -381,7 +381,6 @@ pub fn write_rest<W>(
     summary: &Summary,
     dir: &Path,
 ) -> Result<(), SimError> {
-    let cfg_method = method;
     // views.csv: the committed view of every plan.
     let views: Vec<_> = run
         .recorded
@@ -390,7 +389,7 @@ pub fn write_rest<W>(
         .filter_map(|p| p.window.views.first().cloned())
         .collect();
     let plan = ViewPlan {
-        method: cfg_method,
+        method,
         views,
         seen: patrol.planner(run.params)?.empty_seen(),
         surface_total: patrol.grid.surface_count(),

@@ -266,12 +266,11 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
     let stop = stop_flag()?;
-    let mut exec = lhvp_exec::ExecConfig {
+    let exec = lhvp_exec::ExecConfig {
         tick_hz: a.common.tick_hz,
         camera_rate_hz: patrol.robot.camera_rate_hz,
         ..lhvp_exec::ExecConfig::default()
     };
-    exec.camera_rate_hz = patrol.robot.camera_rate_hz;
     let cfg = RunConfig {
         prefix: a.common.prefix.clone(),
         method,
