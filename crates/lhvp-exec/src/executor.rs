@@ -190,6 +190,28 @@ pub struct ExecOutput {
     pub trigger: Trigger,
 }
 
+impl ExecOutput {
+    /// The view taken this tick, as executed (the measured base and arm),
+    /// if one was.
+    pub fn executed(&self, input: &TickInput) -> Option<ExecutedView> {
+        if self.trigger != Trigger::View {
+            return None;
+        }
+        let (o, j) = (input.odom?, input.joints?);
+        let step = [self.settled, self.view]
+            .into_iter()
+            .flatten()
+            .filter(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
+            .map(|v| v.step)
+            .next_back()?;
+        Some(ExecutedView {
+            step,
+            base: o.pose,
+            q: j.q,
+        })
+    }
+}
+
 /// Counters of the patrol.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ExecCounters {
@@ -286,6 +308,14 @@ impl Executor {
     /// The outstanding request and its adoption tick, if any.
     pub fn pending(&self) -> Option<(u64, u64)> {
         self.pending
+    }
+
+    /// True when the outstanding request's adoption tick has come: the
+    /// runtime hands its result over now (or, on the real clock, whenever
+    /// it arrives after; it is late then).
+    pub fn plan_due(&self) -> bool {
+        self.pending
+            .is_some_and(|(_, at)| at <= self.core.next_tick())
     }
 
     /// Arc lengths of the base poses, m.

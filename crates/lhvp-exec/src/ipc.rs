@@ -413,14 +413,7 @@ pub fn run_executor(
                 driver_dead: arm_dead.load(Ordering::Acquire),
                 stop: finishing,
             };
-            let due = exec.pending().is_some_and(|(_, at)| at <= k);
-            let delivery = if due { tick_side.take() } else { None };
-            let delivered = delivery.as_ref().map(|r| r.request);
-            let out = exec.tick(&input, delivery);
-            tick_side.recycle();
-            if let Some(r) = out.request {
-                let _ = tick_side.send(r);
-            }
+            let (out, delivered) = tick_side.exchange(&mut exec, &input);
             if out.core.publish {
                 seq += 1;
                 let sp = &out.core.setpoint;
@@ -499,15 +492,7 @@ pub fn run_executor(
             }
             views.extend(out.settled);
             views.extend(out.view);
-            if out.trigger == Trigger::View
-                && let (Some(o), Some(j)) = (input.odom, input.joints)
-            {
-                executed.push(crate::executor::ExecutedView {
-                    step: out.view.map(|v| v.step).unwrap_or(0),
-                    base: o.pose,
-                    q: j.q,
-                });
-            }
+            executed.extend(out.executed(&input));
             k += 1;
             if out.core.mode == Mode::Faulted {
                 if out.core.publish {

@@ -25,7 +25,7 @@ use lhvp_plan::{Method, PlanError, Planner, PlannerParams, RayBundle, SceneColli
 use lhvp_world::{BasePath, Camera, Pose2, VoxelGrid};
 use rtrb::RingBuffer;
 
-use crate::executor::{ExecCounters, ExecutedView, Executor, Trigger, ViewEvent, ViewOutcome};
+use crate::executor::{ExecCounters, ExecutedView, Executor, ViewEvent};
 use crate::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
 use crate::telemetry::Telemetry;
 use crate::tick::{Counters, ExecConfig, FaultReason, Mode, TickInput};
@@ -391,8 +391,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         while k < max_ticks && end_at.is_none_or(|e| k < e) {
             let now = TimeNs(k * period);
             // A plan due now: the manual clock waits for it.
-            let due = exec.pending().is_some_and(|(_, at)| at <= k);
-            if due {
+            if exec.plan_due() {
                 while !tick_side.ready() {
                     if worker.is_finished() {
                         thread_err = Some(SimError::Thread("planner worker"));
@@ -412,14 +411,7 @@ pub fn run_sim<W: Write + Seek + Send>(
                 stop: false,
             };
             let t0 = Instant::now();
-            let delivery = if due { tick_side.take() } else { None };
-            let delivered = delivery.as_ref().map(|r| r.request);
-            let out = exec.tick(&input, delivery);
-            tick_side.recycle();
-            if let Some(r) = out.request {
-                // One request is outstanding at a time, so the ring has room.
-                let _ = tick_side.send(r);
-            }
+            let (out, delivered) = tick_side.exchange(&mut exec, &input);
             if out.core.publish {
                 arm.send(now, &out.core.setpoint);
             }
@@ -446,22 +438,7 @@ pub fn run_sim<W: Write + Seek + Send>(
             }
             views.extend(out.settled);
             views.extend(out.view);
-            if out.trigger == Trigger::View
-                && let (Some(o), Some(j)) = (input.odom, input.joints)
-            {
-                let step = [out.settled, out.view]
-                    .into_iter()
-                    .flatten()
-                    .filter(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
-                    .map(|v| v.step)
-                    .next_back()
-                    .unwrap_or(0);
-                executed.push(ExecutedView {
-                    step,
-                    base: o.pose,
-                    q: j.q,
-                });
-            }
+            executed.extend(out.executed(&input));
             if end_at.is_none()
                 && ((exec.finished() && base.finished(now)) || out.core.mode == Mode::Faulted)
             {

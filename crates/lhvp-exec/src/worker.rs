@@ -18,7 +18,8 @@ use lhvp_plan::{MeasuredState, Method, Planner, WindowPlan};
 use lhvp_world::{BasePath, Pose2};
 use rtrb::{Consumer, Producer, RingBuffer};
 
-use crate::executor::{PlanRequest, PlanResult, PlanStatus};
+use crate::executor::{ExecOutput, Executor, PlanRequest, PlanResult, PlanStatus};
+use crate::tick::TickInput;
 
 /// How the worker's planning time is bounded.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +97,28 @@ impl TickSide {
             self.held = self.results.pop().ok();
         }
         self.held.as_deref_mut()
+    }
+
+    /// One tick with its exchange: a result is taken only once its adoption
+    /// tick has come ([`Executor::plan_due`]), so when it is taken never
+    /// depends on how fast the worker was; it is handed to the tick, its
+    /// buffer goes back to the worker, and a request the tick made is sent
+    /// on. Returns the output and the request id of the result handed in.
+    /// Allocation-free.
+    pub fn exchange(
+        &mut self,
+        exec: &mut Executor,
+        input: &TickInput,
+    ) -> (ExecOutput, Option<u64>) {
+        let delivery = if exec.plan_due() { self.take() } else { None };
+        let delivered = delivery.as_ref().map(|r| r.request);
+        let out = exec.tick(input, delivery);
+        self.recycle();
+        if let Some(r) = out.request {
+            // One request is outstanding at a time, so the ring has room.
+            let _ = self.send(r);
+        }
+        (out, delivered)
     }
 
     /// Give the buffer of the last result back to the worker.

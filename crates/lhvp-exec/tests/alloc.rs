@@ -190,8 +190,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
         s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
         for k in 0..6000u64 {
             let now = TimeNs(k * period);
-            let due = exec.pending().is_some_and(|(_, at)| at <= k);
-            while due && !tick_side.ready() {
+            while exec.plan_due() && !tick_side.ready() {
                 std::thread::sleep(std::time::Duration::from_micros(50));
             }
             let input = TickInput {
@@ -202,13 +201,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
                 stop: false,
             };
             let (out, n) = counted(|| {
-                let delivery = if due { tick_side.take() } else { None };
-                let delivered = delivery.as_ref().map(|r| r.request);
-                let out = exec.tick(&input, delivery);
-                tick_side.recycle();
-                if let Some(r) = out.request {
-                    assert!(tick_side.send(r));
-                }
+                let (out, delivered) = tick_side.exchange(&mut exec, &input);
                 let _ = rec_tx.push(TickRecord {
                     input,
                     delivered,
