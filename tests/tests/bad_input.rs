@@ -383,9 +383,7 @@ fn unknown_scene_names_the_built_in_ones() {
 fn malformed_scene_and_unknown_keys() {
     scene_err("name = \"x\"\n[[asset]\n", &["TOML", "line"]);
     scene_err(
-        &SCENE_OK
-            .replace("yaw", "x")
-            .replace("role = \"target\"", "role = \"target\"\ncolour = 2"),
+        &SCENE_OK.replace("role = \"target\"", "role = \"target\"\ncolour = 2"),
         &["unknown field `colour`"],
     );
     scene_err(

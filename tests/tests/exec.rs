@@ -10,7 +10,10 @@ use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
 use lhvp_kin::JointVec;
-use lhvp_motion::{Setpoint, SetpointChecker};
+use lhvp_motion::Setpoint;
+
+#[path = "../support/setpoint_check.rs"]
+mod setpoint_check;
 
 fn patrol() -> Patrol {
     Patrol::load(&PatrolSpec {
@@ -77,20 +80,47 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
     let dof = patrol.robot.robot.dof();
     let sps = setpoints(&read(&dir_a.join("setpoints.csv")), dof);
     assert_eq!(sps.len() as u64, run.setpoints_checked);
-    let mut checker =
-        SetpointChecker::new(&patrol.robot.robot.limits, 1.0 / cfg.exec.tick_hz, 0.01);
-    for (t, sp) in &sps {
-        assert!(
-            checker.check(sp).is_none(),
-            "at {t} s: {:?}",
-            checker.check(sp)
-        );
-    }
+    // The independent check (limits read from the robot's files, finite
+    // differences between samples), which shares no code with the tick's.
+    let rows = setpoint_check::parse_csv(
+        &String::from_utf8_lossy(&read(&dir_a.join("setpoints.csv"))),
+        dof,
+    );
+    assert_eq!(rows.len(), sps.len());
+    assert!(rows.iter().filter(|r| !setpoint_check::at_rest(r)).count() > 1000);
+    let broken = setpoint_check::check(&rows, &setpoint_check::spot_limits(), 0.01, 1e-9);
+    assert!(broken.is_empty(), "{:?}", &broken[..broken.len().min(5)]);
     assert_eq!(run.final_mode, lhvp_exec::Mode::Running, "{:?}", run.fault);
 
     // Every view fell due once; each was reached before the base reached
     // the next pose, or its miss is counted and explained.
     let steps = run.poses.len() - 1;
+    // The account of each view, recomputed from what the recording holds
+    // (odometry, commanded setpoints, the plans handed over) by the test's
+    // own rules, not the executor's.
+    let rec =
+        read_recording(&read(&dir_a.join("recording.mcap"))).unwrap_or_else(|e| panic!("{e}"));
+    let pose_s: Vec<f64> = rec.init.pose_s.clone();
+    let recomputed = account_views(&rec.init.path.points_m, &pose_s, &rec);
+    let reported: Vec<(usize, ViewOutcome)> = {
+        let mut v: Vec<_> = run.views.iter().map(|v| (v.step, v.outcome)).collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    assert_eq!(
+        recomputed.len(),
+        reported.len(),
+        "{recomputed:?}\n{reported:?}"
+    );
+    for ((k, mine), (k2, theirs)) in recomputed.iter().zip(&reported) {
+        assert_eq!(k, k2);
+        match (mine, theirs) {
+            (ViewOutcome::Late { ticks: a }, ViewOutcome::Late { ticks: b }) => {
+                assert!(a.abs_diff(*b) <= 1, "view {k}: late {a} vs {b} ticks")
+            }
+            _ => assert_eq!(mine, theirs, "view {k}"),
+        }
+    }
     let mut due: Vec<usize> = run.views.iter().map(|v| v.step).collect();
     due.sort();
     assert_eq!(due, (1..=steps).collect::<Vec<_>>(), "{:?}", run.views);
@@ -260,4 +290,184 @@ fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
     // The walk took a second longer per pose (the last segment is short).
     assert!(run.sim_s > (steps - 1) as f64 * (patrol.params.t_step_s + 1.0));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Nearest point of a polyline to (x, y) among arc lengths in [lo, hi]:
+/// the test's own projection (the base only moves forward, a little per
+/// odometry message).
+fn arc_near(points: &[[f64; 2]], x: f64, y: f64, lo: f64, hi: f64) -> f64 {
+    let (mut best, mut best_d, mut s0) = (lo.max(0.0), f64::INFINITY, 0.0);
+    for w in points.windows(2) {
+        let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+        let len = dx.hypot(dy);
+        if len > 0.0 {
+            let t = (((x - w[0][0]) * dx + (y - w[0][1]) * dy) / (len * len)).clamp(0.0, 1.0);
+            let s = (s0 + t * len).clamp(lo, hi);
+            let u = ((s - s0) / len).clamp(0.0, 1.0);
+            let d = (w[0][0] + u * dx - x).hypot(w[0][1] + u * dy - y);
+            if d < best_d {
+                (best, best_d) = (s, d);
+            }
+        }
+        s0 += len;
+    }
+    best
+}
+
+/// Each view's outcome from the recorded inputs and outputs: the base
+/// reaches pose k when its projected odometry passes `pose_s[k]`; the arm
+/// arrives when the commanded setpoint is at the plan's target at rest
+/// after the plan's adoption tick. On time if the arm was there when the
+/// base arrived, late if it got there before the base reached the next
+/// pose (or the run ended), overtaken if not, not adopted if the
+/// commanded motion never followed a plan for that step.
+fn account_views(
+    path: &[[f64; 2]],
+    pose_s: &[f64],
+    rec: &lhvp_exec::record::Recording,
+) -> Vec<(usize, ViewOutcome)> {
+    let mut s = 0.0f64;
+    let mut reach = vec![None; pose_s.len()];
+    let mut started = false;
+    for (r, _) in &rec.ticks {
+        let tick = r.output.core.tick;
+        if !started {
+            // The first step boundary: the executor ready with fresh inputs.
+            started = r.output.request.is_some();
+        }
+        if let Some(o) = r.input.odom {
+            s = s.max(arc_near(path, o.pose.x_m, o.pose.y_m, s - 0.25, s + 1.0));
+        }
+        for k in 1..pose_s.len() {
+            if started
+                && reach[k].is_none()
+                && (k == 1 || reach[k - 1].is_some())
+                && s >= pose_s[k] - 1e-9
+            {
+                reach[k] = Some(tick);
+            }
+        }
+    }
+    let at = |tick: u64| {
+        rec.ticks
+            .iter()
+            .find(|(r, _)| r.output.core.tick == tick)
+            .map(|(r, _)| r)
+    };
+    let mut out = Vec::new();
+    for k in 1..pose_s.len() {
+        let Some(due) = reach[k] else { continue };
+        let next = reach.get(k + 1).copied().flatten().unwrap_or(u64::MAX);
+        let plan = rec.plans.values().find(|p| {
+            p.step == k
+                && p.status == lhvp_exec::PlanStatus::Planned
+                && at(p.at_tick + 1).is_some_and(|r| {
+                    p.samples
+                        .iter()
+                        .take(3)
+                        .any(|sp| sp.q.max_abs_diff(&r.output.core.setpoint.q) < 1e-12)
+                })
+        });
+        let outcome = match plan {
+            None => ViewOutcome::NotAdopted,
+            Some(p) => {
+                let arrived = rec.ticks.iter().map(|(r, _)| &r.output.core).find(|c| {
+                    c.tick >= p.at_tick
+                        && c.setpoint.q.max_abs_diff(&p.target) < 1e-6
+                        && c.setpoint.qd.as_slice().iter().all(|v| v.abs() < 1e-9)
+                });
+                match arrived.map(|c| c.tick) {
+                    Some(t) if t <= due => ViewOutcome::OnTime,
+                    Some(t) if t < next => ViewOutcome::Late { ticks: t - due },
+                    _ => ViewOutcome::Overtaken,
+                }
+            }
+        };
+        out.push((k, outcome));
+    }
+    out
+}
+
+/// `nearest` through the executor: every committed view looks at the target
+/// nearest its base pose (its gaze is closer to that target's centre than
+/// LHVP's views are on average), and the views differ from LHVP's.
+#[test]
+fn nearest_through_the_executor_aims_at_the_nearest_target() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 200;
+    let scene = &patrol.scene.scene;
+    // Target boxes and centres, from the scene's own triangles.
+    let boxes: Vec<([f32; 3], [f32; 3])> = scene
+        .assets
+        .iter()
+        .filter(|a| a.role == lhvp_world::Role::Target)
+        .map(|a| {
+            let mut lo = [f32::INFINITY; 3];
+            let mut hi = [f32::NEG_INFINITY; 3];
+            for p in &a.parts {
+                for v in &p.vertices {
+                    for i in 0..3 {
+                        lo[i] = lo[i].min(v[i]);
+                        hi[i] = hi[i].max(v[i]);
+                    }
+                }
+            }
+            (lo, hi)
+        })
+        .collect();
+    let nearest_centre = |x: f64, y: f64| {
+        let d = |b: &([f32; 3], [f32; 3])| {
+            let dx = (b.0[0] as f64 - x).max(x - b.1[0] as f64).max(0.0);
+            let dy = (b.0[1] as f64 - y).max(y - b.1[1] as f64).max(0.0);
+            dx.hypot(dy)
+        };
+        let b = boxes
+            .iter()
+            .min_by(|a, b| d(a).total_cmp(&d(b)))
+            .unwrap_or_else(|| panic!("no targets"));
+        [0, 1, 2].map(|i| 0.5 * (b.0[i] + b.1[i]) as f64)
+    };
+    let run = |method: lhvp_plan::Method, name: &str| {
+        let cfg = SimConfig {
+            method,
+            ..SimConfig::default()
+        };
+        let d = out_dir(name);
+        let (summary, run, _) = sim_to_folder(&patrol, &cfg, &d).unwrap_or_else(|e| panic!("{e}"));
+        let views = read(&d.join("views.csv"));
+        let _ = std::fs::remove_dir_all(&d);
+        (summary, run, views)
+    };
+    let (s_near, near, v_near) = run(lhvp_plan::Method::Nearest, "nearest");
+    let (s_lhvp, lhvp, v_lhvp) = run(lhvp_plan::Method::Lhvp, "lhvp-for-nearest");
+    assert!(v_near != v_lhvp, "nearest and lhvp commit the same views");
+    let aim = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<f64> {
+        r.recorded
+            .plans
+            .iter()
+            .filter_map(|p| p.window.views.first())
+            .map(|v| {
+                let c = nearest_centre(v.base.x_m, v.base.y_m);
+                let t = v.camera.translation.vector;
+                let want = nalgebra::Vector3::new(c[0] - t.x, c[1] - t.y, c[2] - t.z).normalize();
+                let gaze = v.camera.rotation * nalgebra::Vector3::z();
+                gaze.dot(&want)
+            })
+            .collect()
+    };
+    let (a_near, a_lhvp) = (aim(&near), aim(&lhvp));
+    assert!(!a_near.is_empty());
+    let mean = |a: &[f64]| a.iter().sum::<f64>() / a.len() as f64;
+    eprintln!("gaze·(nearest target): nearest {a_near:.2?}, lhvp {a_lhvp:.2?}");
+    for (k, a) in a_near.iter().enumerate() {
+        assert!(*a > 0.5, "nearest view {k}: gaze·target {a:.3}");
+    }
+    assert!(
+        mean(&a_near) > mean(&a_lhvp) + 0.2,
+        "nearest {:.3} vs lhvp {:.3}",
+        mean(&a_near),
+        mean(&a_lhvp)
+    );
+    assert_eq!(s_near.method, "nearest");
+    assert_eq!(s_lhvp.method, "lhvp");
 }

@@ -225,8 +225,27 @@ fn round_trip(robot: &Robot, config: &[f64], offsets: &[f64]) -> Result<(), Test
     Ok(())
 }
 
+/// The proptest settings: fixed seeds and case counts in CI, so a failure
+/// reproduces; `LHVP_PROPTEST_FRESH=1` draws a fresh seed per run (printed
+/// on failure), and `PROPTEST_CASES=N` sets the number of cases.
+fn config(cases: u32, seed: u64) -> ProptestConfig {
+    let fresh = std::env::var("LHVP_PROPTEST_FRESH").is_ok_and(|v| v == "1");
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(cases),
+        rng_seed: if fresh {
+            proptest::test_runner::RngSeed::Random
+        } else {
+            proptest::test_runner::RngSeed::Fixed(seed)
+        },
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
+    #![proptest_config(config(300, 11))]
 
     #[test]
     fn spot_fk_ik_fk_round_trip(
@@ -273,21 +292,40 @@ fn ik_on_an_impossible_target_within_reach_does_not_converge() {
         nalgebra::Translation3::from(root),
         UnitQuat::from_euler_angles(PI, 0.0, 0.0),
     );
-    let params = IkParams {
-        max_iterations: 60,
-        ..IkParams::default()
-    };
-    match robot.ik().solve(&target, &seed, &params) {
-        Err(IkError::NotConverged {
-            iterations,
-            residual_m,
-            ..
-        }) => {
-            assert!(iterations <= 60);
-            assert!(residual_m > params.tol_position_m);
+    // The cap is honoured, and the solver really iterates up to it: with
+    // a larger cap it works longer before giving up (a solver that quit at
+    // once, or ignored the cap, fails one of these).
+    let mut used = Vec::new();
+    for cap in [12, 60] {
+        let params = IkParams {
+            max_iterations: cap,
+            ..IkParams::default()
+        };
+        match robot.ik().solve(&target, &seed, &params) {
+            Err(IkError::NotConverged {
+                iterations,
+                residual_m,
+                residual_rad,
+            }) => {
+                assert!(
+                    iterations <= cap,
+                    "{iterations} iterations past the cap {cap}"
+                );
+                // Far from the target: it did not converge, it says by how much.
+                assert!(
+                    residual_m > 100.0 * params.tol_position_m || residual_rad > 0.1,
+                    "residual {residual_m} m, {residual_rad} rad"
+                );
+                used.push(iterations);
+            }
+            other => panic!("cap {cap}: expected NotConverged, got {other:?}"),
         }
-        other => panic!("expected NotConverged, got {other:?}"),
     }
+    assert!(used[0] >= 8, "gave up after {} iterations", used[0]);
+    assert!(
+        used[1] > used[0],
+        "iterations with caps 12 and 60: {used:?}"
+    );
 }
 
 #[test]

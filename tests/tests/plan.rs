@@ -682,6 +682,10 @@ fn a_second_patrol_looks_at_what_the_first_missed() {
 
 #[test]
 fn lhvp_beats_nearest_and_lookahead_is_at_least_greedy_on_every_path() {
+    // Greedy's own path is member 0 of the beam, so `look >= lhvp` holds by
+    // construction; what can fail is the search itself: a beam that never
+    // keeps a non-greedy member plans exactly greedy's coverage everywhere.
+    let mut strictly_better = 0;
     for layout in ["triangle", "linear"] {
         let w = world(layout);
         for path in ["straight", "loop", "zigzag"] {
@@ -707,6 +711,13 @@ fn lhvp_beats_nearest_and_lookahead_is_at_least_greedy_on_every_path() {
                 look >= lhvp,
                 "{layout}/{path}: lookahead {look} < lhvp {lhvp}"
             );
+            if look > lhvp {
+                strictly_better += 1;
+            }
         }
     }
+    assert!(
+        strictly_better >= 3,
+        "the beam found a better patrol than greedy on only {strictly_better} of 6 paths"
+    );
 }

@@ -442,8 +442,12 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
         }
     }
     let metadata = read_metadata(bytes);
+    let init = init.ok_or_else(|| RecordError::Missing(format!("no {TOPIC_INIT} message")))?;
+    if ticks.is_empty() && truncated.is_none() {
+        return Err(RecordError::Missing(format!("no {TOPIC_TICK} message")));
+    }
     Ok(Recording {
-        init: init.ok_or_else(|| RecordError::Missing(format!("no {TOPIC_INIT} message")))?,
+        init,
         plans,
         ticks,
         metadata,

@@ -39,20 +39,18 @@ struct Bench {
 
 impl Bench {
     fn new() -> Self {
+        Self::with_poses(vec![0.0, 1.0, 2.0, 3.0, 4.0])
+    }
+
+    /// Base poses at these arc lengths of the 4 m line.
+    fn with_poses(pose_s: Vec<f64>) -> Self {
         let cfg = ExecConfig::default();
         let path = BasePath {
             name: "line".into(),
             points_m: vec![[0.0, 0.0], [4.0, 0.0]],
         };
         Self {
-            exec: Executor::new(
-                cfg,
-                &limits(),
-                10.0,
-                path,
-                vec![0.0, 1.0, 2.0, 3.0, 4.0],
-                200,
-            ),
+            exec: Executor::new(cfg, &limits(), 10.0, path, pose_s, 200),
             period: cfg.period_ns(),
             q: jv(&[0.0, 0.0]),
         }
@@ -181,4 +179,173 @@ fn a_plan_that_does_not_start_where_the_arm_will_be_is_refused_at_its_tick() {
     assert_eq!(out.delivery, Delivery::Accepted);
     assert_eq!(out.core.mode, Mode::Ready);
     assert_eq!(b.exec.core().counters().refused, 1);
+}
+
+/// Tick until the view for a step falls due or settles; returns the tick
+/// and the event.
+fn until_view(
+    b: &mut Bench,
+    limit: usize,
+    res: Option<&mut PlanResult>,
+) -> Vec<(u64, lhvp_exec::ViewEvent)> {
+    let mut res = res;
+    let mut events = Vec::new();
+    for _ in 0..limit {
+        let o = b.tick(res.take());
+        for v in [o.view, o.settled].into_iter().flatten() {
+            events.push((o.core.tick, v));
+        }
+    }
+    events
+}
+
+#[test]
+fn a_plan_with_no_view_or_no_motion_is_empty_and_its_view_not_adopted() {
+    for status in [PlanStatus::PathEnd, PlanStatus::MotionFailed] {
+        let mut b = Bench::new();
+        let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+        let mut res = b.answer(&req, &[0.6, -0.4]);
+        res.status = status;
+        for _ in 1..200 {
+            b.tick(None);
+        }
+        let out = b.tick(Some(&mut res));
+        assert_eq!(out.delivery, Delivery::Empty, "{status:?}");
+        assert_eq!(out.core.mode, Mode::Ready, "{status:?}: nothing adopted");
+        assert_eq!(b.exec.counters().empty_plans, 1);
+        assert_eq!(b.exec.counters().accepted, 0);
+        assert!(b.exec.pending().is_none(), "answered");
+        let ev = until_view(&mut b, 900, None);
+        assert_eq!(
+            ev.first().map(|(_, v)| (v.step, v.outcome)),
+            Some((1, ViewOutcome::NotAdopted)),
+            "{status:?}: {ev:?}"
+        );
+        assert!(ev.first().is_some_and(|(_, v)| v.q_err_rad.is_nan()));
+    }
+}
+
+#[test]
+fn a_view_the_arm_reaches_after_the_base_is_late_by_the_ticks_it_took() {
+    let mut b = Bench::new();
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    // 1.5 rad at 1 rad/s: about 2.2 s of motion from tick 200, so the arm
+    // arrives after the base reaches P_1 at 2 s (tick 1000).
+    let mut res = b.answer(&req, &[1.5, -1.5]);
+    let arrival = 200 + (res.traj.duration_s() / 0.002).ceil() as u64;
+    assert!(
+        arrival > 1000 && arrival < 2000,
+        "arrives at tick {arrival}"
+    );
+    for _ in 1..200 {
+        b.tick(None);
+    }
+    assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Accepted);
+    let ev = until_view(&mut b, 1500, None);
+    let (tick, v) = ev
+        .iter()
+        .find(|(_, v)| v.step == 1)
+        .copied()
+        .unwrap_or_else(|| panic!("view 1 never settled: {ev:?}"));
+    let ViewOutcome::Late { ticks } = v.outcome else {
+        panic!("view 1: {:?}", v.outcome);
+    };
+    // Settled at the arrival, late by the ticks since the base got there.
+    assert!(
+        tick.abs_diff(arrival) <= 1,
+        "settled at {tick}, arrival {arrival}"
+    );
+    assert!(
+        (ticks + 1000).abs_diff(tick) <= 1,
+        "{ticks} ticks late at tick {tick}"
+    );
+    // Measured one tick behind the command: within that tick's motion.
+    assert!(v.q_err_rad < 1e-3, "{} rad off", v.q_err_rad);
+    assert_eq!(b.exec.counters().views_late, 1);
+    assert_eq!(b.exec.counters().views_on_time, 0);
+}
+
+#[test]
+fn a_view_the_arm_has_not_reached_by_the_next_pose_is_overtaken() {
+    // P_1 at 2 s, P_2 at 3 s; 2.5 rad takes about 3.1 s from tick 200.
+    let mut b = Bench::with_poses(vec![0.0, 1.0, 1.5, 4.0]);
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut res = b.answer(&req, &[2.5, -2.5]);
+    assert!(
+        0.4 + res.traj.duration_s() > 3.0,
+        "{}",
+        res.traj.duration_s()
+    );
+    for _ in 1..200 {
+        b.tick(None);
+    }
+    assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Accepted);
+    let ev = until_view(&mut b, 1400, None);
+    let (tick, v) = ev
+        .iter()
+        .find(|(_, v)| v.step == 1)
+        .copied()
+        .unwrap_or_else(|| panic!("view 1 never settled: {ev:?}"));
+    assert_eq!(v.outcome, ViewOutcome::Overtaken, "{ev:?}");
+    assert!(
+        (1499..=1501).contains(&tick),
+        "overtaken at P_2 (tick 1500), not {tick}"
+    );
+    assert!(v.q_err_rad > 0.1, "the arm was still on its way");
+    assert_eq!(b.exec.counters().views_overtaken, 1);
+}
+
+#[test]
+fn a_boundary_while_a_request_is_outstanding_skips_its_request() {
+    // P_1 at 0.2 m (0.4 s, tick 200): the first request is still pending
+    // there, adopted only at tick 200.
+    let mut b = Bench::with_poses(vec![0.0, 0.1, 2.0, 4.0]);
+    let first = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut skipped_at = None;
+    for _ in 1..199 {
+        let o = b.tick(None);
+        assert!(o.request.is_none());
+        if b.exec.counters().requests_skipped == 1 && skipped_at.is_none() {
+            skipped_at = Some(o.core.tick);
+        }
+    }
+    let at = skipped_at.unwrap_or_else(|| panic!("no request skipped"));
+    assert!(
+        (99..=101).contains(&at),
+        "skipped at P_1 (tick 100), not {at}"
+    );
+    assert_eq!(b.exec.counters().requests, 1);
+    // Answering the first still works; the next boundary asks again.
+    let mut res = b.answer(&first, &[0.2, 0.1]);
+    assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Accepted);
+    for _ in 0..3000 {
+        if b.tick(None).request.is_some() {
+            break;
+        }
+    }
+    assert_eq!(b.exec.counters().requests, 2);
+    assert_eq!(b.exec.counters().requests_skipped, 1);
+}
+
+#[test]
+fn a_result_for_another_request_id_is_stale_and_the_real_one_still_adopted() {
+    let mut b = Bench::new();
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut wrong = b.answer(&req, &[0.6, -0.4]);
+    wrong.request = req.id + 1;
+    assert_eq!(b.tick(Some(&mut wrong)).delivery, Delivery::Stale);
+    assert_eq!(
+        b.exec.pending().map(|p| p.0),
+        Some(req.id),
+        "still outstanding"
+    );
+    let mut res = b.answer(&req, &[0.6, -0.4]);
+    for _ in 2..200 {
+        b.tick(None);
+    }
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Accepted);
+    assert_eq!(out.core.mode, Mode::Running);
+    let c = b.exec.counters();
+    assert_eq!((c.accepted, c.late_plans, c.empty_plans), (1, 0, 0));
 }

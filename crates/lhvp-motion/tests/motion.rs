@@ -189,15 +189,52 @@ fn the_checker_catches_each_kind_of_violation() {
     }
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(12), ..ProptestConfig::default() })]
+/// The proptest settings: fixed seeds and case counts in CI, so a failure
+/// reproduces; `LHVP_PROPTEST_FRESH=1` draws a fresh seed per run (printed
+/// on failure), and `PROPTEST_CASES=N` sets the number of cases.
+fn config(cases: u32, seed: u64) -> ProptestConfig {
+    let fresh = std::env::var("LHVP_PROPTEST_FRESH").is_ok_and(|v| v == "1");
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(cases),
+        rng_seed: if fresh {
+            proptest::test_runner::RngSeed::Random
+        } else {
+            proptest::test_runner::RngSeed::Fixed(seed)
+        },
+        ..ProptestConfig::default()
+    }
+}
 
-    #[test]
-    fn every_planned_motion_passes_the_checker(
-        start in prop::collection::vec(0.1f64..0.9, 6),
-        goal in prop::collection::vec(0.1f64..0.9, 6),
-        vel in prop::collection::vec(-0.5f64..0.5, 6),
-    ) {
+/// Distance a joint moving at `v` (at zero acceleration) needs to stop
+/// with jerk `j` and acceleration `a`: the symmetric S-curve stop, whose
+/// mean speed is v/2 over T = v/a + a/j (or 2·sqrt(v/j) when it never
+/// reaches a).
+fn stop_distance(v: f64, a: f64, j: f64) -> f64 {
+    let v = v.abs();
+    let t = if v >= a * a / j {
+        v / a + a / j
+    } else {
+        2.0 * (v / j).sqrt()
+    };
+    0.5 * v * t
+}
+
+#[test]
+fn every_planned_motion_passes_the_checker() {
+    use proptest::test_runner::TestRunner;
+    let planned = std::cell::Cell::new(0u32);
+    let refused = std::cell::Cell::new(0u32);
+    let strategy = (
+        prop::collection::vec(0.1f64..0.9, 6),
+        prop::collection::vec(0.1f64..0.9, 6),
+        prop::collection::vec(-0.5f64..0.5, 6),
+    );
+    let cfg = config(64, 12);
+    let cases = cfg.cases;
+    let result = TestRunner::new(cfg).run(&strategy, |(start, goal, vel)| {
         let l = limits();
         let lerp = |i: usize, t: f64| l[i].lower + t * (l[i].upper - l[i].lower);
         let mut from = Setpoint::at_rest(JointVec::zeros(6));
@@ -211,18 +248,53 @@ proptest! {
         let mut out = SampledTrajectory::with_capacity(DT, 30.0);
         match g.plan_into(&from, &target, &mut out) {
             Ok(()) => {
-                prop_assert!(check_all(&out, &from).is_none(), "{:?}", check_all(&out, &from));
-                prop_assert!(out.at(usize::MAX).is_some_and(|s| s.q.max_abs_diff(&target) < 1e-6));
+                prop_assert!(
+                    check_all(&out, &from).is_none(),
+                    "{:?}",
+                    check_all(&out, &from)
+                );
+                prop_assert!(
+                    out.at(usize::MAX)
+                        .is_some_and(|s| s.q.max_abs_diff(&target) < 1e-6)
+                );
+                planned.set(planned.get() + 1);
             }
-            // Only a start that cannot stop before a limit may be refused.
-            Err(MotionError::PathOutsideLimits { .. }) => {}
+            // Only a start that cannot stop before a limit may be refused:
+            // the refused joint, braking as hard as its limits allow, ends
+            // beyond the limit it is moving towards.
+            Err(MotionError::PathOutsideLimits { joint, .. }) => {
+                let (d, v) = (&l[joint].dynamics, from.qd[joint]);
+                let end =
+                    from.q[joint] + v.signum() * stop_distance(v, d.max_acceleration, d.max_jerk);
+                prop_assert!(
+                    !l[joint].contains(end),
+                    "joint {} refused, but it stops at {} inside [{}, {}]",
+                    joint,
+                    end,
+                    l[joint].lower,
+                    l[joint].upper
+                );
+                refused.set(refused.get() + 1);
+            }
             Err(e) => prop_assert!(false, "{e}"),
         }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    // The property was exercised: most random motions are planned.
+    assert_eq!(planned.get() + refused.get(), cases);
+    assert!(
+        planned.get() >= cases * 3 / 4,
+        "{} planned, {} refused of {cases}",
+        planned.get(),
+        refused.get()
+    );
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 128, rng_seed: proptest::test_runner::RngSeed::Fixed(13), ..ProptestConfig::default() })]
+    #![proptest_config(config(128, 13))]
 
     #[test]
     fn the_brake_stops_any_state_within_the_limits(

@@ -91,15 +91,19 @@ fn a_bad_prefix_is_refused_with_what_is_allowed() {
 
 const CHILD: &str = "LHVP_MSGS_TEST_CHILD_PREFIX";
 
-/// The publisher side of the cross-process test: runs only in the child.
+/// The publisher side of the cross-process test. It is not a test of its
+/// own: `a_message_crosses_processes` runs it in a child process with the
+/// prefix to publish under (so it is ignored in every other run).
 #[test]
+#[ignore = "the child of a_message_crosses_processes, which runs it"]
 fn child_publisher() {
-    let Ok(p) = std::env::var(CHILD) else { return };
+    let p = std::env::var(CHILD)
+        .unwrap_or_else(|_| panic!("run by a_message_crosses_processes, which sets {CHILD}"));
     let bus = Bus::join(&p, "child").unwrap_or_else(|e| panic!("{e}"));
     let pubr = bus
         .publisher::<JointStateMsg>(&bus.services().joint_state())
         .unwrap_or_else(|e| panic!("{e}"));
-    for seq in 1..=400u64 {
+    for seq in 1..=4000u64 {
         let mut m = JointStateMsg {
             seq,
             stamp_ns: monotonic_ns(),
@@ -108,7 +112,7 @@ fn child_publisher() {
         };
         m.q[0] = seq as f64 * 0.001;
         m.publish_ns = m.stamp_ns;
-        let _ = publish(&pubr, m);
+        publish(&pubr, m).unwrap_or_else(|e| panic!("publish {seq}: {e}"));
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -122,10 +126,11 @@ fn a_message_crosses_processes() {
         .unwrap_or_else(|e| panic!("{e}"));
     let exe = std::env::current_exe().unwrap_or_else(|e| panic!("{e}"));
     let mut child = Command::new(exe)
-        .args(["--exact", "child_publisher", "--nocapture"])
+        .args(["--exact", "child_publisher", "--ignored", "--nocapture"])
         .env(CHILD, &p)
         .spawn()
         .unwrap_or_else(|e| panic!("{e}"));
+    let child_pid = child.id() as i32;
     let mut v = Validator::new(6, 1_000_000);
     let t0 = Instant::now();
     let mut got = None;
@@ -144,13 +149,13 @@ fn a_message_crosses_processes() {
         }
         std::thread::sleep(Duration::from_millis(2));
     }
+    // The child's node is listed under the prefix, alive, with its pid.
+    let peers = bus.peers();
+    let seen = peers
+        .iter()
+        .any(|q| q.name == format!("{p}:child") && q.alive && q.pid == child_pid);
     let _ = child.kill();
     let _ = child.wait();
     assert!(got.is_some_and(|s| s > 20), "received up to {got:?}");
-    // The child's node shows up under the prefix (alive or, once killed, dead).
-    assert!(
-        bus.peers()
-            .iter()
-            .any(|p| p.name.ends_with(":parent") && p.alive)
-    );
+    assert!(seen, "child {child_pid} not among {peers:?}");
 }

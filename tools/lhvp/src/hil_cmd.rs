@@ -458,6 +458,7 @@ pub fn hil(a: &HilArgs) -> Result<()> {
 
 fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     let method = method(&a.method)?;
+    wakeup(&a.wakeup)?;
     let patrol = a.common.patrol()?;
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
@@ -521,7 +522,6 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             "--lock-memory".into(),
         ]);
     }
-    wakeup(&a.wakeup)?;
     procs.spawn("executor", &run_args)?;
 
     let t0 = Instant::now();

@@ -46,9 +46,14 @@ enum Command {
         command: BenchCommand,
     },
     /// Re-execute a recording's ticks and check the outputs are bit-identical.
+    /// A recording that ends early fails, unless --partial is given.
     Replay {
         /// recording.mcap of a run.
         file: PathBuf,
+        /// Accept a recording that ends early (a process killed mid-write):
+        /// replay the ticks before the cut and say so.
+        #[arg(long)]
+        partial: bool,
     },
     /// Inspect and draw scenes.
     Scene {
@@ -110,7 +115,7 @@ fn main() -> Result<()> {
         } => robot_cmd::check(config.as_deref()),
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
-        Command::Replay { file } => sim_cmd::replay(&file),
+        Command::Replay { file, partial } => sim_cmd::replay(&file, partial),
         Command::Run(args) => hil_cmd::run(&args),
         Command::MockBase(args) => hil_cmd::mock_base(&args),
         Command::MockArm(args) => hil_cmd::mock_arm(&args),

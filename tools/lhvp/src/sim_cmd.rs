@@ -171,7 +171,7 @@ pub fn print_summary(s: &Summary) {
 }
 
 /// Re-execute a recording's ticks and check every output is bit-identical.
-pub fn replay(file: &Path) -> Result<()> {
+pub fn replay(file: &Path, partial: bool) -> Result<()> {
     let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
     let rec = lhvp_exec::record::read_recording(&bytes)
         .with_context(|| format!("reading the recording {}", file.display()))?;
@@ -195,6 +195,13 @@ pub fn replay(file: &Path) -> Result<()> {
             "not bit-identical: first difference at tick {}, byte {} of its output",
             m.tick,
             m.byte
+        );
+    }
+    if report.truncated.is_some() && !partial {
+        bail!(
+            "{} ends early: the {} ticks before the cut are bit-identical, but the run is not all there (--partial accepts that)",
+            file.display(),
+            report.ticks
         );
     }
     println!("bit-identical");

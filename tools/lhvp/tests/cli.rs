@@ -204,9 +204,83 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
     let bytes = std::fs::read(&rec).unwrap_or_else(|e| panic!("{e}"));
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap_or_else(|e| panic!("{e}"));
+    // It fails: the run is not all there; --partial replays what is.
     let o = lhvp(&["replay", &cut.to_string_lossy()]);
     let t = text(&o);
+    assert!(!o.status.success() && t.contains("ends early"), "{t}");
+    let o = lhvp(&["replay", "--partial", &cut.to_string_lossy()]);
+    let t = text(&o);
     assert!(o.status.success() && t.contains("ends early"), "{t}");
+
+    // A recorded input, plan or output changed, or a topic left out: the
+    // replay fails and says where.
+    let tick_at = |k: usize| {
+        let mut done = false;
+        move |topic: &str, i: usize, data: &mut Vec<u8>| -> bool {
+            // The first tick from k on that read odometry (its option tag
+            // after the 8-byte time is 1): its x, after seq and stamp.
+            if topic == "/lhvp/tick" && i >= k && !done && data[8] == 1 {
+                let x = f64::from_le_bytes(data[25..33].try_into().unwrap_or([0; 8]));
+                data[25..33].copy_from_slice(&(x + 0.5).to_le_bytes());
+                done = true;
+            }
+            true
+        }
+    };
+    for (name, edit, needle) in [
+        (
+            "input",
+            Box::new(tick_at(3000)) as Box<dyn FnMut(&str, usize, &mut Vec<u8>) -> bool>,
+            "not bit-identical: first difference at tick 30",
+        ),
+        (
+            "plan",
+            Box::new(|topic: &str, i: usize, data: &mut Vec<u8>| {
+                if topic == "/lhvp/plan" && i == 1 {
+                    // The last byte of the last sample: its final acceleration.
+                    let n = data.len();
+                    data[n - 3] ^= 0x10;
+                }
+                true
+            }),
+            "not bit-identical",
+        ),
+        (
+            "output",
+            Box::new(|topic: &str, i: usize, data: &mut Vec<u8>| {
+                if topic == "/lhvp/tick" && i == 1234 {
+                    // The camera trigger, the output's last byte.
+                    let n = data.len();
+                    data[n - 1] = if data[n - 1] == 0 { 1 } else { 0 };
+                }
+                true
+            }),
+            "first difference at tick 1234",
+        ),
+        (
+            "no plans",
+            Box::new(|topic: &str, _: usize, _: &mut Vec<u8>| topic != "/lhvp/plan"),
+            "not in the recording",
+        ),
+        (
+            "no ticks",
+            Box::new(|topic: &str, _: usize, _: &mut Vec<u8>| topic != "/lhvp/tick"),
+            "no /lhvp/tick message",
+        ),
+        (
+            "no init",
+            Box::new(|topic: &str, _: usize, _: &mut Vec<u8>| topic != "/lhvp/init"),
+            "no /lhvp/init message",
+        ),
+    ] {
+        let f = dir.join(format!("tampered-{}.mcap", name.replace(' ', "-")));
+        rewrite_mcap(&bytes, &f, edit);
+        let o = lhvp(&["replay", &f.to_string_lossy()]);
+        let t = text(&o);
+        assert!(!o.status.success(), "{name}: {t}");
+        assert!(t.contains(needle), "{name}: `{needle}` missing:\n{t}");
+        assert!(!t.contains("panicked"), "{name}: {t}");
+    }
 
     // Not a recording at all.
     let o = lhvp(&["replay", &dir.join("views.csv").to_string_lossy()]);
@@ -251,6 +325,169 @@ fn run_config_errors_name_the_file_and_the_key() {
         if needle.contains("field") {
             assert!(t.contains("run.toml"), "names the file:\n{t}");
         }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Copy a recording message by message, letting `edit` change a payload
+/// (topic, index within its topic) or drop it (false).
+fn rewrite_mcap(
+    bytes: &[u8],
+    to: &std::path::Path,
+    mut edit: Box<dyn FnMut(&str, usize, &mut Vec<u8>) -> bool>,
+) {
+    let file = std::io::BufWriter::new(std::fs::File::create(to).unwrap_or_else(|e| panic!("{e}")));
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .create(file)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut channels = std::collections::BTreeMap::new();
+    let mut counts = std::collections::BTreeMap::new();
+    for m in mcap::MessageStream::new(bytes).unwrap_or_else(|e| panic!("{e}")) {
+        let m = m.unwrap_or_else(|e| panic!("{e}"));
+        let topic = m.channel.topic.clone();
+        let i = counts.entry(topic.clone()).or_insert(0usize);
+        let mut data = m.data.to_vec();
+        let keep = edit(&topic, *i, &mut data);
+        *i += 1;
+        if !keep {
+            continue;
+        }
+        let id = *channels.entry(topic.clone()).or_insert_with(|| {
+            w.add_channel(0, &topic, &m.channel.message_encoding, &Default::default())
+                .unwrap_or_else(|e| panic!("{e}"))
+        });
+        let h = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        w.write_to_known_channel(&h, &data)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    w.finish().unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Two `lhvp sim` processes with the same inputs, at once, write the same
+/// `summary.json` (but for its wall-clock figures) and the same files.
+#[test]
+fn two_sim_processes_write_the_same_run_but_for_wall_clock_figures() {
+    let base = std::env::temp_dir().join(format!("lhvp-cli-det-{}", std::process::id()));
+    let (a, b) = (base.join("a"), base.join("b"));
+    let spawn = |d: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args(["sim", "--candidates", "200", "--out"])
+            .arg(d)
+            .output()
+    };
+    let (oa, ob) = std::thread::scope(|s| {
+        let ha = s.spawn(|| spawn(&a));
+        let hb = s.spawn(|| spawn(&b));
+        (ha.join(), hb.join())
+    });
+    for o in [oa, ob] {
+        let o = o
+            .unwrap_or_else(|_| panic!("thread"))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let summary = |d: &std::path::Path| -> serde_json::Value {
+        let t = std::fs::read_to_string(d.join("summary.json")).unwrap_or_else(|e| panic!("{e}"));
+        let mut v: serde_json::Value = serde_json::from_str(&t).unwrap_or_else(|e| panic!("{e}"));
+        strip_wall_clock(&mut v);
+        v
+    };
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert!(sa["views"]["due"].as_u64().unwrap_or(0) > 10, "{sa}");
+    assert!(sa["plans"]["adopted"].as_u64().unwrap_or(0) > 10, "{sa}");
+    assert_eq!(sa, sb);
+    for f in [
+        "setpoints.csv",
+        "views.csv",
+        "camera_poses.csv",
+        "recording.mcap",
+    ] {
+        let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
+        assert!(x.is_ok() && x.ok() == y.ok(), "{f} differs");
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Drop what the wall clock decides from a summary: timing percentiles,
+/// wall seconds and plans over their wall-clock budget.
+fn strip_wall_clock(v: &mut serde_json::Value) {
+    if let Some(o) = v.as_object_mut() {
+        o.retain(|k, _| !matches!(k.as_str(), "timing" | "wall_s" | "over_budget"));
+        for (_, x) in o.iter_mut() {
+            strip_wall_clock(x);
+        }
+    }
+}
+
+#[test]
+fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-ipcargs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let planner = |name: &str, body: &str| {
+        let f = dir.join(name);
+        std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
+        f.to_string_lossy().into_owned()
+    };
+    let unknown = planner("unknown.toml", "max_candidates = 10\nwindw = 3\n");
+    let bad = planner(
+        "bad.toml",
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/planner.toml"
+        ))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .replace("t_step_s = 2.0", "t_step_s = -2.0"),
+    );
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["bench", "latency", "--rate", "5000"],
+            "allowed 100 ..= 1000",
+        ),
+        (
+            vec!["bench", "latency", "--seconds", "0"],
+            "allowed (0, 3600]",
+        ),
+        (
+            vec!["bench", "latency", "--wakeup", "fast"],
+            "allowed: sleep, spin",
+        ),
+        (vec!["mock-arm", "--rate-hz", "0"], "allowed (0, 10000]"),
+        (vec!["mock-arm", "--steps", "0"], "allowed 1 or more"),
+        (vec!["mock-arm", "--prefix", "a b"], "allowed"),
+        (vec!["mock-base", "--rate-hz=-5"], "allowed (0, 10000]"),
+        (vec!["mock-base", "--tick-hz", "20"], "allowed 100 ..= 1000"),
+        (vec!["mock-base", "--scene", "atlantis"], "atlantis"),
+        (vec!["hil", "--method", "best"], "allowed: lhvp"),
+        (vec!["hil", "--wakeup", "fast"], "allowed: sleep, spin"),
+        (vec!["hil", "--path", "nowhere"], "no path `nowhere`"),
+        (
+            vec!["run", "--planner", "/no/such/planner.toml"],
+            "/no/such/planner.toml",
+        ),
+        (vec!["run", "--planner", &unknown], "unknown field `windw`"),
+        (vec!["sim", "--config", &unknown], "unknown.toml"),
+        (vec!["sim", "--config", &bad], "t_step_s"),
+        (vec!["plan", "--config", &bad], "bad.toml"),
+    ];
+    for (args, needle) in cases {
+        let t0 = std::time::Instant::now();
+        let o = lhvp(&args);
+        let t = text(&o);
+        assert!(!o.status.success(), "{args:?} succeeded:\n{t}");
+        assert!(t.contains(needle), "{args:?}: `{needle}` missing:\n{t}");
+        assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+        // Refused up front, not after starting a patrol.
+        assert!(
+            t0.elapsed().as_secs() < 20,
+            "{args:?} took {:?}",
+            t0.elapsed()
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
