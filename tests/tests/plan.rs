@@ -149,6 +149,134 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
     assert!(total > 2000, "{total}");
 }
 
+/// The information gain of a view from first principles: each ray walked
+/// voxel by voxel in f64 by the test's own traversal (the next voxel is the
+/// one whose boundary the ray crosses first), sees the first voxel that is
+/// not free; it counts when that voxel lies at or beyond the near depth,
+/// before the far depth, and is target surface not seen yet. It shares no
+/// code with the planner's cast; only the labels and the surface ids are
+/// the grid's.
+fn ig_first_principles(
+    grid: &VoxelGrid,
+    bundle: &RayBundle,
+    eye: Vec3,
+    rot: Quat,
+    seen: &SeenSet,
+) -> BTreeSet<u32> {
+    let spec = grid.spec();
+    let s = spec.voxel_size_m as f64;
+    let lo = [spec.min.x as f64, spec.min.y as f64, spec.min.z as f64];
+    let dims = spec.dims;
+    let o = [eye.x as f64, eye.y as f64, eye.z as f64];
+    let mut out = BTreeSet::new();
+    for d in &bundle.dirs {
+        let w = rot * *d;
+        let w = [w.x as f64, w.y as f64, w.z as f64];
+        // Enter the grid box.
+        let (mut t0, mut t1) = (0.0f64, bundle.depth_max_m as f64);
+        for k in 0..3 {
+            let hi = lo[k] + dims[k] as f64 * s;
+            if w[k] == 0.0 {
+                if o[k] < lo[k] || o[k] >= hi {
+                    t1 = -1.0;
+                }
+                continue;
+            }
+            let (a, b) = ((lo[k] - o[k]) / w[k], (hi - o[k]) / w[k]);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        if t0 > t1 {
+            continue;
+        }
+        let mut c = [0i64; 3];
+        for k in 0..3 {
+            let x = (o[k] + w[k] * t0 - lo[k]) / s;
+            c[k] = (x.floor() as i64).clamp(0, dims[k] as i64 - 1);
+        }
+        let mut t = t0;
+        loop {
+            let idx = spec.index([c[0] as u32, c[1] as u32, c[2] as u32]);
+            if !grid.label(idx).is_free() {
+                if t >= bundle.depth_min_m as f64
+                    && let Some(id) = grid.surface_id(idx)
+                    && !seen.contains(id)
+                {
+                    out.insert(id);
+                }
+                break;
+            }
+            // The boundary crossed first.
+            let (mut best, mut axis) = (f64::INFINITY, 0);
+            for k in 0..3 {
+                if w[k] == 0.0 {
+                    continue;
+                }
+                let face = lo[k] + (c[k] + (w[k] > 0.0) as i64) as f64 * s;
+                let tk = (face - o[k]) / w[k];
+                if tk < best {
+                    (best, axis) = (tk, k);
+                }
+            }
+            t = best;
+            c[axis] += if w[axis] > 0.0 { 1 } else { -1 };
+            if t > t1 || c[axis] < 0 || c[axis] >= dims[axis] as i64 {
+                break;
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn ig_agrees_with_a_first_principles_ray_walk() {
+    let w = world("triangle");
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (mut same, mut differ, mut total) = (0usize, 0usize, 0usize);
+    for k in 0..60 {
+        let eye = Vec3::new(
+            rng.random_range(-4.0..4.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(0.5..1.6),
+        );
+        if w.grid
+            .spec()
+            .voxel_of(eye)
+            .is_none_or(|c| !w.grid.label(w.grid.spec().index(c)).is_free())
+        {
+            continue;
+        }
+        let at = w.collider.target_centre(rng.random_range(0..6));
+        let rot = look_at(eye, at);
+        let fast = marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
+        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+        assert_eq!(fast as usize, ids.len(), "view {k}");
+        let mine = ig_first_principles(&w.grid, &w.bundle, eye, rot, &seen);
+        same += ids.intersection(&mine).count();
+        let d = ids.symmetric_difference(&mine).count();
+        differ += d;
+        total += mine.len();
+        // f32 against f64 at voxel corners: a ray may graze one voxel or
+        // its neighbour; never more than a few per view.
+        assert!(
+            d <= 2 + mine.len() / 100,
+            "view {k}: {d} of {} differ",
+            mine.len()
+        );
+        // Half the views mark what they saw, so later ones count marginal gain.
+        if k % 2 == 0 {
+            for id in ids {
+                seen.insert(id);
+            }
+        }
+    }
+    eprintln!("first-principles IG: {same} agree, {differ} differ, of {total}");
+    assert!(total > 3000, "{total}");
+    assert!(differ * 200 <= total, "{differ} of {total} differ");
+}
+
 #[test]
 fn the_ig_bound_is_never_below_the_gain() {
     let w = world("triangle");

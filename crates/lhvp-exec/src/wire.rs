@@ -64,6 +64,10 @@ impl<'a> Dec<'a> {
     pub fn done(&self) -> bool {
         self.pos == self.buf.len()
     }
+    /// Bytes not read yet.
+    pub fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
     fn take(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], WireError> {
         if self.buf.len() - self.pos < n {
             return Err(WireError {
@@ -537,6 +541,11 @@ fn get_vec<T: Wire>(d: &mut Dec<'_>, what: &'static str, max: usize) -> Result<V
     if n > max {
         return Err(d.bad(what, "count too large"));
     }
+    // Every element takes at least one byte: a count the payload cannot
+    // hold is refused before anything is allocated for it.
+    if n > d.remaining() {
+        return Err(d.bad(what, "count beyond the payload"));
+    }
     let mut v = Vec::with_capacity(n);
     for _ in 0..n {
         v.push(T::get(d)?);
@@ -569,6 +578,9 @@ impl Wire for ExecInit {
         let n = d.u64("path points")? as usize;
         if n > 1_000_000 {
             return Err(d.bad("path points", "count too large"));
+        }
+        if n > d.remaining() / 16 {
+            return Err(d.bad("path points", "count beyond the payload"));
         }
         let mut points_m = Vec::with_capacity(n);
         for _ in 0..n {

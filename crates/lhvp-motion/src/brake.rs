@@ -25,8 +25,11 @@ impl Brake {
             let (v, a) = (sp.qd[i], sp.qdd[i]);
             let dj = j_max * dt_s;
             if v.abs() <= 0.5 * dj * dt_s && a.abs() <= dj {
-                // Close enough to finish this period within the jerk limit.
-                sp.q[i] += v * dt_s;
+                // Close enough to finish this period within the jerk limit:
+                // the velocity falls to zero over it, so the joint moves by
+                // its mean, v·dt/2 (moving v·dt would not match the
+                // velocities reported either side).
+                sp.q[i] += 0.5 * v * dt_s;
                 sp.qd[i] = 0.0;
                 sp.qdd[i] = 0.0;
                 continue;

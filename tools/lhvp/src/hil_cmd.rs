@@ -425,23 +425,31 @@ impl Procs {
             .map(|(_, c)| c)
     }
 
-    /// SIGTERM everyone still running, then SIGKILL after a grace period.
+    /// Stop everyone still running: the executor first, so it brakes the
+    /// arm to rest while the mock arm still follows and flushes its run
+    /// folder; then the mocks. Each gets SIGTERM, then SIGKILL after a
+    /// grace period.
     fn shutdown(&mut self) {
-        for (_, c) in &mut self.children {
-            if matches!(c.try_wait(), Ok(None)) {
-                let pid = rustix::process::Pid::from_raw(c.id() as i32);
-                if let Some(pid) = pid {
-                    let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
+        for group in [&["executor"][..], &["mock-arm", "mock-base"][..]] {
+            for (name, c) in &mut self.children {
+                if group.contains(name) && matches!(c.try_wait(), Ok(None)) {
+                    let pid = rustix::process::Pid::from_raw(c.id() as i32);
+                    if let Some(pid) = pid {
+                        let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
+                    }
                 }
             }
-        }
-        let t0 = Instant::now();
-        for (_, c) in &mut self.children {
-            while matches!(c.try_wait(), Ok(None)) && t0.elapsed() < Duration::from_secs(3) {
-                std::thread::sleep(Duration::from_millis(20));
+            let t0 = Instant::now();
+            for (name, c) in &mut self.children {
+                if !group.contains(name) {
+                    continue;
+                }
+                while matches!(c.try_wait(), Ok(None)) && t0.elapsed() < Duration::from_secs(5) {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                let _ = c.kill();
+                let _ = c.wait();
             }
-            let _ = c.kill();
-            let _ = c.wait();
         }
     }
 }

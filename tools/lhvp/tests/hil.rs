@@ -203,10 +203,14 @@ impl Drop for Watch {
     }
 }
 
+/// The executor publishes one setpoint per tick from Ready on, each the
+/// motion's value at that tick, so the stream's own time base is its
+/// sequence number at the 500 Hz tick (the stamp is the wake-up time, with
+/// its jitter). A sample lost on the way is a longer interval.
 fn sample(m: &JointSetpointMsg) -> Sample {
     let n = m.n_joints as usize;
     Sample {
-        t_s: m.stamp_ns as f64 * 1e-9,
+        t_s: m.seq as f64 / 500.0,
         q: m.q[..n].to_vec(),
         qd: m.qd[..n].to_vec(),
         qdd: m.qdd[..n].to_vec(),
@@ -232,8 +236,13 @@ fn check_stream(seen: &Seen) {
 fn check_csv(dir: &Path) -> Vec<Sample> {
     let csv = std::fs::read_to_string(dir.join("setpoints.csv"))
         .unwrap_or_else(|e| panic!("setpoints.csv: {e}"));
-    let rows = parse_csv(&csv, 6);
-    let broken = check(&rows, &spot_limits(), 0.01, 1e-6);
+    let mut rows = parse_csv(&csv, 6);
+    // One row per tick from Ready on: the tick is the time base (the
+    // column holds the wake-up time, with its jitter).
+    for (k, r) in rows.iter_mut().enumerate() {
+        r.t_s = k as f64 / 500.0;
+    }
+    let broken = check(&rows, &spot_limits(), 0.01, 1e-9);
     assert!(
         broken.is_empty(),
         "{} breaks: {:?}",
@@ -599,4 +608,116 @@ fn sigint_and_sigterm_stop_each_mock() {
         a_signal_stops_a_mock(which, Signal::INT, "int");
         a_signal_stops_a_mock(which, Signal::TERM, "term");
     }
+}
+
+/// Bad payloads published into a running executor by a second publisher:
+/// each is rejected and counted (the executor's status on the bus and its
+/// latency.json agree), and the patrol goes on.
+#[test]
+fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-inject-{}", std::process::id());
+    let out = dir("inject");
+    let watch = Watch::new(&prefix);
+    let setup = Setup::start(&prefix, &out, "4");
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    let bus = lhvp_msgs::Bus::join(&prefix, "inject").unwrap_or_else(|e| panic!("{e}"));
+    let odom_pub = bus
+        .publisher::<OdometryMsg>(&bus.services().odometry())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let joints_pub = bus
+        .publisher::<JointStateMsg>(&bus.services().joint_state())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let rejected = || {
+        watch
+            .seen
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .status
+            .last()
+            .map(|(_, m)| m.rejected)
+            .unwrap_or(0)
+    };
+    let good = OdometryMsg {
+        seq: u64::MAX / 2,
+        stamp_ns: monotonic_ns(),
+        x_m: 0.0,
+        y_m: 0.0,
+        yaw_rad: 0.0,
+        v_mps: 0.0,
+        yaw_rate_rps: 0.0,
+        publish_ns: monotonic_ns(),
+    };
+    // The executor reads the newest sample each tick: a bad one the real
+    // peer overtook within the tick was never read, so it is sent again
+    // until the count moves.
+    let inject = |what: &str, send: &dyn Fn()| {
+        let before = rejected();
+        for _ in 0..30 {
+            send();
+            let t0 = Instant::now();
+            while t0.elapsed() < Duration::from_millis(150) {
+                if rejected() > before {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        panic!("{what} was never rejected");
+    };
+    inject("NaN odometry", &|| {
+        let mut m = good;
+        m.stamp_ns = monotonic_ns();
+        m.x_m = f64::NAN;
+        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    });
+    inject("odometry from the future", &|| {
+        let mut m = good;
+        m.stamp_ns = monotonic_ns() + 10_000_000_000;
+        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    });
+    inject("odometry going backwards", &|| {
+        let mut m = good;
+        m.seq = 1;
+        m.stamp_ns = monotonic_ns();
+        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    });
+    inject("a joint state of 7 joints", &|| {
+        let m = JointStateMsg {
+            seq: u64::MAX / 2,
+            stamp_ns: monotonic_ns(),
+            n_joints: 7,
+            ..JointStateMsg::default()
+        };
+        lhvp_msgs::bus::publish(&joints_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    });
+    let counted = rejected();
+    drop((odom_pub, joints_pub, bus));
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = setup;
+    signal(&exec, Signal::TERM);
+    let o = wait_exit(exec, Duration::from_secs(20), "the executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let seen = watch.finish();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(counted >= 4, "{counted} rejections counted");
+    let lat = json(&out.join("latency.json"));
+    let odom = lat["rejected_odometry"].as_u64().unwrap_or(0);
+    let joints = lat["rejected_joint_state"].as_u64().unwrap_or(0);
+    assert!(odom >= 3 && joints >= 1, "{lat}");
+    assert_eq!(odom + joints, counted as u64, "{lat}");
+    // Not one of them reached the tick: it never faulted, and what it
+    // streamed is within every limit.
+    assert!(seen.status.iter().all(|(_, m)| m.mode != 4), "faulted");
+    check_stream(&seen);
+    let _ = std::fs::remove_dir_all(&out);
 }
