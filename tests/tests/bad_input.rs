@@ -46,11 +46,43 @@ fn robot_err(path: &Path, file: &str, needles: &[&str]) {
 
 #[test]
 fn the_shipped_robots_load() {
-    assert!(lhvp_io::load_robot(None).is_ok());
-    assert!(lhvp_io::load_robot(Some(&repo_root().join("hw/spot/robot.toml"))).is_ok());
-    assert!(lhvp_io::load_robot(Some(&repo_root().join("hw/ur5e/robot.toml"))).is_ok());
-    // The fixture itself loads.
-    assert!(lhvp_io::load_robot(Some(&spot_with("ok", &[]))).is_ok());
+    let load = |p: Option<&std::path::Path>| {
+        lhvp_io::load_robot(p).unwrap_or_else(|e| panic!("{p:?}: {e}"))
+    };
+    let names = |r: &lhvp_io::LoadedRobot| -> Vec<String> {
+        r.robot
+            .chain
+            .joints()
+            .iter()
+            .map(|j| j.name.clone())
+            .collect()
+    };
+    let spot_joints = [
+        "arm_sh0", "arm_sh1", "arm_el0", "arm_el1", "arm_wr0", "arm_wr1",
+    ];
+    // The built-in Spot and the one on disk are the same robot, with the
+    // values of its files: the URDF's position limits, limits.toml's
+    // dynamics, camera.toml's rate.
+    let builtin = load(None);
+    let disk = load(Some(&repo_root().join("hw/spot/robot.toml")));
+    for r in [&builtin, &disk] {
+        assert_eq!(names(r), spot_joints);
+        assert_eq!(r.robot.limits[0].lower, -2.61799);
+        assert_eq!(r.robot.limits[2].upper, 3.14159);
+        assert_eq!(r.robot.limits[1].dynamics.max_jerk, 10.0);
+        assert_eq!(r.robot.limits[5].dynamics.max_velocity, 1.5);
+        assert_eq!(r.collision_margin_m, 0.05);
+    }
+    assert_eq!(builtin.camera_rate_hz, disk.camera_rate_hz);
+    let ur5e = load(Some(&repo_root().join("hw/ur5e/robot.toml")));
+    assert_eq!(ur5e.robot.dof(), 6);
+    assert!(
+        names(&ur5e)
+            .iter()
+            .all(|n| !spot_joints.contains(&n.as_str()))
+    );
+    // The fixture itself loads, as the Spot it copies.
+    assert_eq!(names(&load(Some(&spot_with("ok", &[])))), spot_joints);
 }
 
 #[test]

@@ -203,8 +203,29 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
         summary.timing.planner.map(|p| p.count),
         Some(run.counters.requests)
     );
-    let json = String::from_utf8_lossy(&read(&dir_a.join("summary.json"))).into_owned();
-    assert!(json.contains("\"scene\": \"triangle\"") && json.contains("\"p999_us\""));
+    // summary.json holds the same figures as the run.
+    let json: serde_json::Value = serde_json::from_slice(&read(&dir_a.join("summary.json")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(json["scene"], "triangle");
+    assert_eq!(json["path"], "zigzag");
+    assert_eq!(
+        json["views"]["on_time"].as_u64(),
+        Some(summary.views.on_time)
+    );
+    assert_eq!(json["views"]["due"].as_u64(), Some(steps as u64));
+    assert_eq!(
+        json["safety"]["setpoints_checked"].as_u64(),
+        Some(run.setpoints_checked)
+    );
+    assert_eq!(
+        json["timing"]["tick_compute"]["count"].as_u64(),
+        Some(run.ticks)
+    );
+    assert!(
+        json["timing"]["tick_compute"]["p999_us"]
+            .as_f64()
+            .is_some_and(|p| p > 0.0)
+    );
 
     // The same seed again: the same setpoints and the same recording, byte
     // for byte.

@@ -65,8 +65,20 @@ fn scene_info_and_render_work_on_the_built_in_scene() {
             &out.to_string_lossy(),
         ]);
         assert!(o.status.success(), "{}", text(&o));
-        let len = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
-        assert!(len > 1000, "{} is {len} bytes", out.display());
+        let bytes = std::fs::read(&out).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+        if ext == "png" {
+            // A PNG 1000 px wide, as tall as the 14.4 x 7.2 m grid makes it.
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+            let be =
+                |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+            assert_eq!(be(16), 1000);
+            assert!((450..=600).contains(&be(20)), "height {}", be(20));
+        } else {
+            // One circle per pose of the 27-pose zig-zag; the assets' faces.
+            let svg = String::from_utf8_lossy(&bytes);
+            assert_eq!(svg.matches("<circle").count(), 27, "poses drawn");
+            assert!(svg.matches("<polygon").count() > 500, "asset faces drawn");
+        }
     }
 }
 
@@ -138,7 +150,8 @@ fn plan_prints_steps_and_writes_views_csv() {
     ] {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
-    assert!(std::fs::metadata(dir.join("views.png")).is_ok_and(|m| m.len() > 1000));
+    let png = std::fs::read(dir.join("views.png")).unwrap_or_else(|e| panic!("views.png: {e}"));
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let csv = std::fs::read_to_string(dir.join("views.csv")).unwrap_or_default();
     let lines: Vec<&str> = csv.lines().collect();
     assert!(lines[0].starts_with("step,t_s,base_x_m"), "{}", lines[0]);
