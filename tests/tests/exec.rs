@@ -492,3 +492,59 @@ fn nearest_through_the_executor_aims_at_the_nearest_target() {
     assert_eq!(s_near.method, "nearest");
     assert_eq!(s_lhvp.method, "lhvp");
 }
+
+/// The independent checker itself: a clean stream passes; each kind of
+/// break, put in by hand, is found at its sample and joint.
+#[test]
+fn the_independent_setpoint_check_finds_each_kind_of_break() {
+    use setpoint_check::{Sample, check, spot_limits};
+    let lims = spot_limits();
+    assert_eq!(lims.len(), 6);
+    assert_eq!(
+        (lims[0].lower, lims[0].upper, lims[0].j),
+        (-2.61799, 3.14159, 10.0)
+    );
+    // A jerk-limited ramp of joint 1: exact cubic samples at 500 Hz.
+    let dt = 0.002;
+    let j = 8.0;
+    let clean: Vec<Sample> = (0..100)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let mut s = Sample {
+                t_s: t,
+                q: vec![0.0, -1.0, 1.9, 0.0, -0.9, 0.0],
+                qd: vec![0.0; 6],
+                qdd: vec![0.0; 6],
+            };
+            s.q[1] += j * t * t * t / 6.0;
+            s.qd[1] = j * t * t / 2.0;
+            s.qdd[1] = j * t;
+            s
+        })
+        .collect();
+    assert!(
+        check(&clean, &lims, 0.01, 1e-9).is_empty(),
+        "{:?}",
+        check(&clean, &lims, 0.01, 1e-9)
+    );
+    type Edit = fn(&mut Vec<Sample>);
+    let cases: [(Edit, &str); 6] = [
+        (|s| s[50].q[2] = 3.2, "position"),
+        (|s| s[50].qd[0] = 1.2, "velocity"),
+        (|s| s[50].qdd[3] = 3.5, "acceleration"),
+        (|s| s[50].qdd[1] += 0.05, "jerk"),
+        (|s| s[50].qd[1] += 0.001, "position vs velocity"),
+        (|s| s[50].q[4] += 0.01, "position change"),
+    ];
+    for (edit, what) in cases {
+        let mut s = clean.clone();
+        edit(&mut s);
+        let broken = check(&s, &lims, 0.01, 1e-9);
+        assert!(
+            broken
+                .iter()
+                .any(|b| b.what == what && (b.index == 50 || b.index == 51)),
+            "{what}: {broken:?}"
+        );
+    }
+}
