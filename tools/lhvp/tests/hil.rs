@@ -110,6 +110,8 @@ struct Seen {
     status: Vec<(u64, StatusMsg)>,
     odometry: u64,
     joint_states: u64,
+    /// When the last joint state was received.
+    last_joint_state_ns: u64,
 }
 
 /// A subscriber of the test's own on every service of a prefix, on its own
@@ -157,6 +159,7 @@ impl Watch {
                         }
                         while let Ok(Some(_)) = js.receive() {
                             g.joint_states += 1;
+                            g.last_joint_state_ns = monotonic_ns();
                         }
                     }
                     std::thread::sleep(Duration::from_millis(1));
@@ -719,5 +722,41 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     // streamed is within every limit.
     assert!(seen.status.iter().all(|(_, m)| m.mode != 4), "faulted");
     check_stream(&seen);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `lhvp hil --kill-arm-after-s`: the kill-to-fault time the tool reports
+/// agrees with the one seen from outside (the mock arm's last joint state
+/// to the executor's first Faulted status on the bus), and nothing is
+/// streamed after the fault.
+#[test]
+fn hil_kill_arm_reports_the_kill_to_fault_time_seen_on_the_bus() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-hilkill-{}", std::process::id());
+    let out = dir("hilkill");
+    let watch = Watch::new(&prefix);
+    let o = hil(&prefix, &out, &["--kill-arm-after-s", "1.5"]);
+    let seen = watch.finish();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let lat = json(&out.join("latency.json"));
+    let reported = lat["kill_to_fault_ms"].as_f64().unwrap_or(f64::NAN);
+    let faulted = seen
+        .status
+        .iter()
+        .find(|(_, m)| m.mode == 4)
+        .map(|(t, _)| *t)
+        .unwrap_or_else(|| panic!("no Faulted status:\n{t}"));
+    // The arm published every 10 ms: its last joint state is the kill, to
+    // within that.
+    let outside = faulted.saturating_sub(seen.last_joint_state_ns) as f64 / 1e6;
+    println!("kill to fault: {reported:.1} ms reported, {outside:.1} ms seen on the bus");
+    assert!(
+        (reported - outside).abs() < 25.0,
+        "reported {reported} ms, seen {outside} ms"
+    );
+    let after = seen.setpoints.iter().filter(|(t, _)| *t > faulted).count();
+    assert_eq!(after, 0, "setpoints received after the Faulted status");
+    assert_eq!(lat["published_after_fault"], 0);
     let _ = std::fs::remove_dir_all(&out);
 }
