@@ -107,7 +107,9 @@ pub struct Broken {
 pub fn check(stream: &[Sample], lims: &[Lim], rel: f64, t_res_s: f64) -> Vec<Broken> {
     let mut out = Vec::new();
     let mut push = |index, joint, what, value: f64, limit: f64| {
-        if !(value.abs() <= limit) {
+        // NaN breaks too.
+        if value.abs().partial_cmp(&limit) != Some(std::cmp::Ordering::Less) && value.abs() != limit
+        {
             out.push(Broken {
                 index,
                 joint,

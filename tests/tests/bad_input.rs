@@ -68,7 +68,7 @@ fn the_shipped_robots_load() {
     for r in [&builtin, &disk] {
         assert_eq!(names(r), spot_joints);
         assert_eq!(r.robot.limits[0].lower, -2.61799);
-        assert_eq!(r.robot.limits[2].upper, 3.14159);
+        assert_eq!(r.robot.limits[3].upper, 2.79253);
         assert_eq!(r.robot.limits[1].dynamics.max_jerk, 10.0);
         assert_eq!(r.robot.limits[5].dynamics.max_velocity, 1.5);
         assert_eq!(r.collision_margin_m, 0.05);

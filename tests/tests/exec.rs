@@ -501,8 +501,8 @@ fn the_independent_setpoint_check_finds_each_kind_of_break() {
     let lims = spot_limits();
     assert_eq!(lims.len(), 6);
     assert_eq!(
-        (lims[0].lower, lims[0].upper, lims[0].j),
-        (-2.61799, 3.14159, 10.0)
+        (lims[0].lower, lims[3].upper, lims[0].j),
+        (-2.61799, 2.79253, 10.0)
     );
     // A jerk-limited ramp of joint 1: exact cubic samples at 500 Hz.
     let dt = 0.002;
@@ -547,4 +547,167 @@ fn the_independent_setpoint_check_finds_each_kind_of_break() {
             "{what}: {broken:?}"
         );
     }
+}
+
+/// The largest joint move a committed view asks for, as a multiple of that
+/// joint's jerk-limited reach in `reach_s` (> 1: beyond the bound).
+fn reach_ratios(
+    run: &lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    patrol: &Patrol,
+    reach_s: f64,
+) -> Vec<f64> {
+    let lims = &patrol.robot.robot.limits;
+    run.recorded
+        .plans
+        .iter()
+        .filter_map(|p| p.window.views.first().map(|v| (p, v)))
+        .map(|(p, v)| {
+            (0..lims.len())
+                .map(|i| {
+                    let d = &lims[i].dynamics;
+                    let bound = lhvp_kin::jerk_reach_rad(
+                        d.max_velocity,
+                        d.max_acceleration,
+                        d.max_jerk,
+                        reach_s,
+                    );
+                    (v.q[i] - p.request.start.q[i]).abs() / bound
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+fn sim_run(
+    patrol: &Patrol,
+    method: lhvp_plan::Method,
+) -> (
+    lhvp_exec::run_folder::Summary,
+    lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+) {
+    let cfg = SimConfig {
+        method,
+        ..SimConfig::default()
+    };
+    let run = lhvp_exec::sim::run_sim(
+        patrol,
+        &cfg,
+        lhvp_exec::sim::SimSinks {
+            mcap: std::io::Cursor::new(Vec::new()),
+            setpoints: None,
+            camera_poses: None,
+            metadata: Default::default(),
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let summary = lhvp_exec::run_folder::summarize(patrol, &cfg, &run);
+    (summary, run)
+}
+
+/// `lhvp-nofilter` in the executor plans without the reach filter: it
+/// commits views beyond the jerk-limited reach of the time the arm has,
+/// which `lhvp` never does, and the executor then tries them: more of its
+/// views are late or overtaken.
+#[test]
+fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 200;
+    let (s_f, with) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
+    let (s_n, without) = sim_run(&patrol, lhvp_plan::Method::LhvpNoFilter);
+    let reach_s = s_f.params.reach_time_s;
+    let rf = reach_ratios(&with, &patrol, reach_s);
+    let rn = reach_ratios(&without, &patrol, reach_s);
+    eprintln!("reach ratios: lhvp {rf:.2?}\nnofilter {rn:.2?}");
+    assert!(
+        rf.iter().all(|r| *r <= 1.0 + 1e-9),
+        "lhvp beyond its bound: {rf:?}"
+    );
+    assert!(
+        rn.iter().filter(|r| **r > 1.0).count() >= 2,
+        "nofilter within the bound: {rn:?}"
+    );
+    let missed = |s: &lhvp_exec::run_folder::Summary| s.views.late + s.views.overtaken;
+    eprintln!(
+        "late+overtaken: lhvp {}, nofilter {}",
+        missed(&s_f),
+        missed(&s_n)
+    );
+    assert!(
+        missed(&s_n) > missed(&s_f),
+        "{:?}\n{:?}",
+        s_n.views,
+        s_f.views
+    );
+    assert_eq!(s_n.method, "lhvp-nofilter");
+}
+
+/// `lhvp-lookahead` in the executor is the beam search over the window:
+/// its committed views differ from greedy's, and each window it plans
+/// holds W views (greedy plans one).
+#[test]
+fn lookahead_in_the_executor_searches_the_window_and_commits_other_views() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 120;
+    let (_, greedy) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
+    let (s_l, look) = sim_run(&patrol, lhvp_plan::Method::LhvpLookahead);
+    let committed = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<Vec<u64>> {
+        r.recorded
+            .plans
+            .iter()
+            .filter_map(|p| p.window.views.first())
+            .map(|v| v.q.as_slice().iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    assert!(
+        committed(&greedy) != committed(&look),
+        "lookahead committed greedy's views"
+    );
+    let w = patrol.params.window;
+    assert!(
+        greedy
+            .recorded
+            .plans
+            .iter()
+            .all(|p| p.window.views.len() <= 1)
+    );
+    // Windows that reach W poses before the path ends hold W views.
+    let full = look
+        .recorded
+        .plans
+        .iter()
+        .filter(|p| p.window.views.len() == w)
+        .count();
+    assert!(full * 2 > look.recorded.plans.len(), "{full} full windows");
+    assert_eq!(s_l.method, "lhvp-lookahead");
+}
+
+/// `--stop-at-poses S`: the base stands S at every pose, and the planner
+/// knows the arm has T_step + S: it commits views beyond what the walking
+/// arm could reach, and reaches them on time.
+#[test]
+fn stopping_at_poses_gives_the_arm_more_time_and_the_planner_uses_it() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 200;
+    let (walk, _) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
+    patrol
+        .set_stop_at_poses(1.5)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (stop, run) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
+    assert!((stop.params.reach_time_s - walk.params.reach_time_s - 1.5).abs() < 1e-9);
+    assert_eq!(stop.params.stop_at_poses_s, 1.5);
+    let r = reach_ratios(&run, &patrol, walk.params.reach_time_s);
+    assert!(
+        r.iter().any(|x| *x > 1.0),
+        "no view beyond the walking reach: {r:?}"
+    );
+    let steps = run.poses.len() - 1;
+    assert!(
+        run.sim_s > walk.sim_s + 1.5 * (steps - 2) as f64,
+        "{} vs {}",
+        run.sim_s,
+        walk.sim_s
+    );
+    assert!(stop.views.on_time as usize >= steps - 1, "{:?}", stop.views);
+    assert!(patrol.set_stop_at_poses(-1.0).is_err());
+    assert!(patrol.set_stop_at_poses(f64::NAN).is_err());
 }

@@ -616,9 +616,15 @@ fn the_window_recovers_from_a_perturbed_state() {
         q,
         progress_m: None,
     };
-    for (state, first) in [(nominal, 4), (perturbed, 3)] {
-        let win = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
-        assert_eq!(win.views.len(), p.window);
+    // Greedy plans the one view it commits; the beam search the window.
+    for (state, first, method, len) in [
+        (nominal, 4, Method::Lhvp, 1),
+        (perturbed, 3, Method::Lhvp, 1),
+        (nominal, 4, Method::LhvpLookahead, p.window),
+        (perturbed, 3, Method::LhvpLookahead, p.window),
+    ] {
+        let win = pl.plan_window(method, path, &poses, &state, &seen, &mut || false);
+        assert_eq!(win.views.len(), len, "{method:?}");
         assert_eq!(win.views[0].step, first, "progress {} m", win.progress_m);
         let mut q_prev = state.q;
         for v in &win.views {
@@ -633,7 +639,7 @@ fn the_window_recovers_from_a_perturbed_state() {
             assert!(v.ig > 0);
             q_prev = v.q;
         }
-        let again = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
+        let again = pl.plan_window(method, path, &poses, &state, &seen, &mut || false);
         assert_eq!(
             win, again,
             "replanning from the same state gives the same views"
@@ -647,6 +653,91 @@ fn the_window_recovers_from_a_perturbed_state() {
     };
     let win = pl.plan_window(Method::Lhvp, path, &poses, &early, &seen, &mut || false);
     assert_eq!(win.views[0].step, 4);
+}
+
+/// The window's beam search: its W views are worth at least greedy's
+/// (a beam of one is greedy, with the same draws), more somewhere along the
+/// patrol, and without the reach filter views beyond the bound come in.
+#[test]
+fn the_window_methods_plan_as_their_names_say() {
+    let w = world("triangle");
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let base = params(&w, 150);
+    let gain = |win: &lhvp_plan::WindowPlan| -> u32 { win.views.iter().map(|v| v.ig).sum() };
+    let (mut better, mut states) = (0, 0);
+    let mut beyond = 0;
+    let one = planner(
+        &w,
+        PlannerParams {
+            beam_width: 1,
+            ..base
+        },
+    );
+    let four = planner(
+        &w,
+        PlannerParams {
+            beam_width: 4,
+            ..base
+        },
+    );
+    let poses = one.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let seen = one.empty_seen();
+    for k in (0..poses.len() - 3).step_by(2) {
+        let state = MeasuredState {
+            base: poses[k],
+            q: ready(&w),
+            progress_m: None,
+        };
+        let g = one.plan_window(
+            Method::LhvpLookahead,
+            path,
+            &poses,
+            &state,
+            &seen,
+            &mut || false,
+        );
+        let b = four.plan_window(
+            Method::LhvpLookahead,
+            path,
+            &poses,
+            &state,
+            &seen,
+            &mut || false,
+        );
+        assert!(
+            gain(&b) >= gain(&g),
+            "from pose {k}: beam {} < greedy {}",
+            gain(&b),
+            gain(&g)
+        );
+        better += (gain(&b) > gain(&g)) as u32;
+        states += 1;
+        // A beam of one commits greedy's view.
+        let greedy = one.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
+        assert_eq!(greedy.views[0].step, g.views[0].step);
+        let nf = one.plan_window(
+            Method::LhvpNoFilter,
+            path,
+            &poses,
+            &state,
+            &seen,
+            &mut || false,
+        );
+        let v = &nf.views[0];
+        beyond += one
+            .tvp_bound()
+            .iter()
+            .enumerate()
+            .any(|(i, b)| (v.q[i] - state.q[i]).abs() > *b) as u32;
+    }
+    assert!(
+        better >= 1,
+        "the beam never beat greedy in {states} windows"
+    );
+    assert!(
+        beyond >= 1,
+        "nofilter never went beyond the reach bound in {states} windows"
+    );
 }
 
 #[test]

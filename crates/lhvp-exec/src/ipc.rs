@@ -625,11 +625,10 @@ pub fn run_mock_base(
         .map_err(ipc)?;
     let mut base = MockBase::new(
         patrol.path.clone(),
-        MockBaseConfig {
-            v_mps: patrol.params.v_base_mps,
+        patrol.base_config(MockBaseConfig {
             rate_hz: cfg.rate_hz,
             ..base_cfg
-        },
+        }),
     );
     let t0 = cfg.start_ns.unwrap_or_else(monotonic_ns);
     let period = (1e9 / cfg.rate_hz) as u64;

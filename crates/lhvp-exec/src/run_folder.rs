@@ -65,6 +65,8 @@ pub struct SummaryParams {
     pub t_step_s: f64,
     /// Time the arm has per view, s.
     pub reach_time_s: f64,
+    /// The base stood still this long at every base pose, s.
+    pub stop_at_poses_s: f64,
     /// Planning budget per step, s.
     pub budget_s: f64,
     /// Seed.
@@ -241,6 +243,7 @@ pub fn summarize_as(
             v_eef_mps: p.v_eef_mps,
             t_step_s: p.t_step_s,
             reach_time_s: p.reach_time_s.unwrap_or(p.t_step_s),
+            stop_at_poses_s: p.stop_s,
             budget_s: run.budget_s,
             seed: p.seed,
             tick_hz: exec.tick_hz,

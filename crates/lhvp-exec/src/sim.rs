@@ -131,6 +131,35 @@ impl Patrol {
         })
     }
 
+    /// Let the base stand still `stop_s` at every base pose, the first
+    /// included (`params.stop_s`): every runtime's mock base stops so, and the
+    /// planner knows the arm has `T_step + stop_s` to move. Refused unless
+    /// finite and within [0, 60] s.
+    pub fn set_stop_at_poses(&mut self, stop_s: f64) -> Result<(), SimError> {
+        if !(stop_s.is_finite() && (0.0..=60.0).contains(&stop_s)) {
+            return Err(SimError::Invalid(format!(
+                "stop at poses {stop_s} s: allowed 0 ..= 60 s"
+            )));
+        }
+        self.params.stop_s = stop_s;
+        Ok(())
+    }
+
+    /// The mock base of this patrol: walking at `v_base`, stopping at every
+    /// base pose when the patrol says so (over what `cfg` sets).
+    pub fn base_config(&self, cfg: MockBaseConfig) -> MockBaseConfig {
+        let mut c = MockBaseConfig {
+            v_mps: self.params.v_base_mps,
+            ..cfg
+        };
+        if self.params.stop_s > 0.0 {
+            c.stop_every_m = self.params.spacing_m();
+            c.stop_s = self.params.stop_s;
+            c.stop_at_start = true;
+        }
+        c
+    }
+
     /// The planner over this patrol's models, with `params`.
     pub fn planner(&self, params: PlannerParams) -> Result<Planner<'_>, PlanError> {
         Planner::new(
@@ -272,7 +301,9 @@ pub fn setup<'a>(
     }
     let mut params = patrol.params;
     let budget_s = params.t_step_s * budget_fraction;
-    params.reach_time_s = Some(params.t_step_s - budget_s);
+    // From the request at P_k to the base at P_{k+1}: the stop at P_k and
+    // the walk, less the planning budget.
+    params.reach_time_s = Some(params.t_step_s + params.stop_s - budget_s);
     params.jerk_limited_reach = true;
     let planner = patrol.planner(params)?;
     let poses = planner.poses(&patrol.path)?;
@@ -284,7 +315,7 @@ pub fn setup<'a>(
     let mut exec_cfg = *exec;
     exec_cfg.dwell_timeout_ns = exec_cfg
         .dwell_timeout_ns
-        .max((1.5 * params.t_step_s * 1e9) as u64);
+        .max((1.5 * (params.t_step_s + params.stop_s) * 1e9) as u64);
     let budget_ticks = (budget_s * exec_cfg.tick_hz).round() as u64;
     let max_traj_s = 3.0 * params.t_step_s;
     let limits = patrol.robot.robot.limits.clone();
@@ -335,10 +366,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         init.pose_s.clone(),
         init.budget_ticks,
     );
-    let base_cfg = MockBaseConfig {
-        v_mps: params.v_base_mps,
-        ..cfg.base
-    };
+    let base_cfg = patrol.base_config(cfg.base);
     let mut base = MockBase::new(patrol.path.clone(), base_cfg);
     let arm_cfg = MockArmConfig {
         setpoint_dt_s: dt,

@@ -142,7 +142,7 @@ fn outputs() -> Vec<ExecOutput> {
         let ev = |o: usize| ViewEvent {
             step: k,
             outcome: outcomes[o % 4],
-            q_err_rad: if o % 2 == 0 { f64::NAN } else { 1e-4 },
+            q_err_rad: if o.is_multiple_of(2) { f64::NAN } else { 1e-4 },
         };
         v.push(ExecOutput {
             core,

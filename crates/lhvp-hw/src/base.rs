@@ -25,6 +25,8 @@ pub struct MockBaseConfig {
     pub stop_every_m: f64,
     /// How long each stop lasts, s.
     pub stop_s: f64,
+    /// Stand still `stop_s` at the start too, before the first leg.
+    pub stop_at_start: bool,
     /// Seed of the noise and dropout RNG.
     pub seed: u64,
 }
@@ -39,6 +41,7 @@ impl Default for MockBaseConfig {
             dropout: 0.0,
             stop_every_m: 0.0,
             stop_s: 0.0,
+            stop_at_start: false,
             seed: 0,
         }
     }
@@ -92,8 +95,13 @@ impl MockBase {
         let s = if self.cfg.stop_every_m > 0.0 && self.cfg.stop_s > 0.0 {
             // Each leg: walk stop_every_m, then stand still stop_s.
             let leg_s = self.cfg.stop_every_m / self.cfg.v_mps + self.cfg.stop_s;
-            let legs = (t.secs() / leg_s).floor();
-            let within = t.secs() - legs * leg_s;
+            let t_s = if self.cfg.stop_at_start {
+                (t.secs() - self.cfg.stop_s).max(0.0)
+            } else {
+                t.secs()
+            };
+            let legs = (t_s / leg_s).floor();
+            let within = t_s - legs * leg_s;
             legs * self.cfg.stop_every_m + (within * self.cfg.v_mps).min(self.cfg.stop_every_m)
         } else {
             s_free

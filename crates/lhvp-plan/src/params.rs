@@ -48,6 +48,10 @@ pub struct PlannerParams {
     pub reach_filter: bool,
     /// Beam width of `lhvp-lookahead`.
     pub beam_width: usize,
+    /// The base stands still this long at every base pose, s: the arm has
+    /// `T_step + stop_s` between poses, so the candidate sphere is
+    /// `v_eef · (T_step + stop_s)` and the reach time may be that long.
+    pub stop_s: f64,
     /// Inverse kinematics of the candidates. The default caps it at 40
     /// iterations: from the current configuration a reachable candidate
     /// converges in a handful, and most of a step's samples are not
@@ -74,6 +78,7 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
+            stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,
                 ..IkParams::default()
@@ -100,9 +105,9 @@ impl PlannerParams {
         self.v_base_mps * self.t_step_s
     }
 
-    /// Radius of the candidate sphere, `v_eef · T_step`, m.
+    /// Radius of the candidate sphere, `v_eef · (T_step + stop_s)`, m.
     pub fn reach_radius_m(&self) -> f64 {
-        self.v_eef_mps * self.t_step_s
+        self.v_eef_mps * (self.t_step_s + self.stop_s)
     }
 
     /// Every value in range, or the first one that is not.
@@ -138,12 +143,18 @@ impl PlannerParams {
             self.t_step_s > 0.0 && self.t_step_s <= 60.0,
             "(0, 60] s",
         )?;
+        check(
+            "stop_s",
+            self.stop_s,
+            (0.0..=60.0).contains(&self.stop_s),
+            "[0, 60] s",
+        )?;
         if let Some(t) = self.reach_time_s {
             check(
                 "reach_time_s",
                 t,
-                t > 0.0 && t <= self.t_step_s,
-                "(0, t_step_s] s",
+                t > 0.0 && t <= self.t_step_s + self.stop_s,
+                "(0, t_step_s + stop_s] s",
             )?;
         }
         if let Some(w) = self.omega_max_rps {

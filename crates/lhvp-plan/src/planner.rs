@@ -168,6 +168,9 @@ pub struct Planner<'a> {
     pub(crate) bound: IgBound,
 }
 
+/// Mixed into the seed of the beam members other than greedy's.
+const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
+
 struct Beam {
     q: JointVec,
     seen: SeenSet,
@@ -459,15 +462,7 @@ impl<'a> Planner<'a> {
         on_view(&views[0]);
         let nofilter;
         let (p, choice) = if method == Method::LhvpNoFilter {
-            nofilter = Planner {
-                params: PlannerParams {
-                    reach_filter: false,
-                    ..self.params
-                },
-                arm: self.arm.clone(),
-                bound: self.bound.clone(),
-                ..*self
-            };
+            nofilter = self.without_reach_filter();
             (&nofilter, Method::Lhvp)
         } else {
             (self, method)
@@ -512,19 +507,43 @@ impl<'a> Planner<'a> {
         out_of_time: OutOfTime<'_>,
         on_view: &mut dyn FnMut(&PlannedView),
     ) -> ViewPlan {
-        let width = self.params.beam_width;
-        let m = self.params.max_candidates;
-        let mut greedy_rng = ChaCha8Rng::seed_from_u64(self.params.seed);
-        let mut beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ 0xA5A5_5A5A_F00D_BEEF);
+        let greedy_rng = ChaCha8Rng::seed_from_u64(self.params.seed);
         let mut scratch = IgScratch::new(self.grid);
         let mut seen0 = seen;
         let start = self.view_at(0, &poses[0], q_start, &mut seen0, &mut scratch);
         on_view(&start);
-        let mut beams = vec![Beam {
+        let begin = Beam {
             q: *q_start,
             seen: seen0,
             views: vec![start],
-        }];
+        };
+        let steps: Vec<(usize, Pose2)> = poses.iter().copied().enumerate().skip(1).collect();
+        let beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ BEAM_STREAM);
+        let b = self.beam_search(begin, &steps, [greedy_rng, beam_rng], out_of_time, on_view);
+        ViewPlan {
+            method: Method::LhvpLookahead,
+            views: b.views,
+            seen: b.seen,
+            surface_total: self.grid.surface_count(),
+        }
+    }
+
+    /// The beam search itself, from `begin` over `steps` (step index, base
+    /// pose), with two RNGs: member 0 of the beam is greedy with the first,
+    /// drawn exactly as greedy draws; the other members draw from the
+    /// second. Returns the best member (greedy's on a tie).
+    fn beam_search(
+        &self,
+        begin: Beam,
+        steps: &[(usize, Pose2)],
+        [mut greedy_rng, mut beam_rng]: [ChaCha8Rng; 2],
+        out_of_time: OutOfTime<'_>,
+        on_view: &mut dyn FnMut(&PlannedView),
+    ) -> Beam {
+        let width = self.params.beam_width;
+        let m = self.params.max_candidates;
+        let mut scratch = IgScratch::new(self.grid);
+        let mut beams = vec![begin];
         let mut cands = Vec::with_capacity(m);
         struct Child {
             total: u32,
@@ -533,7 +552,7 @@ impl<'a> Planner<'a> {
             counts: FilterCounts,
             stopped: bool,
         }
-        for (i, base) in poses.iter().enumerate().skip(1) {
+        for &(i, ref base) in steps {
             let mut anchor: Option<Child> = None;
             let mut children: Vec<Child> = Vec::new();
             for (b, beam) in beams.iter().enumerate() {
@@ -629,12 +648,20 @@ impl<'a> Planner<'a> {
                 best = k;
             }
         }
-        let b = beams.swap_remove(best);
-        ViewPlan {
-            method: Method::LhvpLookahead,
-            views: b.views,
-            seen: b.seen,
-            surface_total: self.grid.surface_count(),
+        beams.swap_remove(best)
+    }
+
+    /// This planner without the joint reach filter (IK, limits and
+    /// collision stay): the `lhvp-nofilter` ablation.
+    fn without_reach_filter(&self) -> Planner<'a> {
+        Planner {
+            params: PlannerParams {
+                reach_filter: false,
+                ..self.params
+            },
+            arm: self.arm.clone(),
+            bound: self.bound.clone(),
+            ..*self
         }
     }
 
@@ -646,13 +673,20 @@ impl<'a> Planner<'a> {
         self.view_at(0, base, q, seen, &mut scratch).ig
     }
 
-    /// The receding window: the next `W` views from a measured state. The
-    /// base is projected onto the path to find the next base pose (it may be
-    /// off the path, late or early); the first view's candidates are
-    /// sampled around where the measured arm actually is. `seen` is what the
-    /// executed views have seen so far. The RNG is seeded by the planner
-    /// seed and the first step, so a replan from the same state gives the
-    /// same views.
+    /// The receding window: the views for the next base poses from a
+    /// measured state. The base is projected onto the path to find the next
+    /// base pose (it may be off the path, late or early); the first view's
+    /// candidates are sampled around where the measured arm actually is.
+    /// `seen` is what the executed views have seen so far. The RNG is
+    /// seeded by the planner seed and the first step, so a replan from the
+    /// same state gives the same views.
+    ///
+    /// Every method plans as it does over a whole patrol: `lhvp-nofilter`
+    /// without the reach filter, `nearest` towards the nearest target, and
+    /// `lhvp-lookahead` by beam search over the `W` poses of the window,
+    /// committing the first view of the best path. Greedy methods plan one
+    /// view: their first choice does not depend on the views after it, and
+    /// only the first is committed.
     #[allow(clippy::too_many_arguments)]
     pub fn plan_window(
         &self,
@@ -672,23 +706,46 @@ impl<'a> Planner<'a> {
         };
         let spacing = self.params.spacing_m();
         let next = ((progress_m / spacing + 1e-9).floor() as usize + 1).min(poses.len());
-        let mut rng = ChaCha8Rng::seed_from_u64(
-            self.params.seed ^ (next as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        );
+        let window_seed = self.params.seed ^ (next as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut rng = ChaCha8Rng::seed_from_u64(window_seed);
+        let width = if method == Method::LhvpLookahead {
+            self.params.window
+        } else {
+            1
+        };
+        let end = (next + width).min(poses.len());
+        if method == Method::LhvpLookahead {
+            let steps: Vec<(usize, Pose2)> = (next..end).map(|i| (i, poses[i])).collect();
+            let begin = Beam {
+                q: state.q,
+                seen: seen.clone(),
+                views: Vec::with_capacity(width),
+            };
+            let rngs = [rng, ChaCha8Rng::seed_from_u64(window_seed ^ BEAM_STREAM)];
+            let b = self.beam_search(begin, &steps, rngs, out_of_time, &mut |_| {});
+            let stopped = b.views.iter().any(|v| v.out_of_time);
+            return WindowPlan {
+                views: b.views,
+                progress_m,
+                off_path_m,
+                out_of_time: stopped,
+            };
+        }
+        let nofilter;
+        let (p, choice) = if method == Method::LhvpNoFilter {
+            nofilter = self.without_reach_filter();
+            (&nofilter, Method::Lhvp)
+        } else {
+            (self, method)
+        };
         let mut scratch = IgScratch::new(self.grid);
         let mut seen = seen.clone();
         let mut q = state.q;
-        let mut views = Vec::with_capacity(self.params.window);
+        let mut views = Vec::with_capacity(width);
         let mut stopped = false;
-        let method = if method == Method::LhvpLookahead {
-            Method::Lhvp
-        } else {
-            method
-        };
-        let end = (next + self.params.window).min(poses.len());
         for (i, base) in poses.iter().enumerate().take(end).skip(next) {
-            let v = self.step(
-                method,
+            let v = p.step(
+                choice,
                 i,
                 base,
                 &q,

@@ -45,6 +45,10 @@ pub struct Common {
     /// Executor tick rate, Hz (100 ..= 1000).
     #[arg(long, default_value_t = 500.0)]
     tick_hz: f64,
+    /// The base stands still this many seconds at every base pose (0: it
+    /// never stops); the planner gives the arm T_step + S to move.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    stop_at_poses: f64,
 }
 
 impl Common {
@@ -58,6 +62,8 @@ impl Common {
             self.prefix.clone(),
             "--tick-hz".into(),
             self.tick_hz.to_string(),
+            "--stop-at-poses".into(),
+            self.stop_at_poses.to_string(),
         ];
         if let Some(n) = self.steps {
             v.extend(["--steps".into(), n.to_string()]);
@@ -90,6 +96,7 @@ impl Common {
         if let Some(m) = self.candidates {
             p.params.max_candidates = m;
         }
+        p.set_stop_at_poses(self.stop_at_poses)?;
         if let Some(n) = self.steps {
             if n == 0 {
                 bail!("--steps 0: allowed 1 or more");
@@ -100,7 +107,8 @@ impl Common {
     }
 
     fn patrol_s(&self, p: &Patrol) -> f64 {
-        p.path.length_m() / p.params.v_base_mps
+        let poses = (p.path.length_m() / p.params.spacing_m()).ceil();
+        p.path.length_m() / p.params.v_base_mps + poses * p.params.stop_s
     }
 }
 
@@ -176,6 +184,7 @@ struct RunFile {
     robot: Option<PathBuf>,
     planner: Option<PathBuf>,
     tick_hz: Option<f64>,
+    stop_at_poses_s: Option<f64>,
     wakeup: Option<String>,
     out: Option<PathBuf>,
     realtime: Option<RealTimeFile>,
@@ -237,6 +246,9 @@ fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
     }
     if let Some(v) = f.tick_hz {
         c.tick_hz = v;
+    }
+    if let Some(v) = f.stop_at_poses_s {
+        c.stop_at_poses = v;
     }
     if let Some(v) = f.method {
         r.method = v;
@@ -684,6 +696,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
             start_ns: None,
             candidates: None,
             tick_hz: a.rate,
+            stop_at_poses: 0.0,
         },
         method: "lhvp".into(),
         out: Some(dir.clone()),

@@ -39,6 +39,10 @@ pub struct SimArgs {
     /// Tick rate, Hz (100 ..= 1000).
     #[arg(long, default_value_t = 500.0)]
     tick_hz: f64,
+    /// The base stands still this many seconds at every base pose (0: it
+    /// never stops); the planner gives the arm T_step + S to move.
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    stop_at_poses: f64,
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
@@ -65,6 +69,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     if let Some(s) = a.seed {
         patrol.params.seed = s;
     }
+    patrol.set_stop_at_poses(a.stop_at_poses)?;
     let mut cfg = SimConfig {
         method,
         ..SimConfig::default()

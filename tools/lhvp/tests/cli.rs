@@ -243,7 +243,7 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
     for (name, edit, needle) in [
         (
             "input",
-            Box::new(tick_at(3000)) as Box<dyn FnMut(&str, usize, &mut Vec<u8>) -> bool>,
+            Box::new(tick_at(3000)) as Edit,
             "not bit-identical: first difference at tick 30",
         ),
         (
@@ -342,13 +342,12 @@ fn run_config_errors_name_the_file_and_the_key() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Copy a recording message by message, letting `edit` change a payload
-/// (topic, index within its topic) or drop it (false).
-fn rewrite_mcap(
-    bytes: &[u8],
-    to: &std::path::Path,
-    mut edit: Box<dyn FnMut(&str, usize, &mut Vec<u8>) -> bool>,
-) {
+/// Changes a recorded payload (topic, index within its topic) or drops it
+/// (returns false).
+type Edit = Box<dyn FnMut(&str, usize, &mut Vec<u8>) -> bool>;
+
+/// Copy a recording message by message through `edit`.
+fn rewrite_mcap(bytes: &[u8], to: &std::path::Path, mut edit: Edit) {
     let file = std::io::BufWriter::new(std::fs::File::create(to).unwrap_or_else(|e| panic!("{e}")));
     let mut w = mcap::WriteOptions::new()
         .compression(None)
