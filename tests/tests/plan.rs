@@ -235,20 +235,35 @@ fn ig_agrees_with_a_first_principles_ray_walk() {
     let mut seen = SeenSet::new(w.grid.surface_count());
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut same, mut differ, mut total) = (0usize, 0usize, 0usize);
-    for k in 0..60 {
-        let eye = Vec3::new(
-            rng.random_range(-4.0..4.0),
-            rng.random_range(-4.0..4.0),
-            rng.random_range(0.5..1.6),
-        );
-        if w.grid
-            .spec()
+    let spec = *w.grid.spec();
+    let (mut close, mut near_cut) = (0, 0);
+    for k in 0..120 {
+        // Half the views from afar at a target's centre; half close up at
+        // one of its surface voxels, some nearer than the near depth.
+        let (eye, at) = if k % 2 == 0 {
+            let eye = Vec3::new(
+                rng.random_range(-4.0..4.0),
+                rng.random_range(-4.0..4.0),
+                rng.random_range(0.5..1.6),
+            );
+            (eye, w.collider.target_centre(rng.random_range(0..6)))
+        } else {
+            let t = rng.random_range(0..6u16);
+            let r = w.grid.target_surface(t);
+            let id = rng.random_range(r.start..r.end);
+            let at = spec.center(w.grid.surface_voxels()[id as usize] as usize);
+            let out = (at - w.collider.target_centre(t as usize)) * Vec3::new(1.0, 1.0, 0.0);
+            let d = rng.random_range(0.04..0.4f32);
+            near_cut += (d < w.bundle.depth_min_m) as u32;
+            (at + out.normalize_or_zero() * d, at)
+        };
+        if spec
             .voxel_of(eye)
-            .is_none_or(|c| !w.grid.label(w.grid.spec().index(c)).is_free())
+            .is_none_or(|c| !w.grid.label(spec.index(c)).is_free())
         {
             continue;
         }
-        let at = w.collider.target_centre(rng.random_range(0..6));
+        close += (k % 2) as u32;
         let rot = look_at(eye, at);
         let fast = marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
         let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
@@ -272,7 +287,10 @@ fn ig_agrees_with_a_first_principles_ray_walk() {
             }
         }
     }
-    eprintln!("first-principles IG: {same} agree, {differ} differ, of {total}");
+    eprintln!(
+        "first-principles IG: {same} agree, {differ} differ, of {total}; {close} close views, {near_cut} planned nearer than the near depth"
+    );
+    assert!(close >= 20 && near_cut >= 5, "{close} close, {near_cut} near");
     assert!(total > 3000, "{total}");
     assert!(differ * 200 <= total, "{differ} of {total} differ");
 }
