@@ -290,7 +290,10 @@ fn ig_agrees_with_a_first_principles_ray_walk() {
     eprintln!(
         "first-principles IG: {same} agree, {differ} differ, of {total}; {close} close views, {near_cut} planned nearer than the near depth"
     );
-    assert!(close >= 20 && near_cut >= 5, "{close} close, {near_cut} near");
+    assert!(
+        close >= 20 && near_cut >= 5,
+        "{close} close, {near_cut} near"
+    );
     assert!(total > 3000, "{total}");
     assert!(differ * 200 <= total, "{differ} of {total} differ");
 }

@@ -1,0 +1,401 @@
+//! Exact coverage: which target surface samples an executed camera stream
+//! captured.
+//!
+//! The definition is the paper's reconstruction metric. Every camera frame
+//! casts a ray through every `pixel_stride`-th pixel against the exact
+//! triangle meshes of every asset and the floor (so every asset occludes);
+//! the first hit between the camera's near and far depth is an *observed
+//! point*. A target surface sample — area-uniform over each target's
+//! visible surface, `density_per_m2` of them per square metre — is
+//! *captured* when some observed point lies within `registration_m` of it.
+//! Coverage of an asset is its captured fraction; a patrol is reported by
+//! the mean, max and min over its targets.
+//!
+//! Nothing here is the planner's: no voxel grid, no ray bundle, no
+//! information gain. Frames are cast in parallel (rayon); what a frame
+//! captured is a set, and sets are merged by union, so the result does not
+//! depend on the number of threads.
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use glam::{Quat, Vec3};
+use lhvp_world::{Camera, ExactScene, Scene, SurfaceSamples};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How coverage is measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CoverageSpec {
+    /// A sample is captured when an observed point lies this close, m.
+    pub registration_m: f32,
+    /// Target surface samples per square metre.
+    pub density_per_m2: f32,
+    /// Every `pixel_stride`-th pixel along both image axes is cast (1: the
+    /// full image).
+    pub pixel_stride: u32,
+    /// Seed of the sample placement.
+    pub sample_seed: u64,
+}
+
+impl Default for CoverageSpec {
+    /// The paper's 5 cm registration distance; 1000 samples per m²; the
+    /// full image.
+    fn default() -> Self {
+        Self {
+            registration_m: 0.05,
+            density_per_m2: 1000.0,
+            pixel_stride: 1,
+            sample_seed: 0,
+        }
+    }
+}
+
+/// Invalid settings or input.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CoverageError {
+    /// A setting is out of range.
+    #[error("coverage setting `{name}` = {value}: allowed {allowed}")]
+    Setting {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The scene has no target.
+    #[error("the scene has no target to measure coverage of")]
+    NoTargets,
+    /// A line of `camera_poses.csv` is not a camera pose.
+    #[error("camera_poses.csv line {line}: {why}")]
+    Csv {
+        /// Line number, from 1.
+        line: usize,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// One camera frame: the optical frame (z forward, x right, y down) in
+/// `map`, and whether it is a planned view's image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraFrame {
+    /// Time, s.
+    pub t_s: f64,
+    /// Optical centre in `map`, m.
+    pub position: Vec3,
+    /// Optical frame orientation in `map`.
+    pub rotation: Quat,
+    /// Taken at a planned view.
+    pub viewpoint: bool,
+}
+
+/// The header `camera_poses.csv` starts with.
+pub const CAMERA_POSES_HEADER: &str = "t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint";
+
+/// Read `camera_poses.csv` (`t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint`).
+pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CoverageError> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == CAMERA_POSES_HEADER => {}
+        other => {
+            return Err(CoverageError::Csv {
+                line: 1,
+                why: format!(
+                    "header {:?}, expected `{CAMERA_POSES_HEADER}`",
+                    other.map(|(_, h)| h).unwrap_or("")
+                ),
+            });
+        }
+    }
+    let mut out = Vec::new();
+    for (i, l) in lines {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let bad = |why: String| CoverageError::Csv { line: i + 1, why };
+        let v: Vec<f64> = l
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(format!("{e}")))?;
+        if v.len() != 9 {
+            return Err(bad(format!("{} fields, expected 9", v.len())));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(bad("a value is not finite".into()));
+        }
+        let q = Quat::from_xyzw(v[5] as f32, v[6] as f32, v[7] as f32, v[4] as f32);
+        if (q.length() - 1.0).abs() > 1e-3 {
+            return Err(bad(format!("quaternion of norm {}", q.length())));
+        }
+        out.push(CameraFrame {
+            t_s: v[0],
+            position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
+            rotation: q.normalize(),
+            viewpoint: v[8] != 0.0,
+        });
+    }
+    Ok(out)
+}
+
+/// Which images count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Images {
+    /// Every camera frame.
+    All,
+    /// The frames taken at planned views only.
+    Viewpoints,
+}
+
+/// Coverage of one target.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AssetCoverage {
+    /// The asset's name.
+    pub name: String,
+    /// Its surface samples.
+    pub samples: u32,
+    /// Of them, captured.
+    pub captured: u32,
+    /// `captured / samples`.
+    pub fraction: f64,
+}
+
+/// Coverage of a patrol: per target, and over targets.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CoverageReport {
+    /// Which images were used.
+    pub images: Images,
+    /// Frames used.
+    pub frames: usize,
+    /// Rays cast.
+    pub rays: u64,
+    /// Mean over targets.
+    pub mean: f64,
+    /// Best target.
+    pub max: f64,
+    /// Worst target.
+    pub min: f64,
+    /// Every target, in scene order.
+    pub per_asset: Vec<AssetCoverage>,
+}
+
+/// The evaluator of one scene and camera.
+pub struct Evaluator {
+    spec: CoverageSpec,
+    camera: Camera,
+    exact: ExactScene,
+    samples: Vec<Vec3>,
+    ranges: Vec<Range<u32>>,
+    names: Vec<String>,
+    /// Sample indices by cell of edge `registration_m`.
+    cells: HashMap<[i32; 3], Vec<u32>>,
+    /// Ray directions of the strided image, optical frame.
+    dirs: Vec<Vec3>,
+}
+
+impl Evaluator {
+    /// Samples the scene's targets and builds the ray engine (parry3d BVH).
+    pub fn new(scene: &Scene, camera: &Camera, spec: CoverageSpec) -> Result<Self, CoverageError> {
+        let setting = |name, value: f64, ok: bool, allowed| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(CoverageError::Setting {
+                    name,
+                    value,
+                    allowed,
+                })
+            }
+        };
+        setting(
+            "registration_m",
+            spec.registration_m as f64,
+            spec.registration_m > 0.0 && spec.registration_m <= 1.0,
+            "(0, 1] m",
+        )?;
+        setting(
+            "density_per_m2",
+            spec.density_per_m2 as f64,
+            spec.density_per_m2 > 0.0 && spec.density_per_m2 <= 1e6,
+            "(0, 1e6] per m²",
+        )?;
+        setting(
+            "pixel_stride",
+            spec.pixel_stride as f64,
+            spec.pixel_stride >= 1 && spec.pixel_stride <= camera.width_px.min(camera.height_px),
+            "1 ..= the image size",
+        )?;
+        if scene.target_count() == 0 {
+            return Err(CoverageError::NoTargets);
+        }
+        let s = SurfaceSamples::new(scene, spec.density_per_m2, spec.sample_seed);
+        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        for (i, p) in s.points.iter().enumerate() {
+            cells
+                .entry(cell(*p, spec.registration_m))
+                .or_default()
+                .push(i as u32);
+        }
+        let stride = spec.pixel_stride;
+        let mut dirs = Vec::new();
+        // Pixel centres of every stride-th row and column, the first at the
+        // middle of its stride block, so the strided image covers the same
+        // field of view.
+        let off = 0.5 * stride as f32;
+        let mut v = off;
+        while v < camera.height_px as f32 {
+            let mut u = off;
+            while u < camera.width_px as f32 {
+                let x = (u - camera.cx) / camera.fx;
+                let y = (v - camera.cy) / camera.fy;
+                dirs.push(Vec3::new(x, y, 1.0).normalize());
+                u += stride as f32;
+            }
+            v += stride as f32;
+        }
+        Ok(Self {
+            spec,
+            camera: camera.clone(),
+            exact: ExactScene::new(scene),
+            samples: s.points,
+            ranges: s.target_ranges,
+            names: scene.targets().map(|a| a.name.clone()).collect(),
+            cells,
+            dirs,
+        })
+    }
+
+    /// The settings.
+    pub fn spec(&self) -> &CoverageSpec {
+        &self.spec
+    }
+
+    /// Number of target surface samples.
+    pub fn sample_count(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Rays per frame.
+    pub fn rays_per_frame(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// The samples one frame captures, marked into `hit` (one flag per
+    /// sample).
+    fn frame_into(&self, f: &CameraFrame, hit: &mut [bool]) {
+        let r = self.spec.registration_m;
+        let r2 = r * r;
+        for d in &self.dirs {
+            let dir = f.rotation * *d;
+            let Some(h) = self.exact.cast(f.position, dir, self.camera.depth_max_m) else {
+                continue;
+            };
+            if h.distance_m < self.camera.depth_min_m {
+                continue;
+            }
+            let c = cell(h.point, r);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(ids) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                            continue;
+                        };
+                        for &i in ids {
+                            if (self.samples[i as usize] - h.point).length_squared() <= r2 {
+                                hit[i as usize] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Which samples `frames` captured (the frames that `images` selects),
+    /// cast in parallel.
+    pub fn captured(&self, frames: &[CameraFrame], images: Images) -> Vec<bool> {
+        let n = self.samples.len();
+        frames
+            .par_iter()
+            .filter(|f| images == Images::All || f.viewpoint)
+            .fold(
+                || vec![false; n],
+                |mut acc, f| {
+                    self.frame_into(f, &mut acc);
+                    acc
+                },
+            )
+            .reduce(
+                || vec![false; n],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x |= y;
+                    }
+                    a
+                },
+            )
+    }
+
+    /// Coverage per target and over targets, of `frames`.
+    pub fn report(&self, frames: &[CameraFrame], images: Images) -> CoverageReport {
+        let hit = self.captured(frames, images);
+        self.report_of(&hit, frames, images)
+    }
+
+    /// The report of a set of captured samples (as [`Evaluator::captured`]
+    /// gives, possibly merged over several patrols).
+    pub fn report_of(
+        &self,
+        hit: &[bool],
+        frames: &[CameraFrame],
+        images: Images,
+    ) -> CoverageReport {
+        let per_asset: Vec<AssetCoverage> = self
+            .ranges
+            .iter()
+            .zip(&self.names)
+            .map(|(r, name)| {
+                let samples = r.end - r.start;
+                let captured = hit[r.start as usize..r.end as usize]
+                    .iter()
+                    .filter(|x| **x)
+                    .count() as u32;
+                AssetCoverage {
+                    name: name.clone(),
+                    samples,
+                    captured,
+                    fraction: if samples == 0 {
+                        0.0
+                    } else {
+                        captured as f64 / samples as f64
+                    },
+                }
+            })
+            .collect();
+        let fr: Vec<f64> = per_asset.iter().map(|a| a.fraction).collect();
+        let used = frames
+            .iter()
+            .filter(|f| images == Images::All || f.viewpoint)
+            .count();
+        CoverageReport {
+            images,
+            frames: used,
+            rays: used as u64 * self.dirs.len() as u64,
+            mean: fr.iter().sum::<f64>() / fr.len().max(1) as f64,
+            max: fr.iter().copied().fold(0.0, f64::max),
+            min: fr.iter().copied().fold(1.0, f64::min),
+            per_asset,
+        }
+    }
+}
+
+fn cell(p: Vec3, size: f32) -> [i32; 3] {
+    [
+        (p.x / size).floor() as i32,
+        (p.y / size).floor() as i32,
+        (p.z / size).floor() as i32,
+    ]
+}

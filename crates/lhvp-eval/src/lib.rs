@@ -1,0 +1,15 @@
+//! What an executed patrol really captured, and the paper's experiments.
+//!
+//! [`coverage`] measures coverage the way the paper does — surface samples
+//! of the exact target meshes, captured when a point the camera observed
+//! lies within the registration distance — from the executed camera
+//! stream (`camera_poses.csv`), ray cast against the exact meshes with
+//! every asset occluding. It shares nothing with the planner's voxel model,
+//! which can only grade itself.
+
+pub mod coverage;
+
+pub use coverage::{
+    AssetCoverage, CameraFrame, CoverageError, CoverageReport, CoverageSpec, Evaluator, Images,
+    read_camera_poses,
+};

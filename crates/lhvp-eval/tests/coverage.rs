@@ -1,0 +1,241 @@
+//! The exact-coverage evaluator on scenes whose answer is known: a camera
+//! facing a plane captures its footprint grown by the registration
+//! distance; a target behind an obstacle captures nothing; the registration
+//! distance decides as defined; viewpoint images never capture more than
+//! all images; threads do not change the result.
+
+use glam::{Mat3, Quat, Vec3};
+use lhvp_eval::{CameraFrame, CoverageSpec, Evaluator, Images, read_camera_poses};
+use lhvp_world::{Camera, Scene, SceneSpec};
+
+fn scene(assets: &str) -> Scene {
+    let text = format!(
+        "name = \"t\"\n{assets}\n[[path]]\nname = \"p\"\npoints_m = [[-2.0, 0.0], [2.0, 0.0]]\n"
+    );
+    let spec = SceneSpec::from_toml_str(&text).unwrap_or_else(|e| panic!("{e}"));
+    Scene::build(&spec, &[]).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn boxed(name: &str, role: &str, y: f64, scale: [f64; 3]) -> String {
+    format!(
+        "[[asset]]\nname = \"{name}\"\nkind = \"box\"\nrole = \"{role}\"\nposition_m = [0.0, {y}]\nscale = [{}, {}, {}]\n",
+        scale[0], scale[1], scale[2]
+    )
+}
+
+fn camera() -> Camera {
+    lhvp_io::load_robot(None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .camera
+}
+
+/// At (0, y, 1.5) looking along +y, image x along +x, image y down.
+fn facing_y(y: f32) -> CameraFrame {
+    CameraFrame {
+        t_s: 0.0,
+        position: Vec3::new(0.0, y, 1.5),
+        rotation: Quat::from_mat3(&Mat3::from_cols(Vec3::X, -Vec3::Z, Vec3::Y)),
+        viewpoint: true,
+    }
+}
+
+fn spec(r: f32, stride: u32) -> CoverageSpec {
+    CoverageSpec {
+        registration_m: r,
+        density_per_m2: 2000.0,
+        pixel_stride: stride,
+        sample_seed: 1,
+    }
+}
+
+#[test]
+fn a_camera_facing_a_plane_captures_its_footprint_grown_by_the_registration_distance() {
+    // A 4 x 0.2 x 3 m slab; its front face at y = 1.9, 1 m from the camera.
+    let s = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let cam = camera();
+    let r = 0.05f64;
+    let ev = Evaluator::new(&s, &cam, spec(r as f32, 2)).unwrap_or_else(|e| panic!("{e}"));
+    let rep = ev.report(&[facing_y(0.9)], Images::All);
+    // The footprint at 1 m, dilated by r; over the slab's visible area (all
+    // faces but the one it stands on).
+    let (w, h) = (
+        cam.width_px as f64 / cam.fx as f64,
+        cam.height_px as f64 / cam.fy as f64,
+    );
+    let area = 2.0 * 4.0 * 3.0 + 2.0 * 0.2 * 3.0 + 4.0 * 0.2;
+    let expected = (w * h + 2.0 * r * (w + h) + std::f64::consts::PI * r * r) / area;
+    let got = rep.per_asset[0].fraction;
+    println!("facing a plane: {got:.4} captured, {expected:.4} expected");
+    assert!(
+        (got - expected).abs() < 0.05 * expected,
+        "{got} vs {expected}"
+    );
+    assert_eq!(rep.frames, 1);
+    assert_eq!((rep.mean, rep.max, rep.min), (got, got, got));
+    // Twice as far: the footprint four times larger.
+    let far = ev.report(&[facing_y(-0.1)], Images::All).per_asset[0].fraction;
+    let expected_far =
+        (4.0 * w * h + 2.0 * r * 2.0 * (w + h) + std::f64::consts::PI * r * r) / area;
+    assert!(
+        (far - expected_far).abs() < 0.05 * expected_far,
+        "{far} vs {expected_far}"
+    );
+    // Beyond the far depth (3 m): nothing.
+    let beyond = ev.report(&[facing_y(1.9 - 3.2)], Images::All);
+    assert_eq!(beyond.per_asset[0].captured, 0);
+}
+
+#[test]
+fn a_target_behind_an_obstacle_captures_nothing() {
+    let open = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let hidden = scene(&format!(
+        "{}{}",
+        boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]),
+        boxed("wall", "obstacle", 1.4, [6.0, 0.1, 4.0])
+    ));
+    let cam = camera();
+    let seen = Evaluator::new(&open, &cam, spec(0.05, 4)).unwrap_or_else(|e| panic!("{e}"));
+    let blocked = Evaluator::new(&hidden, &cam, spec(0.05, 4)).unwrap_or_else(|e| panic!("{e}"));
+    assert!(seen.report(&[facing_y(0.9)], Images::All).per_asset[0].captured > 500);
+    let rep = blocked.report(&[facing_y(0.9)], Images::All);
+    assert_eq!(rep.per_asset.len(), 1, "obstacles are not targets");
+    assert_eq!(rep.per_asset[0].captured, 0);
+    assert_eq!(rep.mean, 0.0);
+}
+
+#[test]
+fn the_registration_distance_decides_as_defined() {
+    // A sheet whose front face is 5 cm in front of the target's face: the
+    // camera sees only the sheet, 5 cm from the target's samples.
+    let s = scene(&format!(
+        "{}{}",
+        boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]),
+        boxed("sheet", "obstacle", 1.855, [6.0, 0.01, 4.0])
+    ));
+    let cam = camera();
+    let at = |r: f32| {
+        Evaluator::new(&s, &cam, spec(r, 4))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .report(&[facing_y(0.9)], Images::All)
+            .per_asset[0]
+            .captured
+    };
+    let (inside, outside) = (at(0.055), at(0.045));
+    println!("behind a sheet 5 cm in front: {inside} captured at r = 5.5 cm, {outside} at 4.5 cm");
+    assert!(inside > 300, "{inside}");
+    assert_eq!(outside, 0);
+}
+
+#[test]
+fn bad_settings_and_bad_rows_are_refused_by_name() {
+    let s = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let cam = camera();
+    for (bad, name) in [
+        (
+            CoverageSpec {
+                registration_m: 0.0,
+                ..CoverageSpec::default()
+            },
+            "registration_m",
+        ),
+        (
+            CoverageSpec {
+                density_per_m2: f32::NAN,
+                ..CoverageSpec::default()
+            },
+            "density_per_m2",
+        ),
+        (
+            CoverageSpec {
+                pixel_stride: 0,
+                ..CoverageSpec::default()
+            },
+            "pixel_stride",
+        ),
+    ] {
+        let e = Evaluator::new(&s, &cam, bad)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(name) && e.contains("allowed"), "{e}");
+    }
+    let obstacles = scene(&boxed("wall", "obstacle", 2.0, [4.0, 0.2, 3.0]));
+    assert!(Evaluator::new(&obstacles, &cam, CoverageSpec::default()).is_err());
+    let h = lhvp_eval::coverage::CAMERA_POSES_HEADER;
+    for (text, needle) in [
+        ("t,x\n".to_string(), "line 1"),
+        (format!("{h}\n0,1,2,3,1,0,0,0\n"), "line 2: 8 fields"),
+        (
+            format!("{h}\n0,1,2,3,1,0,0,0,1\n0,1,2,x,1,0,0,0,1\n"),
+            "line 3",
+        ),
+        (format!("{h}\n0,1,2,3,2,0,0,0,1\n"), "norm"),
+        (format!("{h}\n0,1,NaN,3,1,0,0,0,1\n"), "not finite"),
+    ] {
+        let e = read_camera_poses(&text)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(needle), "`{needle}` missing from `{e}`");
+    }
+}
+
+/// On a real (short) simulated patrol: viewpoint images capture no more
+/// than all images, of every asset; and one thread or many give the same.
+#[test]
+fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matter() {
+    use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
+    let mut patrol = Patrol::load(&PatrolSpec {
+        scene: "triangle".into(),
+        path: "zigzag".into(),
+        ..PatrolSpec::default()
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    patrol.params.max_candidates = 100;
+    patrol.path = patrol.path.truncated(4.0 * patrol.params.spacing_m());
+    let dir = std::env::temp_dir().join(format!("lhvp-eval-cov-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    lhvp_exec::run_folder::sim_to_folder(&patrol, &SimConfig::default(), &dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let text =
+        std::fs::read_to_string(dir.join("camera_poses.csv")).unwrap_or_else(|e| panic!("{e}"));
+    let frames = read_camera_poses(&text).unwrap_or_else(|e| panic!("{e}"));
+    let views = frames.iter().filter(|f| f.viewpoint).count();
+    assert!(
+        views >= 3 && frames.len() > 10 * views,
+        "{views} of {}",
+        frames.len()
+    );
+    let ev = Evaluator::new(&patrol.scene.scene, &patrol.robot.camera, spec(0.05, 8))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let all = ev.report(&frames, Images::All);
+    let vp = ev.report(&frames, Images::Viewpoints);
+    assert_eq!(vp.frames, views);
+    for (a, v) in all.per_asset.iter().zip(&vp.per_asset) {
+        assert!(
+            v.captured <= a.captured,
+            "{}: {} > {}",
+            a.name,
+            v.captured,
+            a.captured
+        );
+    }
+    assert!(
+        all.mean > vp.mean && vp.mean > 0.0,
+        "{} vs {}",
+        all.mean,
+        vp.mean
+    );
+    let with = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"))
+            .install(|| ev.captured(&frames, Images::All))
+    };
+    assert!(
+        with(1) == with(3),
+        "the thread count changed what was captured"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
