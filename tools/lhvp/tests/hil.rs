@@ -400,14 +400,15 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     println!(
         "measured outside: Faulted {to_fault_ms:.1} ms after SIGKILL of the mock arm; last setpoint {to_silence_ms:.1} ms after"
     );
-    // Wide bounds: the liveness watch polls every 5 ms; these only fail when
-    // the executor does not notice a dead driver at all.
+    // Wide bounds, but below the 500 ms after which the tick itself would
+    // call a silent driver dead: the liveness watch (polling every 5 ms)
+    // must be what noticed.
     assert!(
-        to_fault_ms < 500.0,
+        to_fault_ms < 250.0,
         "Faulted {to_fault_ms} ms after the kill"
     );
     assert!(
-        to_silence_ms < 500.0,
+        to_silence_ms < 250.0,
         "setpoints still streamed {to_silence_ms} ms after the kill"
     );
     check_stream(&seen);
@@ -554,8 +555,12 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str) {
         .filter(|p| p.alive && !p.name.ends_with(":check"))
         .collect();
     assert!(alive.is_empty(), "still on the bus: {alive:?}");
-    // The executor stopped on its own signal and wrote its run folder.
-    assert!(out.join("summary.json").is_file(), "{t}");
+    // The executor was stopped first, while the mock arm still followed:
+    // it braked to rest and held (no driver death), and wrote its run
+    // folder.
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["final_mode"], "Holding", "{s}");
+    assert_eq!(s["safety"]["fault"], "None", "{s}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
