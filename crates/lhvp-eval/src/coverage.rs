@@ -258,7 +258,7 @@ impl Evaluator {
         }
         Ok(Self {
             spec,
-            camera: camera.clone(),
+            camera: *camera,
             exact: ExactScene::new(scene),
             samples: s.points,
             ranges: s.target_ranges,
@@ -398,4 +398,57 @@ fn cell(p: Vec3, size: f32) -> [i32; 3] {
         (p.y / size).floor() as i32,
         (p.z / size).floor() as i32,
     ]
+}
+
+/// Exact coverage of a run folder, both ways: all images and viewpoint
+/// images only.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunCoverage {
+    /// The settings it was measured with.
+    pub spec: CoverageSpec,
+    /// Camera image the rays were cast through, pixels.
+    pub image_px: [u32; 2],
+    /// Target surface samples.
+    pub samples: usize,
+    /// Every camera frame.
+    pub all_images: CoverageReport,
+    /// The frames at planned views.
+    pub viewpoint_images: CoverageReport,
+    /// Wall time of the measurement, s.
+    pub wall_s: f64,
+}
+
+/// Measure the exact coverage of `dir/camera_poses.csv` over `scene`, and
+/// add it to `dir/summary.json` as `coverage_exact` (when that file is
+/// there).
+pub fn measure_run_folder(
+    dir: &std::path::Path,
+    scene: &Scene,
+    camera: &Camera,
+    spec: CoverageSpec,
+) -> Result<RunCoverage, String> {
+    let t0 = std::time::Instant::now();
+    let file = dir.join("camera_poses.csv");
+    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let frames = read_camera_poses(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    let ev = Evaluator::new(scene, camera, spec).map_err(|e| e.to_string())?;
+    let all = ev.report(&frames, Images::All);
+    let vp = ev.report(&frames, Images::Viewpoints);
+    let cov = RunCoverage {
+        spec,
+        image_px: [camera.width_px, camera.height_px],
+        samples: ev.sample_count(),
+        all_images: all,
+        viewpoint_images: vp,
+        wall_s: t0.elapsed().as_secs_f64(),
+    };
+    let summary = dir.join("summary.json");
+    if let Ok(text) = std::fs::read_to_string(&summary) {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
+        v["coverage_exact"] = serde_json::to_value(&cov).map_err(|e| e.to_string())?;
+        let out = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
+        std::fs::write(&summary, out + "\n").map_err(|e| format!("{}: {e}", summary.display()))?;
+    }
+    Ok(cov)
 }

@@ -11,5 +11,5 @@ pub mod coverage;
 
 pub use coverage::{
     AssetCoverage, CameraFrame, CoverageError, CoverageReport, CoverageSpec, Evaluator, Images,
-    read_camera_poses,
+    RunCoverage, measure_run_folder, read_camera_poses,
 };

@@ -37,8 +37,10 @@ pub struct Summary {
     pub plans: SummaryPlans,
     /// The supervisor.
     pub safety: SummarySafety,
-    /// Coverage in the planner's voxel model (the evaluation against exact
-    /// meshes is separate).
+    /// Coverage in the planner's own voxel model: what it optimised, not a
+    /// measurement (the exact-mesh coverage of the executed camera stream,
+    /// `coverage_exact`, is added by `lhvp-eval`).
+    #[serde(rename = "coverage_planner_voxel_model")]
     pub coverage_voxel: SummaryCoverage,
     /// Timing percentiles.
     pub timing: SummaryTiming,

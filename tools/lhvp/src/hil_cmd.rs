@@ -152,6 +152,8 @@ pub struct RunArgs {
     /// Busy-poll `<prefix>/bench/ping` and measure iceoryx2's raw latency.
     #[arg(long)]
     ping: bool,
+    #[command(flatten)]
+    coverage: crate::sim_cmd::CoverageArgs,
 }
 
 fn wakeup(name: &str) -> Result<lhvp_exec::ipc::Wakeup> {
@@ -210,6 +212,7 @@ fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
         fifo_priority: a.fifo_priority,
         wakeup: a.wakeup.clone(),
         ping: a.ping,
+        coverage: a.coverage.clone(),
     };
     let Some(file) = &a.config else {
         return Ok(r);
@@ -322,6 +325,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(ms) = lat.driver_death_to_fault_ms {
         println!("the arm driver died: Faulted {ms:.1} ms later, streaming stopped");
     }
+    a.coverage.measure(&cfg.out, &patrol)?;
     println!("run folder {}", cfg.out.display());
     Ok(())
 }
@@ -413,6 +417,8 @@ pub struct HilArgs {
     /// and locked memory; what the OS grants is printed.
     #[arg(long)]
     rt: bool,
+    #[command(flatten)]
+    coverage: crate::sim_cmd::CoverageArgs,
 }
 
 struct Procs {
@@ -531,6 +537,8 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         dir.display().to_string(),
         "--wakeup".into(),
         a.wakeup.clone(),
+        // Measured here, once the run folder is complete.
+        "--no-coverage".into(),
     ]);
     if a.ping_hz.is_some() {
         run_args.push("--ping".into());
@@ -595,7 +603,8 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     if !status.success() {
         bail!("the executor failed ({status})");
     }
-    report(&dir, killed.then_some(killed_at_ns))
+    report(&dir, killed.then_some(killed_at_ns))?;
+    a.coverage.measure(&dir, &patrol)
 }
 
 fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
@@ -704,6 +713,12 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         wakeup: a.wakeup.clone(),
         ping_hz: Some(1000.0),
         rt: !a.no_rt,
+        coverage: crate::sim_cmd::CoverageArgs {
+            registration_m: 0.05,
+            sample_density: 1000.0,
+            pixel_stride: 1,
+            no_coverage: true,
+        },
     };
     hil_cmd_inner(&hil)?;
     let lat_file = dir.join("latency.json");

@@ -43,6 +43,84 @@ pub struct SimArgs {
     /// never stops); the planner gives the arm T_step + S to move.
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     stop_at_poses: f64,
+    #[command(flatten)]
+    coverage: CoverageArgs,
+}
+
+/// How the exact coverage of a run is measured.
+#[derive(Args, Clone, Debug)]
+pub struct CoverageArgs {
+    /// Registration distance: a surface sample is captured when an observed
+    /// point lies this close, m.
+    #[arg(long, default_value_t = 0.05, value_name = "M")]
+    pub registration_m: f32,
+    /// Target surface samples per square metre.
+    #[arg(long, default_value_t = 1000.0, value_name = "N")]
+    pub sample_density: f32,
+    /// Cast every Nth pixel along both image axes (1: the full image).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub pixel_stride: u32,
+    /// Do not measure the exact coverage.
+    #[arg(long)]
+    pub no_coverage: bool,
+}
+
+impl CoverageArgs {
+    /// Measure the run folder's exact coverage (unless asked not to), add
+    /// it to its summary.json and print it.
+    pub fn measure(&self, dir: &Path, patrol: &Patrol) -> Result<()> {
+        if self.no_coverage {
+            return Ok(());
+        }
+        let spec = lhvp_eval::CoverageSpec {
+            registration_m: self.registration_m,
+            density_per_m2: self.sample_density,
+            pixel_stride: self.pixel_stride,
+            sample_seed: 0,
+        };
+        let c = lhvp_eval::measure_run_folder(dir, &patrol.scene.scene, &patrol.robot.camera, spec)
+            .map_err(|e| anyhow::anyhow!("exact coverage: {e}"))?;
+        print_coverage(&c);
+        Ok(())
+    }
+}
+
+/// Print a run's exact coverage.
+pub fn print_coverage(c: &lhvp_eval::RunCoverage) {
+    let s = &c.spec;
+    println!(
+        "coverage (exact meshes, executed camera): registration {:.3} m, {} samples ({} per m^2), {}x{} px image{}, {:.1} s",
+        s.registration_m,
+        c.samples,
+        s.density_per_m2,
+        c.image_px[0],
+        c.image_px[1],
+        if s.pixel_stride > 1 {
+            format!(" cast every {} px", s.pixel_stride)
+        } else {
+            " cast in full".to_string()
+        },
+        c.wall_s
+    );
+    for r in [&c.all_images, &c.viewpoint_images] {
+        let name = match r.images {
+            lhvp_eval::Images::All => "all images",
+            lhvp_eval::Images::Viewpoints => "viewpoint images",
+        };
+        let per: Vec<String> = r
+            .per_asset
+            .iter()
+            .map(|a| format!("{} {:.1}%", a.name, 100.0 * a.fraction))
+            .collect();
+        println!(
+            "  {name:>16} ({} frames): mean {:.2}% (max {:.2}%, min {:.2}%): {}",
+            r.frames,
+            100.0 * r.mean,
+            100.0 * r.max,
+            100.0 * r.min,
+            per.join(", ")
+        );
+    }
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
@@ -97,6 +175,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     );
     let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
     print_summary(&summary);
+    a.coverage.measure(&dir, &patrol)?;
     println!("run folder {}", files.dir.display());
     for f in &files.files {
         println!(
@@ -166,7 +245,7 @@ pub fn print_summary(s: &Summary) {
     show("planner", &s.timing.planner);
     show("over budget by", &s.timing.plan_over_budget);
     println!(
-        "coverage (voxel model): planned {:.2}%, executed {:.2}%; {} ticks, {:.1} s simulated in {:.1} s",
+        "coverage (the planner's own voxel model): planned {:.2}%, executed {:.2}%; {} ticks, {:.1} s simulated in {:.1} s",
         100.0 * s.coverage_voxel.planned,
         100.0 * s.coverage_voxel.executed,
         s.ticks,

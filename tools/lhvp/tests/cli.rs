@@ -183,6 +183,8 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
         "straight",
         "--candidates",
         "150",
+        "--pixel-stride",
+        "8",
         "--out",
         &d,
     ]);
@@ -194,9 +196,33 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
         "tick compute: p50",
         "planner: p50",
         "0 beyond a limit",
+        "coverage (exact meshes, executed camera)",
+        "cast every 8 px",
     ] {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
+    // The exact coverage is in summary.json, per asset, with how it was
+    // measured; the planner's own figure beside it, named as such.
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let c = &s["coverage_exact"];
+    assert_eq!(c["spec"]["pixel_stride"], 8);
+    assert_eq!(c["spec"]["density_per_m2"], 1000.0);
+    assert!((c["spec"]["registration_m"].as_f64().unwrap_or(0.0) - 0.05).abs() < 1e-6);
+    let per = c["all_images"]["per_asset"].as_array().map(|a| a.len());
+    assert_eq!(per, Some(6), "{c}");
+    let (all, vp) = (
+        c["all_images"]["mean"].as_f64().unwrap_or(-1.0),
+        c["viewpoint_images"]["mean"].as_f64().unwrap_or(2.0),
+    );
+    assert!(all > 0.0 && vp > 0.0 && vp <= all, "{all} {vp}");
+    assert!(
+        s["coverage_planner_voxel_model"]["planned"]
+            .as_f64()
+            .is_some()
+    );
     for f in [
         "summary.json",
         "camera_poses.csv",
@@ -389,7 +415,14 @@ fn two_sim_processes_write_the_same_run_but_for_wall_clock_figures() {
     let (a, b) = (base.join("a"), base.join("b"));
     let spawn = |d: &std::path::Path| {
         Command::new(env!("CARGO_BIN_EXE_lhvp"))
-            .args(["sim", "--candidates", "200", "--out"])
+            .args([
+                "sim",
+                "--candidates",
+                "200",
+                "--pixel-stride",
+                "16",
+                "--out",
+            ])
             .arg(d)
             .output()
     };

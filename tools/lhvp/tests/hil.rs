@@ -95,6 +95,8 @@ fn hil(prefix: &str, out: &Path, extra: &[&str]) -> Output {
         "200",
         "--prefix",
         prefix,
+        "--pixel-stride",
+        "8",
         "--out",
         &o,
     ];
@@ -287,7 +289,7 @@ impl Setup {
             prefix: prefix.into(),
             arm: with("mock-arm", &[]),
             base: with("mock-base", &[]),
-            exec: with("run", &["--out", &o]),
+            exec: with("run", &["--out", &o, "--pixel-stride", "8"]),
         }
     }
 
@@ -332,6 +334,13 @@ fn a_short_hil_patrol_passes_the_arm_side_check_and_writes_the_sim_run_folder() 
     let s = json(&out.join("summary.json"));
     assert_eq!(s["runtime"], "hil");
     assert_eq!(s["safety"]["limit_violations"], 0);
+    // The exact coverage of what the real-clock run executed.
+    assert_eq!(s["coverage_exact"]["spec"]["pixel_stride"], 8, "{s}");
+    assert!(
+        s["coverage_exact"]["all_images"]["mean"]
+            .as_f64()
+            .is_some_and(|m| m > 0.0)
+    );
     assert_eq!(s["views"]["due"], 2, "{s}");
     let arm = json(&out.join("arm_report.json"));
     assert_eq!(arm["violations"].as_array().map(|a| a.len()), Some(0));
