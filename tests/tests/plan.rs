@@ -606,7 +606,8 @@ fn plans_are_bit_identical_for_the_same_seed() {
     );
 }
 
-const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0xbed1_faee_ba79_ad09;
+// Set when the triangle layout was revised (every target in range of every path).
+const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0x06fe_bb99_f3c8_40a6;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -678,7 +679,7 @@ fn the_window_recovers_from_a_perturbed_state() {
 
 /// The window's beam search: its W views are worth at least greedy's
 /// (a beam of one is greedy, with the same draws), more somewhere along the
-/// patrol, and without the reach filter views beyond the bound come in.
+/// patrol; `lhvp-nofilter`'s window filters nothing for reach.
 #[test]
 fn the_window_methods_plan_as_their_names_say() {
     let w = world("triangle");
@@ -686,7 +687,7 @@ fn the_window_methods_plan_as_their_names_say() {
     let base = params(&w, 150);
     let gain = |win: &lhvp_plan::WindowPlan| -> u32 { win.views.iter().map(|v| v.ig).sum() };
     let (mut better, mut states) = (0, 0);
-    let mut beyond = 0;
+    let mut removed = 0;
     let one = planner(
         &w,
         PlannerParams {
@@ -744,20 +745,18 @@ fn the_window_methods_plan_as_their_names_say() {
             &seen,
             &mut || false,
         );
-        let v = &nf.views[0];
-        beyond += one
-            .tvp_bound()
-            .iter()
-            .enumerate()
-            .any(|(i, b)| (v.q[i] - state.q[i]).abs() > *b) as u32;
+        // Without the reach filter nothing is removed for reach; with it,
+        // something is.
+        assert_eq!(nf.views[0].counts.reach, 0, "nofilter filtered for reach");
+        removed += greedy.views[0].counts.reach;
     }
     assert!(
         better >= 1,
         "the beam never beat greedy in {states} windows"
     );
     assert!(
-        beyond >= 1,
-        "nofilter never went beyond the reach bound in {states} windows"
+        removed > 0,
+        "the reach filter removed nothing in {states} windows"
     );
 }
 

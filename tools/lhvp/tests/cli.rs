@@ -42,7 +42,7 @@ fn scene_info_and_render_work_on_the_built_in_scene() {
     for needle in [
         "tank",
         "instrument_panel",
-        "voxel grid: 220 x 220 x 61",
+        "voxel grid: 220 x 200 x 61",
         "straight",
         "loop",
         "zigzag",
@@ -74,9 +74,9 @@ fn scene_info_and_render_work_on_the_built_in_scene() {
             assert_eq!(be(16), 1000);
             assert!((450..=600).contains(&be(20)), "height {}", be(20));
         } else {
-            // One circle per pose of the 27-pose zig-zag; the assets' faces.
+            // One circle per pose of the 23-pose zig-zag; the assets' faces.
             let svg = String::from_utf8_lossy(&bytes);
-            assert_eq!(svg.matches("<circle").count(), 27, "poses drawn");
+            assert_eq!(svg.matches("<circle").count(), 23, "poses drawn");
             assert!(svg.matches("<polygon").count() > 500, "asset faces drawn");
         }
     }
@@ -155,7 +155,7 @@ fn plan_prints_steps_and_writes_views_csv() {
     let csv = std::fs::read_to_string(dir.join("views.csv")).unwrap_or_default();
     let lines: Vec<&str> = csv.lines().collect();
     assert!(lines[0].starts_with("step,t_s,base_x_m"), "{}", lines[0]);
-    assert_eq!(lines.len(), 1 + 14, "header and one row per base pose");
+    assert_eq!(lines.len(), 1 + 10, "header and one row per base pose");
     let cols = lines[0].split(',').count();
     assert!(lines.iter().all(|l| l.split(',').count() == cols));
     // Bad methods and parameters are named.
