@@ -5,9 +5,13 @@
 //! lies within the registration distance — from the executed camera
 //! stream (`camera_poses.csv`), ray cast against the exact meshes with
 //! every asset occluding. It shares nothing with the planner's voxel model,
-//! which can only grade itself.
+//! which can only grade itself. [`experiments`] runs the paper's
+//! experiments on the executor and scores them so; [`report`] lays the
+//! results beside the paper's numbers and checks its claims.
 
 pub mod coverage;
+pub mod experiments;
+pub mod report;
 
 pub use coverage::{
     AssetCoverage, CameraFrame, CoverageError, CoverageReport, CoverageSpec, Evaluator, Images,

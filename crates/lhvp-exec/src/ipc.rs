@@ -297,6 +297,7 @@ pub fn run_executor(
         budget: Budget::Wall {
             ns: (0.9 * budget_s * 1e9) as u64,
         },
+        seen: patrol.carried_seen.as_ref(),
     };
     let t0 = cfg
         .start_ns

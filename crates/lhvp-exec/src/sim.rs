@@ -86,6 +86,9 @@ pub struct Patrol {
     pub collider: SceneCollider,
     /// Camera rays.
     pub bundle: RayBundle,
+    /// What earlier patrols of the same path saw: the sim's planner starts
+    /// from it (the multiple-patrol experiment). `None`: a first patrol.
+    pub carried_seen: Option<lhvp_plan::SeenSet>,
 }
 
 impl Patrol {
@@ -128,6 +131,7 @@ impl Patrol {
             grid,
             collider,
             bundle,
+            carried_seen: None,
         })
     }
 
@@ -400,6 +404,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         poses: &poses,
         limits: &limits,
         budget: Budget::Work,
+        seen: patrol.carried_seen.as_ref(),
     };
     let rjob = RecorderJob {
         mcap: sinks.mcap,

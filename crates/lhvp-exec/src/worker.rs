@@ -172,6 +172,8 @@ pub struct WorkerJob<'a> {
     pub limits: &'a [JointLimits],
     /// Budget.
     pub budget: Budget,
+    /// What earlier patrols saw (the planner's seen-set starts there).
+    pub seen: Option<&'a lhvp_plan::SeenSet>,
 }
 
 /// Run the worker until `stop` is set: take each request, plan the window
@@ -186,7 +188,10 @@ pub fn run_worker(
     stop: &AtomicBool,
 ) {
     let mut motion = MotionGenerator::new(job.limits);
-    let mut seen = job.planner.empty_seen();
+    let mut seen = job
+        .seen
+        .cloned()
+        .unwrap_or_else(|| job.planner.empty_seen());
     while !stop.load(Ordering::Acquire) {
         let Ok(req) = side.requests.pop() else {
             std::thread::sleep(Duration::from_micros(100));

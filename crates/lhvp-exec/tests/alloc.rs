@@ -186,6 +186,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
             poses: &poses,
             limits: &limits,
             budget: Budget::Work,
+            seen: None,
         };
         s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
         for k in 0..6000u64 {

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod eval_cmd;
 mod hil_cmd;
 mod plan_cmd;
 mod robot_cmd;
@@ -40,6 +41,9 @@ enum Command {
     /// Hardware in the loop: the executor, the mock base and the mock arm as
     /// three processes; one run folder.
     Hil(Box<hil_cmd::HilArgs>),
+    /// The paper's experiments on the executor, scored by the exact
+    /// coverage of what was executed: report.md, results.json, run folders.
+    Eval(Box<eval_cmd::EvalArgs>),
     /// Benchmarks run as processes.
     Bench {
         #[command(subcommand)]
@@ -120,6 +124,7 @@ fn main() -> Result<()> {
         Command::MockBase(args) => hil_cmd::mock_base(&args),
         Command::MockArm(args) => hil_cmd::mock_arm(&args),
         Command::Hil(args) => hil_cmd::hil(&args),
+        Command::Eval(args) => eval_cmd::eval(&args),
         Command::Bench {
             command: BenchCommand::Latency(args),
         } => hil_cmd::bench_latency(&args),

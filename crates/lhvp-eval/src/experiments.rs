@@ -1,0 +1,424 @@
+//! The paper's experiments, run on the executor (manual clock, mock base
+//! and arm) and scored by [`crate::coverage`] on what was executed.
+//!
+//! Every cell is run over several seeds; runs go in parallel over the
+//! cores (rayon) and each is deterministic, so the results do not depend on
+//! the number of threads. Every run writes its own run folder.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use lhvp_exec::run_folder::sim_to_folder;
+use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_plan::Method;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::coverage::{CoverageSpec, Evaluator, Images, read_camera_poses};
+
+/// The experiments, by the name `--only` takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Experiment {
+    /// Layouts × paths × methods: mean (max, min) coverage.
+    Coverage,
+    /// `lhvp` against `lhvp-nofilter`, executed.
+    Ablation,
+    /// Coverage against v_base, T_step and v_eef.
+    Params,
+    /// Stopping at every base pose or not.
+    Stopping,
+    /// All images against viewpoint images only.
+    Images,
+    /// Coverage after patrols 1, 2, 3.
+    Patrols,
+}
+
+impl Experiment {
+    /// Every experiment with its name.
+    pub const ALL: [(&'static str, Self); 6] = [
+        ("coverage", Self::Coverage),
+        ("ablation", Self::Ablation),
+        ("params", Self::Params),
+        ("stopping", Self::Stopping),
+        ("images", Self::Images),
+        ("patrols", Self::Patrols),
+    ];
+
+    /// By name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|(_, e)| *e)
+    }
+}
+
+/// How the evaluation runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalConfig {
+    /// Seeds of every cell.
+    pub seeds: Vec<u64>,
+    /// Candidates per step (M).
+    pub max_candidates: usize,
+    /// Base speed, m/s.
+    pub v_base_mps: f64,
+    /// Time between base poses, s.
+    pub t_step_s: f64,
+    /// Mean end-effector speed, m/s.
+    pub v_eef_mps: f64,
+    /// Values swept in the params experiment.
+    pub v_base_sweep: Vec<f64>,
+    /// See `v_base_sweep`.
+    pub t_step_sweep: Vec<f64>,
+    /// See `v_base_sweep`.
+    pub v_eef_sweep: Vec<f64>,
+    /// Stop at every base pose this long in the stopping experiment, s.
+    pub stop_s: f64,
+    /// Patrols in the multiple-patrol experiment.
+    pub patrols: usize,
+    /// How coverage is measured.
+    pub coverage: CoverageSpec,
+    /// The experiments to run.
+    pub only: Vec<Experiment>,
+    /// Layouts (scene names or files).
+    pub layouts: Vec<String>,
+    /// Paths.
+    pub paths: Vec<String>,
+    /// The methods of the coverage study.
+    #[serde(serialize_with = "method_names")]
+    pub methods: Vec<Method>,
+}
+
+fn method_names<S: serde::Serializer>(m: &[Method], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(m.iter().map(|m| m.name()))
+}
+
+impl EvalConfig {
+    /// The paper's settings: v_base 0.5 m/s, T_step 2 s, v_eef 0.4 m/s,
+    /// M = 980, 5 cm registration; 5 seeds; every experiment.
+    pub fn paper() -> Self {
+        Self {
+            seeds: (0..5).collect(),
+            max_candidates: 980,
+            v_base_mps: 0.5,
+            t_step_s: 2.0,
+            v_eef_mps: 0.4,
+            v_base_sweep: vec![0.25, 0.5, 0.75, 1.0],
+            t_step_sweep: vec![1.0, 1.5, 2.0, 3.0],
+            v_eef_sweep: vec![0.2, 0.4, 0.6],
+            stop_s: 0.5,
+            patrols: 3,
+            coverage: CoverageSpec {
+                pixel_stride: 4,
+                ..CoverageSpec::default()
+            },
+            only: Experiment::ALL.iter().map(|(_, e)| *e).collect(),
+            layouts: vec!["triangle".into(), "linear".into()],
+            paths: vec!["zigzag".into(), "straight".into(), "loop".into()],
+            methods: vec![Method::Lhvp, Method::Nearest, Method::LhvpLookahead],
+        }
+    }
+
+    /// The reduced grid of `lhvp eval --quick`: 2 seeds, M = 250, every 8th
+    /// pixel, the sweeps at their ends, 2 patrols, no lookahead row.
+    pub fn quick() -> Self {
+        Self {
+            seeds: vec![0, 1],
+            max_candidates: 250,
+            v_base_sweep: vec![0.25, 0.5, 1.0],
+            t_step_sweep: vec![1.0, 2.0],
+            v_eef_sweep: vec![0.2, 0.4],
+            patrols: 2,
+            coverage: CoverageSpec {
+                pixel_stride: 8,
+                ..CoverageSpec::default()
+            },
+            methods: vec![Method::Lhvp, Method::Nearest],
+            ..Self::paper()
+        }
+    }
+}
+
+/// One run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSpec {
+    /// The experiment it belongs to.
+    pub experiment: Experiment,
+    /// Layout.
+    pub layout: String,
+    /// Path.
+    pub path: String,
+    /// Method, by name.
+    pub method: &'static str,
+    /// Seed.
+    pub seed: u64,
+    /// m/s.
+    pub v_base_mps: f64,
+    /// s.
+    pub t_step_s: f64,
+    /// m/s.
+    pub v_eef_mps: f64,
+    /// Stop at every base pose, s.
+    pub stop_s: f64,
+    /// Patrols of the same path, the seen state carried over.
+    pub patrols: usize,
+}
+
+/// Mean (max, min) over targets.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Over {
+    /// Mean.
+    pub mean: f64,
+    /// Max.
+    pub max: f64,
+    /// Min.
+    pub min: f64,
+}
+
+/// What a run measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunResult {
+    /// The run.
+    pub spec: RunSpec,
+    /// Exact coverage, all images (after the last patrol).
+    pub all_images: Over,
+    /// Exact coverage, viewpoint images only (after the last patrol).
+    pub viewpoint_images: Over,
+    /// Mean exact coverage (all images) after each patrol.
+    pub after_patrol: Vec<f64>,
+    /// Per target, all images, by name.
+    pub per_asset: BTreeMap<String, f64>,
+    /// Views due, on time, late, overtaken, not adopted (first patrol).
+    pub views: [u64; 5],
+    /// Time of the first patrol, s (base walk, stops and the last view).
+    pub patrol_s: f64,
+    /// The planner's own voxel-model coverage of the executed views.
+    pub planner_voxel_model: f64,
+    /// Its run folder(s).
+    pub dirs: Vec<PathBuf>,
+}
+
+/// Every run the configuration asks for, in a fixed order.
+pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
+    let mut out = Vec::new();
+    let base = |experiment, layout: &str, path: &str, method: Method, seed| RunSpec {
+        experiment,
+        layout: layout.into(),
+        path: path.into(),
+        method: method.name(),
+        seed,
+        v_base_mps: cfg.v_base_mps,
+        t_step_s: cfg.t_step_s,
+        v_eef_mps: cfg.v_eef_mps,
+        stop_s: 0.0,
+        patrols: 1,
+    };
+    let want = |e| cfg.only.contains(&e);
+    for &seed in &cfg.seeds {
+        for layout in &cfg.layouts {
+            if want(Experiment::Coverage) || want(Experiment::Images) {
+                for path in &cfg.paths {
+                    for &m in &cfg.methods {
+                        if !want(Experiment::Coverage) && m != Method::Lhvp {
+                            continue;
+                        }
+                        out.push(base(Experiment::Coverage, layout, path, m, seed));
+                    }
+                }
+            }
+            if want(Experiment::Ablation) {
+                for m in [Method::Lhvp, Method::LhvpNoFilter] {
+                    out.push(base(Experiment::Ablation, layout, "zigzag", m, seed));
+                }
+            }
+            if want(Experiment::Params) {
+                for &v in &cfg.v_base_sweep {
+                    out.push(RunSpec {
+                        v_base_mps: v,
+                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                    });
+                }
+                for &t in &cfg.t_step_sweep {
+                    out.push(RunSpec {
+                        t_step_s: t,
+                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                    });
+                }
+                for &v in &cfg.v_eef_sweep {
+                    out.push(RunSpec {
+                        v_eef_mps: v,
+                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                    });
+                }
+            }
+            if want(Experiment::Stopping) {
+                for path in &cfg.paths {
+                    for stop in [0.0, cfg.stop_s] {
+                        out.push(RunSpec {
+                            stop_s: stop,
+                            ..base(Experiment::Stopping, layout, path, Method::Lhvp, seed)
+                        });
+                    }
+                }
+            }
+            if want(Experiment::Patrols) {
+                out.push(RunSpec {
+                    patrols: cfg.patrols,
+                    ..base(Experiment::Patrols, layout, "zigzag", Method::Lhvp, seed)
+                });
+            }
+        }
+    }
+    out
+}
+
+fn run_name(s: &RunSpec) -> String {
+    format!(
+        "{:?}-{}-{}-{}-seed{}-vb{}-ts{}-ve{}-stop{}",
+        s.experiment,
+        s.layout,
+        s.path,
+        s.method,
+        s.seed,
+        s.v_base_mps,
+        s.t_step_s,
+        s.v_eef_mps,
+        s.stop_s
+    )
+    .to_lowercase()
+}
+
+/// Run one: its patrols in simulation, each into its run folder under
+/// `out`, and their exact coverage.
+pub fn run_one(
+    spec: &RunSpec,
+    cfg: &EvalConfig,
+    evaluator: &Evaluator,
+    out: &Path,
+) -> Result<RunResult, String> {
+    let method =
+        Method::from_name(spec.method).ok_or_else(|| format!("no method {}", spec.method))?;
+    let mut patrol = Patrol::load(&PatrolSpec {
+        scene: spec.layout.clone(),
+        path: spec.path.clone(),
+        ..PatrolSpec::default()
+    })
+    .map_err(|e| e.to_string())?;
+    patrol.params.max_candidates = cfg.max_candidates;
+    patrol.params.seed = spec.seed;
+    patrol.params.v_base_mps = spec.v_base_mps;
+    patrol.params.t_step_s = spec.t_step_s;
+    patrol.params.v_eef_mps = spec.v_eef_mps;
+    patrol
+        .set_stop_at_poses(spec.stop_s)
+        .map_err(|e| e.to_string())?;
+    patrol.params.validate().map_err(|e| e.to_string())?;
+    let sim = SimConfig {
+        method,
+        exec: lhvp_exec::ExecConfig {
+            camera_rate_hz: patrol.robot.camera_rate_hz,
+            ..lhvp_exec::ExecConfig::default()
+        },
+        ..SimConfig::default()
+    };
+    let n = evaluator.sample_count();
+    let mut hit_all = vec![false; n];
+    let mut hit_vp = vec![false; n];
+    let mut after = Vec::new();
+    let mut dirs = Vec::new();
+    let mut first = None;
+    let mut frames_all = Vec::new();
+    for k in 0..spec.patrols {
+        let dir = out.join(format!("{}-patrol{}", run_name(spec), k + 1));
+        let (summary, run, _) = sim_to_folder(&patrol, &sim, &dir).map_err(|e| e.to_string())?;
+        let text = std::fs::read_to_string(dir.join("camera_poses.csv"))
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        let frames = read_camera_poses(&text).map_err(|e| e.to_string())?;
+        for (acc, images) in [
+            (&mut hit_all, Images::All),
+            (&mut hit_vp, Images::Viewpoints),
+        ] {
+            for (a, b) in acc.iter_mut().zip(evaluator.captured(&frames, images)) {
+                *a |= b;
+            }
+        }
+        after.push(evaluator.report_of(&hit_all, &frames, Images::All).mean);
+        // What this patrol's executed views saw, carried into the next.
+        let planner = patrol.planner(run.params).map_err(|e| e.to_string())?;
+        let mut seen = patrol
+            .carried_seen
+            .clone()
+            .unwrap_or_else(|| planner.empty_seen());
+        for e in &run.executed {
+            planner.observe(&e.base, &e.q, &mut seen);
+        }
+        patrol.carried_seen = Some(seen);
+        if first.is_none() {
+            first = Some((summary, run.sim_s - sim.tail_s));
+        }
+        frames_all.extend(frames);
+        dirs.push(dir);
+    }
+    let (summary, patrol_s) = first.ok_or("no patrol")?;
+    let all = evaluator.report_of(&hit_all, &frames_all, Images::All);
+    let vp = evaluator.report_of(&hit_vp, &frames_all, Images::Viewpoints);
+    let v = &summary.views;
+    Ok(RunResult {
+        spec: spec.clone(),
+        all_images: Over {
+            mean: all.mean,
+            max: all.max,
+            min: all.min,
+        },
+        viewpoint_images: Over {
+            mean: vp.mean,
+            max: vp.max,
+            min: vp.min,
+        },
+        after_patrol: after,
+        per_asset: all
+            .per_asset
+            .iter()
+            .map(|a| (a.name.clone(), a.fraction))
+            .collect(),
+        views: [v.due as u64, v.on_time, v.late, v.overtaken, v.not_adopted],
+        patrol_s,
+        planner_voxel_model: summary.coverage_voxel.executed,
+        dirs,
+    })
+}
+
+/// The evaluators of every layout (surface samples and the ray engine of
+/// each, built once).
+pub fn evaluators(cfg: &EvalConfig) -> Result<BTreeMap<String, Evaluator>, String> {
+    let robot = lhvp_io::load_robot(None).map_err(|e| e.to_string())?;
+    let mut out = BTreeMap::new();
+    for layout in &cfg.layouts {
+        let scene = lhvp_io::load_scene(layout).map_err(|e| e.to_string())?;
+        let ev =
+            Evaluator::new(&scene.scene, &robot.camera, cfg.coverage).map_err(|e| e.to_string())?;
+        out.insert(layout.clone(), ev);
+    }
+    Ok(out)
+}
+
+/// Run every run of `cfg` in parallel; `done` is called as each finishes
+/// (from the worker threads). Results come back in the order of [`runs`].
+pub fn run_all(
+    cfg: &EvalConfig,
+    out: &Path,
+    done: &(dyn Fn(&RunSpec, &Result<RunResult, String>) + Sync),
+) -> Result<Vec<RunResult>, String> {
+    let evs = evaluators(cfg)?;
+    let specs = runs(cfg);
+    let results: Vec<Result<RunResult, String>> = specs
+        .par_iter()
+        .map(|s| {
+            let r = evs
+                .get(&s.layout)
+                .ok_or_else(|| format!("no evaluator for {}", s.layout))
+                .and_then(|ev| run_one(s, cfg, ev, out));
+            done(s, &r);
+            r
+        })
+        .collect();
+    results.into_iter().collect()
+}

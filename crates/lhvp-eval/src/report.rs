@@ -1,0 +1,487 @@
+//! The evaluation's tables, beside the paper's numbers, and its claims.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::experiments::{EvalConfig, Experiment, RunResult};
+
+/// A cell over its seeds: the mean of the per-seed values and their range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Cell {
+    /// Seeds.
+    pub n: usize,
+    /// Mean over seeds.
+    pub mean: f64,
+    /// Lowest seed.
+    pub lo: f64,
+    /// Highest seed.
+    pub hi: f64,
+}
+
+impl Cell {
+    fn of(v: &[f64]) -> Option<Self> {
+        if v.is_empty() {
+            return None;
+        }
+        Some(Self {
+            n: v.len(),
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            lo: v.iter().copied().fold(f64::INFINITY, f64::min),
+            hi: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        })
+    }
+
+    /// `mean% [lo–hi]`.
+    fn pct(&self) -> String {
+        format!(
+            "{:.1}% [{:.1}–{:.1}]",
+            100.0 * self.mean,
+            100.0 * self.lo,
+            100.0 * self.hi
+        )
+    }
+}
+
+/// A claim of the paper, checked on the results.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Claim {
+    /// What the paper says.
+    pub claim: String,
+    /// Whether it holds here.
+    pub holds: bool,
+    /// The numbers it was decided on.
+    pub detail: String,
+}
+
+/// The paper's coverage study (Table: coverage study): mean, max, min.
+const PAPER_COVERAGE: [(&str, &str, &str, [f64; 3]); 12] = [
+    ("triangle", "zigzag", "lhvp", [78.2, 91.5, 59.3]),
+    ("triangle", "straight", "lhvp", [40.1, 53.1, 9.6]),
+    ("triangle", "loop", "lhvp", [59.7, 81.3, 33.2]),
+    ("linear", "zigzag", "lhvp", [62.9, 77.5, 30.7]),
+    ("linear", "straight", "lhvp", [49.5, 55.1, 31.4]),
+    ("linear", "loop", "lhvp", [61.3, 74.7, 51.9]),
+    ("triangle", "zigzag", "nearest", [64.5, 70.3, 56.1]),
+    ("triangle", "straight", "nearest", [31.8, 41.2, 15.5]),
+    ("triangle", "loop", "nearest", [39.6, 56.2, 26.4]),
+    ("linear", "zigzag", "nearest", [51.8, 64.4, 25.9]),
+    ("linear", "straight", "nearest", [28.7, 36.1, 19.3]),
+    ("linear", "loop", "nearest", [45.9, 70.2, 30.3]),
+];
+
+fn paper_coverage(layout: &str, path: &str, method: &str) -> Option<[f64; 3]> {
+    PAPER_COVERAGE
+        .iter()
+        .find(|(l, p, m, _)| *l == layout && *p == path && *m == method)
+        .map(|(_, _, _, v)| *v)
+}
+
+/// Results of one experiment, selected and grouped over seeds.
+struct Pick<'a> {
+    rs: &'a [RunResult],
+}
+
+impl Pick<'_> {
+    fn cell(&self, f: impl Fn(&RunResult) -> bool, v: impl Fn(&RunResult) -> f64) -> Option<Cell> {
+        let vals: Vec<f64> = self.rs.iter().filter(|r| f(r)).map(v).collect();
+        Cell::of(&vals)
+    }
+}
+
+/// The report: markdown tables (the paper's numbers beside), and the claims.
+pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, Vec<Claim>) {
+    let p = Pick { rs: results };
+    let mut md = String::new();
+    let mut claims = Vec::new();
+    let _ = writeln!(
+        md,
+        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them. {} runs in {:.0} s.\n",
+        100.0 * cfg.coverage.registration_m,
+        cfg.coverage.density_per_m2,
+        cfg.coverage.pixel_stride,
+        640,
+        cfg.seeds.len(),
+        cfg.seeds,
+        cfg.max_candidates,
+        cfg.v_base_mps,
+        cfg.t_step_s,
+        cfg.v_eef_mps,
+        results.len(),
+        wall_s
+    );
+    let is = |e: Experiment| move |r: &RunResult| r.spec.experiment == e;
+    let default_params = |r: &RunResult| {
+        r.spec.v_base_mps == cfg.v_base_mps
+            && r.spec.t_step_s == cfg.t_step_s
+            && r.spec.v_eef_mps == cfg.v_eef_mps
+            && r.spec.stop_s == 0.0
+            && r.spec.patrols == 1
+    };
+
+    // 1. Coverage study.
+    if cfg.only.contains(&Experiment::Coverage) {
+        let _ = writeln!(
+            md,
+            "## 1. Coverage study (all images)\n\n| method | path | layout | lhvp: mean | (max, min) | paper: mean (max, min) |\n|---|---|---|---|---|---|"
+        );
+        for m in &cfg.methods {
+            for path in &cfg.paths {
+                for layout in &cfg.layouts {
+                    let sel = |r: &RunResult| {
+                        is(Experiment::Coverage)(r)
+                            && r.spec.method == m.name()
+                            && &r.spec.path == path
+                            && &r.spec.layout == layout
+                    };
+                    let (Some(mean), Some(max), Some(min)) = (
+                        p.cell(sel, |r| r.all_images.mean),
+                        p.cell(sel, |r| r.all_images.max),
+                        p.cell(sel, |r| r.all_images.min),
+                    ) else {
+                        continue;
+                    };
+                    let paper = paper_coverage(layout, path, m.name())
+                        .map(|v| format!("{:.1}% ({:.1}%, {:.1}%)", v[0], v[1], v[2]))
+                        .unwrap_or_else(|| "—".into());
+                    let _ = writeln!(
+                        md,
+                        "| {} | {path} | {layout} | {} | ({:.1}%, {:.1}%) | {paper} |",
+                        m.name(),
+                        mean.pct(),
+                        100.0 * max.mean,
+                        100.0 * min.mean
+                    );
+                }
+            }
+        }
+        // The claim: lhvp above see-nearest in every cell.
+        let mut worst = Vec::new();
+        let mut holds = true;
+        for path in &cfg.paths {
+            for layout in &cfg.layouts {
+                let c = |name: &str| {
+                    p.cell(
+                        |r| {
+                            is(Experiment::Coverage)(r)
+                                && r.spec.method == name
+                                && &r.spec.path == path
+                                && &r.spec.layout == layout
+                        },
+                        |r| r.all_images.mean,
+                    )
+                };
+                if let (Some(a), Some(b)) = (c("lhvp"), c("nearest")) {
+                    holds &= a.mean > b.mean;
+                    worst.push(format!(
+                        "{layout}/{path} {:.1} vs {:.1}",
+                        100.0 * a.mean,
+                        100.0 * b.mean
+                    ));
+                }
+            }
+        }
+        if !worst.is_empty() {
+            claims.push(Claim {
+                claim: "LHVP covers more than see-nearest on every layout and path".into(),
+                holds,
+                detail: worst.join("; "),
+            });
+        }
+        md.push('\n');
+    }
+
+    // 2. Ablation.
+    if cfg.only.contains(&Experiment::Ablation) {
+        let _ = writeln!(
+            md,
+            "## 2. Ablation of the joint reach filter (zig-zag, executed)\n\n| layout | method | coverage, all images | coverage, viewpoint images | views on time / late / overtaken / not adopted (mean) | paper |\n|---|---|---|---|---|---|"
+        );
+        let paper = |layout: &str, m: &str| match (layout, m) {
+            ("triangle", "lhvp") => "78.25%",
+            ("triangle", _) => "47.45%",
+            ("linear", "lhvp") => "62.85%",
+            ("linear", _) => "36.32%",
+            _ => "—",
+        };
+        for layout in &cfg.layouts {
+            let mut means = BTreeMap::new();
+            for m in ["lhvp", "lhvp-nofilter"] {
+                let sel = |r: &RunResult| {
+                    is(Experiment::Ablation)(r) && r.spec.method == m && &r.spec.layout == layout
+                };
+                let (Some(c), Some(cv)) = (
+                    p.cell(sel, |r| r.all_images.mean),
+                    p.cell(sel, |r| r.viewpoint_images.mean),
+                ) else {
+                    continue;
+                };
+                let v = |k: usize| {
+                    p.cell(sel, |r| r.views[k] as f64)
+                        .map(|c| c.mean)
+                        .unwrap_or(0.0)
+                };
+                let _ = writeln!(
+                    md,
+                    "| {layout} | {m} | {} | {} | {:.1} / {:.1} / {:.1} / {:.1} | {} |",
+                    c.pct(),
+                    cv.pct(),
+                    v(1),
+                    v(2),
+                    v(3),
+                    v(4),
+                    paper(layout, m)
+                );
+                means.insert(m, (c.mean, cv.mean));
+            }
+            if let (Some(a), Some(b)) = (means.get("lhvp"), means.get("lhvp-nofilter")) {
+                claims.push(Claim {
+                    claim: format!(
+                        "{layout}: the reach filter raises executed coverage (all images)"
+                    ),
+                    holds: a.0 > b.0,
+                    detail: format!(
+                        "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
+                        100.0 * a.0,
+                        100.0 * b.0
+                    ),
+                });
+                claims.push(Claim {
+                    claim: format!(
+                        "{layout}: the reach filter raises executed coverage (viewpoint images)"
+                    ),
+                    holds: a.1 > b.1,
+                    detail: format!(
+                        "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
+                        100.0 * a.1,
+                        100.0 * b.1
+                    ),
+                });
+            }
+        }
+        md.push('\n');
+    }
+
+    // 3. Parameters.
+    if cfg.only.contains(&Experiment::Params) {
+        let _ = writeln!(
+            md,
+            "## 3. Effect of v_base, T_step and v_eef (zig-zag, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|"
+        );
+        for layout in &cfg.layouts {
+            let mut sweep = |name: &str,
+                             vals: &[f64],
+                             get: &dyn Fn(&RunResult) -> f64,
+                             others: &dyn Fn(&RunResult) -> bool| {
+                let mut rows = Vec::new();
+                for &v in vals {
+                    let sel = |r: &RunResult| {
+                        is(Experiment::Params)(r)
+                            && &r.spec.layout == layout
+                            && get(r) == v
+                            && others(r)
+                    };
+                    if let (Some(c), Some(t)) = (
+                        p.cell(sel, |r| r.all_images.mean),
+                        p.cell(sel, |r| r.patrol_s),
+                    ) {
+                        rows.push((v, c, t.mean));
+                    }
+                }
+                for (v, c, t) in &rows {
+                    let _ = writeln!(md, "| {layout} | {name} | {v} | {} | {t:.0} s |", c.pct());
+                }
+                rows
+            };
+            let vb = sweep(
+                "v_base (m/s)",
+                &cfg.v_base_sweep,
+                &|r| r.spec.v_base_mps,
+                &|r| r.spec.t_step_s == cfg.t_step_s && r.spec.v_eef_mps == cfg.v_eef_mps,
+            );
+            sweep(
+                "T_step (s)",
+                &cfg.t_step_sweep,
+                &|r| r.spec.t_step_s,
+                &|r| r.spec.v_base_mps == cfg.v_base_mps && r.spec.v_eef_mps == cfg.v_eef_mps,
+            );
+            sweep(
+                "v_eef (m/s)",
+                &cfg.v_eef_sweep,
+                &|r| r.spec.v_eef_mps,
+                &|r| r.spec.v_base_mps == cfg.v_base_mps && r.spec.t_step_s == cfg.t_step_s,
+            );
+            if let (Some(slow), Some(fast)) = (vb.first(), vb.last())
+                && slow.0 < fast.0
+            {
+                claims.push(Claim {
+                    claim: format!(
+                        "{layout}: a slower base covers at least as much (within one point)"
+                    ),
+                    holds: slow.1.mean >= fast.1.mean - 0.01,
+                    detail: format!(
+                        "v_base {} m/s: {:.1}%, {} m/s: {:.1}%",
+                        slow.0,
+                        100.0 * slow.1.mean,
+                        fast.0,
+                        100.0 * fast.1.mean
+                    ),
+                });
+            }
+        }
+        md.push('\n');
+    }
+
+    // 4. Stopping.
+    if cfg.only.contains(&Experiment::Stopping) {
+        let _ = writeln!(
+            md,
+            "## 4. Stopping {} s at every base pose, or not (lhvp)\n\n| layout | path | without stopping: coverage, time, rate | with stopping: coverage, time, rate | paper (linear?): without, with |\n|---|---|---|---|---|",
+            cfg.stop_s
+        );
+        let paper = |path: &str| match path {
+            "zigzag" => "(1.49 %/s, 42 s), (1.34 %/s, 52 s)",
+            "straight" => "(2.72 %/s, 18 s), (2.34 %/s, 24 s)",
+            "loop" => "(1.27 %/s, 48 s), (1.14 %/s, 59 s)",
+            _ => "—",
+        };
+        let mut rate_holds = true;
+        let mut details = Vec::new();
+        for layout in &cfg.layouts {
+            for path in &cfg.paths {
+                let mut cols = Vec::new();
+                let mut rates = Vec::new();
+                for stop in [0.0, cfg.stop_s] {
+                    let sel = |r: &RunResult| {
+                        is(Experiment::Stopping)(r)
+                            && &r.spec.layout == layout
+                            && &r.spec.path == path
+                            && r.spec.stop_s == stop
+                    };
+                    let (Some(c), Some(t), Some(rate)) = (
+                        p.cell(sel, |r| r.all_images.mean),
+                        p.cell(sel, |r| r.patrol_s),
+                        p.cell(sel, |r| 100.0 * r.all_images.mean / r.patrol_s),
+                    ) else {
+                        continue;
+                    };
+                    cols.push(format!(
+                        "{}, {:.0} s, {:.2} %/s",
+                        c.pct(),
+                        t.mean,
+                        rate.mean
+                    ));
+                    rates.push(rate.mean);
+                }
+                if cols.len() == 2 {
+                    let _ = writeln!(
+                        md,
+                        "| {layout} | {path} | {} | {} | {} |",
+                        cols[0],
+                        cols[1],
+                        paper(path)
+                    );
+                    rate_holds &= rates[0] > rates[1];
+                    details.push(format!(
+                        "{layout}/{path} {:.2} vs {:.2} %/s",
+                        rates[0], rates[1]
+                    ));
+                }
+            }
+        }
+        if !details.is_empty() {
+            claims.push(Claim {
+                claim: "not stopping covers faster (higher coverage rate)".into(),
+                holds: rate_holds,
+                detail: details.join("; "),
+            });
+        }
+        md.push('\n');
+    }
+
+    // 5. All images against viewpoint images.
+    if cfg.only.contains(&Experiment::Images) || cfg.only.contains(&Experiment::Coverage) {
+        let _ = writeln!(
+            md,
+            "## 5. All images against viewpoint images only (lhvp)\n\n| layout | path | all images | viewpoint images | paper (triangle): all, viewpoint |\n|---|---|---|---|---|"
+        );
+        let paper = |path: &str| match path {
+            "zigzag" => "78.25%, 69.8%",
+            "straight" => "40.1%, 23.41%",
+            "loop" => "59.7%, 47.3%",
+            _ => "—",
+        };
+        let mut holds = true;
+        for layout in &cfg.layouts {
+            for path in &cfg.paths {
+                let sel = |r: &RunResult| {
+                    is(Experiment::Coverage)(r)
+                        && r.spec.method == "lhvp"
+                        && &r.spec.layout == layout
+                        && &r.spec.path == path
+                        && default_params(r)
+                };
+                if let (Some(a), Some(v)) = (
+                    p.cell(sel, |r| r.all_images.mean),
+                    p.cell(sel, |r| r.viewpoint_images.mean),
+                ) {
+                    let _ = writeln!(
+                        md,
+                        "| {layout} | {path} | {} | {} | {} |",
+                        a.pct(),
+                        v.pct(),
+                        paper(path)
+                    );
+                }
+            }
+        }
+        for r in results {
+            holds &= r.all_images.mean >= r.viewpoint_images.mean;
+        }
+        claims.push(Claim {
+            claim: "all images cover at least as much as viewpoint images only, in every run"
+                .into(),
+            holds,
+            detail: format!("{} runs", results.len()),
+        });
+        md.push('\n');
+    }
+
+    // 6. Multiple patrols.
+    if cfg.only.contains(&Experiment::Patrols) {
+        let _ = writeln!(
+            md,
+            "## 6. Multiple patrols, the seen state carried over (zig-zag, lhvp)\n\n| layout | {} |\n|---|{}",
+            (1..=cfg.patrols)
+                .map(|k| format!("after patrol {k}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            "---|".repeat(cfg.patrols)
+        );
+        for layout in &cfg.layouts {
+            let sel = |r: &RunResult| is(Experiment::Patrols)(r) && &r.spec.layout == layout;
+            let cols: Vec<String> = (0..cfg.patrols)
+                .filter_map(|k| p.cell(sel, |r| r.after_patrol.get(k).copied().unwrap_or(0.0)))
+                .map(|c| c.pct())
+                .collect();
+            let _ = writeln!(md, "| {layout} | {} |", cols.join(" | "));
+        }
+        md.push('\n');
+    }
+
+    let _ = writeln!(
+        md,
+        "## Claims\n\n| claim | holds | numbers |\n|---|---|---|"
+    );
+    for c in &claims {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} |",
+            c.claim,
+            if c.holds { "yes" } else { "**no**" },
+            c.detail
+        );
+    }
+    (md, claims)
+}

@@ -1,0 +1,137 @@
+//! The experiment grid, the determinism of a run (for any thread count)
+//! and the claims the report decides.
+
+use lhvp_eval::experiments::{EvalConfig, Experiment, Over, RunResult, evaluators, run_one, runs};
+use lhvp_eval::report::report;
+
+#[test]
+fn the_grid_is_every_cell_over_every_seed() {
+    let paper = EvalConfig::paper();
+    let all = runs(&paper);
+    let count = |e: Experiment| all.iter().filter(|r| r.experiment == e).count();
+    // 2 layouts x 3 paths x 3 methods; 2 x 2; 2 x (4 + 4 + 3); 2 x 3 x 2; 2.
+    assert_eq!(count(Experiment::Coverage), 5 * 18);
+    assert_eq!(count(Experiment::Ablation), 5 * 4);
+    assert_eq!(count(Experiment::Params), 5 * 22);
+    assert_eq!(count(Experiment::Stopping), 5 * 12);
+    assert_eq!(count(Experiment::Patrols), 5 * 2);
+    assert!(
+        all.iter()
+            .filter(|r| r.experiment == Experiment::Patrols)
+            .all(|r| r.patrols == 3)
+    );
+    assert!(paper.seeds.len() >= 5);
+    // --only picks experiments; images alone runs the lhvp rows it needs.
+    let only = EvalConfig {
+        only: vec![Experiment::Images],
+        ..EvalConfig::quick()
+    };
+    let r = runs(&only);
+    assert_eq!(r.len(), 2 * 2 * 3);
+    assert!(r.iter().all(|s| s.method == "lhvp"));
+}
+
+fn tiny() -> EvalConfig {
+    let mut c = EvalConfig::quick();
+    c.max_candidates = 60;
+    c.coverage.pixel_stride = 16;
+    c.coverage.density_per_m2 = 300.0;
+    c.layouts = vec!["linear".into()];
+    c
+}
+
+#[test]
+fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
+    let cfg = tiny();
+    let spec = runs(&EvalConfig {
+        only: vec![Experiment::Patrols],
+        ..cfg.clone()
+    })
+    .remove(0);
+    assert_eq!(spec.patrols, 2);
+    let evs = evaluators(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let ev = &evs["linear"];
+    let out = std::env::temp_dir().join(format!("lhvp-eval-det-{}", std::process::id()));
+    let go = |threads: usize, sub: &str| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"))
+            .install(|| run_one(&spec, &cfg, ev, &out.join(sub)))
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let (a, b) = (go(1, "a"), go(2, "b"));
+    let strip = |r: &RunResult| RunResult {
+        dirs: vec![],
+        ..r.clone()
+    };
+    assert_eq!(strip(&a), strip(&b));
+    // The second patrol starts from what the first saw: coverage grows.
+    assert_eq!(a.after_patrol.len(), 2);
+    assert!(
+        a.after_patrol[1] > a.after_patrol[0],
+        "{:?}",
+        a.after_patrol
+    );
+    assert!(a.all_images.mean >= a.viewpoint_images.mean);
+    assert!(a.views[0] > 0 && a.patrol_s > 10.0);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
+    let cfg = EvalConfig::quick();
+    let mut spec = runs(&cfg).remove(0);
+    spec.method = method;
+    spec.path = path.into();
+    let o = Over {
+        mean,
+        max: mean,
+        min: mean,
+    };
+    RunResult {
+        spec,
+        all_images: o,
+        viewpoint_images: Over {
+            mean: mean / 2.0,
+            ..o
+        },
+        after_patrol: vec![mean],
+        per_asset: Default::default(),
+        views: [10, 10, 0, 0, 0],
+        patrol_s: 40.0,
+        planner_voxel_model: 0.3,
+        dirs: vec![],
+    }
+}
+
+#[test]
+fn the_report_decides_each_claim_on_the_numbers() {
+    let cfg = EvalConfig {
+        only: vec![Experiment::Coverage],
+        layouts: vec!["triangle".into()],
+        paths: vec!["zigzag".into()],
+        ..EvalConfig::quick()
+    };
+    let claim = |rs: &[RunResult]| {
+        let (md, claims) = report(&cfg, rs, 1.0);
+        assert!(md.contains("| lhvp | zigzag | triangle |"), "{md}");
+        assert!(
+            md.contains("78.2% (91.5%, 59.3%)"),
+            "the paper's number beside"
+        );
+        claims
+            .iter()
+            .find(|c| c.claim.contains("see-nearest"))
+            .map(|c| c.holds)
+    };
+    let better = [
+        result("lhvp", "zigzag", 0.6),
+        result("nearest", "zigzag", 0.5),
+    ];
+    let worse = [
+        result("lhvp", "zigzag", 0.4),
+        result("nearest", "zigzag", 0.5),
+    ];
+    assert_eq!(claim(&better), Some(true));
+    assert_eq!(claim(&worse), Some(false));
+}

@@ -1,0 +1,226 @@
+//! `lhvp eval`: the paper's experiments on the executor, scored by the
+//! exact coverage of what was executed.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lhvp_eval::experiments::{EvalConfig, Experiment, run_all, runs};
+
+/// The experiments and their settings.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Where report.md, results.json and every run's folder go.
+    #[arg(long, default_value = "runs/eval")]
+    out: PathBuf,
+    /// The reduced grid (2 seeds, M = 250, every 8th pixel, the sweeps'
+    /// ends): a few minutes on 2 cores.
+    #[arg(long)]
+    quick: bool,
+    /// Run only these experiments (coverage, ablation, params, stopping,
+    /// images, patrols); repeat or separate by commas.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// Seeds per cell (0, 1, …, N-1).
+    #[arg(long)]
+    seeds: Option<u64>,
+    /// Candidates per step (M).
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// Base speed, m/s.
+    #[arg(long)]
+    v_base: Option<f64>,
+    /// Time between base poses, s.
+    #[arg(long)]
+    t_step: Option<f64>,
+    /// Mean end-effector speed, m/s.
+    #[arg(long)]
+    v_eef: Option<f64>,
+    /// Stop this long at every base pose in the stopping experiment, s.
+    #[arg(long)]
+    stop_s: Option<f64>,
+    /// Cast every Nth pixel along both image axes.
+    #[arg(long)]
+    pixel_stride: Option<u32>,
+    /// Registration distance, m.
+    #[arg(long)]
+    registration_m: Option<f32>,
+    /// Target surface samples per square metre.
+    #[arg(long)]
+    sample_density: Option<f32>,
+    /// Worker threads (default: one per core); the results do not depend
+    /// on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Exit non-zero when a claim of the paper does not hold.
+    #[arg(long)]
+    assert_claims: bool,
+    /// Keep every run's recording.mcap and setpoints.csv (about 10 MB a
+    /// run); by default they are removed once the run is scored.
+    #[arg(long)]
+    keep_recordings: bool,
+}
+
+fn config(a: &EvalArgs) -> Result<EvalConfig> {
+    let mut c = if a.quick {
+        EvalConfig::quick()
+    } else {
+        EvalConfig::paper()
+    };
+    if !a.only.is_empty() {
+        c.only = a
+            .only
+            .iter()
+            .map(|n| {
+                Experiment::from_name(n).with_context(|| {
+                    let names: Vec<&str> = Experiment::ALL.iter().map(|(n, _)| *n).collect();
+                    format!("--only `{n}`: allowed: {}", names.join(", "))
+                })
+            })
+            .collect::<Result<_>>()?;
+    }
+    if let Some(n) = a.seeds {
+        if n == 0 || n > 1000 {
+            bail!("--seeds {n}: allowed 1 ..= 1000");
+        }
+        c.seeds = (0..n).collect();
+    }
+    if let Some(m) = a.candidates {
+        c.max_candidates = m;
+    }
+    if let Some(v) = a.v_base {
+        c.v_base_mps = v;
+    }
+    if let Some(v) = a.t_step {
+        c.t_step_s = v;
+    }
+    if let Some(v) = a.v_eef {
+        c.v_eef_mps = v;
+    }
+    if let Some(v) = a.stop_s {
+        c.stop_s = v;
+    }
+    if let Some(v) = a.pixel_stride {
+        c.coverage.pixel_stride = v;
+    }
+    if let Some(v) = a.registration_m {
+        c.coverage.registration_m = v;
+    }
+    if let Some(v) = a.sample_density {
+        c.coverage.density_per_m2 = v;
+    }
+    // Every run's parameters are checked before any runs.
+    let mut p = lhvp_plan::PlannerParams {
+        max_candidates: c.max_candidates,
+        v_base_mps: c.v_base_mps,
+        t_step_s: c.t_step_s,
+        v_eef_mps: c.v_eef_mps,
+        ..lhvp_plan::PlannerParams::default()
+    };
+    p.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
+    p.stop_s = c.stop_s;
+    p.validate().map_err(|e| anyhow::anyhow!("--stop-s: {e}"))?;
+    Ok(c)
+}
+
+pub fn eval(a: &EvalArgs) -> Result<()> {
+    let cfg = config(a)?;
+    if let Some(n) = a.threads {
+        if n == 0 {
+            bail!("--threads 0: allowed 1 or more");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("starting the worker threads")?;
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let total = runs(&cfg).len();
+    println!(
+        "lhvp eval{}: {total} runs ({} seeds, M = {}, every {} px), into {}",
+        if a.quick { " --quick" } else { "" },
+        cfg.seeds.len(),
+        cfg.max_candidates,
+        cfg.coverage.pixel_stride,
+        a.out.display()
+    );
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "[{elapsed_precise}] {bar:40} {pos}/{len} ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let lock = Mutex::new(());
+    let say = |line: String| {
+        if bar.is_hidden() {
+            println!("{line}");
+        } else {
+            bar.println(line);
+        }
+    };
+    let results = run_all(&cfg, &a.out.join("runs"), &|s, r| {
+        let _g = lock.lock();
+        if let Ok(r) = r
+            && !a.keep_recordings
+        {
+            for d in &r.dirs {
+                let _ = std::fs::remove_file(d.join("recording.mcap"));
+                let _ = std::fs::remove_file(d.join("setpoints.csv"));
+            }
+        }
+        match r {
+            Ok(r) => say(format!(
+                "{:?} {}/{} {} seed {} v_base {} T_step {} v_eef {} stop {}: {:.1}% (viewpoints {:.1}%), {} of {} views on time",
+                s.experiment,
+                s.layout,
+                s.path,
+                s.method,
+                s.seed,
+                s.v_base_mps,
+                s.t_step_s,
+                s.v_eef_mps,
+                s.stop_s,
+                100.0 * r.all_images.mean,
+                100.0 * r.viewpoint_images.mean,
+                r.views[1],
+                r.views[0]
+            )),
+            Err(e) => say(format!("{:?} {}/{} {} seed {}: failed: {e}", s.experiment, s.layout, s.path, s.method, s.seed)),
+        }
+        bar.inc(1);
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    bar.finish_and_clear();
+    let wall_s = t0.elapsed().as_secs_f64();
+    let (md, claims) = lhvp_eval::report::report(&cfg, &results, wall_s);
+    let json = serde_json::json!({
+        "config": cfg,
+        "wall_s": wall_s,
+        "claims": claims,
+        "runs": results,
+    });
+    let rj = a.out.join("results.json");
+    std::fs::write(&rj, serde_json::to_string_pretty(&json)? + "\n")
+        .with_context(|| format!("writing {}", rj.display()))?;
+    let rm = a.out.join("report.md");
+    std::fs::write(&rm, &md).with_context(|| format!("writing {}", rm.display()))?;
+    println!("{md}");
+    println!(
+        "{total} runs in {wall_s:.0} s; wrote {} and {}",
+        rm.display(),
+        rj.display()
+    );
+    let failed: Vec<&str> = claims
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.claim.as_str())
+        .collect();
+    if a.assert_claims && !failed.is_empty() {
+        bail!("claims that do not hold: {}", failed.join("; "));
+    }
+    Ok(())
+}
