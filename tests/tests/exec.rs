@@ -9,8 +9,6 @@ use lhvp_exec::replay::replay;
 use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
-use lhvp_kin::JointVec;
-use lhvp_motion::Setpoint;
 
 #[path = "../support/setpoint_check.rs"]
 mod setpoint_check;
@@ -34,32 +32,6 @@ fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// Parse `setpoints.csv` back into setpoints.
-fn setpoints(csv: &[u8], dof: usize) -> Vec<(f64, Setpoint)> {
-    let text = String::from_utf8_lossy(csv);
-    let mut lines = text.lines();
-    assert_eq!(
-        lines.next().map(|h| h.split(',').count()),
-        Some(1 + 3 * dof),
-        "header"
-    );
-    lines
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .map(|x| x.parse().unwrap_or_else(|e| panic!("{x}: {e}")))
-                .collect();
-            let jv = |k: usize| JointVec::from_slice(&v[1 + k * dof..1 + (k + 1) * dof]);
-            let sp = Setpoint {
-                q: jv(0).unwrap_or_else(|| panic!()),
-                qd: jv(1).unwrap_or_else(|| panic!()),
-                qdd: jv(2).unwrap_or_else(|| panic!()),
-            };
-            (v[0], sp)
-        })
-        .collect()
-}
-
 #[test]
 fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identically() {
     let patrol = patrol();
@@ -78,15 +50,13 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
     assert!(run.violations.is_empty(), "{:?}", run.violations);
     assert_eq!(summary.safety.limit_violations, 0);
     let dof = patrol.robot.robot.dof();
-    let sps = setpoints(&read(&dir_a.join("setpoints.csv")), dof);
-    assert_eq!(sps.len() as u64, run.setpoints_checked);
     // The independent check (limits read from the robot's files, finite
     // differences between samples), which shares no code with the tick's.
     let rows = setpoint_check::parse_csv(
         &String::from_utf8_lossy(&read(&dir_a.join("setpoints.csv"))),
         dof,
     );
-    assert_eq!(rows.len(), sps.len());
+    assert_eq!(rows.len() as u64, run.setpoints_checked);
     assert!(rows.iter().filter(|r| !setpoint_check::at_rest(r)).count() > 1000);
     let broken = setpoint_check::check(&rows, &setpoint_check::spot_limits(), 0.01, 1e-9);
     assert!(broken.is_empty(), "{:?}", &broken[..broken.len().min(5)]);

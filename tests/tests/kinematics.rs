@@ -9,6 +9,10 @@ use lhvp_kin::{IkError, IkParams, Iso3, JointVec, Robot, UnitQuat, Vec3};
 use lhvp_tests::repo_root;
 use proptest::prelude::*;
 
+#[path = "../support/proptest_config.rs"]
+mod proptest_config;
+use proptest_config::config;
+
 fn spot() -> Robot {
     match lhvp_io::load_robot(None) {
         Ok(r) => r.robot,
@@ -223,25 +227,6 @@ fn round_trip(robot: &Robot, config: &[f64], offsets: &[f64]) -> Result<(), Test
     prop_assert!(dp < 1e-3, "position error {dp} m");
     prop_assert!(dr < 0.5f64.to_radians(), "orientation error {dr} rad");
     Ok(())
-}
-
-/// The proptest settings: fixed seeds and case counts in CI, so a failure
-/// reproduces; `LHVP_PROPTEST_FRESH=1` draws a fresh seed per run (printed
-/// on failure), and `PROPTEST_CASES=N` sets the number of cases.
-fn config(cases: u32, seed: u64) -> ProptestConfig {
-    let fresh = std::env::var("LHVP_PROPTEST_FRESH").is_ok_and(|v| v == "1");
-    ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(cases),
-        rng_seed: if fresh {
-            proptest::test_runner::RngSeed::Random
-        } else {
-            proptest::test_runner::RngSeed::Fixed(seed)
-        },
-        ..ProptestConfig::default()
-    }
 }
 
 proptest! {

@@ -270,20 +270,26 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
     out
 }
 
+impl RunSpec {
+    /// `Experiment layout/path method seed …`, for a person.
+    pub fn label(&self) -> String {
+        format!(
+            "{:?} {}/{} {} seed {} v_base {} T_step {} v_eef {} stop {}",
+            self.experiment,
+            self.layout,
+            self.path,
+            self.method,
+            self.seed,
+            self.v_base_mps,
+            self.t_step_s,
+            self.v_eef_mps,
+            self.stop_s
+        )
+    }
+}
+
 fn run_name(s: &RunSpec) -> String {
-    format!(
-        "{:?}-{}-{}-{}-seed{}-vb{}-ts{}-ve{}-stop{}",
-        s.experiment,
-        s.layout,
-        s.path,
-        s.method,
-        s.seed,
-        s.v_base_mps,
-        s.t_step_s,
-        s.v_eef_mps,
-        s.stop_s
-    )
-    .to_lowercase()
+    s.label().to_lowercase().replace([' ', '/'], "-")
 }
 
 /// Run one: its patrols in simulation, each into its run folder under

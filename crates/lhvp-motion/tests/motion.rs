@@ -7,6 +7,10 @@ use lhvp_motion::{
 };
 use proptest::prelude::*;
 
+#[path = "../../../tests/support/proptest_config.rs"]
+mod proptest_config;
+use proptest_config::config;
+
 const DT: f64 = 0.002;
 
 fn limits() -> Vec<JointLimits> {
@@ -186,25 +190,6 @@ fn the_checker_catches_each_kind_of_violation() {
         let v = c.check(&s);
         assert_eq!(v.map(|v| v.limit), Some(want), "{v:?}");
         assert_eq!(v.map(|v| v.index), Some(1));
-    }
-}
-
-/// The proptest settings: fixed seeds and case counts in CI, so a failure
-/// reproduces; `LHVP_PROPTEST_FRESH=1` draws a fresh seed per run (printed
-/// on failure), and `PROPTEST_CASES=N` sets the number of cases.
-fn config(cases: u32, seed: u64) -> ProptestConfig {
-    let fresh = std::env::var("LHVP_PROPTEST_FRESH").is_ok_and(|v| v == "1");
-    ProptestConfig {
-        cases: std::env::var("PROPTEST_CASES")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(cases),
-        rng_seed: if fresh {
-            proptest::test_runner::RngSeed::Random
-        } else {
-            proptest::test_runner::RngSeed::Fixed(seed)
-        },
-        ..ProptestConfig::default()
     }
 }
 

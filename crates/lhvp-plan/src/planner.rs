@@ -460,12 +460,10 @@ impl<'a> Planner<'a> {
         let mut seen = seen;
         let mut views = vec![self.view_at(0, first, q_start, &mut seen, &mut scratch)];
         on_view(&views[0]);
-        let nofilter;
-        let (p, choice) = if method == Method::LhvpNoFilter {
-            nofilter = self.without_reach_filter();
-            (&nofilter, Method::Lhvp)
-        } else {
-            (self, method)
+        let nofilter = self.for_greedy(method);
+        let (p, choice) = match &nofilter {
+            Some(p) => (p, Method::Lhvp),
+            None => (self, method),
         };
         for (i, base) in poses.iter().enumerate().skip(1) {
             let q_curr = views[views.len() - 1].q;
@@ -651,10 +649,11 @@ impl<'a> Planner<'a> {
         beams.swap_remove(best)
     }
 
-    /// This planner without the joint reach filter (IK, limits and
-    /// collision stay): the `lhvp-nofilter` ablation.
-    fn without_reach_filter(&self) -> Planner<'a> {
-        Planner {
+    /// For `lhvp-nofilter`, this planner without the joint reach filter
+    /// (IK, limits and collision stay), to run greedy LHVP with; `None`
+    /// for the other methods, which run on this planner.
+    fn for_greedy(&self, method: Method) -> Option<Planner<'a>> {
+        (method == Method::LhvpNoFilter).then(|| Planner {
             params: PlannerParams {
                 reach_filter: false,
                 ..self.params
@@ -662,7 +661,7 @@ impl<'a> Planner<'a> {
             arm: self.arm.clone(),
             bound: self.bound.clone(),
             ..*self
-        }
+        })
     }
 
     /// What a view from base pose `base` with the arm at `q` sees that
@@ -731,12 +730,10 @@ impl<'a> Planner<'a> {
                 out_of_time: stopped,
             };
         }
-        let nofilter;
-        let (p, choice) = if method == Method::LhvpNoFilter {
-            nofilter = self.without_reach_filter();
-            (&nofilter, Method::Lhvp)
-        } else {
-            (self, method)
+        let nofilter = self.for_greedy(method);
+        let (p, choice) = match &nofilter {
+            Some(p) => (p, Method::Lhvp),
+            None => (self, method),
         };
         let mut scratch = IgScratch::new(self.grid);
         let mut seen = seen.clone();

@@ -174,22 +174,14 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         }
         match r {
             Ok(r) => say(format!(
-                "{:?} {}/{} {} seed {} v_base {} T_step {} v_eef {} stop {}: {:.1}% (viewpoints {:.1}%), {} of {} views on time",
-                s.experiment,
-                s.layout,
-                s.path,
-                s.method,
-                s.seed,
-                s.v_base_mps,
-                s.t_step_s,
-                s.v_eef_mps,
-                s.stop_s,
+                "{}: {:.1}% (viewpoints {:.1}%), {} of {} views on time",
+                s.label(),
                 100.0 * r.all_images.mean,
                 100.0 * r.viewpoint_images.mean,
                 r.views[1],
                 r.views[0]
             )),
-            Err(e) => say(format!("{:?} {}/{} {} seed {}: failed: {e}", s.experiment, s.layout, s.path, s.method, s.seed)),
+            Err(e) => say(format!("{}: failed: {e}", s.label())),
         }
         bar.inc(1);
     })
