@@ -536,3 +536,50 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `lhvp sim --stop-at-poses S`: the patrol's summary says so, the base
+/// takes S longer at every pose, and a bad S is refused by name.
+#[test]
+fn sim_stop_at_poses_stops_the_base_and_is_in_the_summary() {
+    let base = std::env::temp_dir().join(format!("lhvp-cli-stop-{}", std::process::id()));
+    let run = |extra: &[&str], name: &str| -> serde_json::Value {
+        let d = base.join(name);
+        let mut args = vec![
+            "sim",
+            "--path",
+            "straight",
+            "--candidates",
+            "60",
+            "--no-coverage",
+            "--out",
+        ];
+        let ds = d.to_string_lossy().into_owned();
+        args.push(&ds);
+        args.extend_from_slice(extra);
+        let o = lhvp(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let walk = run(&[], "walk");
+    let stop = run(&["--stop-at-poses", "1.5"], "stop");
+    assert_eq!(walk["params"]["stop_at_poses_s"], 0.0);
+    assert_eq!(stop["params"]["stop_at_poses_s"], 1.5);
+    let reach = |s: &serde_json::Value| s["params"]["reach_time_s"].as_f64().unwrap_or(0.0);
+    assert!((reach(&stop) - reach(&walk) - 1.5).abs() < 1e-9);
+    let t = |s: &serde_json::Value| s["sim_s"].as_f64().unwrap_or(0.0);
+    let poses = walk["base_poses"].as_u64().unwrap_or(0) as f64;
+    assert!(
+        t(&stop) > t(&walk) + 1.5 * (poses - 1.0),
+        "{} vs {}",
+        t(&stop),
+        t(&walk)
+    );
+    let o = lhvp(&["sim", "--stop-at-poses=-1", "--no-coverage"]);
+    assert!(
+        !o.status.success() && text(&o).contains("allowed 0 ..= 60"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
