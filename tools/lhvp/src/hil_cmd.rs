@@ -716,7 +716,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         coverage: crate::sim_cmd::CoverageArgs {
             registration_m: 0.05,
             sample_density: 1000.0,
-            pixel_stride: 1,
+            pixel_stride: 2,
             no_coverage: true,
         },
     };

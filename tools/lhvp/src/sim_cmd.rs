@@ -57,8 +57,11 @@ pub struct CoverageArgs {
     /// Target surface samples per square metre.
     #[arg(long, default_value_t = 1000.0, value_name = "N")]
     pub sample_density: f32,
-    /// Cast every Nth pixel along both image axes (1: the full image).
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    /// Cast every Nth pixel along both image axes (1: the full image). The
+    /// default 2 casts a quarter of the rays: the full image takes about as
+    /// long as the patrol on 2 cores, and every other pixel moves the mean
+    /// by about a third of a point.
+    #[arg(long, default_value_t = 2, value_name = "N")]
     pub pixel_stride: u32,
     /// Do not measure the exact coverage.
     #[arg(long)]
