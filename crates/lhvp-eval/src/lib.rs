@@ -11,6 +11,7 @@
 
 pub mod coverage;
 pub mod experiments;
+pub mod plots;
 pub mod report;
 
 pub use coverage::{

@@ -485,3 +485,113 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     }
     (md, claims)
 }
+
+/// The curves of the params and patrols experiments, as SVG and PNG under
+/// `dir`: coverage against v_base, T_step and v_eef (one line per layout,
+/// the seeds' range as error bars), and coverage after each patrol.
+pub fn plots(
+    cfg: &EvalConfig,
+    results: &[RunResult],
+    dir: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, String> {
+    use crate::plots::{Series, line_chart};
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut out = Vec::new();
+    type Get = fn(&RunResult) -> f64;
+    /// File stem, axis, values, the varied parameter and the other two.
+    type Sweep<'a> = (&'a str, &'a str, &'a [f64], Get, Get, Get);
+    let sweeps: [Sweep<'_>; 3] = [
+        (
+            "v_base",
+            "v_base (m/s)",
+            &cfg.v_base_sweep,
+            |r| r.spec.v_base_mps,
+            |r| r.spec.t_step_s,
+            |r| r.spec.v_eef_mps,
+        ),
+        (
+            "t_step",
+            "T_step (s)",
+            &cfg.t_step_sweep,
+            |r| r.spec.t_step_s,
+            |r| r.spec.v_base_mps,
+            |r| r.spec.v_eef_mps,
+        ),
+        (
+            "v_eef",
+            "v_eef (m/s)",
+            &cfg.v_eef_sweep,
+            |r| r.spec.v_eef_mps,
+            |r| r.spec.v_base_mps,
+            |r| r.spec.t_step_s,
+        ),
+    ];
+    if cfg.only.contains(&Experiment::Params) {
+        for (stem, x_desc, vals, get, o1, o2) in sweeps {
+            // The other two parameters at their defaults.
+            let defaults: (f64, f64) = match stem {
+                "v_base" => (cfg.t_step_s, cfg.v_eef_mps),
+                "t_step" => (cfg.v_base_mps, cfg.v_eef_mps),
+                _ => (cfg.v_base_mps, cfg.t_step_s),
+            };
+            let series: Vec<Series> = cfg
+                .layouts
+                .iter()
+                .map(|layout| Series {
+                    name: format!("{layout}/zigzag"),
+                    points: vals
+                        .iter()
+                        .filter_map(|&v| {
+                            let sel: Vec<f64> = results
+                                .iter()
+                                .filter(|r| {
+                                    r.spec.experiment == Experiment::Params
+                                        && &r.spec.layout == layout
+                                        && get(r) == v
+                                        && o1(r) == defaults.0
+                                        && o2(r) == defaults.1
+                                })
+                                .map(|r| r.all_images.mean)
+                                .collect();
+                            Cell::of(&sel).map(|c| (v, c.mean, c.lo, c.hi))
+                        })
+                        .collect(),
+                })
+                .collect();
+            out.extend(line_chart(
+                &dir.join(format!("coverage_vs_{stem}")),
+                &format!("Coverage against {x_desc} (lhvp, executed)"),
+                x_desc,
+                &series,
+            )?);
+        }
+    }
+    if cfg.only.contains(&Experiment::Patrols) {
+        let series: Vec<Series> = cfg
+            .layouts
+            .iter()
+            .map(|layout| Series {
+                name: format!("{layout}/zigzag"),
+                points: (0..cfg.patrols)
+                    .filter_map(|k| {
+                        let sel: Vec<f64> = results
+                            .iter()
+                            .filter(|r| {
+                                r.spec.experiment == Experiment::Patrols && &r.spec.layout == layout
+                            })
+                            .filter_map(|r| r.after_patrol.get(k).copied())
+                            .collect();
+                        Cell::of(&sel).map(|c| ((k + 1) as f64, c.mean, c.lo, c.hi))
+                    })
+                    .collect(),
+            })
+            .collect();
+        out.extend(line_chart(
+            &dir.join("coverage_vs_patrols"),
+            "Coverage after each patrol, the seen state carried over",
+            "patrols",
+            &series,
+        )?);
+    }
+    Ok(out)
+}

@@ -135,3 +135,27 @@ fn the_report_decides_each_claim_on_the_numbers() {
     assert_eq!(claim(&better), Some(true));
     assert_eq!(claim(&worse), Some(false));
 }
+
+#[test]
+fn the_plots_are_written_as_svg_and_png_with_their_labels() {
+    let cfg = EvalConfig {
+        only: vec![Experiment::Params, Experiment::Patrols],
+        layouts: vec!["triangle".into()],
+        ..EvalConfig::quick()
+    };
+    let mut rs = Vec::new();
+    for (k, spec) in runs(&cfg).into_iter().enumerate() {
+        let mut r = result("lhvp", "zigzag", 0.3 + 0.01 * k as f64);
+        r.after_patrol = vec![0.3, 0.4];
+        r.spec = spec;
+        rs.push(r);
+    }
+    let dir = std::env::temp_dir().join(format!("lhvp-eval-plots-{}", std::process::id()));
+    let files = lhvp_eval::report::plots(&cfg, &rs, &dir).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(files.len(), 8, "{files:?}");
+    let svg = std::fs::read_to_string(dir.join("coverage_vs_v_base.svg")).unwrap_or_default();
+    assert!(svg.contains("Coverage against v_base") && svg.contains("triangle/zigzag"));
+    let png = std::fs::read(dir.join("coverage_vs_patrols.png")).unwrap_or_default();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -198,6 +198,22 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     let rj = a.out.join("results.json");
     std::fs::write(&rj, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("writing {}", rj.display()))?;
+    let plots = lhvp_eval::report::plots(&cfg, &results, &a.out.join("plots"))
+        .map_err(|e| anyhow::anyhow!("plots: {e}"))?;
+    let mut md = md;
+    if !plots.is_empty() {
+        md.push_str("\n## Plots\n\n");
+        for p in plots
+            .iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "svg"))
+        {
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default();
+            md.push_str(&format!("![{name}](plots/{name})\n"));
+        }
+    }
     let rm = a.out.join("report.md");
     std::fs::write(&rm, &md).with_context(|| format!("writing {}", rm.display()))?;
     println!("{md}");
