@@ -339,6 +339,39 @@ impl Evaluator {
             )
     }
 
+    /// The mean coverage over targets as the frames come in: after every
+    /// frame whose time passes the next multiple of `every_s`, and after
+    /// the last. Sequential (one frame after another).
+    pub fn over_time(
+        &self,
+        frames: &[CameraFrame],
+        images: Images,
+        every_s: f64,
+    ) -> Vec<(f64, f64)> {
+        let mut hit = vec![false; self.samples.len()];
+        let mut out = Vec::new();
+        let mut next = 0.0;
+        for (k, f) in frames.iter().enumerate() {
+            if images == Images::All || f.viewpoint {
+                self.frame_into(f, &mut hit);
+            }
+            if f.t_s >= next || k + 1 == frames.len() {
+                out.push((f.t_s, self.report_of(&hit, &[], images).mean));
+                next = f.t_s + every_s;
+            }
+        }
+        out
+    }
+
+    /// Where the optical axis of `f` meets the scene (an asset or the
+    /// floor), within the far depth.
+    pub fn gaze_hit(&self, f: &CameraFrame) -> Option<Vec3> {
+        let dir = f.rotation * Vec3::Z;
+        self.exact
+            .cast(f.position, dir, self.camera.depth_max_m)
+            .map(|h| h.point)
+    }
+
     /// Coverage per target and over targets, of `frames`.
     pub fn report(&self, frames: &[CameraFrame], images: Images) -> CoverageReport {
         let hit = self.captured(frames, images);

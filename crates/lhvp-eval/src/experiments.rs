@@ -194,6 +194,12 @@ pub struct RunResult {
     pub planner_voxel_model: f64,
     /// Its run folder(s).
     pub dirs: Vec<PathBuf>,
+    /// Mean coverage (all images) over the first patrol's time, every
+    /// second: (t, coverage). Coverage-study runs only.
+    pub over_time: Vec<(f64, f64)>,
+    /// Every viewpoint image of the first patrol: the camera's and its
+    /// gaze's floor-plane positions (x, y, x, y), m.
+    pub gazes: Vec<[f64; 4]>,
 }
 
 /// Every run the configuration asks for, in a fixed order.
@@ -332,6 +338,8 @@ pub fn run_one(
     let mut dirs = Vec::new();
     let mut first = None;
     let mut frames_all = Vec::new();
+    let mut over_time = Vec::new();
+    let mut gazes = Vec::new();
     for k in 0..spec.patrols {
         let dir = out.join(format!("{}-patrol{}", run_name(spec), k + 1));
         let (summary, run, _) = sim_to_folder(&patrol, &sim, &dir).map_err(|e| e.to_string())?;
@@ -359,6 +367,23 @@ pub fn run_one(
         patrol.carried_seen = Some(seen);
         if first.is_none() {
             first = Some((summary, run.sim_s - sim.tail_s));
+            if spec.experiment == Experiment::Coverage {
+                over_time = evaluator.over_time(&frames, Images::All, 1.0);
+            }
+            gazes = frames
+                .iter()
+                .filter(|f| f.viewpoint)
+                .filter_map(|f| {
+                    evaluator.gaze_hit(f).map(|h| {
+                        [
+                            f.position.x as f64,
+                            f.position.y as f64,
+                            h.x as f64,
+                            h.y as f64,
+                        ]
+                    })
+                })
+                .collect();
         }
         frames_all.extend(frames);
         dirs.push(dir);
@@ -389,6 +414,8 @@ pub fn run_one(
         patrol_s,
         planner_voxel_model: summary.coverage_voxel.executed,
         dirs,
+        over_time,
+        gazes,
     })
 }
 

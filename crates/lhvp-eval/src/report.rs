@@ -595,3 +595,85 @@ pub fn plots(
     }
     Ok(out)
 }
+
+/// Colour of a method in the maps.
+fn method_colour(m: &str) -> (u8, u8, u8) {
+    match m {
+        "lhvp" => (20, 90, 220),
+        "nearest" => (230, 120, 20),
+        "lhvp-lookahead" => (30, 160, 60),
+        _ => (120, 120, 120),
+    }
+}
+
+/// Coverage over the patrol's time per method, and a top-down map per
+/// layout and path with every viewpoint image's gaze (camera to where its
+/// optical axis meets the scene) coloured by method: first seed, coverage
+/// study.
+pub fn study_plots(
+    cfg: &EvalConfig,
+    results: &[RunResult],
+    dir: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, String> {
+    use crate::plots::{Series, line_chart};
+    let mut out = Vec::new();
+    if !cfg.only.contains(&Experiment::Coverage) {
+        return Ok(out);
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let Some(&seed) = cfg.seeds.first() else {
+        return Ok(out);
+    };
+    for layout in &cfg.layouts {
+        let scene = lhvp_io::load_scene(layout)
+            .map_err(|e| e.to_string())?
+            .scene;
+        for path in &cfg.paths {
+            let runs: Vec<&RunResult> = results
+                .iter()
+                .filter(|r| {
+                    r.spec.experiment == Experiment::Coverage
+                        && &r.spec.layout == layout
+                        && &r.spec.path == path
+                        && r.spec.seed == seed
+                })
+                .collect();
+            if runs.is_empty() {
+                continue;
+            }
+            let series: Vec<Series> = runs
+                .iter()
+                .map(|r| Series {
+                    name: r.spec.method.to_string(),
+                    points: r.over_time.iter().map(|&(t, c)| (t, c, c, c)).collect(),
+                })
+                .collect();
+            out.extend(line_chart(
+                &dir.join(format!("coverage_over_time_{layout}_{path}")),
+                &format!("Coverage over the patrol, {layout}/{path} (seed {seed})"),
+                "time (s)",
+                &series,
+            )?);
+            let mut overlay = lhvp_io::Overlay::default();
+            if let Some(pi) = scene.paths.iter().position(|p| &p.name == path) {
+                let poses = scene.paths[pi].discretize(cfg.v_base_mps * cfg.t_step_s);
+                overlay.paths.push((pi, poses));
+            }
+            for r in &runs {
+                let c = method_colour(r.spec.method);
+                for g in &r.gazes {
+                    overlay
+                        .polylines
+                        .push((vec![[g[0], g[1]], [g[2], g[3]]], c));
+                    overlay.points.push(([g[2], g[3]], c));
+                }
+            }
+            for ext in ["png", "svg"] {
+                let f = dir.join(format!("gazes_{layout}_{path}.{ext}"));
+                lhvp_io::render_top_down(&scene, &overlay, &f).map_err(|e| e.to_string())?;
+                out.push(f);
+            }
+        }
+    }
+    Ok(out)
+}

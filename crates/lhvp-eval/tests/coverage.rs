@@ -239,3 +239,40 @@ fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matt
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn coverage_over_time_rises_to_the_whole_and_the_gaze_meets_the_plane() {
+    let s = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let cam = camera();
+    let ev = Evaluator::new(&s, &cam, spec(0.05, 8)).unwrap_or_else(|e| panic!("{e}"));
+    // The camera slides along the slab, 1 m from it, for 4 s at 10 Hz.
+    let frames: Vec<CameraFrame> = (0..40)
+        .map(|k| CameraFrame {
+            t_s: 0.1 * k as f64,
+            position: Vec3::new(-1.5 + 0.075 * k as f32, 0.9, 1.5),
+            ..facing_y(0.9)
+        })
+        .collect();
+    let curve = ev.over_time(&frames, Images::All, 1.0);
+    assert_eq!(curve.len(), 5, "{curve:?}");
+    assert!(
+        curve
+            .windows(2)
+            .all(|w| w[1].1 >= w[0].1 && w[1].0 > w[0].0),
+        "{curve:?}"
+    );
+    let whole = ev.report(&frames, Images::All).mean;
+    assert_eq!(curve.last().map(|c| c.1), Some(whole));
+    assert!(curve[0].1 < whole / 2.0);
+    let hit = ev
+        .gaze_hit(&facing_y(0.9))
+        .unwrap_or_else(|| panic!("no hit"));
+    assert!(
+        (hit.y - 1.9).abs() < 1e-4 && hit.x.abs() < 1e-4 && (hit.z - 1.5).abs() < 1e-4,
+        "{hit}"
+    );
+    assert!(
+        ev.gaze_hit(&facing_y(1.9 - 3.2)).is_none(),
+        "beyond the far depth"
+    );
+}

@@ -101,6 +101,8 @@ fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
         patrol_s: 40.0,
         planner_voxel_model: 0.3,
         dirs: vec![],
+        over_time: vec![(0.0, 0.0), (10.0, mean)],
+        gazes: vec![[0.0, 0.0, 1.0, 1.0]],
     }
 }
 

@@ -198,11 +198,15 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     let rj = a.out.join("results.json");
     std::fs::write(&rj, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("writing {}", rj.display()))?;
-    let plots = lhvp_eval::report::plots(&cfg, &results, &a.out.join("plots"))
+    let mut plots = lhvp_eval::report::plots(&cfg, &results, &a.out.join("plots"))
         .map_err(|e| anyhow::anyhow!("plots: {e}"))?;
+    plots.extend(
+        lhvp_eval::report::study_plots(&cfg, &results, &a.out.join("plots"))
+            .map_err(|e| anyhow::anyhow!("plots: {e}"))?,
+    );
     let mut md = md;
     if !plots.is_empty() {
-        md.push_str("\n## Plots\n\n");
+        md.push_str("\n## Plots\n\nThe gaze maps draw, for every viewpoint image of the first seed, a line from the camera to where its optical axis meets the scene: lhvp blue, nearest orange, lhvp-lookahead green.\n\n");
         for p in plots
             .iter()
             .filter(|p| p.extension().is_some_and(|e| e == "svg"))
