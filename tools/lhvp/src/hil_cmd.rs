@@ -1,6 +1,7 @@
 //! `lhvp run`, `lhvp mock-base`, `lhvp mock-arm` and `lhvp hil`: the
 //! executor and the mock hardware as processes on iceoryx2.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::sync::Arc;
@@ -200,8 +201,11 @@ struct RealTimeFile {
     cpu: Option<usize>,
 }
 
-/// The flags, with a run file's keys laid over them.
-fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
+/// The flags, with a run file's keys laid over the ones not given on the
+/// command line (`given` holds the ids of those that were): a flag given
+/// explicitly wins over the file, the file over a flag's default.
+fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
+    let from_file = |id: &str| !given.contains(id);
     let mut r = RunArgs {
         config: None,
         common: a.common.clone(),
@@ -224,10 +228,14 @@ fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
     let base = file.parent().unwrap_or(Path::new("."));
     let rel = |p: PathBuf| if p.is_absolute() { p } else { base.join(p) };
     let c = &mut r.common;
-    if let Some(v) = f.prefix {
+    if let Some(v) = f.prefix
+        && from_file("prefix")
+    {
         c.prefix = v;
     }
-    if let Some(v) = f.scene {
+    if let Some(v) = f.scene
+        && from_file("scene")
+    {
         // A built-in name stays a name; a file is relative to the run file.
         c.scene = if base.join(&v).is_file() {
             base.join(&v).display().to_string()
@@ -235,49 +243,67 @@ fn with_run_file(a: &RunArgs) -> Result<RunArgs> {
             v
         };
     }
-    if let Some(v) = f.path {
+    if let Some(v) = f.path
+        && from_file("path")
+    {
         c.path = v;
     }
-    if f.steps.is_some() {
+    if f.steps.is_some() && from_file("steps") {
         c.steps = f.steps;
     }
-    if let Some(v) = f.robot {
+    if let Some(v) = f.robot
+        && from_file("robot")
+    {
         c.robot = Some(rel(v));
     }
-    if let Some(v) = f.planner {
+    if let Some(v) = f.planner
+        && from_file("planner")
+    {
         c.planner = Some(rel(v));
     }
-    if let Some(v) = f.tick_hz {
+    if let Some(v) = f.tick_hz
+        && from_file("tick_hz")
+    {
         c.tick_hz = v;
     }
-    if let Some(v) = f.stop_at_poses_s {
+    if let Some(v) = f.stop_at_poses_s
+        && from_file("stop_at_poses")
+    {
         c.stop_at_poses = v;
     }
-    if let Some(v) = f.method {
+    if let Some(v) = f.method
+        && from_file("method")
+    {
         r.method = v;
     }
-    if let Some(v) = f.wakeup {
+    if let Some(v) = f.wakeup
+        && from_file("wakeup")
+    {
         r.wakeup = v;
     }
-    if let Some(v) = f.out {
+    if let Some(v) = f.out
+        && from_file("out")
+    {
         r.out = rel(v);
     }
     if let Some(rt) = f.realtime {
-        if rt.fifo_priority.is_some() {
+        if rt.fifo_priority.is_some() && from_file("fifo_priority") {
             r.fifo_priority = rt.fifo_priority;
         }
-        if let Some(v) = rt.lock_memory {
+        if let Some(v) = rt.lock_memory
+            && from_file("lock_memory")
+        {
             r.lock_memory = v;
         }
-        if rt.cpu.is_some() {
+        if rt.cpu.is_some() && from_file("cpu") {
             r.cpu = rt.cpu;
         }
     }
     Ok(r)
 }
 
-pub fn run(a: &RunArgs) -> Result<()> {
-    let a = &with_run_file(a)?;
+pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
+    let a = &with_run_file(a, given)?;
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
     let stop = stop_flag()?;

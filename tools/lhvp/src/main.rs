@@ -111,8 +111,23 @@ enum SceneCommand {
     },
 }
 
+/// The ids of the arguments given on the command line (not defaulted).
+fn given(m: Option<&clap::ArgMatches>) -> std::collections::BTreeSet<String> {
+    m.map(|m| {
+        m.ids()
+            .filter(|id| {
+                m.value_source(id.as_str()) == Some(clap::parser::ValueSource::CommandLine)
+            })
+            .map(|id| id.to_string())
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
 fn main() -> Result<()> {
-    let cli = Cli::parse();
+    let matches = <Cli as clap::CommandFactory>::command().get_matches();
+    let cli =
+        <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {
         Command::Robot {
             command: RobotCommand::Check { config },
@@ -120,7 +135,7 @@ fn main() -> Result<()> {
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
         Command::Replay { file, partial } => sim_cmd::replay(&file, partial),
-        Command::Run(args) => hil_cmd::run(&args),
+        Command::Run(args) => hil_cmd::run(&args, &given(matches.subcommand_matches("run"))),
         Command::MockBase(args) => hil_cmd::mock_base(&args),
         Command::MockArm(args) => hil_cmd::mock_arm(&args),
         Command::Hil(args) => hil_cmd::hil(&args),

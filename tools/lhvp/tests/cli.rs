@@ -583,3 +583,69 @@ fn sim_stop_at_poses_stops_the_base_and_is_in_the_summary() {
     );
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// A flag given on the command line wins over `--config run.toml`; a key
+/// of the file wins over a flag's default.
+#[test]
+fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-precedence-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let f = dir.join("run.toml");
+    std::fs::write(
+        &f,
+        "method = \"lhvp\"\ntick_hz = 500.0\nwakeup = \"sleep\"\n[realtime]\nlock_memory = false\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let cfg = f.to_string_lossy().into_owned();
+    // Bad flags over good keys: the flags are what is used, so refused.
+    for (flag, needle) in [
+        (&["--tick-hz", "5000"][..], "--tick-hz 5000: allowed"),
+        (&["--method", "best"][..], "--method `best`"),
+        (&["--wakeup", "fast"][..], "--wakeup `fast`"),
+    ] {
+        let mut args = vec!["run", "--config", &cfg];
+        args.extend_from_slice(flag);
+        let o = lhvp(&args);
+        let t = text(&o);
+        assert!(!o.status.success() && t.contains(needle), "{flag:?}: {t}");
+    }
+    // A switch given wins over `false` in the file: memory locking is
+    // asked for (and the start-up line says what the OS made of it).
+    let prefix = format!("lhvp-t-prec-{}", std::process::id());
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args([
+            "run",
+            "--config",
+            &cfg,
+            "--lock-memory",
+            "--prefix",
+            &prefix,
+            "--steps",
+            "1",
+        ])
+        .arg("--out")
+        .arg(dir.join("out"))
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut out = String::new();
+    if let Some(so) = c.stdout.take() {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(so).lines().map_while(Result::ok) {
+            let done = line.starts_with("memory locking");
+            out.push_str(&line);
+            out.push('\n');
+            if done {
+                break;
+            }
+        }
+    }
+    let _ = c.kill();
+    let _ = c.wait();
+    let lock = out
+        .lines()
+        .find(|l| l.starts_with("memory locking"))
+        .unwrap_or("");
+    assert!(!lock.contains("not requested"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
