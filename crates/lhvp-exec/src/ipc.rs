@@ -58,6 +58,38 @@ pub struct RealTime {
     pub cpu: Option<usize>,
 }
 
+impl RealTime {
+    /// Check the requests before any thread starts: a CPU the process may
+    /// run on, a SCHED_FIFO priority in 1 ..= 99. What the OS then grants
+    /// is reported, not assumed; what is asked for must make sense.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if let Some(cpu) = self.cpu {
+            let allowed = rustix::thread::sched_getaffinity(None)
+                .map(|set| {
+                    (0..rustix::thread::CpuSet::MAX_CPU)
+                        .filter(|&c| set.is_set(c))
+                        .collect::<Vec<_>>()
+                })
+                .unwrap_or_default();
+            if !allowed.contains(&cpu) {
+                let list: Vec<String> = allowed.iter().map(|c| c.to_string()).collect();
+                return Err(SimError::Invalid(format!(
+                    "realtime cpu {cpu}: allowed: a CPU this process may run on ({})",
+                    list.join(", ")
+                )));
+            }
+        }
+        if let Some(p) = self.fifo_priority
+            && !(1..=99).contains(&p)
+        {
+            return Err(SimError::Invalid(format!(
+                "realtime fifo_priority {p}: allowed 1 ..= 99"
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Apply to the calling thread (memory locking to the process) what can be
 /// granted; what was asked and what was granted, one line each.
 pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
@@ -89,7 +121,7 @@ pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
                 RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue,
                 ThreadSchedulePolicy, set_thread_priority_and_policy, thread_native_id,
             };
-            let r = ThreadPriorityValue::try_from(p.clamp(1, 99) as u8)
+            let r = ThreadPriorityValue::try_from(p.clamp(1, 99) as u8) // validated: 1 ..= 99
                 .map_err(|e| format!("{e:?}"))
                 .and_then(|v| {
                     set_thread_priority_and_policy(
@@ -216,6 +248,7 @@ pub fn run_executor(
     stop: &AtomicBool,
     log: &mut dyn FnMut(&str),
 ) -> Result<(Summary, RunLatency), SimError> {
+    cfg.realtime.validate()?;
     let Setup {
         params,
         planner,

@@ -649,3 +649,46 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
     assert!(!lock.contains("not requested"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Real-time requests that cannot make sense are refused before anything
+/// starts (a CPU the process may not run on used to panic and hang `run`).
+#[test]
+fn impossible_realtime_requests_are_refused_up_front() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-rt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let f = dir.join("run.toml");
+    std::fs::write(&f, "[realtime]\ncpu = 99999\n").unwrap_or_else(|e| panic!("{e}"));
+    let cfg = f.to_string_lossy().into_owned();
+    for args in [
+        vec!["run", "--cpu", "99999"],
+        vec!["run", "--config", &cfg],
+        vec!["run", "--fifo-priority", "0"],
+        vec!["run", "--fifo-priority", "150"],
+    ] {
+        // Spawned with a deadline: the old failure was a hang.
+        let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let t0 = std::time::Instant::now();
+        while matches!(c.try_wait(), Ok(None)) && t0.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let hung = matches!(c.try_wait(), Ok(None));
+        if hung {
+            // Hung, it ignores SIGINT and SIGTERM: SIGKILL.
+            let _ = c.kill();
+        }
+        let o = c.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
+        let t = text(&o);
+        assert!(!hung, "{args:?} still running after 20 s:\n{t}");
+        assert!(!o.status.success(), "{args:?}: {t}");
+        assert!(
+            t.contains("allowed") && !t.contains("panicked"),
+            "{args:?}: {t}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
