@@ -90,6 +90,70 @@ impl Pick<'_> {
     }
 }
 
+/// A parameter the params experiment sweeps.
+#[derive(Clone, Copy)]
+enum Param {
+    VBase,
+    TStep,
+    VEef,
+}
+
+impl Param {
+    const ALL: [Self; 3] = [Self::VBase, Self::TStep, Self::VEef];
+
+    /// Axis label and file stem.
+    fn names(self) -> (&'static str, &'static str) {
+        match self {
+            Self::VBase => ("v_base (m/s)", "v_base"),
+            Self::TStep => ("T_step (s)", "t_step"),
+            Self::VEef => ("v_eef (m/s)", "v_eef"),
+        }
+    }
+
+    fn values(self, cfg: &EvalConfig) -> &[f64] {
+        match self {
+            Self::VBase => &cfg.v_base_sweep,
+            Self::TStep => &cfg.t_step_sweep,
+            Self::VEef => &cfg.v_eef_sweep,
+        }
+    }
+
+    /// (v_base, T_step, v_eef), this one first.
+    fn order(self, b: f64, t: f64, e: f64) -> [f64; 3] {
+        match self {
+            Self::VBase => [b, t, e],
+            Self::TStep => [t, b, e],
+            Self::VEef => [e, b, t],
+        }
+    }
+
+    /// Per swept value of `layout`'s params runs, the others at their
+    /// defaults: (value, coverage over seeds, mean patrol time).
+    fn cells(self, cfg: &EvalConfig, results: &[RunResult], layout: &str) -> Vec<(f64, Cell, f64)> {
+        let defaults = self.order(cfg.v_base_mps, cfg.t_step_s, cfg.v_eef_mps);
+        let p = Pick { rs: results };
+        self.values(cfg)
+            .iter()
+            .filter_map(|&v| {
+                let sel = |r: &RunResult| {
+                    let x = self.order(r.spec.v_base_mps, r.spec.t_step_s, r.spec.v_eef_mps);
+                    r.spec.experiment == Experiment::Params
+                        && r.spec.layout == layout
+                        && x[0] == v
+                        && x[1..] == defaults[1..]
+                };
+                match (
+                    p.cell(sel, |r| r.all_images.mean),
+                    p.cell(sel, |r| r.patrol_s),
+                ) {
+                    (Some(c), Some(t)) => Some((v, c, t.mean)),
+                    _ => None,
+                }
+            })
+            .collect()
+    }
+}
+
 /// The report: markdown tables (the paper's numbers beside), and the claims.
 pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, Vec<Claim>) {
     let p = Pick { rs: results };
@@ -270,48 +334,13 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             "## 3. Effect of v_base, T_step and v_eef (zig-zag, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|"
         );
         for layout in &cfg.layouts {
-            let mut sweep = |name: &str,
-                             vals: &[f64],
-                             get: &dyn Fn(&RunResult) -> f64,
-                             others: &dyn Fn(&RunResult) -> bool| {
-                let mut rows = Vec::new();
-                for &v in vals {
-                    let sel = |r: &RunResult| {
-                        is(Experiment::Params)(r)
-                            && &r.spec.layout == layout
-                            && get(r) == v
-                            && others(r)
-                    };
-                    if let (Some(c), Some(t)) = (
-                        p.cell(sel, |r| r.all_images.mean),
-                        p.cell(sel, |r| r.patrol_s),
-                    ) {
-                        rows.push((v, c, t.mean));
-                    }
-                }
-                for (v, c, t) in &rows {
+            for param in Param::ALL {
+                let name = param.names().0;
+                for (v, c, t) in param.cells(cfg, results, layout) {
                     let _ = writeln!(md, "| {layout} | {name} | {v} | {} | {t:.0} s |", c.pct());
                 }
-                rows
-            };
-            let vb = sweep(
-                "v_base (m/s)",
-                &cfg.v_base_sweep,
-                &|r| r.spec.v_base_mps,
-                &|r| r.spec.t_step_s == cfg.t_step_s && r.spec.v_eef_mps == cfg.v_eef_mps,
-            );
-            sweep(
-                "T_step (s)",
-                &cfg.t_step_sweep,
-                &|r| r.spec.t_step_s,
-                &|r| r.spec.v_base_mps == cfg.v_base_mps && r.spec.v_eef_mps == cfg.v_eef_mps,
-            );
-            sweep(
-                "v_eef (m/s)",
-                &cfg.v_eef_sweep,
-                &|r| r.spec.v_eef_mps,
-                &|r| r.spec.v_base_mps == cfg.v_base_mps && r.spec.t_step_s == cfg.t_step_s,
-            );
+            }
+            let vb = Param::VBase.cells(cfg, results, layout);
             if let (Some(slow), Some(fast)) = (vb.first(), vb.last())
                 && slow.0 < fast.0
             {
@@ -497,64 +526,18 @@ pub fn plots(
     use crate::plots::{Series, line_chart};
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut out = Vec::new();
-    type Get = fn(&RunResult) -> f64;
-    /// File stem, axis, values, the varied parameter and the other two.
-    type Sweep<'a> = (&'a str, &'a str, &'a [f64], Get, Get, Get);
-    let sweeps: [Sweep<'_>; 3] = [
-        (
-            "v_base",
-            "v_base (m/s)",
-            &cfg.v_base_sweep,
-            |r| r.spec.v_base_mps,
-            |r| r.spec.t_step_s,
-            |r| r.spec.v_eef_mps,
-        ),
-        (
-            "t_step",
-            "T_step (s)",
-            &cfg.t_step_sweep,
-            |r| r.spec.t_step_s,
-            |r| r.spec.v_base_mps,
-            |r| r.spec.v_eef_mps,
-        ),
-        (
-            "v_eef",
-            "v_eef (m/s)",
-            &cfg.v_eef_sweep,
-            |r| r.spec.v_eef_mps,
-            |r| r.spec.v_base_mps,
-            |r| r.spec.t_step_s,
-        ),
-    ];
     if cfg.only.contains(&Experiment::Params) {
-        for (stem, x_desc, vals, get, o1, o2) in sweeps {
-            // The other two parameters at their defaults.
-            let defaults: (f64, f64) = match stem {
-                "v_base" => (cfg.t_step_s, cfg.v_eef_mps),
-                "t_step" => (cfg.v_base_mps, cfg.v_eef_mps),
-                _ => (cfg.v_base_mps, cfg.t_step_s),
-            };
+        for param in Param::ALL {
+            let (x_desc, stem) = param.names();
             let series: Vec<Series> = cfg
                 .layouts
                 .iter()
                 .map(|layout| Series {
                     name: format!("{layout}/zigzag"),
-                    points: vals
-                        .iter()
-                        .filter_map(|&v| {
-                            let sel: Vec<f64> = results
-                                .iter()
-                                .filter(|r| {
-                                    r.spec.experiment == Experiment::Params
-                                        && &r.spec.layout == layout
-                                        && get(r) == v
-                                        && o1(r) == defaults.0
-                                        && o2(r) == defaults.1
-                                })
-                                .map(|r| r.all_images.mean)
-                                .collect();
-                            Cell::of(&sel).map(|c| (v, c.mean, c.lo, c.hi))
-                        })
+                    points: param
+                        .cells(cfg, results, layout)
+                        .into_iter()
+                        .map(|(v, c, _)| (v, c.mean, c.lo, c.hi))
                         .collect(),
                 })
                 .collect();

@@ -206,7 +206,13 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     );
     let mut md = md;
     if !plots.is_empty() {
-        md.push_str("\n## Plots\n\nThe gaze maps draw, for every viewpoint image of the first seed, a line from the camera to where its optical axis meets the scene: lhvp blue, nearest orange, lhvp-lookahead green.\n\n");
+        md.push_str("\n## Plots\n\n");
+        if plots.iter().any(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("gazes_"))
+        }) {
+            md.push_str("The gaze maps draw, for every viewpoint image of the first seed, a line from the camera to where its optical axis meets the scene: lhvp blue, nearest orange, lhvp-lookahead green.\n\n");
+        }
         for p in plots
             .iter()
             .filter(|p| p.extension().is_some_and(|e| e == "svg"))
