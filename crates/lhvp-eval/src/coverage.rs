@@ -67,6 +67,14 @@ pub enum CoverageError {
     /// The scene has no target.
     #[error("the scene has no target to measure coverage of")]
     NoTargets,
+    /// A file of the run folder cannot be read or written.
+    #[error("{file}: {why}")]
+    File {
+        /// The file.
+        file: String,
+        /// What went wrong.
+        why: String,
+    },
     /// A line of `camera_poses.csv` is not a camera pose.
     #[error("camera_poses.csv line {line}: {why}")]
     Csv {
@@ -459,12 +467,16 @@ pub fn measure_run_folder(
     scene: &Scene,
     camera: &Camera,
     spec: CoverageSpec,
-) -> Result<RunCoverage, String> {
+) -> Result<RunCoverage, CoverageError> {
     let t0 = std::time::Instant::now();
+    let file_err = |f: &std::path::Path, why: String| CoverageError::File {
+        file: f.display().to_string(),
+        why,
+    };
     let file = dir.join("camera_poses.csv");
-    let text = std::fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
-    let frames = read_camera_poses(&text).map_err(|e| format!("{}: {e}", file.display()))?;
-    let ev = Evaluator::new(scene, camera, spec).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(&file).map_err(|e| file_err(&file, e.to_string()))?;
+    let frames = read_camera_poses(&text).map_err(|e| file_err(&file, e.to_string()))?;
+    let ev = Evaluator::new(scene, camera, spec)?;
     let all = ev.report(&frames, Images::All);
     let vp = ev.report(&frames, Images::Viewpoints);
     let cov = RunCoverage {
@@ -477,11 +489,11 @@ pub fn measure_run_folder(
     };
     let summary = dir.join("summary.json");
     if let Ok(text) = std::fs::read_to_string(&summary) {
-        let mut v: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", summary.display()))?;
-        v["coverage_exact"] = serde_json::to_value(&cov).map_err(|e| e.to_string())?;
-        let out = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
-        std::fs::write(&summary, out + "\n").map_err(|e| format!("{}: {e}", summary.display()))?;
+        let json = |e: serde_json::Error| file_err(&summary, e.to_string());
+        let mut v: serde_json::Value = serde_json::from_str(&text).map_err(json)?;
+        v["coverage_exact"] = serde_json::to_value(&cov).map_err(json)?;
+        let out = serde_json::to_string_pretty(&v).map_err(json)?;
+        std::fs::write(&summary, out + "\n").map_err(|e| file_err(&summary, e.to_string()))?;
     }
     Ok(cov)
 }
