@@ -11,13 +11,13 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use lhvp_hw::{
     ArmDriver, MockArm, MockArmConfig, MockBase, MockBaseConfig, OdometrySource, TimeNs,
 };
-use lhvp_msgs::bus::{latest, publish};
+use lhvp_msgs::bus::{Pub, latest, publish};
 use lhvp_msgs::clock::sleep_until_ns;
 use lhvp_msgs::validate::to_array;
 use lhvp_msgs::{
@@ -33,7 +33,7 @@ use crate::record::{RecorderJob, TickRecord, run_recorder};
 use crate::run_folder::{Summary, summarize_as, write_rest};
 use crate::sim::{Patrol, Setup, SimError, setup};
 use crate::telemetry::{Latency, Percentiles, Telemetry};
-use crate::tick::{ExecConfig, Mode, TickInput};
+use crate::tick::{ExecConfig, FaultReason, Mode, TickInput};
 use crate::worker::{Budget, WorkerJob, handoff, run_worker};
 
 fn ipc(e: lhvp_msgs::IpcError) -> SimError {
@@ -199,6 +199,147 @@ pub struct RunConfig {
     /// Busy-poll `<prefix>/bench/ping` on a thread of its own and measure
     /// iceoryx2's raw publish→receive latency (the benchmark's reference).
     pub ping: bool,
+    /// No valid joint state for this long after the start: give up
+    /// ([`StopCause::NoDriver`]), s.
+    pub init_timeout_s: f64,
+    /// Fault injection for tests: panic on this thread this many seconds
+    /// into the patrol.
+    pub inject_panic: Option<(PanicSite, f64)>,
+}
+
+/// Where [`RunConfig::inject_panic`] panics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PanicSite {
+    /// The tick thread, inside the loop.
+    Tick,
+    /// The planner worker.
+    Worker,
+    /// The recorder (after it closed its file).
+    Recorder,
+    /// The liveness watch.
+    Watch,
+}
+
+impl PanicSite {
+    /// By name: tick, worker, recorder or watch.
+    pub fn parse(name: &str) -> Result<Self, SimError> {
+        match name {
+            "tick" => Ok(Self::Tick),
+            "worker" => Ok(Self::Worker),
+            "recorder" => Ok(Self::Recorder),
+            "watch" => Ok(Self::Watch),
+            _ => Err(SimError::Invalid(format!(
+                "panic site `{name}`: allowed tick, worker, recorder, watch"
+            ))),
+        }
+    }
+}
+
+/// Why the executor stopped streaming. Whatever it is, the arm was braked
+/// to rest first. Each has its own exit status.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopCause {
+    /// The patrol is done (exit 0).
+    Finished,
+    /// A signal asked for the stop: SIGINT, SIGTERM, SIGHUP or SIGQUIT
+    /// (exit 128 + its number, as a shell reports a signal).
+    Signal(i32),
+    /// A fault latched (exit 3).
+    Faulted(FaultReason),
+    /// A thread of the executor died (a panic, or the recorder's I/O
+    /// error) (exit 4).
+    ThreadDied(&'static str),
+    /// The tick itself panicked; the arm was braked from the last setpoint
+    /// sent (exit 4).
+    TickPanicked,
+    /// No valid joint state from the arm driver within the init timeout
+    /// (exit 5).
+    NoDriver,
+    /// The patrol did not finish within the time limit (exit 6).
+    TimeLimit,
+}
+
+impl StopCause {
+    /// The process exit status that says what happened.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Self::Finished => 0,
+            Self::Signal(s) => 128 + s,
+            Self::Faulted(_) => 3,
+            Self::ThreadDied(_) | Self::TickPanicked => 4,
+            Self::NoDriver => 5,
+            Self::TimeLimit => 6,
+        }
+    }
+
+    /// True for a thread that died.
+    pub fn is_panic(&self) -> bool {
+        matches!(self, Self::ThreadDied(_) | Self::TickPanicked)
+    }
+
+    /// In words.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Finished => "the patrol finished".into(),
+            Self::Signal(s) => format!("stopped by {}", signal_name(*s)),
+            Self::Faulted(f) => format!("Faulted ({f:?})"),
+            Self::ThreadDied(t) => format!("the {t} thread died"),
+            Self::TickPanicked => "the tick panicked".into(),
+            Self::NoDriver => "no joint state from the arm driver".into(),
+            Self::TimeLimit => "the patrol did not finish within the time limit".into(),
+        }
+    }
+}
+
+fn signal_name(s: i32) -> String {
+    match s {
+        1 => "SIGHUP".into(),
+        2 => "SIGINT".into(),
+        3 => "SIGQUIT".into(),
+        15 => "SIGTERM".into(),
+        _ => format!("signal {s}"),
+    }
+}
+
+/// After a panic on the tick: brake from the last setpoint sent with the
+/// jerk-limited brake, on the tick's period, until at rest. Returns the
+/// setpoints sent.
+fn brake_out(
+    limits: &[lhvp_kin::JointLimits],
+    last: JointSetpointMsg,
+    p: &Pub<JointSetpointMsg>,
+    period: u64,
+    dof: usize,
+) -> u64 {
+    let take = |a: &[f64; lhvp_msgs::MAX_JOINTS]| {
+        lhvp_kin::JointVec::from_slice(&a[..dof]).unwrap_or(lhvp_kin::JointVec::zeros(dof))
+    };
+    let mut sp = lhvp_motion::Setpoint {
+        q: take(&last.q),
+        qd: take(&last.qd),
+        qdd: take(&last.qdd),
+    };
+    let dt = period as f64 * 1e-9;
+    let mut deadline = monotonic_ns();
+    let mut msg = last;
+    let mut sent = 0;
+    // The brake reaches rest in seconds; the cap only guards a bug.
+    for _ in 0..(60.0 / dt) as u64 {
+        let rest = lhvp_motion::Brake::step(limits, &mut sp, dt);
+        deadline += period;
+        sleep_until_ns(deadline);
+        msg.seq += 1;
+        msg.stamp_ns = monotonic_ns();
+        msg.q = to_array(&sp.q);
+        msg.qd = to_array(&sp.qd);
+        msg.qdd = to_array(&sp.qdd);
+        let _ = publish(p, msg);
+        sent += 1;
+        if rest {
+            break;
+        }
+    }
+    sent
 }
 
 /// What the executor process measured beyond the summary.
@@ -221,8 +362,13 @@ pub struct RunLatency {
     pub driver_death_to_fault_ms: Option<f64>,
     /// When the executor went Faulted, CLOCK_MONOTONIC ns (0: never).
     pub faulted_at_ns: u64,
-    /// Setpoints published after the executor went Faulted (must be 0).
-    pub published_after_fault: u64,
+    /// Brake setpoints published after the executor went Faulted, the last
+    /// of them at rest.
+    pub fault_brake_setpoints: u64,
+    /// From Faulted to the brake's last setpoint (at rest), ms.
+    pub fault_to_rest_ms: Option<f64>,
+    /// Setpoints published once the fault brake had reached rest (must be 0).
+    pub published_after_rest: u64,
     /// Tick records the recorder could not take (ring full).
     pub recording_dropped: u64,
     /// iceoryx2's raw publish→receive latency between the mock arm and the
@@ -237,15 +383,20 @@ pub struct RunLatency {
     pub rejected_odometry: u64,
     /// Joint-state payloads rejected (also: wrong joint count).
     pub rejected_joint_state: u64,
+    /// Why streaming ended ([`StopCause`]).
+    pub stop_cause: String,
+    /// The exit status that says so.
+    pub exit_code: i32,
 }
 
-/// Run the executor until the patrol is done (or `stop` is set, or the
-/// driver dies): then brake to rest, flush the recording and write the run
-/// folder.
+/// Run the executor until the patrol is done, or `stop` holds a signal's
+/// number, or a fault, a thread's death or a time limit ends it (the
+/// [`StopCause`] in [`RunLatency`]): then brake to rest, flush the
+/// recording and write the run folder.
 pub fn run_executor(
     patrol: &Patrol,
     cfg: &RunConfig,
-    stop: &AtomicBool,
+    stop: &AtomicUsize,
     log: &mut dyn FnMut(&str),
 ) -> Result<(Summary, RunLatency), SimError> {
     cfg.realtime.validate()?;
@@ -338,6 +489,15 @@ pub fn run_executor(
         .max(monotonic_ns());
     let prefix = cfg.prefix.clone();
     let mut ipc_raw = Latency::new();
+    let inject = cfg
+        .inject_panic
+        .map(|(site, after_s)| (site, (after_s * exec_cfg.tick_hz).round().max(0.0) as u64));
+    let worker_inject = AtomicBool::new(false);
+    let recorder_inject = AtomicBool::new(false);
+    let watch_inject = AtomicBool::new(false);
+    let mut last_sent: Option<JointSetpointMsg> = None;
+    let mut seq = 0u64;
+    let mut cause: Option<StopCause> = None;
     let (recorded, ticks, fault_ms) = std::thread::scope(|sc| {
         if cfg.ping {
             let prefix = prefix.clone();
@@ -360,17 +520,31 @@ pub fn run_executor(
                 }
             });
         }
-        let worker = sc.spawn(|| run_worker(job, worker_side, log_tx, &stop_worker));
-        let recorder = sc.spawn(|| run_recorder(rjob, rec_rx, log_rx, &stop_recorder));
+        let worker = sc.spawn(|| {
+            run_worker(job, worker_side, log_tx, &stop_worker);
+            if worker_inject.load(Ordering::Acquire) {
+                panic!("injected panic (--inject-panic worker)");
+            }
+        });
+        let recorder = sc.spawn(|| {
+            let r = run_recorder(rjob, rec_rx, log_rx, &stop_recorder);
+            if recorder_inject.load(Ordering::Acquire) {
+                panic!("injected panic (--inject-panic recorder)");
+            }
+            r
+        });
         // Liveness, off the tick: the arm driver's node, once seen alive,
         // must stay alive. A subscriber is never told its publisher died.
-        sc.spawn(|| {
+        let watch = sc.spawn(|| {
             let Ok(watch) = Bus::join(&prefix, "executor-watch") else {
                 return;
             };
             let arm = watch.services().node_name(ARM_ROLE);
             let mut seen = false;
             while !stop_watch.load(Ordering::Acquire) {
+                if watch_inject.load(Ordering::Acquire) {
+                    panic!("injected panic (--inject-panic watch)");
+                }
                 let alive = watch.peers().iter().any(|p| p.name == arm && p.alive);
                 if alive {
                     seen = true;
@@ -391,185 +565,264 @@ pub fn run_executor(
         }
         let mut odom_v = Validator::new(0, 50_000);
         let mut joints_v = Validator::new(dof, 50_000);
-        let (mut last_odom, mut last_joints) = (None, None);
-        let (mut odom_pub_ns, mut joints_pub_ns) = (0u64, 0u64);
-        let (mut fresh_odom, mut fresh_joints) = (false, false);
-        let mut seq = 0u64;
-        let mut deadline = monotonic_ns().max(t0);
-        let max_ticks = (cfg.max_s * exec_cfg.tick_hz) as u64;
-        let mut stopping_since: Option<u64> = None;
-        let mut fault_ms = None;
         let mut k = 0u64;
-        while k < max_ticks {
-            deadline += period;
-            match cfg.wakeup {
-                Wakeup::Sleep => sleep_until_ns(deadline),
-                Wakeup::SleepThenSpin { spin_us } => {
-                    sleep_until_ns(deadline.saturating_sub(spin_us * 1000));
-                    while monotonic_ns() < deadline {
-                        std::hint::spin_loop();
+        let mut fault_ms = None;
+        // The loop, with anything that panics on the tick caught: the arm is
+        // then braked from the last setpoint sent, without the state the
+        // panic may have left half-updated.
+        let looped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let (mut last_odom, mut last_joints) = (None, None);
+            let (mut odom_pub_ns, mut joints_pub_ns) = (0u64, 0u64);
+            let (mut fresh_odom, mut fresh_joints) = (false, false);
+            let mut deadline = monotonic_ns().max(t0);
+            let max_ticks = (cfg.max_s * exec_cfg.tick_hz) as u64;
+            let init_ticks = (cfg.init_timeout_s * exec_cfg.tick_hz) as u64;
+            let mut stopping_since: Option<u64> = None;
+            loop {
+                deadline += period;
+                match cfg.wakeup {
+                    Wakeup::Sleep => sleep_until_ns(deadline),
+                    Wakeup::SleepThenSpin { spin_us } => {
+                        sleep_until_ns(deadline.saturating_sub(spin_us * 1000));
+                        while monotonic_ns() < deadline {
+                            std::hint::spin_loop();
+                        }
                     }
                 }
-            }
-            let wake = monotonic_ns();
-            let late = wake.saturating_sub(deadline);
-            telemetry.tick_jitter.record(late);
-            if late > period {
-                lat.deadline_misses += 1;
-                // Keep the absolute schedule, but do not try to catch up a
-                // backlog of ticks.
-                deadline = wake;
-            }
-            let t_start = std::time::Instant::now();
-            let now_abs = wake;
-            let rel = |ns: u64| TimeNs(ns.saturating_sub(t0));
-            if let Ok(Some(m)) = latest(&odom_sub)
-                && let Ok(mut o) = odom_v.odometry(&m, now_abs)
-            {
-                o.stamp = rel(o.stamp.0);
-                last_odom = Some(o);
-                odom_pub_ns = m.publish_ns;
-                fresh_odom = true;
-            }
-            if let Ok(Some(m)) = latest(&joints_sub)
-                && let Ok(mut j) = joints_v.joint_state(&m, now_abs)
-            {
-                j.stamp = rel(j.stamp.0);
-                last_joints = Some(j);
-                joints_pub_ns = m.publish_ns;
-                fresh_joints = true;
-            }
-            let finishing = exec.finished() || stop.load(Ordering::Acquire);
-            let input = TickInput {
-                now: rel(now_abs),
-                odom: last_odom,
-                joints: last_joints,
-                driver_dead: arm_dead.load(Ordering::Acquire),
-                stop: finishing,
-            };
-            let (out, delivered) = tick_side.exchange(&mut exec, &input);
-            if out.core.publish {
-                seq += 1;
-                let sp = &out.core.setpoint;
-                let msg = JointSetpointMsg {
-                    seq,
-                    stamp_ns: now_abs,
-                    n_joints: dof as u32,
-                    reserved: 0,
-                    q: to_array(&sp.q),
-                    qd: to_array(&sp.qd),
-                    qdd: to_array(&sp.qdd),
-                    odom_publish_ns: odom_pub_ns,
-                    joints_publish_ns: joints_pub_ns,
-                    fresh: fresh_odom as u32 | (fresh_joints as u32) << 1,
-                    reserved2: 0,
-                };
-                let _ = publish(&sp_pub, msg);
-                let sent = monotonic_ns();
-                // Samples from before the patrol started were waiting, not
-                // in flight.
-                if fresh_odom && odom_pub_ns >= t0 {
-                    e2e_odom.record(sent.saturating_sub(odom_pub_ns));
+                let wake = monotonic_ns();
+                let late = wake.saturating_sub(deadline);
+                telemetry.tick_jitter.record(late);
+                if late > period {
+                    lat.deadline_misses += 1;
+                    // Keep the absolute schedule, but do not try to catch up
+                    // a backlog of ticks.
+                    deadline = wake;
                 }
-                if fresh_joints && joints_pub_ns >= t0 {
-                    e2e_joints.record(sent.saturating_sub(joints_pub_ns));
+                let t_start = std::time::Instant::now();
+                if let Some((site, at)) = inject
+                    && k == at
+                {
+                    match site {
+                        PanicSite::Tick => panic!("injected panic (--inject-panic tick)"),
+                        PanicSite::Worker => worker_inject.store(true, Ordering::Release),
+                        PanicSite::Recorder => recorder_inject.store(true, Ordering::Release),
+                        PanicSite::Watch => watch_inject.store(true, Ordering::Release),
+                    }
+                    if site == PanicSite::Worker {
+                        stop_worker.store(true, Ordering::Release);
+                    }
+                    if site == PanicSite::Recorder {
+                        stop_recorder.store(true, Ordering::Release);
+                    }
                 }
-                fresh_odom = false;
-                fresh_joints = false;
-            }
-            if out.trigger != Trigger::None {
-                let _ = publish(
-                    &trig_pub,
-                    TriggerMsg {
-                        seq: k,
-                        stamp_ns: now_abs,
-                        kind: if out.trigger == Trigger::View { 1 } else { 2 },
-                        step: out.view.map(|v| v.step as u32).unwrap_or(0),
-                    },
-                );
-            }
-            if k.is_multiple_of(10) || out.core.mode == Mode::Faulted {
-                let c = exec.counters();
-                let _ = publish(
-                    &status_pub,
-                    StatusMsg {
-                        seq: k,
-                        stamp_ns: now_abs,
-                        tick: k,
-                        mode: out.core.mode as u8,
-                        hold: out.core.hold as u8,
-                        fault: out.core.fault as u8,
-                        finished: exec.finished() as u8,
-                        step: out.step as u32,
-                        views_on_time: c.views_on_time as u32,
-                        views_late: c.views_late as u32,
-                        views_missed: (c.views_not_adopted + c.views_overtaken) as u32,
-                        adopted: exec.core().counters().adopted as u32,
-                        late_plans: c.late_plans as u32,
-                        rejected: (odom_v.rejected().total() + joints_v.rejected().total()) as u32,
-                        reserved: 0,
-                    },
-                );
-            }
-            telemetry
-                .tick_compute
-                .record(t_start.elapsed().as_nanos() as u64);
-            if rec_tx
-                .push(TickRecord {
-                    input,
-                    delivered,
-                    output: out,
-                })
-                .is_err()
-            {
-                lat.recording_dropped += 1;
-            }
-            views.extend(out.settled);
-            views.extend(out.view);
-            executed.extend(out.executed(&input));
-            k += 1;
-            if out.core.mode == Mode::Faulted {
-                if out.core.publish {
-                    lat.published_after_fault += 1;
-                }
-                if fault_ms.is_none() {
-                    lat.faulted_at_ns = wake;
-                    let at = arm_dead_at.load(Ordering::Acquire);
-                    if at > 0 {
-                        fault_ms = Some(wake.saturating_sub(at) as f64 / 1e6);
+                // Why streaming must end, first cause wins: a signal, a
+                // thread that died, no driver, the time limit, the patrol
+                // done. The tick then brakes to rest before the loop ends.
+                if cause.is_none() {
+                    let sig = stop.load(Ordering::Acquire);
+                    cause = if sig != 0 {
+                        Some(StopCause::Signal(sig as i32))
+                    } else if worker.is_finished() {
+                        Some(StopCause::ThreadDied("planner worker"))
+                    } else if recorder.is_finished() {
+                        Some(StopCause::ThreadDied("recorder"))
+                    } else if watch.is_finished() && !arm_dead.load(Ordering::Acquire) {
+                        Some(StopCause::ThreadDied("liveness watch"))
+                    } else if k >= max_ticks {
+                        Some(StopCause::TimeLimit)
+                    } else if k >= init_ticks && exec.core().mode() == Mode::Init {
+                        Some(StopCause::NoDriver)
+                    } else if exec.finished() {
+                        Some(StopCause::Finished)
                     } else {
-                        fault_ms = Some(f64::NAN);
+                        None
+                    };
+                }
+                let now_abs = wake;
+                let rel = |ns: u64| TimeNs(ns.saturating_sub(t0));
+                if let Ok(Some(m)) = latest(&odom_sub)
+                    && let Ok(mut o) = odom_v.odometry(&m, now_abs)
+                {
+                    o.stamp = rel(o.stamp.0);
+                    last_odom = Some(o);
+                    odom_pub_ns = m.publish_ns;
+                    fresh_odom = true;
+                }
+                if let Ok(Some(m)) = latest(&joints_sub)
+                    && let Ok(mut j) = joints_v.joint_state(&m, now_abs)
+                {
+                    j.stamp = rel(j.stamp.0);
+                    last_joints = Some(j);
+                    joints_pub_ns = m.publish_ns;
+                    fresh_joints = true;
+                }
+                let input = TickInput {
+                    now: rel(now_abs),
+                    odom: last_odom,
+                    joints: last_joints,
+                    driver_dead: arm_dead.load(Ordering::Acquire),
+                    stop: cause.is_some(),
+                };
+                let (out, delivered) = tick_side.exchange(&mut exec, &input);
+                if out.core.publish {
+                    seq += 1;
+                    let sp = &out.core.setpoint;
+                    let msg = JointSetpointMsg {
+                        seq,
+                        stamp_ns: now_abs,
+                        n_joints: dof as u32,
+                        reserved: 0,
+                        q: to_array(&sp.q),
+                        qd: to_array(&sp.qd),
+                        qdd: to_array(&sp.qdd),
+                        odom_publish_ns: odom_pub_ns,
+                        joints_publish_ns: joints_pub_ns,
+                        fresh: fresh_odom as u32 | (fresh_joints as u32) << 1,
+                        reserved2: 0,
+                    };
+                    let _ = publish(&sp_pub, msg);
+                    last_sent = Some(msg);
+                    let sent = monotonic_ns();
+                    // Samples from before the patrol started were waiting,
+                    // not in flight.
+                    if fresh_odom && odom_pub_ns >= t0 {
+                        e2e_odom.record(sent.saturating_sub(odom_pub_ns));
+                    }
+                    if fresh_joints && joints_pub_ns >= t0 {
+                        e2e_joints.record(sent.saturating_sub(joints_pub_ns));
+                    }
+                    fresh_odom = false;
+                    fresh_joints = false;
+                }
+                if out.trigger != Trigger::None {
+                    let _ = publish(
+                        &trig_pub,
+                        TriggerMsg {
+                            seq: k,
+                            stamp_ns: now_abs,
+                            kind: if out.trigger == Trigger::View { 1 } else { 2 },
+                            step: out.view.map(|v| v.step as u32).unwrap_or(0),
+                        },
+                    );
+                }
+                if k.is_multiple_of(10) || out.core.mode == Mode::Faulted {
+                    let c = exec.counters();
+                    let _ = publish(
+                        &status_pub,
+                        StatusMsg {
+                            seq: k,
+                            stamp_ns: now_abs,
+                            tick: k,
+                            mode: out.core.mode as u8,
+                            hold: out.core.hold as u8,
+                            fault: out.core.fault as u8,
+                            finished: exec.finished() as u8,
+                            step: out.step as u32,
+                            views_on_time: c.views_on_time as u32,
+                            views_late: c.views_late as u32,
+                            views_missed: (c.views_not_adopted + c.views_overtaken) as u32,
+                            adopted: exec.core().counters().adopted as u32,
+                            late_plans: c.late_plans as u32,
+                            rejected: (odom_v.rejected().total() + joints_v.rejected().total())
+                                as u32,
+                            reserved: 0,
+                        },
+                    );
+                }
+                telemetry
+                    .tick_compute
+                    .record(t_start.elapsed().as_nanos() as u64);
+                if rec_tx
+                    .push(TickRecord {
+                        input,
+                        delivered,
+                        output: out,
+                    })
+                    .is_err()
+                {
+                    lat.recording_dropped += 1;
+                }
+                views.extend(out.settled);
+                views.extend(out.view);
+                executed.extend(out.executed(&input));
+                k += 1;
+                if out.core.mode == Mode::Faulted {
+                    if fault_ms.is_none() {
+                        lat.faulted_at_ns = wake;
+                        let at = arm_dead_at.load(Ordering::Acquire);
+                        fault_ms = Some(if at > 0 {
+                            wake.saturating_sub(at) as f64 / 1e6
+                        } else {
+                            f64::NAN
+                        });
+                    }
+                    if out.core.publish {
+                        if lat.fault_to_rest_ms.is_some() {
+                            lat.published_after_rest += 1;
+                        }
+                        lat.fault_brake_setpoints += 1;
+                    }
+                    if lat.fault_to_rest_ms.is_none()
+                        && out.core.setpoint.qd.as_slice().iter().all(|v| *v == 0.0)
+                    {
+                        lat.fault_to_rest_ms =
+                            Some(wake.saturating_sub(lat.faulted_at_ns) as f64 / 1e6);
+                    }
+                    // A fault ends the run once the brake has stopped the arm;
+                    // it is the cause whatever else was asked.
+                    if !matches!(cause, Some(StopCause::Signal(_))) {
+                        cause = Some(StopCause::Faulted(out.core.fault));
                     }
                 }
-                // Keep the recording going a little, then leave.
-                if stopping_since.is_none() {
+                if cause.is_some() && stopping_since.is_none() {
                     stopping_since = Some(k);
                 }
-            }
-            if finishing && stopping_since.is_none() {
-                stopping_since = Some(k);
-            }
-            if let Some(since) = stopping_since {
-                let at_rest = out.core.setpoint.qd.as_slice().iter().all(|v| *v == 0.0);
-                let waited = k - since;
-                if (at_rest && waited > 10) || waited as f64 > 3.0 * exec_cfg.tick_hz {
-                    break;
+                if let Some(since) = stopping_since {
+                    let at_rest = out.core.setpoint.qd.as_slice().iter().all(|v| *v == 0.0);
+                    let waited = k - since;
+                    // At rest, and a few ticks more so the driver holds there;
+                    // the brake takes seconds at most.
+                    if (at_rest && waited > 10) || waited as f64 > 5.0 * exec_cfg.tick_hz {
+                        break;
+                    }
                 }
+            }
+        }));
+        if looped.is_err() {
+            cause = Some(StopCause::TickPanicked);
+            if let Some(m) = last_sent {
+                let sent = brake_out(&limits, m, &sp_pub, period, dof);
+                seq += sent;
             }
         }
         stop_watch.store(true, Ordering::Release);
         stop_worker.store(true, Ordering::Release);
         stop_recorder.store(true, Ordering::Release);
-        let _ = worker.join();
+        let worker_ok = worker.join().is_ok();
         let recorded = match recorder.join() {
             Ok(r) => r.map_err(SimError::from),
             Err(_) => Err(SimError::Thread("recorder")),
         };
+        let watch_ok = watch.join().is_ok();
+        if !worker_ok && cause.is_none_or(|c| !c.is_panic()) {
+            cause = Some(StopCause::ThreadDied("planner worker"));
+        }
+        if !watch_ok && cause.is_none_or(|c| !c.is_panic()) {
+            cause = Some(StopCause::ThreadDied("liveness watch"));
+        }
         lat.rejected_odometry = odom_v.rejected().total();
         lat.rejected_joint_state = joints_v.rejected().total();
         (recorded, k, fault_ms)
     });
-    let mut recorded = recorded?;
+    let cause = cause.unwrap_or(StopCause::Finished);
+    lat.stop_cause = cause.describe();
+    lat.exit_code = cause.exit_code();
+    let mut recorded = recorded.map_err(|e| {
+        SimError::Invalid(format!(
+            "{e}; streaming ended with the arm braked to rest ({})",
+            cause.describe()
+        ))
+    })?;
     recorded
         .mcap
         .flush()
@@ -651,7 +904,7 @@ pub fn run_mock_base(
     patrol: &Patrol,
     base_cfg: MockBaseConfig,
     cfg: &MockConfig,
-    stop: &AtomicBool,
+    stop: &AtomicUsize,
 ) -> Result<u64, SimError> {
     let bus = Bus::join(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let p = bus
@@ -670,7 +923,7 @@ pub fn run_mock_base(
     let end = t0 + (cfg.max_s * 1e9) as u64;
     let mut sent = 0;
     let mut last_seq = None;
-    while !stop.load(Ordering::Acquire) && deadline < end {
+    while stop.load(Ordering::Acquire) == 0 && deadline < end {
         deadline += period;
         sleep_until_ns(deadline);
         let now = monotonic_ns();
@@ -721,7 +974,7 @@ pub fn run_mock_arm(
     patrol: &Patrol,
     arm_cfg: MockArmConfig,
     cfg: &MockConfig,
-    stop: &AtomicBool,
+    stop: &AtomicUsize,
 ) -> Result<ArmReport, SimError> {
     let bus = Bus::join(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
@@ -759,7 +1012,7 @@ pub fn run_mock_arm(
     let mut last_state = None;
     let mut last_sp_seq: Option<u64> = None;
     let mut report_err = None;
-    while !stop.load(Ordering::Acquire) && monotonic_ns() < end {
+    while stop.load(Ordering::Acquire) == 0 && monotonic_ns() < end {
         let now = monotonic_ns();
         let t = TimeNs(now.saturating_sub(t0));
         // Every setpoint, in order: the checker differentiates the sequence.

@@ -58,7 +58,9 @@ pub enum Mode {
     /// Braking to, or holding at, rest until inputs are valid and a new
     /// trajectory is adopted.
     Holding,
-    /// Latched until [`Core::reset`]; nothing is streamed.
+    /// Latched until [`Core::reset`]: the arm is braked to rest with the
+    /// jerk-limited brake from the last setpoint sent, then nothing more is
+    /// streamed.
     Faulted,
 }
 
@@ -144,6 +146,13 @@ pub struct Counters {
     pub adopted: u64,
     /// Trajectories refused at adoption (not starting where the arm is).
     pub refused: u64,
+    /// Fault-brake steps the checker refused (streaming then ended there;
+    /// 0 unless the state braked from was already beyond a limit).
+    pub brake_refused: u64,
+}
+
+fn is_at_rest(sp: &Setpoint) -> bool {
+    sp.qd.as_slice().iter().all(|v| *v == 0.0) && sp.qdd.as_slice().iter().all(|v| *v == 0.0)
 }
 
 /// The executor's tick state machine.
@@ -167,6 +176,7 @@ pub struct Core {
     next_start: Option<u64>,
     stream_every: u64,
     counters: Counters,
+    brake_done: bool,
 }
 
 impl Core {
@@ -195,6 +205,7 @@ impl Core {
             stream_every: (cfg.tick_hz / cfg.camera_rate_hz).round().max(1.0) as u64,
             cfg,
             counters: Counters::default(),
+            brake_done: false,
         }
     }
 
@@ -263,6 +274,7 @@ impl Core {
         self.hold = HoldReason::None;
         self.traj_done = true;
         self.next_start = None;
+        self.brake_done = false;
         self.checker.reset();
     }
 
@@ -321,7 +333,7 @@ impl Core {
         let mut arrived = false;
 
         if self.mode == Mode::Faulted {
-            return self.output(tick, false, false);
+            return self.fault_brake(tick);
         }
         let joints = self.joints_ok(now, &input.joints);
         // A driver that has not reported for too long is dead.
@@ -333,7 +345,7 @@ impl Core {
         if dead && self.mode != Mode::Init {
             self.mode = Mode::Faulted;
             self.fault = FaultReason::DriverDead;
-            return self.output(tick, false, false);
+            return self.fault_brake(tick);
         }
         if self.mode == Mode::Init {
             match (joints, &input.joints) {
@@ -410,14 +422,36 @@ impl Core {
         if self.mode == Mode::Holding {
             self.counters.holding_ticks += 1;
         }
-        // Nothing leaves that breaks a limit.
+        // Nothing leaves that breaks a limit: the bad setpoint is dropped and
+        // the brake starts from the last one sent.
         if self.checker.check(&next).is_some() {
             self.mode = Mode::Faulted;
             self.fault = FaultReason::LimitViolation;
-            return self.output(tick, false, false);
+            self.checker.resume_from(&self.setpoint);
+            return self.fault_brake(tick);
         }
         self.setpoint = next;
         self.output(tick, true, arrived)
+    }
+
+    /// Faulted: one brake step from the last setpoint sent, checked like any
+    /// other, until every joint is at rest; then silence. A brake step the
+    /// checker refuses (it cannot happen from a state within the limits) ends
+    /// streaming at once, since nothing better can be sent.
+    fn fault_brake(&mut self, tick: u64) -> TickOutput {
+        if self.brake_done || is_at_rest(&self.setpoint) {
+            self.brake_done = true;
+            return self.output(tick, false, false);
+        }
+        let mut next = self.setpoint;
+        Brake::step(&self.limits, &mut next, 1.0 / self.cfg.tick_hz);
+        if self.checker.check(&next).is_some() {
+            self.brake_done = true;
+            self.counters.brake_refused += 1;
+            return self.output(tick, false, false);
+        }
+        self.setpoint = next;
+        self.output(tick, true, false)
     }
 
     fn output(&self, tick: u64, publish: bool, arrived: bool) -> TickOutput {

@@ -217,41 +217,77 @@ fn nan_joint_state_is_rejected_and_holds() {
     assert!(rig.arm.violations().is_empty());
 }
 
+/// The fault-time brake: from the tick a fault latches, the outputs are
+/// published brake steps (each within every limit, as the arm's own checker
+/// sees them) until every joint is at rest, then nothing more is streamed.
+/// Returns how many brake steps were published.
+fn assert_braked_to_rest_then_silent(rig: &Rig, from: usize) -> usize {
+    let after = &rig.outputs[from..];
+    assert!(after.iter().all(|o| o.mode == Mode::Faulted), "latched");
+    let braking = after.iter().take_while(|o| o.publish).count();
+    let last = &after[braking.max(1) - 1].setpoint;
+    assert!(
+        last.qd.as_slice().iter().all(|v| *v == 0.0)
+            && last.qdd.as_slice().iter().all(|v| *v == 0.0),
+        "the last setpoint sent is at rest: {last:?}"
+    );
+    assert!(
+        after[braking..].iter().all(|o| !o.publish),
+        "nothing streams once at rest"
+    );
+    assert!(
+        rig.arm.violations().is_empty(),
+        "the brake stayed within the limits: {:?}",
+        rig.arm.violations()
+    );
+    assert_eq!(rig.core.counters().brake_refused, 0);
+    braking
+}
+
+fn max_speed(o: &TickOutput) -> f64 {
+    o.setpoint
+        .qd
+        .as_slice()
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
 #[test]
-fn a_limit_violating_setpoint_faults_is_never_sent_and_latches() {
+fn a_limit_violating_setpoint_faults_is_never_sent_the_arm_brakes_to_rest_and_it_latches() {
     let mut rig = Rig::new();
     rig.run(5);
-    // A trajectory with a jump in it (fault injection through the handoff).
+    // A trajectory with a jump in it (fault injection through the handoff),
+    // mid-motion.
     let at = rig.core.next_tick() + 2;
     let from = rig.core.setpoint_at(at);
     let slot = rig.core.next_slot();
     rig.motion
-        .plan_into(&from, &jv(&[0.5, 0.0, 0.3]), slot)
+        .plan_into(&from, &jv(&[0.9, 0.0, 0.3]), slot)
         .unwrap_or_else(|e| panic!("{e}"));
     let mut bad = SetpointHack::new(slot);
-    bad.corrupt(10, 0.2);
+    bad.corrupt(150, 0.2);
     rig.core.adopt_at(at);
-    let sent_before = rig.arm.received();
-    rig.run(50);
-    let o = rig.outputs.last().copied().unwrap_or_else(|| panic!());
-    assert_eq!(
-        (o.mode, o.fault, o.publish),
-        (Mode::Faulted, FaultReason::LimitViolation, false)
-    );
+    let start = rig.outputs.len();
+    rig.run(1000);
+    let first = rig.outputs[start..]
+        .iter()
+        .position(|o| o.mode == Mode::Faulted)
+        .unwrap_or_else(|| panic!("never faulted"))
+        + start;
+    assert_eq!(first - start, 2 + 150, "faulted at the bad sample");
+    assert_eq!(rig.outputs[first].fault, FaultReason::LimitViolation);
+    let v = max_speed(&rig.outputs[first - 1]);
+    assert!(v > 0.2, "moving when it faulted ({v} rad/s)");
+    // The bad sample (a 0.2 rad jump: 100 rad/s) would be a violation at
+    // the arm; none arrived, and the brake took it from there to rest.
+    let braking = assert_braked_to_rest_then_silent(&rig, first);
+    // Bounded by the brake's worst case from (v, a ≤ a_max): ramp the
+    // acceleration from +a_max to −a_max (2·a_max/j_max), brake (v/a_max),
+    // ramp to zero (a_max/j_max): 0.4 + 0.2 + 0.2 s at these limits.
+    let bound = (v / 2.0 + 3.0 * 2.0 / 10.0) * 500.0;
     assert!(
-        rig.arm.violations().is_empty(),
-        "the bad setpoint reached the arm"
-    );
-    assert_eq!(
-        rig.arm.received() - sent_before,
-        2 + 10,
-        "streaming stopped at the bad sample"
-    );
-    rig.run(50);
-    assert_eq!(
-        rig.outputs.last().map(|o| o.mode),
-        Some(Mode::Faulted),
-        "latched"
+        braking > 10 && braking as f64 <= bound + 2.0,
+        "{braking} brake steps from {v} rad/s (bound {bound:.0})"
     );
     rig.core.reset();
     let o = rig.run(2);
@@ -317,18 +353,27 @@ fn the_same_inputs_give_bit_identical_outputs() {
 }
 
 #[test]
-fn a_dead_driver_process_faults_at_once() {
+fn a_dead_driver_process_faults_at_once_and_the_arm_is_braked_to_rest() {
     let mut rig = Rig::new();
     rig.run(10);
     rig.command(&[0.8, 0.4, -0.5], 2);
-    rig.run(50);
+    rig.run(200);
+    let v = max_speed(rig.outputs.last().unwrap_or_else(|| panic!()));
+    assert!(v > 0.2, "moving when the driver dies ({v} rad/s)");
     rig.driver_dead = true;
+    let from = rig.outputs.len();
     let out = rig.step();
     assert_eq!(
         (out.mode, out.fault),
         (Mode::Faulted, FaultReason::DriverDead)
     );
-    assert!(!out.publish, "nothing streams once faulted");
+    assert!(
+        out.publish,
+        "the first brake step goes out on the fault's tick"
+    );
+    rig.run(1000);
+    let braking = assert_braked_to_rest_then_silent(&rig, from);
+    assert!(braking > 10, "{braking} brake steps from {v} rad/s");
 }
 
 #[test]

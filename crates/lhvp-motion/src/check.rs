@@ -68,6 +68,12 @@ impl SetpointChecker {
         self.prev = None;
     }
 
+    /// Continue the stream from `sp`, the last setpoint actually sent (after
+    /// one was checked, refused and not sent).
+    pub fn resume_from(&mut self, sp: &Setpoint) {
+        self.prev = Some(*sp);
+    }
+
     /// Check the next setpoint; the first violation found, if any.
     pub fn check(&mut self, sp: &Setpoint) -> Option<Violation> {
         let index = self.index;

@@ -9,6 +9,11 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+/// A publisher of `T` on one of the services.
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+/// A subscriber of `T` on one of the services.
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+
 /// An iceoryx2 failure, with what was being done.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("iceoryx2: {what}: {why}")]

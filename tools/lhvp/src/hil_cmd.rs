@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -113,12 +113,35 @@ impl Common {
     }
 }
 
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
+/// Set by `hil` for its children: its process id.
+const PARENT_ENV: &str = "LHVP_HIL_PARENT";
+
+/// A child of `hil` asks for SIGTERM when `hil` dies (and stops at once if
+/// it already has).
+fn follow_parent(stop: &AtomicUsize) {
+    let Some(parent) = std::env::var(PARENT_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return;
+    };
+    let _ = rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM));
+    if rustix::process::getppid().map(|p| p.as_raw_nonzero().get()) != Some(parent) {
+        stop.store(signal_hook::consts::SIGTERM as usize, Ordering::Release);
+    }
+}
+
+/// The number of a signal of SIGINT, SIGTERM, SIGHUP and SIGQUIT that
+/// arrived (0 until one does): each asks for a clean stop, the arm braked to
+/// rest, everything written. The runtimes read it once, at the first.
+fn stop_flag() -> Result<Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
+    let stop = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
+        signal_hook::flag::register_usize(sig, Arc::clone(&stop), sig as usize)
             .context("installing signal handlers")?;
     }
+    follow_parent(&stop);
     Ok(stop)
 }
 
@@ -153,6 +176,17 @@ pub struct RunArgs {
     /// Busy-poll `<prefix>/bench/ping` and measure iceoryx2's raw latency.
     #[arg(long)]
     ping: bool,
+    /// Give up (exit 5) when no valid joint state has come from the arm
+    /// driver this many seconds after the start.
+    #[arg(long, default_value_t = 30.0)]
+    init_timeout_s: f64,
+    /// Fault injection for tests: panic on this thread (tick, worker,
+    /// recorder, watch) --inject-panic-after-s into the patrol.
+    #[arg(long, hide = true)]
+    inject_panic: Option<String>,
+    /// Seconds into the patrol for --inject-panic.
+    #[arg(long, hide = true, default_value_t = 2.0)]
+    inject_panic_after_s: f64,
     #[command(flatten)]
     coverage: crate::sim_cmd::CoverageArgs,
 }
@@ -216,6 +250,9 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         fifo_priority: a.fifo_priority,
         wakeup: a.wakeup.clone(),
         ping: a.ping,
+        init_timeout_s: a.init_timeout_s,
+        inject_panic: a.inject_panic.clone(),
+        inject_panic_after_s: a.inject_panic_after_s,
         coverage: a.coverage.clone(),
     };
     let Some(file) = &a.config else {
@@ -327,7 +364,21 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         },
         wakeup: wakeup(&a.wakeup)?,
         ping: a.ping,
+        init_timeout_s: a.init_timeout_s,
+        inject_panic: match &a.inject_panic {
+            Some(site) => Some((
+                lhvp_exec::ipc::PanicSite::parse(site).context("--inject-panic")?,
+                a.inject_panic_after_s,
+            )),
+            None => None,
+        },
     };
+    if !(a.init_timeout_s.is_finite() && a.init_timeout_s > 0.0) {
+        bail!(
+            "--init-timeout-s {}: allowed a finite number of seconds > 0",
+            a.init_timeout_s
+        );
+    }
     println!(
         "run `{}` on {}/{} over iceoryx2 (prefix `{}`), {} Hz tick",
         method.name(),
@@ -349,11 +400,38 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         lat.wakeup, lat.deadline_misses, lat.recording_dropped
     );
     if let Some(ms) = lat.driver_death_to_fault_ms {
-        println!("the arm driver died: Faulted {ms:.1} ms later, streaming stopped");
+        println!("the arm driver died: Faulted {ms:.1} ms later");
     }
-    a.coverage.measure(&cfg.out, &patrol)?;
+    if lat.faulted_at_ns > 0 {
+        println!(
+            "fault brake: {} setpoints to rest in {} ms, {} after rest",
+            lat.fault_brake_setpoints,
+            lat.fault_to_rest_ms
+                .map(|v| format!("{v:.1}"))
+                .unwrap_or("(not reached)".into()),
+            lat.published_after_rest
+        );
+    }
+    if lat.exit_code == 0 {
+        a.coverage.measure(&cfg.out, &patrol)?;
+    }
     println!("run folder {}", cfg.out.display());
-    Ok(())
+    println!(
+        "stopped: {}; the arm braked to rest; exit {}",
+        lat.stop_cause, lat.exit_code
+    );
+    exit_with(lat.exit_code)
+}
+
+/// Leave with `code` once everything printed is out.
+fn exit_with(code: i32) -> Result<()> {
+    if code == 0 {
+        return Ok(());
+    }
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    std::process::exit(code)
 }
 
 /// The mock base or arm as a process.
@@ -453,9 +531,16 @@ struct Procs {
 
 impl Procs {
     fn spawn(&mut self, name: &'static str, args: &[String]) -> Result<()> {
+        use std::os::unix::process::CommandExt;
         let exe = std::env::current_exe().context("finding the lhvp binary")?;
+        // A process group of their own: a Ctrl-C at the terminal reaches
+        // `hil` alone, which stops the executor first and the mocks after
+        // (the mocks dying with it would cut the executor's brake short).
+        // Should `hil` die outright, each child gets SIGTERM.
         let child = Command::new(exe)
             .args(args)
+            .process_group(0)
+            .env(PARENT_ENV, std::process::id().to_string())
             .spawn()
             .with_context(|| format!("starting {name}"))?;
         self.children.push((name, child));
@@ -582,9 +667,13 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     let mut killed = false;
     let mut killed_at_ns = 0u64;
     let status = loop {
-        if stop.load(std::sync::atomic::Ordering::Acquire) {
+        let sig = stop.load(Ordering::Acquire);
+        if sig != 0 {
             procs.shutdown();
-            bail!("interrupted");
+            eprintln!(
+                "hil: interrupted by signal {sig}; the executor was stopped first, then the mocks"
+            );
+            return exit_with(128 + sig as i32);
         }
         if let Some(s) = a.kill_arm_after_s
             && !killed
@@ -626,8 +715,11 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     if let Ok(bus) = lhvp_msgs::Bus::join(&common.prefix, "hil") {
         bus.cleanup_dead();
     }
-    if !status.success() {
-        bail!("the executor failed ({status})");
+    // Killing the arm must fault the executor (exit 3); otherwise the
+    // patrol must finish (exit 0).
+    let expected = if killed { 3 } else { 0 };
+    if status.code() != Some(expected) {
+        bail!("the executor failed ({status}; expected exit {expected})");
     }
     report(&dir, killed.then_some(killed_at_ns))?;
     a.coverage.measure(&dir, &patrol)
@@ -647,8 +739,8 @@ fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
         }
         let ms = at.saturating_sub(k) as f64 / 1e6;
         println!(
-            "hil: the executor went Faulted {ms:.1} ms after the mock arm's SIGKILL; {} setpoints published after",
-            v["published_after_fault"]
+            "hil: the executor went Faulted {ms:.1} ms after the mock arm's SIGKILL; then {} brake setpoints to rest in {} ms, {} after rest",
+            v["fault_brake_setpoints"], v["fault_to_rest_ms"], v["published_after_rest"]
         );
         let mut with = v.clone();
         with["kill_to_fault_ms"] = ms.into();

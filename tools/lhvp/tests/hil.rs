@@ -226,6 +226,35 @@ fn moving(m: &JointSetpointMsg) -> bool {
     m.qd[..m.n_joints as usize].iter().any(|v| v.abs() > 0.05)
 }
 
+/// The setpoints received after `t` (a fault on the bus) are a brake: the
+/// last at rest, none moving after the first at rest.
+fn assert_brake_to_rest_after(seen: &Seen, t: u64) {
+    let after: Vec<&JointSetpointMsg> = seen
+        .setpoints
+        .iter()
+        .filter(|(at, _)| *at > t)
+        .map(|(_, m)| m)
+        .collect();
+    let first_rest = after.iter().position(|m| at_rest(&sample(m)));
+    assert!(
+        after.is_empty() || first_rest.is_some(),
+        "{} setpoints after the fault, none at rest",
+        after.len()
+    );
+    if let Some(i) = first_rest {
+        assert!(
+            after[i..].iter().all(|m| at_rest(&sample(m))),
+            "moving again after rest"
+        );
+    }
+    assert!(
+        seen.setpoints
+            .last()
+            .is_none_or(|(_, m)| at_rest(&sample(m))),
+        "the last setpoint received is not at rest"
+    );
+}
+
 /// The setpoints a test's subscriber received, checked independently.
 fn check_stream(seen: &Seen) {
     let stream: Vec<Sample> = seen.setpoints.iter().map(|(_, m)| sample(m)).collect();
@@ -267,6 +296,11 @@ struct Setup {
 
 impl Setup {
     fn start(prefix: &str, out: &Path, steps: &str) -> Self {
+        Self::start_with(prefix, out, steps, &[])
+    }
+
+    /// With `extra` flags for `lhvp run`.
+    fn start_with(prefix: &str, out: &Path, steps: &str, extra: &[&str]) -> Self {
         let start = (monotonic_ns() + 1_500_000_000).to_string();
         let common = [
             "--steps",
@@ -289,7 +323,10 @@ impl Setup {
             prefix: prefix.into(),
             arm: with("mock-arm", &[]),
             base: with("mock-base", &[]),
-            exec: with("run", &["--out", &o, "--pixel-stride", "8"]),
+            exec: with(
+                "run",
+                &[&["--out", &o, "--pixel-stride", "8"][..], extra].concat(),
+            ),
         }
     }
 
@@ -391,10 +428,10 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     watch.until(Duration::from_secs(5), "a Faulted status", |s| {
         s.status.iter().any(|(_, m)| m.mode == 4)
     });
-    std::thread::sleep(Duration::from_millis(500));
+    // It brakes the arm to rest and exits by itself, saying it faulted.
     let exec = setup.stop_mocks();
-    signal(&exec, Signal::TERM);
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
     let seen = watch.finish();
     let (faulted_at, fault) = seen
         .status
@@ -407,7 +444,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let last_sp = seen.setpoints.last().map(|(t, _)| *t).unwrap_or(0);
     let to_silence_ms = last_sp.saturating_sub(killed_at) as f64 / 1e6;
     println!(
-        "measured outside: Faulted {to_fault_ms:.1} ms after SIGKILL of the mock arm; last setpoint {to_silence_ms:.1} ms after"
+        "measured outside: Faulted {to_fault_ms:.1} ms after SIGKILL of the mock arm; last setpoint (the brake's, at rest) {to_silence_ms:.1} ms after"
     );
     // Wide bounds, but below the 500 ms after which the tick itself would
     // call a silent driver dead: the liveness watch (polling every 5 ms)
@@ -416,10 +453,13 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
         to_fault_ms < 250.0,
         "Faulted {to_fault_ms} ms after the kill"
     );
+    // Then the brake: at most v/a_max + 3·a_max/j_max = 1.1 s for the
+    // shoulder's limits, and the stream ends at rest.
     assert!(
-        to_silence_ms < 250.0,
+        to_silence_ms < 250.0 + 1100.0,
         "setpoints still streamed {to_silence_ms} ms after the kill"
     );
+    assert_brake_to_rest_after(&seen, faulted_at);
     check_stream(&seen);
     let s = json(&out.join("summary.json"));
     assert_eq!(s["safety"]["final_mode"], "Faulted", "{}", text(&o));
@@ -465,8 +505,9 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let _ = std::fs::remove_dir_all(&again);
 }
 
-/// SIGTERM or SIGINT to `lhvp run` while the arm moves: it brakes to rest,
-/// exits 0, and its recording is complete.
+/// SIGTERM, SIGINT, SIGHUP or SIGQUIT to `lhvp run` while the arm moves: it
+/// brakes to rest, exits 128 + the signal's number, and its run folder and
+/// recording are complete.
 fn a_signal_brakes_the_arm_to_rest_and_stops_cleanly(sig: Signal, tag: &str) {
     let _serial = serial();
     let prefix = format!("lhvp-t-{tag}-{}", std::process::id());
@@ -490,7 +531,13 @@ fn a_signal_brakes_the_arm_to_rest_and_stops_cleanly(sig: Signal, tag: &str) {
         let _ = c.kill();
         let _ = c.wait();
     }
-    assert!(o.status.success(), "exit {}:\n{}", o.status, text(&o));
+    assert_eq!(
+        o.status.code(),
+        Some(128 + sig.as_raw()),
+        "exit {}:\n{}",
+        o.status,
+        text(&o)
+    );
     let s = json(&out.join("summary.json"));
     assert_eq!(s["safety"]["final_mode"], "Holding", "{s}");
     // Stopped mid-patrol: not every view fell due.
@@ -529,33 +576,58 @@ fn sigint_to_run_brakes_the_arm_to_rest_and_stops_cleanly() {
     a_signal_brakes_the_arm_to_rest_and_stops_cleanly(Signal::INT, "int");
 }
 
-/// SIGINT or SIGTERM to `lhvp hil`: it stops its three processes (none is
-/// left on the bus) and says it was interrupted.
-fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str) {
+#[test]
+fn sighup_to_run_brakes_the_arm_to_rest_and_stops_cleanly() {
+    a_signal_brakes_the_arm_to_rest_and_stops_cleanly(Signal::HUP, "hup");
+}
+
+#[test]
+fn sigquit_to_run_brakes_the_arm_to_rest_and_stops_cleanly() {
+    a_signal_brakes_the_arm_to_rest_and_stops_cleanly(Signal::QUIT, "quit");
+}
+
+/// SIGINT or SIGTERM to `lhvp hil` (or to its whole process group, as a
+/// Ctrl-C at the terminal sends it): it stops its three processes, the
+/// executor first (none is left on the bus), and says it was interrupted.
+fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
     let _serial = serial();
     let prefix = format!("lhvp-t-hil{tag}-{}", std::process::id());
     let out = dir(&format!("hil{tag}"));
     let watch = Watch::new(&prefix);
     let o = out.to_string_lossy().into_owned();
-    let hil = spawn(&[
-        "hil",
-        "--steps",
-        "10",
-        "--candidates",
-        "200",
-        "--prefix",
-        &prefix,
-        "--out",
-        &o,
-    ]);
+    let hil = {
+        use std::os::unix::process::CommandExt;
+        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args([
+                "hil",
+                "--steps",
+                "10",
+                "--candidates",
+                "200",
+                "--prefix",
+                &prefix,
+                "--out",
+                &o,
+            ])
+            .process_group(0)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+    };
     watch.until(Duration::from_secs(30), "the arm moving", |s| {
         s.setpoints.iter().any(|(_, m)| moving(m))
     });
-    signal(&hil, sig);
+    if group {
+        let pid = rustix::process::Pid::from_raw(hil.id() as i32).unwrap_or_else(|| panic!("pid"));
+        rustix::process::kill_process_group(pid, sig).unwrap_or_else(|e| panic!("{e}"));
+    } else {
+        signal(&hil, sig);
+    }
     let r = wait_exit(hil, Duration::from_secs(20), "lhvp hil");
     drop(watch);
     let t = text(&r);
-    assert!(!r.status.success(), "{t}");
+    assert_eq!(r.status.code(), Some(128 + sig.as_raw()), "{t}");
     assert!(t.contains("interrupted"), "{t}");
     let bus = lhvp_msgs::Bus::join(&prefix, "check").unwrap_or_else(|e| panic!("{e}"));
     let alive: Vec<_> = bus
@@ -575,12 +647,17 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str) {
 
 #[test]
 fn sigint_to_hil_stops_every_process() {
-    a_signal_to_hil_stops_every_process(Signal::INT, "int");
+    a_signal_to_hil_stops_every_process(Signal::INT, "int", false);
 }
 
 #[test]
 fn sigterm_to_hil_stops_every_process() {
-    a_signal_to_hil_stops_every_process(Signal::TERM, "term");
+    a_signal_to_hil_stops_every_process(Signal::TERM, "term", false);
+}
+
+#[test]
+fn ctrl_c_to_the_hil_process_group_stops_the_executor_before_the_mocks() {
+    a_signal_to_hil_stops_every_process(Signal::INT, "grp", true);
 }
 
 /// A mock on its own, signalled once it publishes: it stops and says what
@@ -725,7 +802,7 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
         let _ = c.wait();
     }
     let seen = watch.finish();
-    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o));
     assert!(counted >= 4, "{counted} rejections counted");
     let lat = json(&out.join("latency.json"));
     let odom = lat["rejected_odometry"].as_u64().unwrap_or(0);
@@ -741,8 +818,8 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
 
 /// `lhvp hil --kill-arm-after-s`: the kill-to-fault time the tool reports
 /// agrees with the one seen from outside (the mock arm's last joint state
-/// to the executor's first Faulted status on the bus), and nothing is
-/// streamed after the fault.
+/// to the executor's first Faulted status on the bus), and what is streamed
+/// after the fault is the brake to rest.
 #[test]
 fn hil_kill_arm_reports_the_kill_to_fault_time_seen_on_the_bus() {
     let _serial = serial();
@@ -769,8 +846,73 @@ fn hil_kill_arm_reports_the_kill_to_fault_time_seen_on_the_bus() {
         (reported - outside).abs() < 25.0,
         "reported {reported} ms, seen {outside} ms"
     );
+    assert_brake_to_rest_after(&seen, faulted);
+    check_stream(&seen);
+    assert_eq!(lat["published_after_rest"], 0);
     let after = seen.setpoints.iter().filter(|(t, _)| *t > faulted).count();
-    assert_eq!(after, 0, "setpoints received after the Faulted status");
-    assert_eq!(lat["published_after_fault"], 0);
+    assert!(
+        after <= 600,
+        "{after} setpoints after the fault (1.1 s of brake)"
+    );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A panic on any thread of the executor, mid-motion: the tick brakes the
+/// arm to rest (from the last setpoint sent when the tick itself panicked),
+/// the process exits non-zero saying which thread, within a bounded time,
+/// and what it had written is complete.
+#[test]
+fn a_panic_on_any_executor_thread_brakes_the_arm_to_rest_and_exits_non_zero() {
+    let _serial = serial();
+    for (site, code, says) in [
+        ("tick", 4, "the tick panicked"),
+        ("worker", 4, "the planner worker thread died"),
+        ("watch", 4, "the liveness watch thread died"),
+        ("recorder", 1, "recorder"),
+    ] {
+        let prefix = format!("lhvp-t-panic-{site}-{}", std::process::id());
+        let out = dir(&format!("panic-{site}"));
+        let watch = Watch::new(&prefix);
+        let setup = Setup::start_with(
+            &prefix,
+            &out,
+            "10",
+            &["--inject-panic", site, "--inject-panic-after-s", "2.5"],
+        );
+        let exec = setup.exec;
+        let o = wait_exit(exec, Duration::from_secs(40), "the executor");
+        let seen = watch.finish();
+        let mut arm = setup.arm;
+        let mut base = setup.base;
+        for c in [&mut arm, &mut base] {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(code), "{site}: {t}");
+        assert!(t.contains(says), "{site}: {t}");
+        // Moving when it panicked: the brake (at most 1.1 s, 550 ticks) and
+        // the few ticks held at rest follow the last moving setpoint.
+        let n = seen.setpoints.len();
+        let last_moving = seen.setpoints.iter().rposition(|(_, m)| moving(m));
+        println!("{site}: last moving setpoint {:?} of {n}", last_moving);
+        assert!(
+            last_moving.is_some_and(|i| n - i < 600),
+            "{site}: not moving when it panicked (last moving {last_moving:?} of {n})"
+        );
+        assert!(
+            seen.setpoints
+                .last()
+                .is_some_and(|(_, m)| at_rest(&sample(m))),
+            "{site}: the last setpoint received is not at rest"
+        );
+        check_stream(&seen);
+        if site != "recorder" {
+            let s = json(&out.join("summary.json"));
+            assert_eq!(s["safety"]["fault"], "None", "{site}: {s}");
+            let lat = json(&out.join("latency.json"));
+            assert_eq!(lat["exit_code"], code, "{site}: {lat}");
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }
