@@ -410,19 +410,21 @@ pub fn run_executor(
         limits,
         init,
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
-    std::fs::create_dir_all(&cfg.out)
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", cfg.out.display())))?;
+    // One executor per prefix, one writer per service: refused before the
+    // run folder is touched.
     let bus = Bus::join(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
+    bus.refuse_if_alive(EXECUTOR_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
-    let odom_sub = bus.subscriber::<OdometryMsg>(&s.odometry()).map_err(ipc)?;
-    let joints_sub = bus
-        .subscriber::<JointStateMsg>(&s.joint_state())
-        .map_err(ipc)?;
     let sp_pub = bus
         .publisher::<JointSetpointMsg>(&s.joint_setpoint())
         .map_err(ipc)?;
     let status_pub = bus.publisher::<StatusMsg>(&s.status()).map_err(ipc)?;
     let trig_pub = bus.publisher::<TriggerMsg>(&s.trigger()).map_err(ipc)?;
+    let odom_sub = bus.subscriber::<OdometryMsg>(&s.odometry()).map_err(ipc)?;
+    let joints_sub = bus
+        .subscriber::<JointStateMsg>(&s.joint_state())
+        .map_err(ipc)?;
+    let _claim = crate::run_folder::claim(&cfg.out)?;
 
     let dof = limits.len();
     let period = exec_cfg.period_ns();
@@ -539,16 +541,25 @@ pub fn run_executor(
             let Ok(watch) = Bus::join(&prefix, "executor-watch") else {
                 return;
             };
-            let arm = watch.services().node_name(ARM_ROLE);
-            let mut seen = false;
+            // The driver is the node that writes joint state (one writer
+            // per service), known by its node id and process, not by a
+            // name anyone could take.
+            let joint_state = watch.services().joint_state();
+            let mut driver: Option<(u128, i32)> = None;
             while !stop_watch.load(Ordering::Acquire) {
                 if watch_inject.load(Ordering::Acquire) {
                     panic!("injected panic (--inject-panic watch)");
                 }
-                let alive = watch.peers().iter().any(|p| p.name == arm && p.alive);
-                if alive {
-                    seen = true;
-                } else if seen {
+                if driver.is_none()
+                    && let Ok(ids) = watch.publisher_nodes::<JointStateMsg>(&joint_state)
+                    && let Some(id) = ids.first()
+                {
+                    driver = watch.node(*id).filter(|p| p.alive).map(|p| (p.id, p.pid));
+                }
+                let gone = driver.is_some_and(|(id, pid)| {
+                    watch.node(id).is_none_or(|p| !p.alive || p.pid != pid)
+                });
+                if gone {
                     arm_dead_at.store(monotonic_ns(), Ordering::Release);
                     arm_dead.store(true, Ordering::Release);
                     watch.cleanup_dead();

@@ -309,6 +309,60 @@ pub fn summarize_as(
     }
 }
 
+/// Every file a run writes into its folder (a new run removes these first,
+/// so the folder never mixes two runs).
+pub const RUN_FILES: [&str; 9] = [
+    "summary.json",
+    "latency.json",
+    "arm_report.json",
+    "camera_poses.csv",
+    "setpoints.csv",
+    "views.csv",
+    "recording.mcap",
+    "scene.obj",
+    "top_down.png",
+];
+
+/// A run's hold on its folder: an exclusive lock on `<dir>/.lock`, released
+/// when this is dropped or the process dies.
+#[derive(Debug)]
+pub struct FolderClaim {
+    _lock: File,
+}
+
+/// Claim `dir` for one run: create it, take the lock (refused, naming the
+/// holder, while another run has it), and remove what an earlier run left.
+pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
+    let err = |e: &dyn std::fmt::Display| SimError::Invalid(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(|e| err(&e))?;
+    let path = dir.join(".lock");
+    let mut lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .open(&path)
+        .map_err(|e| err(&e))?;
+    if rustix::fs::flock(&lock, rustix::fs::FlockOperation::NonBlockingLockExclusive).is_err() {
+        let holder = std::fs::read_to_string(&path).unwrap_or_default();
+        return Err(SimError::Invalid(format!(
+            "run folder {} is in use by another run (process {}): give this run another --out",
+            dir.display(),
+            holder.trim()
+        )));
+    }
+    lock.set_len(0).map_err(|e| err(&e))?;
+    write!(lock, "{}", std::process::id()).map_err(|e| err(&e))?;
+    for f in RUN_FILES {
+        match std::fs::remove_file(dir.join(f)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(err(&format!("removing {f} of an earlier run: {e}"))),
+        }
+    }
+    Ok(FolderClaim { _lock: lock })
+}
+
 fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, SimError> {
     let file = dir.join(name);
     File::create(&file)
@@ -333,8 +387,7 @@ pub fn sim_to_folder(
     cfg: &SimConfig,
     dir: &Path,
 ) -> Result<(Summary, SimRun<BufWriter<File>>, RunFiles), SimError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.display())))?;
+    let _claim = claim(dir)?;
     let mut metadata = BTreeMap::new();
     metadata.insert("runtime".into(), "sim".into());
     metadata.insert("scene".into(), patrol.scene.scene.name.clone());

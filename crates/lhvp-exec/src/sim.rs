@@ -477,6 +477,11 @@ pub fn run_sim<W: Write + Seek + Send>(
             {
                 end_at = Some(k + 1 + tail_ticks);
             }
+            // A fault's brake runs to rest before the run ends.
+            let braking = out.core.mode == Mode::Faulted && out.core.publish;
+            if braking && end_at.is_some_and(|e| e <= k + 1) {
+                end_at = Some(k + 2);
+            }
             k += 1;
         }
         stop_worker.store(true, Ordering::Release);

@@ -1,8 +1,17 @@
 //! The iceoryx2 side: a node per process, the services under a prefix, the
-//! one place their quality of service is set (every process must open them
-//! alike), and node liveness.
+//! one place their quality of service is set and checked (every process
+//! opens them alike, and a service someone else created otherwise is
+//! refused), the project's own iceoryx2 config, and node liveness.
+//!
+//! The config is never looked up (iceoryx2 would read
+//! `./config/iceoryx2.toml` from the working directory first): every
+//! process uses [`config`], whose root is a directory of the user's own
+//! (mode 0700) and whose files are prefixed `lhvp_`. Drivers written in C++
+//! or Python load the same settings from `<root>/iceoryx2.toml`, which
+//! [`Bus::join`] writes.
 
 use std::fmt::Debug;
+use std::path::PathBuf;
 
 use iceoryx2::node::NodeView;
 use iceoryx2::port::publisher::Publisher;
@@ -94,6 +103,91 @@ impl Services {
     }
 }
 
+/// The directory under which the project's iceoryx2 files live:
+/// `/tmp/lhvp-<uid>/`, the user's own (mode 0700).
+pub fn root_dir() -> PathBuf {
+    PathBuf::from(format!("/tmp/lhvp-{}/", rustix::process::getuid().as_raw()))
+}
+
+/// Make sure the root is a directory of this user's, open to nobody else;
+/// refuse it otherwise (someone else could then create or read the
+/// services).
+fn private_root() -> Result<PathBuf, IpcError> {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+    let root = root_dir();
+    let what = || format!("iceoryx2 root `{}`", root.display());
+    match std::fs::DirBuilder::new().mode(0o700).create(&root) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => return Err(ipc_err(what(), e)),
+    }
+    let md = std::fs::symlink_metadata(&root).map_err(|e| ipc_err(what(), e))?;
+    let uid = rustix::process::getuid().as_raw();
+    if !md.is_dir() || md.uid() != uid {
+        return Err(IpcError {
+            what: what(),
+            why: format!(
+                "must be a directory owned by this user (uid {uid}); it is {} owned by uid {}",
+                if md.is_dir() {
+                    "a directory"
+                } else {
+                    "not a directory"
+                },
+                md.uid()
+            ),
+        });
+    }
+    if md.mode() & 0o077 != 0 {
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o700))
+            .map_err(|e| ipc_err(what(), e))?;
+    }
+    Ok(root)
+}
+
+/// The project's iceoryx2 config: iceoryx2's defaults, with the root
+/// [`root_dir`] and the file prefix `lhvp_`. Nothing is read from disk.
+pub fn config() -> Result<Config, IpcError> {
+    let root = private_root()?;
+    let mut c = Config::default();
+    let path = Path::new(root.to_string_lossy().as_bytes())
+        .map_err(|e| ipc_err(format!("iceoryx2 root `{}`", root.display()), e))?;
+    c.global.set_root_path(&path);
+    c.global.prefix = FileName::new(b"lhvp_").map_err(|e| ipc_err("iceoryx2 prefix", e))?;
+    Ok(c)
+}
+
+/// Write [`config`] to `<root>/iceoryx2.toml` for drivers in other
+/// languages, unless it is there already.
+fn write_config_file(c: &Config) -> Result<(), IpcError> {
+    let file = root_dir().join("iceoryx2.toml");
+    let text = toml::to_string(c).map_err(|e| ipc_err("writing the iceoryx2 config", e))?;
+    if std::fs::read_to_string(&file).ok().as_deref() != Some(text.as_str()) {
+        let tmp = file.with_extension(format!("toml.{}", std::process::id()));
+        std::fs::write(&tmp, &text)
+            .and_then(|()| std::fs::rename(&tmp, &file))
+            .map_err(|e| ipc_err(format!("writing {}", file.display()), e))?;
+    }
+    Ok(())
+}
+
+/// The quality of service every service is opened with, and required of a
+/// service that exists already.
+pub mod qos {
+    /// Safe overflow: a full subscriber buffer loses its oldest sample; a
+    /// publisher never waits for a reader.
+    pub const SAFE_OVERFLOW: bool = true;
+    /// One writer per service.
+    pub const MAX_PUBLISHERS: usize = 1;
+    /// Readers: the executor or driver, a recorder or bridge, tests.
+    pub const MAX_SUBSCRIBERS: usize = 8;
+    /// Nodes with the service open.
+    pub const MAX_NODES: usize = 16;
+    /// Samples a subscriber's buffer holds.
+    pub const BUFFER: usize = 64;
+    /// No history for late joiners: a stale sample is worse than none.
+    pub const HISTORY: usize = 0;
+}
+
 /// A participant: one iceoryx2 node and the services.
 pub struct Bus {
     node: Node<ipc::Service>,
@@ -103,6 +197,8 @@ pub struct Bus {
 /// A node seen in the system.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Peer {
+    /// Its iceoryx2 node id (unique per node).
+    pub id: u128,
     /// Its name.
     pub name: String,
     /// Its process.
@@ -121,13 +217,57 @@ impl Bus {
         let name = services.node_name(role);
         let node_name =
             NodeName::new(&name).map_err(|e| ipc_err(format!("node name `{name}`"), e))?;
+        let config = config()?;
+        write_config_file(&config)?;
         let node = NodeBuilder::new()
             .name(&node_name)
+            .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| ipc_err(format!("creating node `{name}`"), e))?;
         node.try_cleanup_dead_nodes();
         Ok(Self { node, services })
+    }
+
+    /// This node's id.
+    pub fn id(&self) -> u128 {
+        self.node.id().value()
+    }
+
+    /// Refuse to go on when another live node already has `role` under
+    /// this prefix (one executor per prefix).
+    pub fn refuse_if_alive(&self, role: &str) -> Result<(), IpcError> {
+        let name = self.services.node_name(role);
+        let me = self.id();
+        if let Some(p) = self
+            .peers()
+            .into_iter()
+            .find(|p| p.alive && p.name == name && p.id != me)
+        {
+            return Err(IpcError {
+                what: format!("joining as `{name}`"),
+                why: format!(
+                    "another `{name}` is alive (process {}); one per prefix: stop it or use another --prefix",
+                    p.pid
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The node ids of the publishers on `service` now (at most one: the
+    /// services allow one writer).
+    pub fn publisher_nodes<T: Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Vec<u128>, IpcError> {
+        let f = self.service::<T>(service)?;
+        let mut out = Vec::new();
+        f.dynamic_config().list_publishers(|p| {
+            out.push(p.node_id.value());
+            CallbackProgression::Continue
+        });
+        Ok(out)
     }
 
     /// The services.
@@ -145,16 +285,48 @@ impl Bus {
         let sn: ServiceName = name
             .try_into()
             .map_err(|e| ipc_err(format!("service name `{name}`"), e))?;
-        self.node
+        let f = self
+            .node
             .service_builder(&sn)
             .publish_subscribe::<T>()
-            .max_publishers(2)
-            .max_subscribers(4)
-            .max_nodes(8)
-            .subscriber_max_buffer_size(64)
-            .history_size(0)
+            .enable_safe_overflow(qos::SAFE_OVERFLOW)
+            .max_publishers(qos::MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .subscriber_max_buffer_size(qos::BUFFER)
+            .history_size(qos::HISTORY)
             .open_or_create()
-            .map_err(|e| ipc_err(format!("opening service `{name}`"), e))
+            .map_err(|e| ipc_err(format!("opening service `{name}`"), e))?;
+        // Opening checks only "at least" for most settings: require exactly
+        // what this project creates, so no one else's service is used.
+        let c = f.static_config();
+        let found = [
+            (
+                "safe overflow",
+                c.has_safe_overflow() as usize,
+                qos::SAFE_OVERFLOW as usize,
+            ),
+            ("max publishers", c.max_publishers(), qos::MAX_PUBLISHERS),
+            ("max subscribers", c.max_subscribers(), qos::MAX_SUBSCRIBERS),
+            ("max nodes", c.max_nodes(), qos::MAX_NODES),
+            (
+                "subscriber buffer",
+                c.subscriber_max_buffer_size(),
+                qos::BUFFER,
+            ),
+            ("history", c.history_size(), qos::HISTORY),
+        ];
+        for (what, has, want) in found {
+            if has != want {
+                return Err(IpcError {
+                    what: format!("opening service `{name}`"),
+                    why: format!(
+                        "it exists with {what} {has}, and lhvp requires {want}: it was not created by lhvp; stop the process that holds it"
+                    ),
+                });
+            }
+        }
+        Ok(f)
     }
 
     /// A publisher on `service`.
@@ -162,10 +334,17 @@ impl Bus {
         &self,
         service: &str,
     ) -> Result<Publisher<ipc::Service, T, ()>, IpcError> {
+        // Never wait for a reader: a full buffer drops (safe overflow).
         self.service::<T>(service)?
             .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
             .create()
-            .map_err(|e| ipc_err(format!("publisher on `{service}`"), e))
+            .map_err(|e| {
+                ipc_err(
+                    format!("publisher on `{service}` (one writer per service)"),
+                    e,
+                )
+            })
     }
 
     /// A subscriber on `service`.
@@ -194,6 +373,7 @@ impl Bus {
                 let name = d.name().as_str().to_string();
                 if name.starts_with(&prefix) {
                     out.push(Peer {
+                        id: state.node_id().value(),
                         name,
                         pid: d.process_id().value(),
                         alive,
@@ -201,6 +381,33 @@ impl Bus {
                 }
             }
             CallbackProgression::Continue
+        });
+        out
+    }
+
+    /// The node with this id, under any name, if it is in the system.
+    /// Off the tick: it reads the file system.
+    pub fn node(&self, id: u128) -> Option<Peer> {
+        let mut out = None;
+        let _ = Node::<ipc::Service>::list(self.node.config(), |state| {
+            if state.node_id().value() != id {
+                return CallbackProgression::Continue;
+            }
+            let (details, alive) = match &state {
+                NodeState::Alive(v) => (v.details().clone(), true),
+                NodeState::Dead(v) => (v.details().clone(), false),
+                _ => (None, true),
+            };
+            out = Some(Peer {
+                id,
+                name: details
+                    .as_ref()
+                    .map(|d| d.name().as_str().to_string())
+                    .unwrap_or_default(),
+                pid: details.map(|d| d.process_id().value()).unwrap_or(0),
+                alive,
+            });
+            CallbackProgression::Stop
         });
         out
     }

@@ -421,6 +421,9 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     watch.until(Duration::from_secs(30), "the arm moving", |s| {
         s.setpoints.iter().any(|(_, m)| moving(m))
     });
+    // An impostor with the driver's node name, alive throughout: the
+    // liveness watch follows the node that writes joint state, by id.
+    let impostor = lhvp_msgs::Bus::join(&prefix, "arm").unwrap_or_else(|e| panic!("{e}"));
     let killed_at = monotonic_ns();
     let _ = setup.arm.kill();
     let _ = setup.arm.wait();
@@ -464,6 +467,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let s = json(&out.join("summary.json"));
     assert_eq!(s["safety"]["final_mode"], "Faulted", "{}", text(&o));
     assert_eq!(s["safety"]["fault"], "DriverDead");
+    drop(impostor);
 
     // A mock base killed outright leaves its node behind; so does an
     // executor killed outright. The next start on the same prefix cleans
@@ -704,26 +708,65 @@ fn sigint_and_sigterm_stop_each_mock() {
     }
 }
 
-/// Bad payloads published into a running executor by a second publisher:
-/// each is rejected and counted (the executor's status on the bus and its
-/// latency.json agree), and the patrol goes on.
+/// Bad payloads from the base, into a running executor: the test itself is
+/// the base (the one writer odometry may have), walking nowhere at the
+/// path's start, and among its good messages it sends a NaN, one stamped in
+/// the future and one whose sequence goes backwards. Each is rejected and
+/// counted (the status on the bus and `latency.json` agree), and none
+/// reaches the tick. Meanwhile no second writer can join either stream, and
+/// a second executor on the prefix is refused.
 #[test]
 fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     let _serial = serial();
     let prefix = format!("lhvp-t-inject-{}", std::process::id());
     let out = dir("inject");
     let watch = Watch::new(&prefix);
-    let setup = Setup::start(&prefix, &out, "4");
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
+    let start = lhvp_exec::sim::Patrol::load(&lhvp_exec::sim::PatrolSpec {
+        scene: "triangle".into(),
+        path: "zigzag".into(),
+        robot: None,
+        planner: None,
+    })
+    .unwrap_or_else(|e| panic!("{e}"))
+    .path
+    .points_m[0];
+    // The base: good odometry at 50 Hz, or the bad message put in `next`.
+    let next: Arc<Mutex<Option<OdometryMsg>>> = Arc::new(Mutex::new(None));
+    let stop = Arc::new(AtomicBool::new(false));
+    let base = {
+        let (next, stop, prefix) = (next.clone(), stop.clone(), prefix.clone());
+        std::thread::spawn(move || {
+            let bus = lhvp_msgs::Bus::join(&prefix, "base").unwrap_or_else(|e| panic!("{e}"));
+            let p = bus
+                .publisher::<OdometryMsg>(&bus.services().odometry())
+                .unwrap_or_else(|e| panic!("{e}"));
+            let mut seq = 1000;
+            while !stop.load(Ordering::Acquire) {
+                let bad = next.lock().unwrap_or_else(|p| p.into_inner()).take();
+                seq += 1;
+                let now = monotonic_ns();
+                let m = bad.unwrap_or(OdometryMsg {
+                    seq,
+                    stamp_ns: now,
+                    x_m: start[0],
+                    y_m: start[1],
+                    yaw_rad: 0.0,
+                    v_mps: 0.0,
+                    yaw_rate_rps: 0.0,
+                    publish_ns: now,
+                });
+                lhvp_msgs::bus::publish(&p, m).unwrap_or_else(|e| panic!("{e}"));
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        })
+    };
+    let o = out.to_string_lossy().into_owned();
+    let common = ["--steps", "4", "--candidates", "200", "--prefix", &prefix];
+    let mut arm = spawn(&[&["mock-arm"][..], &common].concat());
+    let exec = spawn(&[&["run"][..], &common, &["--out", &o, "--pixel-stride", "8"]].concat());
+    watch.until(Duration::from_secs(30), "an executor status", |s| {
+        s.status.iter().any(|(_, m)| m.mode >= 1)
     });
-    let bus = lhvp_msgs::Bus::join(&prefix, "inject").unwrap_or_else(|e| panic!("{e}"));
-    let odom_pub = bus
-        .publisher::<OdometryMsg>(&bus.services().odometry())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let joints_pub = bus
-        .publisher::<JointStateMsg>(&bus.services().joint_state())
-        .unwrap_or_else(|e| panic!("{e}"));
     let rejected = || {
         watch
             .seen
@@ -735,22 +778,22 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
             .unwrap_or(0)
     };
     let good = OdometryMsg {
-        seq: u64::MAX / 2,
-        stamp_ns: monotonic_ns(),
-        x_m: 0.0,
-        y_m: 0.0,
+        seq: 0,
+        stamp_ns: 0,
+        x_m: start[0],
+        y_m: start[1],
         yaw_rad: 0.0,
         v_mps: 0.0,
         yaw_rate_rps: 0.0,
-        publish_ns: monotonic_ns(),
+        publish_ns: 0,
     };
-    // The executor reads the newest sample each tick: a bad one the real
-    // peer overtook within the tick was never read, so it is sent again
+    // The executor reads the newest sample each tick: a bad one the next
+    // good one overtook within the tick was never read, so it is sent again
     // until the count moves.
-    let inject = |what: &str, send: &dyn Fn()| {
+    let inject = |what: &str, make: &dyn Fn() -> OdometryMsg| {
         let before = rejected();
         for _ in 0..30 {
-            send();
+            *next.lock().unwrap_or_else(|p| p.into_inner()) = Some(make());
             let t0 = Instant::now();
             while t0.elapsed() < Duration::from_millis(150) {
                 if rejected() > before {
@@ -761,54 +804,80 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
         }
         panic!("{what} was never rejected");
     };
-    inject("NaN odometry", &|| {
-        let mut m = good;
-        m.stamp_ns = monotonic_ns();
-        m.x_m = f64::NAN;
-        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    inject("NaN odometry", &|| OdometryMsg {
+        seq: u64::MAX / 4,
+        stamp_ns: monotonic_ns(),
+        x_m: f64::NAN,
+        ..good
     });
-    inject("odometry from the future", &|| {
-        let mut m = good;
-        m.stamp_ns = monotonic_ns() + 10_000_000_000;
-        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    inject("odometry from the future", &|| OdometryMsg {
+        seq: u64::MAX / 4,
+        stamp_ns: monotonic_ns() + 10_000_000_000,
+        ..good
     });
-    inject("odometry going backwards", &|| {
-        let mut m = good;
-        m.seq = 1;
-        m.stamp_ns = monotonic_ns();
-        lhvp_msgs::bus::publish(&odom_pub, m).unwrap_or_else(|e| panic!("{e}"));
-    });
-    inject("a joint state of 7 joints", &|| {
-        let m = JointStateMsg {
-            seq: u64::MAX / 2,
-            stamp_ns: monotonic_ns(),
-            n_joints: 7,
-            ..JointStateMsg::default()
-        };
-        lhvp_msgs::bus::publish(&joints_pub, m).unwrap_or_else(|e| panic!("{e}"));
+    inject("odometry going backwards", &|| OdometryMsg {
+        seq: 1,
+        stamp_ns: monotonic_ns(),
+        ..good
     });
     let counted = rejected();
-    drop((odom_pub, joints_pub, bus));
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = setup;
+
+    // One writer per stream: neither a second base nor a second arm joins.
+    let bus = lhvp_msgs::Bus::join(&prefix, "impostor").unwrap_or_else(|e| panic!("{e}"));
+    for refused in [
+        bus.publisher::<OdometryMsg>(&bus.services().odometry())
+            .err()
+            .map(|e| e.to_string()),
+        bus.publisher::<JointStateMsg>(&bus.services().joint_state())
+            .err()
+            .map(|e| e.to_string()),
+        bus.publisher::<JointSetpointMsg>(&bus.services().joint_setpoint())
+            .err()
+            .map(|e| e.to_string()),
+    ] {
+        let why = refused.unwrap_or_else(|| panic!("a second writer was let in"));
+        assert!(why.contains("one writer per service"), "{why}");
+    }
+    drop(bus);
+    // One executor per prefix: the second is refused before it touches a
+    // run folder, and says why.
+    let other = dir("inject-second");
+    let second = lhvp(
+        &[
+            &["run"][..],
+            &common,
+            &["--out", &other.to_string_lossy(), "--pixel-stride", "8"],
+        ]
+        .concat(),
+    );
+    let t2 = text(&second);
+    assert_eq!(second.status.code(), Some(1), "{t2}");
+    assert!(
+        t2.contains("another `") && t2.contains(":executor` is alive"),
+        "{t2}"
+    );
+    assert!(
+        !other.exists(),
+        "the refused executor created its run folder"
+    );
+
     signal(&exec, Signal::TERM);
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
-    for c in [&mut arm, &mut base] {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
+    stop.store(true, Ordering::Release);
+    let _ = base.join();
+    let _ = arm.kill();
+    let _ = arm.wait();
     let seen = watch.finish();
     assert_eq!(o.status.code(), Some(143), "{}", text(&o));
-    assert!(counted >= 4, "{counted} rejections counted");
+    assert!(counted >= 3, "{counted} rejections counted");
     let lat = json(&out.join("latency.json"));
     let odom = lat["rejected_odometry"].as_u64().unwrap_or(0);
-    let joints = lat["rejected_joint_state"].as_u64().unwrap_or(0);
-    assert!(odom >= 3 && joints >= 1, "{lat}");
-    assert_eq!(odom + joints, counted as u64, "{lat}");
+    assert!(odom >= 3, "{lat}");
+    assert_eq!(
+        odom + lat["rejected_joint_state"].as_u64().unwrap_or(0),
+        counted as u64,
+        "{lat}"
+    );
     // Not one of them reached the tick: it never faulted, and what it
     // streamed is within every limit.
     assert!(seen.status.iter().all(|(_, m)| m.mode != 4), "faulted");
@@ -915,4 +984,84 @@ fn a_panic_on_any_executor_thread_brakes_the_arm_to_rest_and_exits_non_zero() {
         }
         let _ = std::fs::remove_dir_all(&out);
     }
+}
+
+/// An `iceoryx2.toml` in `./config/` of the working directory that turns
+/// safe overflow off (iceoryx2 would read it first) changes nothing: the
+/// project loads its own config. With the mock arm stopped (SIGSTOP) for
+/// 3 s, the tick never blocks in a publish: the driver is called dead after
+/// its 500 ms, the arm braked to rest, and no tick starts late by anything
+/// near the stall.
+#[test]
+fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tick() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-stall-{}", std::process::id());
+    let out = dir("stall");
+    let cwd = dir("stall-cwd");
+    std::fs::create_dir_all(cwd.join("config")).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        cwd.join("config/iceoryx2.toml"),
+        "[defaults.publish-subscribe]\nenable-safe-overflow = false\nsubscriber-max-buffer-size = 2\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let start = (monotonic_ns() + 2_500_000_000).to_string();
+    let o = out.to_string_lossy().into_owned();
+    let common = [
+        "--steps",
+        "6",
+        "--candidates",
+        "200",
+        "--prefix",
+        &prefix,
+        "--start-ns",
+        &start,
+    ];
+    let run_in = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args(args)
+            .current_dir(&cwd)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+    };
+    let mut arm = run_in(&[&["mock-arm"][..], &common].concat());
+    let mut base = run_in(&[&["mock-base"][..], &common].concat());
+    let exec = run_in(&[&["run"][..], &common, &["--out", &o, "--pixel-stride", "8"]].concat());
+    // The processes, not this test, create the services (as they would
+    // on a robot); the test's own subscriber joins after.
+    std::thread::sleep(Duration::from_millis(1500));
+    let watch = Watch::new(&prefix);
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    signal(&arm, Signal::STOP);
+    std::thread::sleep(Duration::from_secs(3));
+    signal(&arm, Signal::CONT);
+    let o = wait_exit(exec, Duration::from_secs(20), "the executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let seen = watch.finish();
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(3), "{t}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["fault"], "DriverDead", "{s}");
+    let lat = json(&out.join("latency.json"));
+    let max_ms = lat["tick_jitter"]["max_us"].as_f64().unwrap_or(f64::NAN) / 1e3;
+    println!("tick jitter max {max_ms:.1} ms through a 3 s stall of the reader");
+    // A blocked publish would show the whole stall here.
+    assert!(max_ms < 1000.0, "a tick started {max_ms} ms late:\n{lat}");
+    assert_brake_to_rest_after(
+        &seen,
+        seen.status
+            .iter()
+            .find(|(_, m)| m.mode == 4)
+            .map(|(t, _)| *t)
+            .unwrap_or_else(|| panic!("no Faulted status")),
+    );
+    check_stream(&seen);
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&cwd);
 }

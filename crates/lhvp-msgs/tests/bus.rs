@@ -1,0 +1,97 @@
+//! The bus refuses what it did not make: a service created with other
+//! settings, a second writer, a second executor; and its root is private.
+
+use std::os::unix::fs::MetadataExt;
+
+use iceoryx2::prelude::*;
+use lhvp_msgs::bus::{config, root_dir};
+use lhvp_msgs::{Bus, OdometryMsg};
+
+fn prefix(tag: &str) -> String {
+    format!("lhvp-t-bus-{tag}-{}", std::process::id())
+}
+
+#[test]
+fn a_service_someone_else_created_with_other_settings_is_refused_by_name() {
+    let p = prefix("qos");
+    let bus = Bus::join(&p, "check").unwrap_or_else(|e| panic!("{e}"));
+    let service = bus.services().odometry();
+    // Created first, by a process that is not lhvp, in lhvp's root: more
+    // writers allowed, and a reader that may block them.
+    let cfg = config().unwrap_or_else(|e| panic!("{e}"));
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .create::<ipc::Service>()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let name: ServiceName = service
+        .as_str()
+        .try_into()
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    for (publishers, overflow, what) in [(4, true, "max publishers 4"), (1, false, "incompatible")]
+    {
+        let _other = node
+            .service_builder(&name)
+            .publish_subscribe::<OdometryMsg>()
+            .max_publishers(publishers)
+            .max_subscribers(8)
+            .max_nodes(16)
+            .subscriber_max_buffer_size(64)
+            .history_size(0)
+            .enable_safe_overflow(overflow)
+            .create()
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        let err = bus
+            .publisher::<OdometryMsg>(&service)
+            .err()
+            .unwrap_or_else(|| panic!("a foreign service ({what}) was used"))
+            .to_string();
+        assert!(err.contains(&service), "{err}");
+        if overflow {
+            assert!(err.contains(what) && err.contains("requires 1"), "{err}");
+        } else {
+            // iceoryx2 itself refuses a different overflow behaviour.
+            assert!(err.to_lowercase().contains("overflow"), "{err}");
+        }
+    }
+}
+
+#[test]
+fn one_writer_per_service_and_one_executor_per_prefix() {
+    let p = prefix("one");
+    let a = Bus::join(&p, "base").unwrap_or_else(|e| panic!("{e}"));
+    let b = Bus::join(&p, "impostor").unwrap_or_else(|e| panic!("{e}"));
+    let first = a
+        .publisher::<OdometryMsg>(&a.services().odometry())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let second = b.publisher::<OdometryMsg>(&b.services().odometry());
+    assert!(second.is_err(), "a second writer joined");
+    drop(first);
+    // Once the first writer is gone, a new one may take its place.
+    assert!(b.publisher::<OdometryMsg>(&b.services().odometry()).is_ok());
+
+    let e1 = Bus::join(&p, "executor").unwrap_or_else(|e| panic!("{e}"));
+    e1.refuse_if_alive("executor")
+        .unwrap_or_else(|e| panic!("alone, yet refused: {e}"));
+    let e2 = Bus::join(&p, "executor").unwrap_or_else(|e| panic!("{e}"));
+    let why = e2
+        .refuse_if_alive("executor")
+        .err()
+        .unwrap_or_else(|| panic!("a second executor was let in"))
+        .to_string();
+    assert!(
+        why.contains(&format!("{p}:executor")) && why.contains("alive"),
+        "{why}"
+    );
+}
+
+#[test]
+fn the_root_is_the_users_own_and_the_config_file_for_drivers_matches() {
+    let _bus = Bus::join(&prefix("root"), "check").unwrap_or_else(|e| panic!("{e}"));
+    let md = std::fs::metadata(root_dir()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(md.mode() & 0o777, 0o700, "root mode {:o}", md.mode());
+    assert_eq!(md.uid(), rustix::process::getuid().as_raw());
+    let text =
+        std::fs::read_to_string(root_dir().join("iceoryx2.toml")).unwrap_or_else(|e| panic!("{e}"));
+    let file: Config = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(file, config().unwrap_or_else(|e| panic!("{e}")));
+}
