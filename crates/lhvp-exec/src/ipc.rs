@@ -17,8 +17,9 @@ use std::time::Duration;
 use lhvp_hw::{
     ArmDriver, MockArm, MockArmConfig, MockBase, MockBaseConfig, OdometrySource, TimeNs,
 };
-use lhvp_msgs::bus::{Pub, latest, publish};
+use lhvp_msgs::bus::{Pub, latest_from, publish};
 use lhvp_msgs::clock::sleep_until_ns;
+use lhvp_msgs::validate::MAX_FUTURE_SKEW_NS;
 use lhvp_msgs::validate::to_array;
 use lhvp_msgs::{
     Bus, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, TriggerMsg, Validator,
@@ -383,6 +384,13 @@ pub struct RunLatency {
     pub rejected_odometry: u64,
     /// Joint-state payloads rejected (also: wrong joint count).
     pub rejected_joint_state: u64,
+    /// Times the odometry writer restarted (a new publisher on the stream;
+    /// resynchronised, its sequence started afresh).
+    pub restarts_odometry: u64,
+    /// Times the joint-state writer restarted.
+    pub restarts_joint_state: u64,
+    /// Receive errors from iceoryx2 on the tick's subscribers.
+    pub receive_errors: u64,
     /// Why streaming ended ([`StopCause`]).
     pub stop_cause: String,
     /// The exit status that says so.
@@ -574,8 +582,14 @@ pub fn run_executor(
         for line in apply_realtime(&cfg.realtime) {
             log(&line);
         }
-        let mut odom_v = Validator::new(0, 50_000);
-        let mut joints_v = Validator::new(dof, 50_000);
+        log(&format!(
+            "waiting for the arm driver on `{}` (up to {} s) and the base on `{}`",
+            s.joint_state(),
+            cfg.init_timeout_s,
+            s.odometry()
+        ));
+        let mut odom_v = Validator::new(0, MAX_FUTURE_SKEW_NS);
+        let mut joints_v = Validator::new(dof, MAX_FUTURE_SKEW_NS);
         let mut k = 0u64;
         let mut fault_ms = None;
         // The loop, with anything that panics on the tick caught: the arm is
@@ -651,21 +665,29 @@ pub fn run_executor(
                 }
                 let now_abs = wake;
                 let rel = |ns: u64| TimeNs(ns.saturating_sub(t0));
-                if let Ok(Some(m)) = latest(&odom_sub)
-                    && let Ok(mut o) = odom_v.odometry(&m, now_abs)
-                {
-                    o.stamp = rel(o.stamp.0);
-                    last_odom = Some(o);
-                    odom_pub_ns = m.publish_ns;
-                    fresh_odom = true;
+                match latest_from(&odom_sub) {
+                    Ok(Some((m, from))) => {
+                        if let Ok(mut o) = odom_v.from_source(from).odometry(&m, now_abs) {
+                            o.stamp = rel(o.stamp.0);
+                            last_odom = Some(o);
+                            odom_pub_ns = m.publish_ns;
+                            fresh_odom = true;
+                        }
+                    }
+                    Ok(None) => {}
+                    Err(_) => lat.receive_errors += 1,
                 }
-                if let Ok(Some(m)) = latest(&joints_sub)
-                    && let Ok(mut j) = joints_v.joint_state(&m, now_abs)
-                {
-                    j.stamp = rel(j.stamp.0);
-                    last_joints = Some(j);
-                    joints_pub_ns = m.publish_ns;
-                    fresh_joints = true;
+                match latest_from(&joints_sub) {
+                    Ok(Some((m, from))) => {
+                        if let Ok(mut j) = joints_v.from_source(from).joint_state(&m, now_abs) {
+                            j.stamp = rel(j.stamp.0);
+                            last_joints = Some(j);
+                            joints_pub_ns = m.publish_ns;
+                            fresh_joints = true;
+                        }
+                    }
+                    Ok(None) => {}
+                    Err(_) => lat.receive_errors += 1,
                 }
                 let input = TickInput {
                     now: rel(now_abs),
@@ -823,6 +845,8 @@ pub fn run_executor(
         }
         lat.rejected_odometry = odom_v.rejected().total();
         lat.rejected_joint_state = joints_v.rejected().total();
+        lat.restarts_odometry = odom_v.restarts();
+        lat.restarts_joint_state = joints_v.restarts();
         (recorded, k, fault_ms)
     });
     let cause = cause.unwrap_or(StopCause::Finished);
@@ -852,11 +876,16 @@ pub fn run_executor(
         &executed,
         &mut telemetry,
     );
+    // The summary's rejections: those the validators caught before the
+    // tick, and any the tick's own checks caught.
+    let mut core = exec.core().counters();
+    core.odom_rejected += lat.rejected_odometry;
+    core.joints_rejected += lat.rejected_joint_state;
     let run = crate::sim::SimRun {
         recorded,
         telemetry,
         counters: exec.counters(),
-        core: exec.core().counters(),
+        core,
         violations: Vec::new(),
         setpoints_checked: 0,
         final_mode: exec.core().mode(),
@@ -1016,7 +1045,7 @@ pub fn run_mock_arm(
             ..arm_cfg
         },
     );
-    let mut v = Validator::new(dof, 50_000);
+    let mut v = Validator::new(dof, MAX_FUTURE_SKEW_NS);
     let t0 = cfg.start_ns.unwrap_or_else(monotonic_ns);
     let end = t0 + (cfg.max_s * 1e9) as u64;
     let mut seq = 0u64;
@@ -1030,7 +1059,8 @@ pub fn run_mock_arm(
         loop {
             match sub.receive() {
                 Ok(Some(m)) => {
-                    if let Ok(sp) = v.setpoint(&m, now) {
+                    let from = m.header().publisher_id().value();
+                    if let Ok(sp) = v.from_source(from).setpoint(&m, now) {
                         if last_sp_seq.is_some_and(|s| m.seq != s + 1) {
                             arm.gap();
                         }

@@ -317,7 +317,9 @@ impl Core {
                 return Err(HoldReason::InvalidInput);
             }
             self.last_joints_seq = Some(j.seq);
-            self.last_joints_at = Some(j.stamp);
+            // Liveness never goes backwards: an old-stamped sample does not
+            // make a live driver look dead.
+            self.last_joints_at = Some(self.last_joints_at.map_or(j.stamp, |t| t.max(j.stamp)));
         }
         if now.since(j.stamp) > self.cfg.joints_timeout_ns {
             return Err(HoldReason::StaleJoints);

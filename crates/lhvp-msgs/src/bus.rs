@@ -433,6 +433,21 @@ pub fn latest<T: Debug + ZeroCopySend + Copy + 'static>(
     }
 }
 
+/// Like [`latest`], with the unique id of the publisher that sent it (a
+/// new id on a stream means its writer restarted).
+pub fn latest_from<T: Debug + ZeroCopySend + Copy + 'static>(
+    sub: &Subscriber<ipc::Service, T, ()>,
+) -> Result<Option<(T, u128)>, IpcError> {
+    let mut last = None;
+    loop {
+        match sub.receive() {
+            Ok(Some(s)) => last = Some((*s, s.header().publisher_id().value())),
+            Ok(None) => return Ok(last),
+            Err(e) => return Err(ipc_err("receiving", e)),
+        }
+    }
+}
+
 /// Publish by copy (the payloads are a few hundred bytes).
 pub fn publish<T: Debug + ZeroCopySend + Copy + 'static>(
     p: &Publisher<ipc::Service, T, ()>,

@@ -1,7 +1,18 @@
 //! From raw payload to domain value: the only way in. A payload with a
 //! non-finite number, a joint count that does not match the robot, a
-//! sequence number going backwards or a stamp from the future is rejected
-//! and counted. Allocation-free: it runs on the tick.
+//! sequence number or a stamp going backwards, or a stamp from the future is
+//! rejected and counted. Allocation-free: it runs on the tick.
+//!
+//! Stamps: the one rule is here. A stamp up to the skew ahead of `now` is a
+//! sample published between the reader's clock read and its receive (one
+//! host, one clock); it is taken as stamped `now`, so what passes is never
+//! from the future for the tick.
+//!
+//! Publisher restarts: a stream has one writer at a time; a sample from
+//! another publisher than the last one accepted means the writer restarted
+//! (its sequence starts again). The validator then starts the stream
+//! afresh, counts the restart, and keeps the domain sequence it hands out
+//! (its own count of accepted samples) rising.
 
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::JointVec;
@@ -20,7 +31,13 @@ pub enum Reject {
     SeqBackwards,
     /// Stamped later than now (beyond the allowed clock skew).
     FromFuture,
+    /// Stamped before the last accepted sample of the same writer.
+    StampBackwards,
 }
+
+/// How far ahead of the reader's `now` a stamp may be (one host, one
+/// clock: the time between reading the clock and receiving), ns.
+pub const MAX_FUTURE_SKEW_NS: u64 = 50_000;
 
 /// Rejections so far, by reason.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -33,12 +50,18 @@ pub struct Rejected {
     pub seq_backwards: u64,
     /// Stamps from the future.
     pub from_future: u64,
+    /// Stamps going backwards.
+    pub stamp_backwards: u64,
 }
 
 impl Rejected {
     /// All of them.
     pub fn total(&self) -> u64 {
-        self.non_finite + self.joint_count + self.seq_backwards + self.from_future
+        self.non_finite
+            + self.joint_count
+            + self.seq_backwards
+            + self.from_future
+            + self.stamp_backwards
     }
 }
 
@@ -48,6 +71,10 @@ pub struct Validator {
     dof: usize,
     skew_ns: u64,
     last_seq: Option<u64>,
+    last_stamp: Option<u64>,
+    source: Option<u128>,
+    accepted: u64,
+    restarts: u64,
     rejected: Rejected,
 }
 
@@ -59,6 +86,10 @@ impl Validator {
             dof,
             skew_ns,
             last_seq: None,
+            last_stamp: None,
+            source: None,
+            accepted: 0,
+            restarts: 0,
             rejected: Rejected::default(),
         }
     }
@@ -68,12 +99,40 @@ impl Validator {
         self.rejected
     }
 
+    /// Writer restarts seen so far.
+    pub fn restarts(&self) -> u64 {
+        self.restarts
+    }
+
+    /// The next sample comes from the publisher `id` (iceoryx2's unique
+    /// publisher id): another one than the last accepted sample's means a
+    /// restarted writer, and the stream starts afresh.
+    pub fn from_source(&mut self, id: u128) -> &mut Self {
+        if self.source.is_some_and(|s| s != id) && self.accepted > 0 {
+            self.restarts += 1;
+            self.last_seq = None;
+            self.last_stamp = None;
+        }
+        self.source = Some(id);
+        self
+    }
+
+    /// Accept: the domain sequence number (rising across restarts) and the
+    /// stamp, no later than `now`.
+    fn accept(&mut self, seq: u64, stamp_ns: u64, now_ns: u64) -> (u64, u64) {
+        self.last_seq = Some(seq);
+        self.last_stamp = Some(stamp_ns);
+        self.accepted += 1;
+        (self.accepted, stamp_ns.min(now_ns))
+    }
+
     fn reject<T>(&mut self, r: Reject) -> Result<T, Reject> {
         match r {
             Reject::NonFinite => self.rejected.non_finite += 1,
             Reject::JointCount => self.rejected.joint_count += 1,
             Reject::SeqBackwards => self.rejected.seq_backwards += 1,
             Reject::FromFuture => self.rejected.from_future += 1,
+            Reject::StampBackwards => self.rejected.stamp_backwards += 1,
         }
         Err(r)
     }
@@ -84,6 +143,9 @@ impl Validator {
         }
         if stamp_ns > now_ns.saturating_add(self.skew_ns) {
             return self.reject(Reject::FromFuture);
+        }
+        if self.last_stamp.is_some_and(|s| stamp_ns < s) {
+            return self.reject(Reject::StampBackwards);
         }
         Ok(())
     }
@@ -109,10 +171,10 @@ impl Validator {
         if f.iter().any(|v| !v.is_finite()) {
             return self.reject(Reject::NonFinite);
         }
-        self.last_seq = Some(m.seq);
+        let (seq, stamp) = self.accept(m.seq, m.stamp_ns, now_ns);
         Ok(Odometry {
-            seq: m.seq,
-            stamp: TimeNs(m.stamp_ns),
+            seq,
+            stamp: TimeNs(stamp),
             pose: Pose2 {
                 x_m: m.x_m,
                 y_m: m.y_m,
@@ -127,10 +189,10 @@ impl Validator {
     pub fn joint_state(&mut self, m: &JointStateMsg, now_ns: u64) -> Result<JointState, Reject> {
         self.common(m.seq, m.stamp_ns, now_ns)?;
         let [q, qd, _] = self.joints(m.n_joints, &[&m.q, &m.qd])?;
-        self.last_seq = Some(m.seq);
+        let (seq, stamp) = self.accept(m.seq, m.stamp_ns, now_ns);
         Ok(JointState {
-            seq: m.seq,
-            stamp: TimeNs(m.stamp_ns),
+            seq,
+            stamp: TimeNs(stamp),
             q,
             qd,
         })
@@ -144,7 +206,7 @@ impl Validator {
     ) -> Result<lhvp_motion::Setpoint, Reject> {
         self.common(m.seq, m.stamp_ns, now_ns)?;
         let [q, qd, qdd] = self.joints(m.n_joints, &[&m.q, &m.qd, &m.qdd])?;
-        self.last_seq = Some(m.seq);
+        self.accept(m.seq, m.stamp_ns, now_ns);
         Ok(lhvp_motion::Setpoint { q, qd, qdd })
     }
 }

@@ -227,3 +227,49 @@ fn the_sequence_must_rise_and_may_jump() {
     let r = v.rejected();
     assert_eq!((r.seq_backwards, r.non_finite, r.total()), (3, 0, 3));
 }
+
+#[test]
+fn a_stamp_within_the_skew_is_taken_as_now_and_one_going_backwards_is_rejected() {
+    let mut v = Validator::new(6, SKEW);
+    let mut m = joints(1, 6);
+    m.stamp_ns = NOW + SKEW / 2;
+    let j = v.joint_state(&m, NOW).unwrap_or_else(|e| panic!("{e:?}"));
+    assert_eq!(
+        j.stamp.0, NOW,
+        "clamped to now: never from the future downstream"
+    );
+    let mut old = joints(2, 6);
+    old.stamp_ns = NOW - 10_000_000;
+    assert_eq!(v.joint_state(&old, NOW), Err(Reject::StampBackwards));
+    assert_eq!(v.rejected().stamp_backwards, 1);
+    assert_eq!(v.rejected().total(), 1);
+}
+
+#[test]
+fn a_restarted_writer_is_resynchronised_counted_and_the_domain_sequence_keeps_rising() {
+    let mut v = Validator::new(6, SKEW);
+    let mut seqs = Vec::new();
+    for s in 100..105 {
+        let o = v
+            .from_source(7)
+            .odometry(&odom(s), NOW)
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        seqs.push(o.seq);
+    }
+    // The same writer going backwards is still refused.
+    assert_eq!(
+        v.from_source(7).odometry(&odom(1), NOW),
+        Err(Reject::SeqBackwards)
+    );
+    // A new writer (the base restarted) starts from 1 again: accepted.
+    for s in 1..4 {
+        let o = v
+            .from_source(8)
+            .odometry(&odom(s), NOW)
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        seqs.push(o.seq);
+    }
+    assert_eq!(v.restarts(), 1);
+    assert_eq!(v.rejected().total(), 1);
+    assert!(seqs.windows(2).all(|w| w[1] > w[0]), "{seqs:?}");
+}

@@ -399,6 +399,14 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         "wake-up: {}; {} deadline misses; {} tick records dropped",
         lat.wakeup, lat.deadline_misses, lat.recording_dropped
     );
+    println!(
+        "inputs: {} odometry and {} joint states rejected before the tick; writer restarts (resynchronised): odometry {}, joint state {}; {} receive errors",
+        lat.rejected_odometry,
+        lat.rejected_joint_state,
+        lat.restarts_odometry,
+        lat.restarts_joint_state,
+        lat.receive_errors
+    );
     if let Some(ms) = lat.driver_death_to_fault_ms {
         println!("the arm driver died: Faulted {ms:.1} ms later");
     }

@@ -692,3 +692,35 @@ fn impossible_realtime_requests_are_refused_up_front() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `lhvp run` with no peers says what it waits for, gives up after the
+/// init timeout with its own exit status, and still writes its run folder.
+#[test]
+fn run_with_no_peers_says_so_and_gives_up_with_exit_5() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-nopeer-{}", std::process::id()));
+    let prefix = format!("lhvp-t-nopeer-{}", std::process::id());
+    let o = lhvp(&[
+        "run",
+        "--prefix",
+        &prefix,
+        "--steps",
+        "2",
+        "--candidates",
+        "100",
+        "--init-timeout-s",
+        "1",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(5), "{t}");
+    assert!(t.contains("waiting for the arm driver"), "{t}");
+    assert!(t.contains("no joint state from the arm driver"), "{t}");
+    let lat: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("latency.json")).unwrap_or_else(|e| panic!("{e}")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(lat["exit_code"], 5);
+    assert!(dir.join("summary.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1065,3 +1065,63 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&cwd);
 }
+
+/// The mock base killed mid-patrol and started again (its sequence from 1
+/// again): the executor sees a new writer on odometry, resynchronises,
+/// counts the restart and says so, rejects nothing for it, and goes on
+/// streaming the patrol.
+#[test]
+fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-restart-{}", std::process::id());
+    let out = dir("restart");
+    let watch = Watch::new(&prefix);
+    let start = (monotonic_ns() + 1_500_000_000).to_string();
+    let common = [
+        "--steps",
+        "8",
+        "--candidates",
+        "200",
+        "--prefix",
+        &prefix,
+        "--start-ns",
+        &start,
+    ];
+    let o = out.to_string_lossy().into_owned();
+    let mut arm = spawn(&[&["mock-arm"][..], &common].concat());
+    let mut base = spawn(&[&["mock-base"][..], &common].concat());
+    let exec = spawn(&[&["run"][..], &common, &["--out", &o, "--pixel-stride", "8"]].concat());
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    let _ = base.kill();
+    let _ = base.wait();
+    std::thread::sleep(Duration::from_millis(300));
+    let restarted_at = monotonic_ns();
+    let mut base = spawn(&[&["mock-base"][..], &common].concat());
+    // Streaming a motion again after the restart.
+    watch.until(Duration::from_secs(30), "motion after the restart", |s| {
+        s.setpoints
+            .iter()
+            .any(|(t, m)| *t > restarted_at + 1_500_000_000 && moving(m))
+    });
+    signal(&exec, Signal::TERM);
+    let r = wait_exit(exec, Duration::from_secs(20), "the executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let seen = watch.finish();
+    let t = text(&r);
+    assert_eq!(r.status.code(), Some(143), "{t}");
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["restarts_odometry"], 1, "{lat}");
+    assert_eq!(lat["rejected_odometry"], 0, "{lat}");
+    assert!(
+        t.contains("writer restarts (resynchronised): odometry 1"),
+        "{t}"
+    );
+    assert!(seen.status.iter().all(|(_, m)| m.mode != 4), "faulted");
+    check_stream(&seen);
+    let _ = std::fs::remove_dir_all(&out);
+}
