@@ -35,6 +35,7 @@ fn inputs(k: u64, period: u64, q: JointVec) -> TickInput {
             qd: JointVec::zeros(q.len()),
         }),
         driver_dead: false,
+        base_dead: false,
         stop: false,
     }
 }

@@ -328,3 +328,40 @@ fn voxel_ray_from_inside_an_obstacle_hits_at_zero() {
     let hit = grid.cast(tank_centre, Vec3::X, 3.0);
     assert!(hit.is_some_and(|h| h.distance_m == 0.0 && h.label == Label::target(0)));
 }
+
+/// The path index's windowed projection is the path's own, to the bit, on
+/// random paths and windows (it only skips segments outside the window).
+#[test]
+fn the_indexed_windowed_projection_equals_the_full_walk_bit_for_bit() {
+    use lhvp_world::{BasePath, PathIndex};
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..200 {
+        let n = rng.random_range(2..40);
+        let mut points_m = vec![[0.0, 0.0]];
+        for _ in 1..n {
+            let [x, y] = points_m[points_m.len() - 1];
+            points_m.push([
+                x + rng.random_range(-3.0..3.0),
+                y + rng.random_range(0.1..3.0),
+            ]);
+        }
+        let path = BasePath {
+            name: "p".into(),
+            points_m,
+        };
+        let index = PathIndex::new(&path);
+        assert_eq!(index.length_m().to_bits(), path.length_m().to_bits());
+        for _ in 0..50 {
+            let (x, y) = (rng.random_range(-20.0..20.0), rng.random_range(-5.0..80.0));
+            let from = rng.random_range(-2.0..path.length_m() + 2.0);
+            let to = from + rng.random_range(0.0..3.0);
+            let a = path.project_between(x, y, from, to);
+            let b = index.project_between(x, y, from, to);
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{a:?} vs {b:?} for ({x}, {y}) in [{from}, {to}]"
+            );
+        }
+    }
+}

@@ -23,12 +23,12 @@
 //!   on time if the arm has arrived, late if it arrives after, missed if it
 //!   was never adopted or the next boundary comes first.
 
-use lhvp_hw::{JointState, Odometry};
+use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointLimits, JointVec};
 use lhvp_motion::{SampledTrajectory, Setpoint};
-use lhvp_world::{BasePath, Pose2};
+use lhvp_world::{BasePath, PathIndex, Pose2};
 
-use crate::tick::{Core, ExecConfig, Mode, TickInput, TickOutput};
+use crate::tick::{Core, ExecConfig, HoldReason, Mode, TickInput, TickOutput};
 
 /// How far back and ahead of the tracked progress odometry is projected
 /// onto the path, m. Wide enough for any honest motion in one odometry
@@ -36,6 +36,8 @@ use crate::tick::{Core, ExecConfig, Mode, TickInput, TickOutput};
 /// itself is not mistaken for a jump.
 const TRACK_BACK_M: f64 = 0.25;
 const TRACK_AHEAD_M: f64 = 1.0;
+/// Odometry noise a progress jump is allowed beyond the base's top speed.
+const JUMP_NOISE_M: f64 = 0.05;
 
 /// What the tick asks of the planner worker at a step boundary.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -246,6 +248,11 @@ struct Commit {
 pub struct Executor {
     core: Core,
     path: BasePath,
+    index: PathIndex,
+    max_lateral_m: f64,
+    max_base_speed_mps: f64,
+    last_odom: Option<(u64, TimeNs)>,
+    lateral_m: f64,
     pose_s: Vec<f64>,
     budget_ticks: u64,
     progress_m: f64,
@@ -274,6 +281,11 @@ impl Executor {
     ) -> Self {
         Self {
             core: Core::new(cfg, limits, max_trajectory_s),
+            index: PathIndex::new(&path),
+            max_lateral_m: cfg.max_lateral_m,
+            max_base_speed_mps: cfg.max_base_speed_mps,
+            last_odom: None,
+            lateral_m: 0.0,
             path,
             pose_s,
             budget_ticks: budget_ticks.max(1),
@@ -338,21 +350,53 @@ impl Executor {
         self.step.is_some_and(|k| k + 1 >= self.pose_s.len()) && self.due.is_none()
     }
 
-    fn track(&mut self, odom: &Option<Odometry>) {
-        let Some(o) = odom else { return };
+    /// Progress along the path, m (arc length; it only goes forward).
+    pub fn progress_m(&self) -> f64 {
+        self.progress_m
+    }
+
+    /// The base's distance from the path at the last odometry, m.
+    pub fn lateral_m(&self) -> f64 {
+        self.lateral_m
+    }
+
+    /// Progress along the path from a new odometry message, and the base
+    /// supervision the core applies this tick: off the path, or a jump
+    /// along it faster than the base can walk, holds (and the message does
+    /// not move progress). Cost: the path's segments in the tracking
+    /// window, whatever the path's length.
+    fn track(&mut self, odom: &Option<Odometry>) -> Result<(), HoldReason> {
+        let Some(o) = odom else { return Ok(()) };
         if !(o.pose.x_m.is_finite() && o.pose.y_m.is_finite()) {
-            return;
+            return Ok(());
         }
-        let (s, _) = self.path.project_between(
+        if self.last_odom.is_some_and(|(seq, _)| seq == o.seq) {
+            // The same message as last tick: the verdict stands.
+            return self.core.base_check();
+        }
+        let (s, d) = self.index.project_between(
             o.pose.x_m,
             o.pose.y_m,
             self.progress_m - TRACK_BACK_M,
             self.progress_m + TRACK_AHEAD_M,
         );
+        self.lateral_m = d;
+        let dt_s = self
+            .last_odom
+            .map(|(_, t)| o.stamp.since(t) as f64 * 1e-9)
+            .unwrap_or(f64::INFINITY);
+        self.last_odom = Some((o.seq, o.stamp));
+        if d > self.max_lateral_m {
+            return Err(HoldReason::BaseOffPath);
+        }
+        if s - self.progress_m > self.max_base_speed_mps * dt_s + JUMP_NOISE_M {
+            return Err(HoldReason::BaseJump);
+        }
         // Progress only goes forward: noise does not walk it back.
         if s > self.progress_m {
             self.progress_m = s;
         }
+        Ok(())
     }
 
     fn measured_q(&self, j: &Option<JointState>) -> Option<JointVec> {
@@ -400,6 +444,13 @@ impl Executor {
             delivered = self.receive(tick, r);
         }
         let adopted_before = self.core.counters().adopted;
+        // A dead base's last odometry moves nothing.
+        let base = if input.base_dead {
+            Err(HoldReason::BaseDead)
+        } else {
+            self.track(&input.odom)
+        };
+        self.core.set_base_check(base);
         let core = self.core.tick(input);
         if self.core.counters().adopted > adopted_before
             && let Some((_, c)) = self.prepared.take()
@@ -416,8 +467,6 @@ impl Executor {
         if let Some(j) = input.joints.filter(|j| j.q.is_finite()) {
             self.last_joints = Some(j.q);
         }
-        self.track(&input.odom);
-
         let q_meas = self.measured_q(&input.joints);
         let base = input.odom.map(|o| o.pose).unwrap_or(Pose2 {
             x_m: f64::NAN,

@@ -206,6 +206,10 @@ pub struct RunConfig {
     /// Fault injection for tests: panic on this thread this many seconds
     /// into the patrol.
     pub inject_panic: Option<(PanicSite, f64)>,
+    /// Called on the tick thread with `true` when a tick's work starts
+    /// (after its wake-up) and `false` when it ends: tests count the
+    /// allocations in between.
+    pub tick_probe: Option<fn(bool)>,
 }
 
 /// Where [`RunConfig::inject_panic`] panics.
@@ -391,6 +395,9 @@ pub struct RunLatency {
     pub restarts_joint_state: u64,
     /// Receive errors from iceoryx2 on the tick's subscribers.
     pub receive_errors: u64,
+    /// Allocations on the tick thread its pool could not serve (0 when the
+    /// binary installs `tick_alloc::TickAlloc`, as `lhvp` does).
+    pub tick_alloc_fallbacks: u64,
     /// Why streaming ended ([`StopCause`]).
     pub stop_cause: String,
     /// The exit status that says so.
@@ -471,6 +478,7 @@ pub fn run_executor(
     let stop_recorder = AtomicBool::new(false);
     let stop_watch = AtomicBool::new(false);
     let arm_dead = AtomicBool::new(false);
+    let base_dead = AtomicBool::new(false);
     let arm_dead_at = std::sync::atomic::AtomicU64::new(0);
     let mut telemetry = Telemetry::default();
     let mut e2e_odom = Latency::new();
@@ -480,8 +488,10 @@ pub fn run_executor(
         tick_hz: exec_cfg.tick_hz,
         ..RunLatency::default()
     };
-    let mut views = Vec::new();
-    let mut executed = Vec::new();
+    // Reserved before the start: the tick pushes into these without
+    // allocating (at most a settled and a new view per base pose).
+    let mut views = Vec::with_capacity(2 * poses.len() + 8);
+    let mut executed = Vec::with_capacity(2 * poses.len() + 8);
     let job = WorkerJob {
         planner: &planner,
         method: cfg.method,
@@ -554,6 +564,8 @@ pub fn run_executor(
             // name anyone could take.
             let joint_state = watch.services().joint_state();
             let mut driver: Option<(u128, i32)> = None;
+            let odometry = watch.services().odometry();
+            let mut base: Option<(u128, i32)> = None;
             while !stop_watch.load(Ordering::Acquire) {
                 if watch_inject.load(Ordering::Acquire) {
                     panic!("injected panic (--inject-panic watch)");
@@ -564,10 +576,26 @@ pub fn run_executor(
                 {
                     driver = watch.node(*id).filter(|p| p.alive).map(|p| (p.id, p.pid));
                 }
-                let gone = driver.is_some_and(|(id, pid)| {
-                    watch.node(id).is_none_or(|p| !p.alive || p.pid != pid)
-                });
-                if gone {
+                let dead = |w: Option<(u128, i32)>| {
+                    w.is_some_and(|(id, pid)| {
+                        watch.node(id).is_none_or(|p| !p.alive || p.pid != pid)
+                    })
+                };
+                // The base likewise, but its death holds (until a new
+                // writer of odometry appears) rather than faults.
+                if dead(base) {
+                    base = None;
+                    base_dead.store(true, Ordering::Release);
+                }
+                if base.is_none()
+                    && let Ok(ids) = watch.publisher_nodes::<OdometryMsg>(&odometry)
+                    && let Some(id) = ids.first()
+                    && let Some(w) = watch.node(*id).filter(|p| p.alive)
+                {
+                    base = Some((w.id, w.pid));
+                    base_dead.store(false, Ordering::Release);
+                }
+                if dead(driver) {
                     arm_dead_at.store(monotonic_ns(), Ordering::Release);
                     arm_dead.store(true, Ordering::Release);
                     watch.cleanup_dead();
@@ -603,7 +631,10 @@ pub fn run_executor(
             let max_ticks = (cfg.max_s * exec_cfg.tick_hz) as u64;
             let init_ticks = (cfg.init_timeout_s * exec_cfg.tick_hz) as u64;
             let mut stopping_since: Option<u64> = None;
+            let probe = cfg.tick_probe.unwrap_or(|_| {});
+            crate::tick_alloc::mark_tick_thread(true);
             loop {
+                probe(false);
                 deadline += period;
                 match cfg.wakeup {
                     Wakeup::Sleep => sleep_until_ns(deadline),
@@ -615,6 +646,7 @@ pub fn run_executor(
                     }
                 }
                 let wake = monotonic_ns();
+                probe(true);
                 let late = wake.saturating_sub(deadline);
                 telemetry.tick_jitter.record(late);
                 if late > period {
@@ -694,6 +726,7 @@ pub fn run_executor(
                     odom: last_odom,
                     joints: last_joints,
                     driver_dead: arm_dead.load(Ordering::Acquire),
+                    base_dead: base_dead.load(Ordering::Acquire),
                     stop: cause.is_some(),
                 };
                 let (out, delivered) = tick_side.exchange(&mut exec, &input);
@@ -821,6 +854,11 @@ pub fn run_executor(
                 }
             }
         }));
+        crate::tick_alloc::mark_tick_thread(false);
+        if let Some(probe) = cfg.tick_probe {
+            probe(false);
+        }
+        lat.tick_alloc_fallbacks = crate::tick_alloc::tick_fallbacks();
         if looped.is_err() {
             cause = Some(StopCause::TickPanicked);
             if let Some(m) = last_sent {

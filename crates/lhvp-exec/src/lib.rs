@@ -19,6 +19,8 @@
 //!   hardware, and the run folder it writes.
 //! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
 //!   the mock base and mock arm as processes.
+//! - [`tick_alloc`]: the tick thread's pool in front of the global
+//!   allocator (iceoryx2 allocates a small shared state per sample).
 
 pub mod executor;
 pub mod ipc;
@@ -28,6 +30,7 @@ pub mod run_folder;
 pub mod sim;
 pub mod telemetry;
 pub mod tick;
+pub mod tick_alloc;
 pub mod wire;
 pub mod worker;
 

@@ -30,7 +30,7 @@ use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
 use crate::worker::PlanLog;
 
 /// Message encoding of every topic.
-pub const ENCODING: &str = "lhvp-wire-v1";
+pub const ENCODING: &str = "lhvp-wire-v2";
 /// Topic of the executor's settings.
 pub const TOPIC_INIT: &str = "/lhvp/init";
 /// Topic of the plans handed to the tick.
@@ -395,6 +395,12 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
                 break;
             }
         };
+        if m.channel.message_encoding != ENCODING {
+            return Err(RecordError::Missing(format!(
+                "topic {}: message encoding `{}`; this lhvp reads `{ENCODING}` (a recording from another version)",
+                m.channel.topic, m.channel.message_encoding
+            )));
+        }
         match m.channel.topic.as_str() {
             TOPIC_INIT => {
                 let v = crate::wire::from_bytes::<ExecInit>(&m.data, "init").map_err(|err| {

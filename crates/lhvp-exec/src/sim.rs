@@ -441,6 +441,7 @@ pub fn run_sim<W: Write + Seek + Send>(
                 odom: base.poll(now),
                 joints: arm.poll(now),
                 driver_dead: false,
+                base_dead: false,
                 stop: false,
             };
             let t0 = Instant::now();

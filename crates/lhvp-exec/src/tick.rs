@@ -23,6 +23,13 @@ pub struct ExecConfig {
     /// before the executor holds for want of a plan, ns. Resting at a view
     /// until the next one is adopted is normal operation.
     pub dwell_timeout_ns: u64,
+    /// The base farther than this from the path: Holding
+    /// ([`HoldReason::BaseOffPath`]), m.
+    pub max_lateral_m: f64,
+    /// Progress along the path faster than this between two odometry
+    /// messages (plus 5 cm of noise) is a jump: the message is not taken
+    /// and the executor holds ([`HoldReason::BaseJump`]), m/s.
+    pub max_base_speed_mps: f64,
 }
 
 impl Default for ExecConfig {
@@ -35,6 +42,8 @@ impl Default for ExecConfig {
             camera_rate_hz: 10.0,
             check_tolerance: 0.01,
             dwell_timeout_ns: 3_000_000_000,
+            max_lateral_m: 1.0,
+            max_base_speed_mps: 2.0,
         }
     }
 }
@@ -81,6 +90,13 @@ pub enum HoldReason {
     NoPlan,
     /// Shutting down: braking to rest, nothing new adopted.
     Shutdown,
+    /// The base is farther from the path than `max_lateral_m`.
+    BaseOffPath,
+    /// The odometry moved the base along the path faster than it can walk.
+    BaseJump,
+    /// The base's process died (the liveness watch): holding until a new
+    /// writer of odometry appears.
+    BaseDead,
 }
 
 /// Why the executor faulted.
@@ -106,6 +122,9 @@ pub struct TickInput {
     /// The runtime's liveness watch found the arm driver's process dead
     /// (a subscriber is never told its publisher died): Faulted at once.
     pub driver_dead: bool,
+    /// The liveness watch found the base's process (the writer of
+    /// odometry) dead: Holding until a new one writes.
+    pub base_dead: bool,
     /// A clean shutdown was asked for (SIGINT/SIGTERM): stop with a
     /// jerk-limited brake and stay at rest.
     pub stop: bool,
@@ -177,6 +196,7 @@ pub struct Core {
     stream_every: u64,
     counters: Counters,
     brake_done: bool,
+    base_check: Result<(), HoldReason>,
 }
 
 impl Core {
@@ -206,6 +226,7 @@ impl Core {
             cfg,
             counters: Counters::default(),
             brake_done: false,
+            base_check: Ok(()),
         }
     }
 
@@ -265,6 +286,17 @@ impl Core {
     /// whatever the planner's timing).
     pub fn adopt_at(&mut self, at: u64) {
         self.next_start = Some(at);
+    }
+
+    /// What the base supervision (off the core: it needs the path) found
+    /// for the next tick's odometry: `Ok`, or why to hold.
+    pub fn set_base_check(&mut self, check: Result<(), HoldReason>) {
+        self.base_check = check;
+    }
+
+    /// The base supervision's last verdict.
+    pub fn base_check(&self) -> Result<(), HoldReason> {
+        self.base_check
     }
 
     /// Leave Faulted: back to Init, waiting for valid inputs.
@@ -360,10 +392,15 @@ impl Core {
             }
         }
         let odom = self.odom_ok(now, &input.odom);
+        let base = if input.base_dead {
+            Err(HoldReason::BaseDead)
+        } else {
+            self.base_check
+        };
         let inputs = if input.stop {
             Err(HoldReason::Shutdown)
         } else {
-            joints.and(odom)
+            joints.and(odom).and(base)
         };
 
         // Adopt a prepared trajectory at its tick, if it starts where we are.

@@ -259,6 +259,7 @@ impl Wire for TickInput {
         self.odom.put(e);
         self.joints.put(e);
         self.driver_dead.put(e);
+        self.base_dead.put(e);
         self.stop.put(e);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
@@ -267,6 +268,7 @@ impl Wire for TickInput {
             odom: Option::get(d)?,
             joints: Option::get(d)?,
             driver_dead: bool::get(d)?,
+            base_dead: bool::get(d)?,
             stop: bool::get(d)?,
         })
     }
@@ -309,7 +311,10 @@ wire_enum!(
         HoldReason::StaleJoints,
         HoldReason::InvalidInput,
         HoldReason::NoPlan,
-        HoldReason::Shutdown
+        HoldReason::Shutdown,
+        HoldReason::BaseOffPath,
+        HoldReason::BaseJump,
+        HoldReason::BaseDead
     ]
 );
 wire_enum!(
@@ -477,6 +482,8 @@ impl Wire for ExecConfig {
         e.f64(self.camera_rate_hz);
         e.f64(self.check_tolerance);
         e.u64(self.dwell_timeout_ns);
+        e.f64(self.max_lateral_m);
+        e.f64(self.max_base_speed_mps);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
         Ok(ExecConfig {
@@ -487,6 +494,8 @@ impl Wire for ExecConfig {
             camera_rate_hz: d.f64("camera_rate_hz")?,
             check_tolerance: d.f64("check_tolerance")?,
             dwell_timeout_ns: d.u64("dwell_timeout_ns")?,
+            max_lateral_m: d.f64("max_lateral_m")?,
+            max_base_speed_mps: d.f64("max_base_speed_mps")?,
         })
     }
 }

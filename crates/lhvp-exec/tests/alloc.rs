@@ -102,6 +102,7 @@ fn steady_state_ticks_allocate_nothing() {
             odom: base.poll(now),
             joints: arm.poll(now),
             driver_dead: false,
+            base_dead: false,
             stop: false,
         };
         // Off the tick: plan the next view now and then.
@@ -199,6 +200,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
                 odom: base.poll(now),
                 joints: arm.poll(now),
                 driver_dead: false,
+                base_dead: false,
                 stop: false,
             };
             let (out, n) = counted(|| {

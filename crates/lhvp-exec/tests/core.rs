@@ -77,6 +77,7 @@ impl Rig {
             odom: self.base.poll(now),
             joints: self.arm.poll(now),
             driver_dead: self.driver_dead,
+            base_dead: false,
             stop: self.stop,
         };
         let out = self.core.tick(&input);
@@ -448,6 +449,7 @@ mod stamps {
                 odom,
                 joints,
                 driver_dead: false,
+                base_dead: false,
                 stop: false,
             });
             assert_eq!(o.hold, HoldReason::None, "tick {k}: {o:?}");
@@ -489,6 +491,7 @@ mod stamps {
                 odom: Some(odom(k, now)),
                 joints: Some(state(k, stamp)),
                 driver_dead: false,
+                base_dead: false,
                 stop: false,
             });
             assert_ne!(o.mode, Mode::Faulted, "tick {k}: {o:?}");

@@ -58,8 +58,20 @@ impl Bench {
 
     fn tick(&mut self, delivery: Option<&mut PlanResult>) -> lhvp_exec::ExecOutput {
         let k = self.exec.core().next_tick();
+        let x = 0.5 * TimeNs(k * self.period).secs();
+        self.tick_with(delivery, x, 0.02, false)
+    }
+
+    /// A tick with the base at (x, y) and its process dead or alive.
+    fn tick_with(
+        &mut self,
+        delivery: Option<&mut PlanResult>,
+        x: f64,
+        y: f64,
+        base_dead: bool,
+    ) -> lhvp_exec::ExecOutput {
+        let k = self.exec.core().next_tick();
         let now = TimeNs(k * self.period);
-        let x = 0.5 * now.secs();
         let input = TickInput {
             now,
             odom: Some(Odometry {
@@ -67,7 +79,7 @@ impl Bench {
                 stamp: now,
                 pose: Pose2 {
                     x_m: x,
-                    y_m: 0.02,
+                    y_m: y,
                     yaw_rad: 0.0,
                 },
                 v_mps: 0.5,
@@ -80,6 +92,7 @@ impl Bench {
                 qd: JointVec::zeros(2),
             }),
             driver_dead: false,
+            base_dead,
             stop: false,
         };
         let out = self.exec.tick(&input, delivery);
@@ -348,4 +361,55 @@ fn a_result_for_another_request_id_is_stale_and_the_real_one_still_adopted() {
     assert_eq!(out.core.mode, Mode::Running);
     let c = b.exec.counters();
     assert_eq!((c.accepted, c.late_plans, c.empty_plans), (1, 0, 0));
+}
+
+/// Base supervision: off the path, a jump along it, a dead base process:
+/// each holds (the arm braked, the message not taken into progress), and a
+/// base back on track resumes.
+#[test]
+fn a_base_off_the_path_jumping_along_it_or_dead_holds_and_back_on_track_resumes() {
+    use lhvp_exec::HoldReason;
+    let mut b = Bench::new();
+    let x = |k: u64| 0.5 * k as f64 * 0.002;
+    for k in 0..100 {
+        let o = b.tick_with(None, x(k), 0.0, false);
+        assert_eq!(o.core.hold, HoldReason::None, "tick {k}");
+    }
+    let cases: [(&str, f64, f64, bool, HoldReason); 3] = [
+        // 1.5 m to the side (the default bound is 1 m).
+        ("off the path", 0.0, 1.5, false, HoldReason::BaseOffPath),
+        // 0.6 m along the path in one 2 ms message.
+        ("a jump", 0.6, 0.0, false, HoldReason::BaseJump),
+        ("a dead base", 0.0, 0.0, true, HoldReason::BaseDead),
+    ];
+    let mut k = 100;
+    for (what, dx, y, dead, reason) in cases {
+        let progress = b.exec.progress_m();
+        let o = b.tick_with(None, x(k) + dx, y, dead);
+        k += 1;
+        assert_eq!(o.core.hold, reason, "{what}");
+        assert_eq!(b.exec.progress_m(), progress, "{what}: progress moved");
+        // On track again: resumes.
+        let o = b.tick_with(None, x(k), 0.0, false);
+        k += 1;
+        assert_eq!(o.core.hold, HoldReason::None, "{what}: not resumed");
+        assert!(b.exec.progress_m() >= progress);
+    }
+    // The bounds come from the config.
+    let cfg = ExecConfig {
+        max_lateral_m: 2.0,
+        ..ExecConfig::default()
+    };
+    let path = BasePath {
+        name: "line".into(),
+        points_m: vec![[0.0, 0.0], [4.0, 0.0]],
+    };
+    let mut wide = Bench {
+        exec: Executor::new(cfg, &limits(), 10.0, path, vec![0.0, 1.0, 2.0], 200),
+        period: cfg.period_ns(),
+        q: jv(&[0.0, 0.0]),
+    };
+    wide.tick_with(None, 0.0, 0.0, false);
+    let o = wide.tick_with(None, 0.001, 1.5, false);
+    assert_eq!(o.core.hold, HoldReason::None, "1.5 m is within a 2 m bound");
 }

@@ -63,6 +63,7 @@ fn inputs() -> Vec<TickInput> {
                 odom: o,
                 joints: j,
                 driver_dead: dead,
+                base_dead: false,
                 stop,
             });
         }

@@ -96,7 +96,8 @@ pub struct StatusMsg {
     /// 0 Init, 1 Ready, 2 Running, 3 Holding, 4 Faulted.
     pub mode: u8,
     /// Hold reason (0 none, 1 stale odometry, 2 stale joints, 3 invalid
-    /// input, 4 no plan).
+    /// input, 4 no plan, 5 shutdown, 6 base off the path, 7 base jump,
+    /// 8 base dead).
     pub hold: u8,
     /// Fault (0 none, 1 limit violation, 2 driver dead).
     pub fault: u8,

@@ -32,6 +32,6 @@ pub use camera::{Camera, CameraError};
 pub use exact::{ExactHit, ExactScene};
 pub use grid::{GridSpec, Label, VoxelGrid, VoxelHit};
 pub use mesh::{MeshError, Part};
-pub use path::{BasePath, Pose2};
+pub use path::{BasePath, PathIndex, Pose2};
 pub use samples::SurfaceSamples;
 pub use scene::{Asset, AssetSource, Role, Scene, SceneError, SceneSpec};

@@ -11,6 +11,74 @@ pub struct Pose2 {
     pub yaw_rad: f64,
 }
 
+/// A path with the arc length at each vertex computed once: its length in
+/// O(1) and a windowed projection whose cost is that of the segments in the
+/// window (found by binary search), not of the whole path. Built off the
+/// tick; used on it, allocation-free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathIndex {
+    points_m: Vec<[f64; 2]>,
+    /// Arc length at each vertex.
+    s_m: Vec<f64>,
+}
+
+impl PathIndex {
+    /// Index `path`.
+    pub fn new(path: &BasePath) -> Self {
+        let mut s_m = Vec::with_capacity(path.points_m.len());
+        let mut s = 0.0;
+        for (i, p) in path.points_m.iter().enumerate() {
+            if i > 0 {
+                let q = path.points_m[i - 1];
+                s += (p[0] - q[0]).hypot(p[1] - q[1]);
+            }
+            s_m.push(s);
+        }
+        Self {
+            points_m: path.points_m.clone(),
+            s_m,
+        }
+    }
+
+    /// Total length, metres.
+    pub fn length_m(&self) -> f64 {
+        self.s_m.last().copied().unwrap_or(0.0)
+    }
+
+    /// The same as [`BasePath::project_between`] (the nearest point of the
+    /// path between arc lengths `from_m` and `to_m`: its arc length and the
+    /// distance to it), visiting only the segments that overlap the window.
+    pub fn project_between(&self, x_m: f64, y_m: f64, from_m: f64, to_m: f64) -> (f64, f64) {
+        let mut best = (from_m.max(0.0).min(self.length_m()), f64::INFINITY);
+        if self.points_m.len() < 2 {
+            return best;
+        }
+        // The first segment that ends at or after `from_m`.
+        let first = self.s_m.partition_point(|s| *s < from_m).saturating_sub(1);
+        for i in first..self.points_m.len() - 1 {
+            let (a, b) = (self.points_m[i], self.points_m[i + 1]);
+            let s0 = self.s_m[i];
+            if s0 > to_m {
+                break;
+            }
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            // As `BasePath::project_between` computes it, to the bit.
+            let len = dx.hypot(dy);
+            let (lo, hi) = (from_m.max(s0), to_m.min(s0 + len));
+            if len > 0.0 && lo <= hi {
+                let t = (((x_m - a[0]) * dx + (y_m - a[1]) * dy) / (len * len))
+                    .clamp((lo - s0) / len, (hi - s0) / len);
+                let (px, py) = (a[0] + t * dx, a[1] + t * dy);
+                let d = (x_m - px).hypot(y_m - py);
+                if d < best.1 {
+                    best = (s0 + t * len, d);
+                }
+            }
+        }
+        best
+    }
+}
+
 /// A patrol path: a polyline the base walks.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BasePath {

@@ -187,6 +187,9 @@ pub struct RunArgs {
     /// Seconds into the patrol for --inject-panic.
     #[arg(long, hide = true, default_value_t = 2.0)]
     inject_panic_after_s: f64,
+    /// `[supervision]` of the run file, with the file's name.
+    #[arg(skip)]
+    supervision: Option<(PathBuf, Supervision)>,
     #[command(flatten)]
     coverage: crate::sim_cmd::CoverageArgs,
 }
@@ -225,6 +228,56 @@ struct RunFile {
     wakeup: Option<String>,
     out: Option<PathBuf>,
     realtime: Option<RealTimeFile>,
+    supervision: Option<Supervision>,
+}
+
+/// `[supervision]` of a run file: the thresholds of input and base
+/// supervision (`ExecConfig`'s defaults where omitted).
+#[derive(serde::Deserialize, Default, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+pub struct Supervision {
+    /// Odometry older than this holds (the base's liveness by data), ms.
+    odom_timeout_ms: Option<f64>,
+    /// Joint state older than this holds, ms.
+    joints_timeout_ms: Option<f64>,
+    /// No joint state for this long: the driver is dead, Faulted, ms.
+    driver_dead_ms: Option<f64>,
+    /// The base farther than this from the path holds, m.
+    max_lateral_m: Option<f64>,
+    /// Progress along the path faster than this is a jump and holds, m/s.
+    max_base_speed_mps: Option<f64>,
+}
+
+impl Supervision {
+    /// Laid over `c`, each value checked (finite, > 0).
+    fn apply(&self, file: &Path, c: &mut lhvp_exec::ExecConfig) -> Result<()> {
+        let check = |key: &str, v: f64| -> Result<f64> {
+            if !(v.is_finite() && v > 0.0) {
+                bail!(
+                    "{}: [supervision] {key} = {v}: allowed a finite number > 0",
+                    file.display()
+                );
+            }
+            Ok(v)
+        };
+        let ms = |v: f64| (v * 1e6).round() as u64;
+        if let Some(v) = self.odom_timeout_ms {
+            c.odom_timeout_ns = ms(check("odom_timeout_ms", v)?);
+        }
+        if let Some(v) = self.joints_timeout_ms {
+            c.joints_timeout_ns = ms(check("joints_timeout_ms", v)?);
+        }
+        if let Some(v) = self.driver_dead_ms {
+            c.driver_dead_ns = ms(check("driver_dead_ms", v)?);
+        }
+        if let Some(v) = self.max_lateral_m {
+            c.max_lateral_m = check("max_lateral_m", v)?;
+        }
+        if let Some(v) = self.max_base_speed_mps {
+            c.max_base_speed_mps = check("max_base_speed_mps", v)?;
+        }
+        Ok(())
+    }
 }
 
 #[derive(serde::Deserialize, Default)]
@@ -253,6 +306,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         init_timeout_s: a.init_timeout_s,
         inject_panic: a.inject_panic.clone(),
         inject_panic_after_s: a.inject_panic_after_s,
+        supervision: None,
         coverage: a.coverage.clone(),
     };
     let Some(file) = &a.config else {
@@ -264,6 +318,11 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     let base = file.parent().unwrap_or(Path::new("."));
     let rel = |p: PathBuf| if p.is_absolute() { p } else { base.join(p) };
+    if let Some(sv) = f.supervision {
+        // Checked now, so a bad value is refused before anything starts.
+        sv.apply(file, &mut lhvp_exec::ExecConfig::default())?;
+        r.supervision = Some((file.clone(), sv));
+    }
     let c = &mut r.common;
     if let Some(v) = f.prefix
         && from_file("prefix")
@@ -344,11 +403,14 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
     let stop = stop_flag()?;
-    let exec = lhvp_exec::ExecConfig {
+    let mut exec = lhvp_exec::ExecConfig {
         tick_hz: a.common.tick_hz,
         camera_rate_hz: patrol.robot.camera_rate_hz,
         ..lhvp_exec::ExecConfig::default()
     };
+    if let Some((file, sv)) = &a.supervision {
+        sv.apply(file, &mut exec)?;
+    }
     let cfg = RunConfig {
         prefix: a.common.prefix.clone(),
         method,
@@ -372,6 +434,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
             )),
             None => None,
         },
+        tick_probe: None,
     };
     if !(a.init_timeout_s.is_finite() && a.init_timeout_s > 0.0) {
         bail!(

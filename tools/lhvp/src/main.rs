@@ -124,6 +124,12 @@ fn given(m: Option<&clap::ArgMatches>) -> std::collections::BTreeSet<String> {
     .unwrap_or_default()
 }
 
+/// The tick thread's small allocations (iceoryx2's per-sample shared state)
+/// come from a pool reserved before the start; the rest from the system.
+#[global_allocator]
+static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<std::alloc::System> =
+    lhvp_exec::tick_alloc::TickAlloc::new(std::alloc::System);
+
 fn main() -> Result<()> {
     let matches = <Cli as clap::CommandFactory>::command().get_matches();
     let cli =

@@ -354,6 +354,11 @@ fn run_config_errors_name_the_file_and_the_key() {
         ("wakeup = \"fast\"\n", "allowed: sleep, spin"),
         ("tick_hz = 5000.0\n", "allowed 100 ..= 1000"),
         ("[realtime]\nlock = true\n", "unknown field `lock`"),
+        (
+            "[supervision]\nmax_lateral_m = -1.0\n",
+            "[supervision] max_lateral_m = -1: allowed a finite number > 0",
+        ),
+        ("[supervision]\nlateral = 1.0\n", "unknown field `lateral`"),
     ] {
         let f = dir.join("run.toml");
         std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
@@ -361,7 +366,7 @@ fn run_config_errors_name_the_file_and_the_key() {
         let t = text(&o);
         assert!(!o.status.success(), "{body}: {t}");
         assert!(t.contains(needle), "{body}: `{needle}` missing:\n{t}");
-        if needle.contains("field") {
+        if needle.contains("field") || needle.contains("supervision") {
             assert!(t.contains("run.toml"), "names the file:\n{t}");
         }
     }

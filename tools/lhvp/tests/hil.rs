@@ -1067,7 +1067,8 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
 }
 
 /// The mock base killed mid-patrol and started again (its sequence from 1
-/// again): the executor sees a new writer on odometry, resynchronises,
+/// again): the executor holds while the base's process is dead, then sees a
+/// new writer on odometry, resynchronises,
 /// counts the restart and says so, rejects nothing for it, and goes on
 /// streaming the patrol.
 #[test]
@@ -1094,8 +1095,14 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     watch.until(Duration::from_secs(30), "the arm moving", |s| {
         s.setpoints.iter().any(|(_, m)| moving(m))
     });
+    let killed_at = monotonic_ns();
     let _ = base.kill();
     let _ = base.wait();
+    // The liveness watch sees the base's process gone: Holding, BaseDead
+    // (hold reason 8), not just stale odometry.
+    watch.until(Duration::from_secs(5), "a BaseDead hold", |s| {
+        s.status.iter().any(|(t, m)| *t > killed_at && m.hold == 8)
+    });
     std::thread::sleep(Duration::from_millis(300));
     let restarted_at = monotonic_ns();
     let mut base = spawn(&[&["mock-base"][..], &common].concat());
