@@ -686,3 +686,50 @@ fn stopping_at_poses_gives_the_arm_more_time_and_the_planner_uses_it() {
     assert!(patrol.set_stop_at_poses(-1.0).is_err());
     assert!(patrol.set_stop_at_poses(f64::NAN).is_err());
 }
+
+/// Found by the soak: a base fault across the end of the patrol. Stale
+/// odometry, or a localization jump, in the last step cut the last view's
+/// trajectory short; the view must be settled (overtaken) and the patrol
+/// end, and a jump once over must be taken up again (the progress check
+/// measures from the last message taken), not hold for ever.
+#[test]
+fn a_base_fault_across_the_end_of_the_patrol_still_ends_it() {
+    let mut patrol = Patrol::load(&PatrolSpec {
+        scene: "triangle".into(),
+        path: "zigzag".into(),
+        robot: None,
+        planner: None,
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    patrol.params.max_candidates = 200;
+    let end_s = patrol.path.length_m() / patrol.params.v_base_mps;
+    for (what, fault) in [
+        ("stale", lhvp_hw::BaseFault::Stale),
+        ("jump", lhvp_hw::BaseFault::Jump(1.0)),
+    ] {
+        let mut cfg = SimConfig::default();
+        cfg.base_faults[0] = Some((end_s - 0.5, end_s + 0.2, fault));
+        let run = lhvp_exec::sim::run_sim(
+            &patrol,
+            &cfg,
+            lhvp_exec::sim::SimSinks {
+                mcap: std::io::Cursor::new(Vec::new()),
+                setpoints: None,
+                camera_poses: None,
+                metadata: Default::default(),
+            },
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            run.views.len() + 1,
+            run.poses.len(),
+            "{what}: every view fell due"
+        );
+        assert!(
+            run.sim_s < end_s + 10.0,
+            "{what}: ran {} s for a {end_s} s walk",
+            run.sim_s
+        );
+        assert!(run.violations.is_empty());
+    }
+}

@@ -252,6 +252,7 @@ pub struct Executor {
     max_lateral_m: f64,
     max_base_speed_mps: f64,
     last_odom: Option<(u64, TimeNs)>,
+    last_taken: Option<TimeNs>,
     lateral_m: f64,
     pose_s: Vec<f64>,
     budget_ticks: u64,
@@ -285,6 +286,7 @@ impl Executor {
             max_lateral_m: cfg.max_lateral_m,
             max_base_speed_mps: cfg.max_base_speed_mps,
             last_odom: None,
+            last_taken: None,
             lateral_m: 0.0,
             path,
             pose_s,
@@ -381,22 +383,28 @@ impl Executor {
             self.progress_m + TRACK_AHEAD_M,
         );
         self.lateral_m = d;
+        // Against the last message taken: while messages are refused the
+        // time grows, so a base that really went on is taken up again.
         let dt_s = self
-            .last_odom
-            .map(|(_, t)| o.stamp.since(t) as f64 * 1e-9)
+            .last_taken
+            .map(|t| o.stamp.since(t) as f64 * 1e-9)
             .unwrap_or(f64::INFINITY);
         self.last_odom = Some((o.seq, o.stamp));
-        if d > self.max_lateral_m {
-            return Err(HoldReason::BaseOffPath);
+        let verdict = if d > self.max_lateral_m {
+            Err(HoldReason::BaseOffPath)
+        } else if s - self.progress_m > self.max_base_speed_mps * dt_s + JUMP_NOISE_M {
+            Err(HoldReason::BaseJump)
+        } else {
+            Ok(())
+        };
+        if verdict.is_ok() {
+            self.last_taken = Some(o.stamp);
+            // Progress only goes forward: noise does not walk it back.
+            if s > self.progress_m {
+                self.progress_m = s;
+            }
         }
-        if s - self.progress_m > self.max_base_speed_mps * dt_s + JUMP_NOISE_M {
-            return Err(HoldReason::BaseJump);
-        }
-        // Progress only goes forward: noise does not walk it back.
-        if s > self.progress_m {
-            self.progress_m = s;
-        }
-        Ok(())
+        verdict
     }
 
     fn measured_q(&self, j: &Option<JointState>) -> Option<JointVec> {
@@ -493,10 +501,22 @@ impl Executor {
             ));
         }
 
+        // The last view due, its trajectory cut short by a hold (the core
+        // only leaves Holding with a new trajectory, and none comes after
+        // the last pose): it will never be reached.
+        if let Some((k, _)) = self.due
+            && k + 1 >= self.pose_s.len()
+            && core.mode == Mode::Holding
+            && !self.core.at_end()
+        {
+            self.due = None;
+            settled = Some(self.settle(k, ViewOutcome::Overtaken, q_meas, base));
+        }
+
         // Step boundaries. The first is reached as soon as the executor is
         // ready with fresh inputs.
         let ready = matches!(core.mode, Mode::Ready | Mode::Running | Mode::Holding)
-            && core.hold == crate::tick::HoldReason::None;
+            && matches!(core.hold, HoldReason::None | HoldReason::NoPlan);
         let mut reached = None;
         match self.step {
             None if ready => {

@@ -19,6 +19,7 @@
 //!   hardware, and the run folder it writes.
 //! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
 //!   the mock base and mock arm as processes.
+//! - [`soak`]: the simulated patrol again and again with random faults.
 //! - [`tick_alloc`]: the tick thread's pool in front of the global
 //!   allocator (iceoryx2 allocates a small shared state per sample).
 
@@ -28,6 +29,7 @@ pub mod record;
 pub mod replay;
 pub mod run_folder;
 pub mod sim;
+pub mod soak;
 pub mod telemetry;
 pub mod tick;
 pub mod tick_alloc;

@@ -379,8 +379,135 @@ pub struct Recording {
     pub truncated: Option<String>,
 }
 
+/// The fields of an MCAP record, as far as their lengths go.
+#[derive(Clone, Copy)]
+enum Field {
+    U16,
+    U32,
+    U64,
+    /// A `u32` length, then that many bytes (strings and byte arrays).
+    Bytes32,
+    /// A `u64` length, then that many bytes.
+    Bytes64,
+    /// A `u32` byte length, then string pairs filling it.
+    StrMap,
+    /// A `u32` byte length, then fixed-size entries filling it.
+    Table,
+}
+
+/// Every length prefix in a recording fits where it stands, chunks are
+/// uncompressed (lhvp writes them so), all before the MCAP reader sees the
+/// bytes: it allocates what a string's length prefix says before reading
+/// it, so a few bytes claiming 4 GB would be 4 GB.
+fn check_mcap_lengths(bytes: &[u8]) -> Result<(), String> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err("not an MCAP file (no magic)".into());
+    }
+    check_records(&bytes[mcap::MAGIC.len()..], true)
+}
+
+fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
+    use Field::*;
+    use mcap::records::op;
+    while b.len() >= 9 {
+        let opcode = b[0];
+        let len = u64::from_le_bytes(b[1..9].try_into().unwrap_or([0; 8]));
+        let rest = &b[9..];
+        let Some(body) = usize::try_from(len).ok().and_then(|n| rest.get(..n)) else {
+            // Ends early: the reader reports a truncated file.
+            return Ok(());
+        };
+        let fields: &[Field] = match opcode {
+            op::HEADER => &[Bytes32, Bytes32],
+            op::SCHEMA => &[U16, Bytes32, Bytes32, Bytes32],
+            op::CHANNEL => &[U16, U16, Bytes32, Bytes32, StrMap],
+            op::CHUNK => &[U64, U64, U64, U32, Bytes32, Bytes64],
+            op::MESSAGE_INDEX => &[U16, Table],
+            op::CHUNK_INDEX => &[U64, U64, U64, U64, Table, U64, Bytes32, U64, U64],
+            op::ATTACHMENT => &[U64, U64, Bytes32, Bytes32, Bytes64, U32],
+            op::ATTACHMENT_INDEX => &[U64, U64, U64, U64, U64, Bytes32, Bytes32],
+            op::STATISTICS => &[U64, U16, U32, U32, U32, U32, U64, U64, Table],
+            op::METADATA => &[Bytes32, StrMap],
+            op::METADATA_INDEX => &[U64, U64, Bytes32],
+            _ => &[],
+        };
+        let mut at = 0usize;
+        let mut parts: Vec<&[u8]> = Vec::new();
+        for f in fields {
+            let take = |at: &mut usize, n: usize| -> Result<&[u8], String> {
+                let v = body.get(*at..at.saturating_add(n)).ok_or_else(|| {
+                    format!("record 0x{opcode:02x}: a field runs past the record")
+                })?;
+                *at += n;
+                Ok(v)
+            };
+            let prefix = |at: &mut usize, n: usize| -> Result<usize, String> {
+                let v = take(at, n)?;
+                let mut w = [0u8; 8];
+                w[..n].copy_from_slice(v);
+                usize::try_from(u64::from_le_bytes(w))
+                    .map_err(|_| format!("record 0x{opcode:02x}: a length beyond memory"))
+            };
+            match f {
+                U16 => drop(take(&mut at, 2)?),
+                U32 => drop(take(&mut at, 4)?),
+                U64 => drop(take(&mut at, 8)?),
+                Bytes32 | Table => {
+                    let n = prefix(&mut at, 4)?;
+                    parts.push(take(&mut at, n)?);
+                }
+                Bytes64 => {
+                    let n = prefix(&mut at, 8)?;
+                    parts.push(take(&mut at, n)?);
+                }
+                StrMap => {
+                    let n = prefix(&mut at, 4)?;
+                    let mut m = take(&mut at, n)?;
+                    while !m.is_empty() {
+                        for _ in 0..2 {
+                            let k = m
+                                .get(..4)
+                                .map(|v| {
+                                    u32::from_le_bytes(v.try_into().unwrap_or([0; 4])) as usize
+                                })
+                                .ok_or("a metadata entry runs past its map")?;
+                            m = m
+                                .get(4 + k..)
+                                .ok_or("a metadata string runs past its map")?;
+                        }
+                    }
+                }
+            }
+        }
+        if opcode == op::CHUNK {
+            if !top {
+                return Err("a chunk inside a chunk".into());
+            }
+            // parts: compression, records.
+            if parts.first().is_some_and(|c| !c.is_empty()) {
+                return Err(format!(
+                    "a compressed chunk (`{}`): lhvp writes and reads uncompressed recordings",
+                    String::from_utf8_lossy(parts[0])
+                ));
+            }
+            let uncompressed = u64::from_le_bytes(body[16..24].try_into().unwrap_or([0; 8]));
+            let records = parts.get(1).copied().unwrap_or(&[]);
+            if uncompressed != records.len() as u64 {
+                return Err("an uncompressed chunk whose sizes disagree".into());
+            }
+            check_records(records, false)?;
+        }
+        b = &rest[body.len()..];
+        if top && opcode == op::FOOTER {
+            break;
+        }
+    }
+    Ok(())
+}
+
 /// Read a recording.
 pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
+    check_mcap_lengths(bytes).map_err(|why| RecordError::Mcap(why.to_string()))?;
     let mut init = None;
     let mut plans = BTreeMap::new();
     let mut ticks = Vec::new();
@@ -449,6 +576,8 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
     }
     let metadata = read_metadata(bytes);
     let init = init.ok_or_else(|| RecordError::Missing(format!("no {TOPIC_INIT} message")))?;
+    init.validate()
+        .map_err(|why| RecordError::Missing(format!("{TOPIC_INIT}: {why}")))?;
     if ticks.is_empty() && truncated.is_none() {
         return Err(RecordError::Missing(format!("no {TOPIC_TICK} message")));
     }

@@ -193,6 +193,10 @@ pub struct SimConfig {
     /// Time the run goes on after the base has finished or the executor
     /// faulted, s.
     pub tail_s: f64,
+    /// Faults injected into the mock base: from, until (s), what.
+    pub base_faults: [Option<(f64, f64, lhvp_hw::BaseFault)>; 4],
+    /// Faults injected into the mock arm: from, until (s), what.
+    pub arm_faults: [Option<(f64, f64, lhvp_hw::ArmFault)>; 4],
 }
 
 impl Default for SimConfig {
@@ -204,6 +208,8 @@ impl Default for SimConfig {
             method: Method::Lhvp,
             budget_fraction: 0.2,
             tail_s: 0.5,
+            base_faults: [None; 4],
+            arm_faults: [None; 4],
         }
     }
 }
@@ -377,6 +383,12 @@ pub fn run_sim<W: Write + Seek + Send>(
         ..cfg.arm
     };
     let mut arm = MockArm::new(&limits, patrol.q_start, arm_cfg);
+    for (from, until, f) in cfg.base_faults.iter().flatten() {
+        base.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
+    }
+    for (from, until, f) in cfg.arm_faults.iter().flatten() {
+        arm.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
+    }
 
     let (mut tick_side, worker_side) = handoff(3, dt, max_traj_s);
     let (mut rec_tx, rec_rx) = RingBuffer::<TickRecord>::new(8192);

@@ -448,6 +448,11 @@ impl Core {
                 Brake::step(&self.limits, &mut next, 1.0 / self.cfg.tick_hz);
                 if self.mode == Mode::Ready {
                     self.hold = inputs.err().unwrap_or(HoldReason::None);
+                } else if self.hold != HoldReason::NoPlan {
+                    // Holding with valid inputs again: the input problem is
+                    // over (the patrol's next step may be planned); only the
+                    // want of a plan remains a reason.
+                    self.hold = HoldReason::None;
                 }
             }
             _ => {}

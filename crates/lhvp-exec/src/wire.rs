@@ -538,6 +538,88 @@ pub struct ExecInit {
     pub budget_ticks: u64,
 }
 
+impl ExecInit {
+    /// Check what a recording's init says before anything is built from it
+    /// (a replay sizes its buffers from these): every value finite and in
+    /// the range a run could have written. The first bad field, by name.
+    pub fn validate(&self) -> Result<(), String> {
+        let c = &self.cfg;
+        let finite_pos = |what: &str, v: f64, max: f64| {
+            if v.is_finite() && v > 0.0 && v <= max {
+                Ok(())
+            } else {
+                Err(format!("{what} {v}: allowed > 0 and ≤ {max}"))
+            }
+        };
+        if !(100.0..=1000.0).contains(&c.tick_hz) {
+            return Err(format!("tick_hz {}: allowed 100 ..= 1000", c.tick_hz));
+        }
+        finite_pos("camera_rate_hz", c.camera_rate_hz, c.tick_hz)?;
+        finite_pos("max_lateral_m", c.max_lateral_m, 1e6)?;
+        finite_pos("max_base_speed_mps", c.max_base_speed_mps, 1e6)?;
+        if !(c.check_tolerance.is_finite() && (0.0..=1.0).contains(&c.check_tolerance)) {
+            return Err(format!(
+                "check_tolerance {}: allowed 0 ..= 1",
+                c.check_tolerance
+            ));
+        }
+        for (what, ns) in [
+            ("odom_timeout_ns", c.odom_timeout_ns),
+            ("joints_timeout_ns", c.joints_timeout_ns),
+            ("driver_dead_ns", c.driver_dead_ns),
+            ("dwell_timeout_ns", c.dwell_timeout_ns),
+        ] {
+            if ns == 0 || ns > 3_600_000_000_000 {
+                return Err(format!("{what} {ns}: allowed 1 ns ..= 1 h"));
+            }
+        }
+        if self.limits.is_empty() {
+            return Err("no joint limits".into());
+        }
+        for (i, l) in self.limits.iter().enumerate() {
+            let d = &l.dynamics;
+            if !(l.lower.is_finite() && l.upper.is_finite() && l.lower < l.upper) {
+                return Err(format!("joint {i}: limits {} .. {}", l.lower, l.upper));
+            }
+            finite_pos(&format!("joint {i} max velocity"), d.max_velocity, 1e3)?;
+            finite_pos(
+                &format!("joint {i} max acceleration"),
+                d.max_acceleration,
+                1e4,
+            )?;
+            finite_pos(&format!("joint {i} max jerk"), d.max_jerk, 1e6)?;
+        }
+        // The trajectory buffers hold this many seconds at the tick rate.
+        finite_pos("max_trajectory_s", self.max_trajectory_s, 600.0)?;
+        if self.path.points_m.len() < 2
+            || self
+                .path
+                .points_m
+                .iter()
+                .any(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
+            return Err("the path: at least two finite points".into());
+        }
+        let len = self.path.length_m();
+        if !len.is_finite() {
+            return Err("the path's length is not finite".into());
+        }
+        if self.pose_s.is_empty()
+            || self.pose_s.iter().any(|s| !s.is_finite())
+            || self.pose_s.windows(2).any(|w| w[1] < w[0])
+        {
+            return Err("base poses: finite arc lengths, increasing".into());
+        }
+        if self.budget_ticks == 0 || self.budget_ticks > 10_000_000 {
+            return Err(format!(
+                "budget_ticks {}: allowed 1 ..= 10^7",
+                self.budget_ticks
+            ));
+        }
+        Ok(())
+    }
+}
+
 fn put_vec<T: Wire>(v: &[T], e: &mut Enc<'_>) {
     e.u64(v.len() as u64);
     for x in v {

@@ -63,7 +63,7 @@ pub struct MockArm {
     violations: Vec<Violation>,
     received: u64,
     gaps: u64,
-    faults: Vec<(TimeNs, ArmFault)>,
+    faults: Vec<(TimeNs, TimeNs, ArmFault)>,
 }
 
 impl MockArm {
@@ -88,7 +88,13 @@ impl MockArm {
 
     /// Inject `fault` from time `at` on.
     pub fn inject(&mut self, at: TimeNs, fault: ArmFault) {
-        self.faults.push((at, fault));
+        self.faults.push((at, TimeNs(u64::MAX), fault));
+    }
+
+    /// Inject `fault` from time `at` until `until` (then the arm is well
+    /// again).
+    pub fn inject_for(&mut self, at: TimeNs, until: TimeNs, fault: ArmFault) {
+        self.faults.push((at, until, fault));
     }
 
     /// Every limit violation found in the setpoints received so far.
@@ -168,14 +174,14 @@ impl ArmDriver for MockArm {
             let stalled = self
                 .faults
                 .iter()
-                .any(|(t, f)| at >= *t && *f == ArmFault::Stall);
+                .any(|(t, u, f)| at >= *t && at < *u && *f == ArmFault::Stall);
             if stalled {
                 continue;
             }
             let nan = self
                 .faults
                 .iter()
-                .any(|(t, f)| at >= *t && *f == ArmFault::NaN);
+                .any(|(t, u, f)| at >= *t && at < *u && *f == ArmFault::NaN);
             let mut q = self.q;
             if nan {
                 q[0] = f64::NAN;

@@ -66,7 +66,7 @@ pub struct MockBase {
     next_pub: TimeNs,
     seq: u64,
     latest: Option<Odometry>,
-    faults: Vec<(TimeNs, BaseFault)>,
+    faults: Vec<(TimeNs, TimeNs, BaseFault)>,
 }
 
 impl MockBase {
@@ -85,7 +85,13 @@ impl MockBase {
 
     /// Inject `fault` from time `at` on.
     pub fn inject(&mut self, at: TimeNs, fault: BaseFault) {
-        self.faults.push((at, fault));
+        self.faults.push((at, TimeNs(u64::MAX), fault));
+    }
+
+    /// Inject `fault` from time `at` until `until` (then the feed is well
+    /// again; a jump is undone).
+    pub fn inject_for(&mut self, at: TimeNs, until: TimeNs, fault: BaseFault) {
+        self.faults.push((at, until, fault));
     }
 
     /// Arc length walked by time `t`, m (with the configured stops).
@@ -121,8 +127,8 @@ impl MockBase {
 
     fn fault_at(&self, t: TimeNs) -> (bool, bool, f64) {
         let (mut stale, mut nan, mut jump) = (false, false, 0.0);
-        for (at, f) in &self.faults {
-            if t >= *at {
+        for (at, until, f) in &self.faults {
+            if t >= *at && t < *until {
                 match f {
                     BaseFault::Stale => stale = true,
                     BaseFault::NaN => nan = true,

@@ -141,12 +141,37 @@ fn private_root() -> Result<PathBuf, IpcError> {
         std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o700))
             .map_err(|e| ipc_err(what(), e))?;
     }
+    // What an older process made with a looser umask (iceoryx2's `nodes`
+    // and `services` folders live as long as the root): the owner's alone.
+    for e in std::fs::read_dir(&root)
+        .map_err(|e| ipc_err(what(), e))?
+        .flatten()
+    {
+        if let Ok(m) = e.metadata()
+            && m.uid() == uid
+            && m.mode() & 0o077 != 0
+        {
+            let _ = std::fs::set_permissions(
+                e.path(),
+                std::fs::Permissions::from_mode(m.mode() & 0o700),
+            );
+        }
+    }
     Ok(root)
+}
+
+/// Set the process's file-creation mask to 077: files and directories it
+/// creates are readable and writable by the owning user only.
+pub fn owner_only() {
+    rustix::process::umask(rustix::fs::Mode::from_raw_mode(0o077));
 }
 
 /// The project's iceoryx2 config: iceoryx2's defaults, with the root
 /// [`root_dir`] and the file prefix `lhvp_`. Nothing is read from disk.
 pub fn config() -> Result<Config, IpcError> {
+    // Everything this process creates from here on — iceoryx2's files and
+    // segments, the run folder — is the user's own.
+    owner_only();
     let root = private_root()?;
     let mut c = Config::default();
     let path = Path::new(root.to_string_lossy().as_bytes())
@@ -162,8 +187,16 @@ fn write_config_file(c: &Config) -> Result<(), IpcError> {
     let file = root_dir().join("iceoryx2.toml");
     let text = toml::to_string(c).map_err(|e| ipc_err("writing the iceoryx2 config", e))?;
     if std::fs::read_to_string(&file).ok().as_deref() != Some(text.as_str()) {
+        use std::io::Write;
+        use std::os::unix::fs::OpenOptionsExt;
         let tmp = file.with_extension(format!("toml.{}", std::process::id()));
-        std::fs::write(&tmp, &text)
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .open(&tmp)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
             .and_then(|()| std::fs::rename(&tmp, &file))
             .map_err(|e| ipc_err(format!("writing {}", file.display()), e))?;
     }

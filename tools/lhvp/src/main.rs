@@ -11,6 +11,7 @@ mod plan_cmd;
 mod robot_cmd;
 mod scene_cmd;
 mod sim_cmd;
+mod soak_cmd;
 
 /// lhvp: long-horizon view planning for a camera on a walking robot's arm.
 #[derive(Parser)]
@@ -44,6 +45,8 @@ enum Command {
     /// The paper's experiments on the executor, scored by the exact
     /// coverage of what was executed: report.md, results.json, run folders.
     Eval(Box<eval_cmd::EvalArgs>),
+    /// The simulated patrol again and again with random faults (`--ticks N`).
+    Soak(soak_cmd::SoakArgs),
     /// Benchmarks run as processes.
     Bench {
         #[command(subcommand)]
@@ -131,6 +134,8 @@ static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<std::alloc::System> =
     lhvp_exec::tick_alloc::TickAlloc::new(std::alloc::System);
 
 fn main() -> Result<()> {
+    // Run folders, recordings and iceoryx2's files: the user's own.
+    lhvp_msgs::bus::owner_only();
     let matches = <Cli as clap::CommandFactory>::command().get_matches();
     let cli =
         <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
@@ -146,6 +151,7 @@ fn main() -> Result<()> {
         Command::MockArm(args) => hil_cmd::mock_arm(&args),
         Command::Hil(args) => hil_cmd::hil(&args),
         Command::Eval(args) => eval_cmd::eval(&args),
+        Command::Soak(args) => soak_cmd::soak(&args),
         Command::Bench {
             command: BenchCommand::Latency(args),
         } => hil_cmd::bench_latency(&args),

@@ -729,3 +729,35 @@ fn run_with_no_peers_says_so_and_gives_up_with_exit_5() {
     assert!(dir.join("summary.json").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The soak, short: patrols with random faults, each recovered or latched
+/// as specified, nothing beyond a limit, and the report says so.
+#[test]
+fn a_short_soak_recovers_or_latches_every_fault() {
+    let out = std::env::temp_dir().join(format!("lhvp-soak-{}.json", std::process::id()));
+    let o = lhvp(&[
+        "soak",
+        "--ticks",
+        "60000",
+        "--candidates",
+        "100",
+        "--seed",
+        "7",
+        "--out",
+        &out.to_string_lossy(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap_or_else(|e| panic!("{e}")))
+            .unwrap_or_else(|e| panic!("{e}"));
+    assert!(r["ticks"].as_u64().unwrap_or(0) >= 60000, "{r}");
+    assert!(r["faults"].as_u64().unwrap_or(0) >= r["patrols"].as_u64().unwrap_or(99));
+    assert_eq!(r["unexpected"], 0, "{r}");
+    assert_eq!(r["violations"], 0, "{r}");
+    assert_eq!(
+        r["recovered"].as_u64().unwrap_or(0) + r["latched"].as_u64().unwrap_or(0),
+        r["patrols"].as_u64().unwrap_or(0)
+    );
+    let _ = std::fs::remove_file(&out);
+}

@@ -1132,3 +1132,185 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     check_stream(&seen);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Every file a run creates — the run folder, iceoryx2's files under the
+/// project's root (0700) and its shared-memory segments — is readable and
+/// writable by the owning user only. The exceptions are iceoryx2's: its
+/// 16-byte node counter in /dev/shm, world-accessible by its design, and
+/// the folders inside the root, which it makes 0750 (unreachable to anyone
+/// else through the 0700 root).
+#[test]
+fn every_file_a_run_creates_is_the_owners_alone() {
+    use std::os::unix::fs::MetadataExt;
+    let _serial = serial();
+    let prefix = format!("lhvp-t-modes-{}", std::process::id());
+    let out = dir("modes");
+    let since = std::time::SystemTime::now() - Duration::from_secs(1);
+    let uid = rustix::process::getuid().as_raw();
+    // Listed while the run is on (the segments go when it ends).
+    let setup = Setup::start(&prefix, &out, "3");
+    let watch = Watch::new(&prefix);
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    let mut files = Vec::new();
+    fn walk(p: &Path, out: &mut Vec<PathBuf>) {
+        if let Ok(rd) = std::fs::read_dir(p) {
+            for e in rd.flatten() {
+                out.push(e.path());
+                walk(&e.path(), out);
+            }
+        }
+    }
+    let root = std::fs::metadata(lhvp_msgs::bus::root_dir()).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(root.mode() & 0o777, 0o700, "the root");
+    walk(&lhvp_msgs::bus::root_dir(), &mut files);
+    let shm: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("lhvp_"))
+        })
+        .collect();
+    let segments = shm.len();
+    files.extend(shm);
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = setup;
+    signal(&exec, Signal::TERM);
+    let _ = wait_exit(exec, Duration::from_secs(20), "the executor");
+    drop(watch);
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    walk(&out, &mut files);
+    let mut checked = 0;
+    let mut counter = 0;
+    for f in &files {
+        let Ok(md) = std::fs::symlink_metadata(f) else {
+            continue; // gone meanwhile (a node that left)
+        };
+        // Only what this run made (the root may hold older files).
+        let made = md.modified().is_ok_and(|m| m >= since) || f.starts_with(&out);
+        if md.uid() != uid || !made {
+            continue;
+        }
+        let name = f.to_string_lossy();
+        if name.starts_with("/dev/shm/") && name.ends_with(".global_mgmt") {
+            assert_eq!(md.len(), 16, "{name}");
+            counter += 1;
+            continue;
+        }
+        // iceoryx2 gives the folders inside its root a fixed 0750; the
+        // root itself is 0700, so no one else can reach them.
+        let inside_root = f.starts_with(lhvp_msgs::bus::root_dir()) && md.is_dir();
+        let allowed = if inside_root { 0o050 } else { 0 };
+        assert_eq!(
+            md.mode() & 0o077 & !allowed,
+            0,
+            "{name}: mode {:o}",
+            md.mode() & 0o777
+        );
+        checked += 1;
+    }
+    println!("{checked} files and folders checked ({segments} segments), {counter} node counter");
+    assert!(segments >= 5, "{segments} shared-memory segments seen");
+    assert!(checked >= 20, "{checked} checked");
+    assert!(out.join("recording.mcap").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// iceoryx2's node counter in /dev/shm is world-writable by its design: a
+/// hostile local user can rewind it, so that new nodes get ids that nodes
+/// already have. With it rewound and impostor nodes named like the driver
+/// joined, none of them can write joint state or setpoints (one writer
+/// per service), and the driver's death is still seen at once: the watch
+/// follows the node that writes joint state by its id and process.
+#[test]
+fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-counter-{}", std::process::id());
+    let out = dir("counter");
+    let watch = Watch::new(&prefix);
+    let setup = Setup::start(&prefix, &out, "6");
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    let counter = std::fs::read_dir("/dev/shm")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| {
+            let n = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            n.starts_with("lhvp_") && n.ends_with(".global_mgmt")
+        })
+        .unwrap_or_else(|| panic!("no node counter in /dev/shm"));
+    let before = std::fs::read(&counter).unwrap_or_else(|e| panic!("{e}"));
+    // An 8-byte header (iceoryx2's version), then the u32 node counter.
+    assert_eq!(before.len(), 16);
+    let value = u32::from_le_bytes(before[8..12].try_into().unwrap_or([0; 4]));
+    let write = |v: u32| {
+        let mut b = before.clone();
+        b[8..12].copy_from_slice(&v.to_le_bytes());
+        std::fs::write(&counter, &b).unwrap_or_else(|e| panic!("{e}"));
+    };
+    let mut impostors = Vec::new();
+    for back in 1..=40u32 {
+        write(value.wrapping_sub(back));
+        if let Ok(bus) = lhvp_msgs::Bus::join(&prefix, "arm") {
+            impostors.push(bus);
+        }
+    }
+    // Forward again, past every id handed out, for whoever comes next.
+    write(value.wrapping_add(10_000));
+    println!(
+        "{} impostor nodes joined with a rewound counter",
+        impostors.len()
+    );
+    assert!(!impostors.is_empty(), "no impostor could join");
+    for bus in &impostors {
+        let s = bus.services();
+        assert!(bus.publisher::<JointStateMsg>(&s.joint_state()).is_err());
+        assert!(
+            bus.publisher::<JointSetpointMsg>(&s.joint_setpoint())
+                .is_err()
+        );
+        assert!(bus.publisher::<OdometryMsg>(&s.odometry()).is_err());
+    }
+    let killed_at = monotonic_ns();
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = setup;
+    let _ = arm.kill();
+    let _ = arm.wait();
+    let o = wait_exit(exec, Duration::from_secs(20), "the executor");
+    let _ = base.kill();
+    let _ = base.wait();
+    let seen = watch.finish();
+    drop(impostors);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    let faulted = seen
+        .status
+        .iter()
+        .find(|(_, m)| m.mode == 4)
+        .map(|(t, m)| (*t, m.fault))
+        .unwrap_or_else(|| panic!("no Faulted status"));
+    assert_eq!(faulted.1, 2, "DriverDead");
+    let ms = faulted.0.saturating_sub(killed_at) as f64 / 1e6;
+    println!("driver killed: Faulted {ms:.1} ms later, with the impostors alive");
+    assert!(ms < 250.0, "{ms} ms: the watch, not the 500 ms timeout");
+    assert_brake_to_rest_after(&seen, faulted.0);
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -1,0 +1,109 @@
+//! What each fuzz target does with its bytes, shared by the targets
+//! (`fuzz/fuzz_targets/`) and the regression test that replays every kept
+//! case (`tests/tests/fuzz_cases.rs`). Each returns normally or panics on a
+//! broken promise; an error from the code under test is a normal return.
+// `msgs` reads a plain-data payload from raw bytes.
+#![allow(unsafe_code)]
+
+use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, Validator};
+
+/// The payload `T` from the first bytes (any bit pattern is a valid `T`:
+/// integers and floats only).
+fn payload<T: Copy>(bytes: &[u8]) -> Option<T> {
+    (bytes.len() >= size_of::<T>()).then(|| {
+        // SAFETY: `T` is a `repr(C)` struct of integers and floats, for
+        // which every bit pattern is valid; the read is unaligned and
+        // within `bytes`.
+        unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) }
+    })
+}
+
+/// Raw bytes as each IPC payload, through validation: what passes is
+/// finite, sized and not from the future.
+pub fn msgs(data: &[u8]) {
+    let Some((&dof, rest)) = data.split_first() else {
+        return;
+    };
+    let dof = usize::from(dof % 10);
+    let now = 1_000_000_000;
+    let mut v = Validator::new(dof, lhvp_msgs::validate::MAX_FUTURE_SKEW_NS);
+    for chunk in rest.chunks(size_of::<JointSetpointMsg>()) {
+        if let Some(m) = payload::<OdometryMsg>(chunk)
+            && let Ok(o) = v.from_source(chunk.len() as u128).odometry(&m, now)
+        {
+            assert!(o.pose.x_m.is_finite() && o.pose.y_m.is_finite());
+            assert!(o.stamp.0 <= now);
+        }
+        if let Some(m) = payload::<JointStateMsg>(chunk)
+            && let Ok(j) = v.joint_state(&m, now)
+        {
+            assert!(j.q.len() == dof && j.q.is_finite() && j.qd.is_finite());
+            assert!(j.stamp.0 <= now);
+        }
+        if let Some(m) = payload::<JointSetpointMsg>(chunk)
+            && let Ok(s) = v.setpoint(&m, now)
+        {
+            assert!(s.q.len() == dof && s.is_finite());
+        }
+    }
+}
+
+fn scratch(what: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "lhvp-fuzz-{what}-{}-{:?}",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    let _ = std::fs::create_dir_all(&dir);
+    dir
+}
+
+/// Bytes as a scene file: an error or a scene.
+pub fn scene_toml(data: &[u8]) {
+    let file = scratch("scene").join("scene.toml");
+    if std::fs::write(&file, data).is_ok() {
+        let _ = lhvp_io::load_scene(&file.to_string_lossy());
+    }
+}
+
+const LIMITS: &str = include_str!("../hw/spot/limits.toml");
+const CAMERA: &str = include_str!("../hw/spot/camera.toml");
+
+/// Bytes as a robot: up to the first NUL its robot.toml, after it the URDF
+/// it names (the built-in Spot's limits and camera files beside them).
+pub fn robot(data: &[u8]) {
+    let dir = scratch("robot");
+    let (toml, urdf) = match data.iter().position(|b| *b == 0) {
+        Some(i) => (&data[..i], &data[i + 1..]),
+        None => (data, &[][..]),
+    };
+    let ok = std::fs::write(dir.join("robot.toml"), toml).is_ok()
+        && std::fs::write(dir.join("robot.urdf"), urdf).is_ok()
+        && std::fs::write(dir.join("limits.toml"), LIMITS).is_ok()
+        && std::fs::write(dir.join("camera.toml"), CAMERA).is_ok();
+    if ok {
+        let _ = lhvp_io::load_robot(Some(&dir.join("robot.toml")));
+    }
+}
+
+/// Bytes as an OBJ and as an STL: parts or an error; a part's triangles
+/// index its vertices or it is refused.
+pub fn mesh(data: &[u8]) {
+    use lhvp_world::mesh::{Part, parse_obj, parse_stl};
+    for parts in [parse_obj(data), parse_stl(data)].into_iter().flatten() {
+        for p in parts {
+            if let Ok(m) = Part::new(p.vertices, p.triangles) {
+                let _ = m.area();
+                let _ = m.is_closed();
+                let _ = m.welded();
+            }
+        }
+    }
+}
+
+/// Bytes as a recording, read and replayed as `lhvp replay` does.
+pub fn recording(data: &[u8]) {
+    if let Ok(rec) = lhvp_exec::record::read_recording(data) {
+        let _ = lhvp_exec::replay::replay(&rec);
+    }
+}

@@ -1,0 +1,7 @@
+//! libFuzzer target: see `fuzz/cases.rs`, `robot`.
+#![no_main]
+
+#[path = "../cases.rs"]
+mod cases;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| cases::robot(data));
