@@ -25,9 +25,9 @@ command -v cargo-fuzz > /dev/null || cargo install cargo-fuzz --locked
 cargo fuzz build -O
 run() {
     local t="$1"
-    mkdir -p "corpus/$t" "artifacts/$t" "/tmp/lhvp-fuzz-grow/$t"
+    mkdir -p "corpus/$t" "artifacts/$t" "regressions/$t" "/tmp/lhvp-fuzz-grow/$t"
     local rc=0
-    cargo fuzz run -O "$t" "/tmp/lhvp-fuzz-grow/$t" "corpus/$t" "seeds/$t" -- \
+    cargo fuzz run -O "$t" "/tmp/lhvp-fuzz-grow/$t" "corpus/$t" "seeds/$t" "regressions/$t" -- \
         -max_total_time="$secs" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
         -print_final_stats=1 > "/tmp/lhvp-fuzz-$t.log" 2>&1 || rc=$?
     # Keep what the run found that adds coverage: merge it into the kept

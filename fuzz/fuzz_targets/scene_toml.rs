@@ -1,6 +1,7 @@
 //! libFuzzer target: see `fuzz/cases.rs`, `scene_toml`.
 #![no_main]
 
+#[allow(dead_code)]
 #[path = "../cases.rs"]
 mod cases;
 

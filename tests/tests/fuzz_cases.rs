@@ -57,7 +57,10 @@ fn a_length_prefix_beyond_its_record_is_refused_before_any_allocation() {
             .err()
             .unwrap_or_else(|| panic!("{} was read", e.path().display()))
             .to_string();
-        assert!(err.contains("runs past"), "{err}");
+        assert!(
+            err.contains("runs past") || err.contains("beyond any recording"),
+            "{err}"
+        );
         seen += 1;
     }
     assert!(seen > 0);

@@ -414,7 +414,20 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
         let len = u64::from_le_bytes(b[1..9].try_into().unwrap_or([0; 8]));
         let rest = &b[9..];
         let Some(body) = usize::try_from(len).ok().and_then(|n| rest.get(..n)) else {
-            // Ends early: the reader reports a truncated file.
+            if !top {
+                return Err(format!("record 0x{opcode:02x} runs past its chunk"));
+            }
+            // Ends early: the reader reports a truncated file, but it reads
+            // what there is of a chunk first, so that part must hold; and a
+            // length no file could hold makes it overflow.
+            if len > 1 << 40 {
+                return Err(format!(
+                    "record 0x{opcode:02x}: a length of {len} bytes, beyond any recording"
+                ));
+            }
+            if opcode == op::CHUNK {
+                check_partial_chunk(rest)?;
+            }
             return Ok(());
         };
         let fields: &[Field] = match opcode {
@@ -495,12 +508,69 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
             if uncompressed != records.len() as u64 {
                 return Err("an uncompressed chunk whose sizes disagree".into());
             }
-            check_records(records, false)?;
+            check_chunk_records(records, records.len() as u64)?;
         }
         b = &rest[body.len()..];
         if top && opcode == op::FOOTER {
             break;
         }
+    }
+    if !top && !b.is_empty() {
+        return Err("a chunk ends inside a record's header".into());
+    }
+    Ok(())
+}
+
+/// A chunk the file ends inside: its compression, and the records of it
+/// that are there.
+fn check_partial_chunk(avail: &[u8]) -> Result<(), String> {
+    let u32_at = |i: usize| {
+        avail
+            .get(i..i + 4)
+            .map(|v| u32::from_le_bytes(v.try_into().unwrap_or([0; 4])))
+    };
+    let Some(cl) = u32_at(28).map(|v| v as usize) else {
+        return Ok(());
+    };
+    let Some(comp) = avail.get(32..32usize.saturating_add(cl)) else {
+        return Ok(());
+    };
+    if !comp.is_empty() {
+        return Err("a compressed chunk: lhvp writes and reads uncompressed recordings".into());
+    }
+    let at = 32 + cl;
+    let Some(declared) = avail
+        .get(at..at + 8)
+        .map(|v| u64::from_le_bytes(v.try_into().unwrap_or([0; 8])))
+    else {
+        return Ok(());
+    };
+    check_chunk_records(&avail[at + 8..], declared)
+}
+
+/// The records of a chunk that declares `declared` bytes of them, of which
+/// `b` is what the file holds: none may run past the chunk (the MCAP
+/// reader would index past its buffer), each as `check_records` checks.
+fn check_chunk_records(mut b: &[u8], declared: u64) -> Result<(), String> {
+    let mut remaining = declared;
+    while remaining > 0 {
+        if remaining < 9 {
+            return Err("a chunk ends inside a record's header".into());
+        }
+        if b.len() < 9 {
+            return Ok(()); // the file ends here
+        }
+        let len = u64::from_le_bytes(b[1..9].try_into().unwrap_or([0; 8]));
+        if len > remaining - 9 {
+            return Err(format!("record 0x{:02x} runs past its chunk", b[0]));
+        }
+        let n = 9 + len as usize;
+        if b.len() < n {
+            return Ok(()); // the file ends inside it
+        }
+        check_records(&b[..n], false)?;
+        b = &b[n..];
+        remaining -= n as u64;
     }
     Ok(())
 }
@@ -508,20 +578,33 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
 /// Read a recording.
 pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
     check_mcap_lengths(bytes).map_err(|why| RecordError::Mcap(why.to_string()))?;
+    // The MCAP reader on its own, under `catch_unwind`: a malformed file
+    // that makes it panic (it indexes by lengths from the file) is an error
+    // like any other. The decoding below is this crate's and not covered.
+    let read = std::panic::catch_unwind(|| {
+        let stream = mcap::MessageStream::new(bytes).map_err(mcap_err)?;
+        let mut messages = Vec::new();
+        let mut truncated = None;
+        for m in stream {
+            match m {
+                Ok(m) => messages.push(m),
+                Err(e) => {
+                    truncated = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        Ok::<_, RecordError>((messages, truncated, read_metadata(bytes)))
+    })
+    .map_err(|_| {
+        RecordError::Mcap("the MCAP reader failed on this file: it is malformed".into())
+    })?;
+    let (messages, truncated, metadata) = read?;
     let mut init = None;
     let mut plans = BTreeMap::new();
     let mut ticks = Vec::new();
-    let mut truncated = None;
-    let stream = mcap::MessageStream::new(bytes).map_err(mcap_err)?;
     let (mut n_plan, mut n_tick) = (0u64, 0u64);
-    for m in stream {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                truncated = Some(e.to_string());
-                break;
-            }
-        };
+    for m in messages {
         if m.channel.message_encoding != ENCODING {
             return Err(RecordError::Missing(format!(
                 "topic {}: message encoding `{}`; this lhvp reads `{ENCODING}` (a recording from another version)",
@@ -574,7 +657,6 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
             _ => {}
         }
     }
-    let metadata = read_metadata(bytes);
     let init = init.ok_or_else(|| RecordError::Missing(format!("no {TOPIC_INIT} message")))?;
     init.validate()
         .map_err(|why| RecordError::Missing(format!("{TOPIC_INIT}: {why}")))?;

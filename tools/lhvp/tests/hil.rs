@@ -1314,3 +1314,56 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     assert_brake_to_rest_after(&seen, faulted.0);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The recorder's disk fills up mid-patrol (the run folder on a 1 MB
+/// tmpfs): the tick brakes the arm to rest, and `lhvp run` exits non-zero
+/// saying the recording failed, instead of patrolling on unrecorded or
+/// stopping the planner silently.
+#[test]
+fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-disk-{}", std::process::id());
+    let mnt = dir("disk");
+    std::fs::create_dir_all(&mnt).unwrap_or_else(|e| panic!("{e}"));
+    let m = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&mnt)
+        .output()
+        .unwrap_or_else(|e| panic!("mount: {e}"));
+    assert!(
+        m.status.success(),
+        "mounting a tmpfs (root needed): {}",
+        text(&m)
+    );
+    let out = mnt.join("run");
+    let watch = Watch::new(&prefix);
+    let setup = Setup::start(&prefix, &out, "20");
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = setup;
+    let o = wait_exit(exec, Duration::from_secs(60), "the executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let seen = watch.finish();
+    let _ = Command::new("umount").arg(&mnt).output();
+    let _ = std::fs::remove_dir_all(&mnt);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(
+        t.contains("No space left") && t.contains("braked to rest"),
+        "{t}"
+    );
+    assert!(seen.setpoints.iter().any(|(_, m)| moving(m)), "never moved");
+    assert!(
+        seen.setpoints
+            .last()
+            .is_some_and(|(_, m)| at_rest(&sample(m))),
+        "the last setpoint is not at rest"
+    );
+    check_stream(&seen);
+}
