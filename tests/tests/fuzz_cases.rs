@@ -41,11 +41,14 @@ fn every_kept_fuzz_case_passes() {
     }
 }
 
-/// The crash the recording fuzzer found: a channel record whose topic
-/// string claims 3.4 GB in a 200-byte file. The MCAP reader allocated it
-/// before reading; the recording reader now refuses it by name first.
+/// The crashes the recording fuzzer found in the MCAP reader: a channel
+/// record whose topic string claims 3.4 GB in a 200-byte file (allocated
+/// before reading), a record longer than its chunk and a record length of
+/// 2^64 − 1 (both indexed past a buffer), and a chunk index whose table is
+/// not whole entries (read on past it, into a string length of 2.6 GB).
+/// Each is refused by name before the reader sees it.
 #[test]
-fn a_length_prefix_beyond_its_record_is_refused_before_any_allocation() {
+fn every_recording_the_fuzzer_broke_the_reader_with_is_refused_by_name() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/regressions/recording");
     let mut seen = 0;
     for e in std::fs::read_dir(&dir)
@@ -57,8 +60,12 @@ fn a_length_prefix_beyond_its_record_is_refused_before_any_allocation() {
             .err()
             .unwrap_or_else(|| panic!("{} was read", e.path().display()))
             .to_string();
+        // Refused by the length check, before the MCAP reader runs.
         assert!(
-            err.contains("runs past") || err.contains("beyond any recording"),
+            err.starts_with("MCAP: record 0x")
+                && (err.contains("runs past")
+                    || err.contains("beyond any recording")
+                    || err.contains("not whole entries")),
             "{err}"
         );
         seen += 1;

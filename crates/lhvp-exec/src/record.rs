@@ -391,8 +391,10 @@ enum Field {
     Bytes64,
     /// A `u32` byte length, then string pairs filling it.
     StrMap,
-    /// A `u32` byte length, then fixed-size entries filling it.
-    Table,
+    /// A `u32` byte length, then entries of this many bytes filling it
+    /// exactly (the reader reads whole entries, past a length that is not
+    /// a multiple).
+    Table(usize),
 }
 
 /// Every length prefix in a recording fits where it stands, chunks are
@@ -435,11 +437,11 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
             op::SCHEMA => &[U16, Bytes32, Bytes32, Bytes32],
             op::CHANNEL => &[U16, U16, Bytes32, Bytes32, StrMap],
             op::CHUNK => &[U64, U64, U64, U32, Bytes32, Bytes64],
-            op::MESSAGE_INDEX => &[U16, Table],
-            op::CHUNK_INDEX => &[U64, U64, U64, U64, Table, U64, Bytes32, U64, U64],
+            op::MESSAGE_INDEX => &[U16, Table(16)],
+            op::CHUNK_INDEX => &[U64, U64, U64, U64, Table(10), U64, Bytes32, U64, U64],
             op::ATTACHMENT => &[U64, U64, Bytes32, Bytes32, Bytes64, U32],
             op::ATTACHMENT_INDEX => &[U64, U64, U64, U64, U64, Bytes32, Bytes32],
-            op::STATISTICS => &[U64, U16, U32, U32, U32, U32, U64, U64, Table],
+            op::STATISTICS => &[U64, U16, U32, U32, U32, U32, U64, U64, Table(10)],
             op::METADATA => &[Bytes32, StrMap],
             op::METADATA_INDEX => &[U64, U64, Bytes32],
             _ => &[],
@@ -461,13 +463,22 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
                 usize::try_from(u64::from_le_bytes(w))
                     .map_err(|_| format!("record 0x{opcode:02x}: a length beyond memory"))
             };
-            match f {
+            match *f {
                 U16 => drop(take(&mut at, 2)?),
                 U32 => drop(take(&mut at, 4)?),
                 U64 => drop(take(&mut at, 8)?),
-                Bytes32 | Table => {
+                Bytes32 => {
                     let n = prefix(&mut at, 4)?;
                     parts.push(take(&mut at, n)?);
+                }
+                Table(entry) => {
+                    let n = prefix(&mut at, 4)?;
+                    if n % entry != 0 {
+                        return Err(format!(
+                            "record 0x{opcode:02x}: a table of {n} bytes, not whole entries of {entry}"
+                        ));
+                    }
+                    take(&mut at, n)?;
                 }
                 Bytes64 => {
                     let n = prefix(&mut at, 8)?;
