@@ -7,52 +7,20 @@
 //! executor calls), for a whole patrol: wake-up, receive, validation, the
 //! handoff, `Executor::tick`, publish, telemetry, the recording push, and
 //! the brake at the end.
-// A global allocator needs `unsafe impl GlobalAlloc`; it only forwards to
-// the system allocator and counts.
-#![allow(unsafe_code)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::process::{Child, Command, Stdio};
-use std::sync::atomic::AtomicUsize;
+#[path = "../../../tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
 use lhvp_exec::ipc::{RealTime, RunConfig, Wakeup, run_executor};
 use lhvp_exec::sim::{Patrol, PatrolSpec};
 use lhvp_msgs::monotonic_ns;
+use std::cell::Cell;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::AtomicUsize;
 
-struct Counting;
+use counting_alloc::{Counting, count, counting, reset};
 
 thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
     static TICKS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: every call is forwarded unchanged to `System`; the thread-locals
-// are const-initialized `Cell`s without destructors, so touching them never
-// allocates or re-enters the allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            COUNT.with(|n| n.set(n.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        if COUNTING.with(|c| c.get()) {
-            COUNT.with(|n| n.set(n.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.with(|c| c.get()) {
-            COUNT.with(|n| n.set(n.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
 }
 
 /// As the `lhvp` binary has it: the tick thread's pool in front, then what
@@ -65,7 +33,7 @@ fn probe(on: bool) {
     if on {
         TICKS.with(|t| t.set(t.get() + 1));
     }
-    COUNTING.with(|c| c.set(on));
+    counting(on);
 }
 
 fn spawn(args: &[&str]) -> Child {
@@ -124,6 +92,7 @@ fn the_real_clock_tick_allocates_nothing_over_a_patrol() {
         tick_probe: Some(probe),
     };
     let stop = AtomicUsize::new(0);
+    reset();
     let r = run_executor(&patrol, &cfg, &stop, &mut |_| {});
     for c in [&mut arm, &mut base] {
         let _ = c.kill();
@@ -131,7 +100,7 @@ fn the_real_clock_tick_allocates_nothing_over_a_patrol() {
     }
     let (summary, lat) = r.unwrap_or_else(|e| panic!("{e}"));
     let ticks = TICKS.with(|t| t.get());
-    let allocs = COUNT.with(|n| n.get());
+    let allocs = count();
     println!(
         "{ticks} real-clock ticks ({}), {} views due: {allocs} allocations on the tick",
         lat.stop_cause, summary.views.due
