@@ -93,8 +93,17 @@ pub enum RecordError {
     Missing(String),
 }
 
+/// The MCAP error with its causes: `McapError::Io` says only "I/O error",
+/// and the OS's reason (e.g. "No space left on device") is its source.
 fn mcap_err(e: mcap::McapError) -> RecordError {
-    RecordError::Mcap(e.to_string())
+    let mut why = e.to_string();
+    let mut cause = std::error::Error::source(&e);
+    while let Some(c) = cause {
+        why.push_str(": ");
+        why.push_str(&c.to_string());
+        cause = c.source();
+    }
+    RecordError::Mcap(why)
 }
 
 /// A camera frame of the executed trajectory.
@@ -696,4 +705,19 @@ fn read_metadata(bytes: &[u8]) -> BTreeMap<String, String> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full disk under the MCAP writer must say so: `McapError::Io`'s
+    /// own text is only "I/O error ...", the OS reason is its source.
+    #[test]
+    fn an_mcap_io_error_names_what_the_os_said() {
+        let full = std::io::Error::from_raw_os_error(28);
+        let why = mcap_err(mcap::McapError::Io(full)).to_string();
+        assert!(why.starts_with("MCAP: "), "{why}");
+        assert!(why.contains("No space left on device"), "{why}");
+    }
 }
