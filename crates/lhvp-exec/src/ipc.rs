@@ -203,6 +203,10 @@ pub struct RunConfig {
     /// No valid joint state for this long after the start: give up
     /// ([`StopCause::NoDriver`]), s.
     pub init_timeout_s: f64,
+    /// A tick waking this long after the one before stops the run
+    /// ([`StopCause::Stalled`]): the process was stopped or starved, and the
+    /// arm driver went that long without a setpoint, ns.
+    pub max_tick_gap_ns: u64,
     /// Fault injection for tests: panic on this thread this many seconds
     /// into the patrol.
     pub inject_panic: Option<(PanicSite, f64)>,
@@ -262,6 +266,12 @@ pub enum StopCause {
     NoDriver,
     /// The patrol did not finish within the time limit (exit 6).
     TimeLimit,
+    /// A tick woke this many ms after the one before, beyond
+    /// [`RunConfig::max_tick_gap_ns`] (the process stopped or starved): the
+    /// arm driver may have stopped the arm on its own by then, so the
+    /// motion is not taken up again; the arm is braked from the last
+    /// setpoint sent (exit 7).
+    Stalled(u64),
 }
 
 impl StopCause {
@@ -274,6 +284,7 @@ impl StopCause {
             Self::ThreadDied(_) | Self::TickPanicked => 4,
             Self::NoDriver => 5,
             Self::TimeLimit => 6,
+            Self::Stalled(_) => 7,
         }
     }
 
@@ -292,6 +303,9 @@ impl StopCause {
             Self::TickPanicked => "the tick panicked".into(),
             Self::NoDriver => "no joint state from the arm driver".into(),
             Self::TimeLimit => "the patrol did not finish within the time limit".into(),
+            Self::Stalled(ms) => format!(
+                "the tick stalled: it woke {ms} ms after the one before (the process was stopped or starved)"
+            ),
         }
     }
 }
@@ -362,6 +376,8 @@ pub struct RunLatency {
     pub e2e_joint_state: Option<Percentiles>,
     /// Ticks more than one period late.
     pub deadline_misses: u64,
+    /// The longest time between two ticks' wake-ups, ns.
+    pub max_tick_gap_ns: u64,
     /// Time from the liveness watch seeing the arm driver dead to Faulted,
     /// ms (if it died).
     pub driver_death_to_fault_ms: Option<f64>,
@@ -631,6 +647,7 @@ pub fn run_executor(
             let max_ticks = (cfg.max_s * exec_cfg.tick_hz) as u64;
             let init_ticks = (cfg.init_timeout_s * exec_cfg.tick_hz) as u64;
             let mut stopping_since: Option<u64> = None;
+            let mut last_wake: Option<u64> = None;
             let probe = cfg.tick_probe.unwrap_or(|_| {});
             crate::tick_alloc::mark_tick_thread(true);
             loop {
@@ -649,6 +666,12 @@ pub fn run_executor(
                 probe(true);
                 let late = wake.saturating_sub(deadline);
                 telemetry.tick_jitter.record(late);
+                let gap = last_wake.map_or(0, |w| wake.saturating_sub(w));
+                last_wake = Some(wake);
+                lat.max_tick_gap_ns = lat.max_tick_gap_ns.max(gap);
+                if gap > cfg.max_tick_gap_ns && cause.is_none() {
+                    cause = Some(StopCause::Stalled(gap / 1_000_000));
+                }
                 if late > period {
                     lat.deadline_misses += 1;
                     // Keep the absolute schedule, but do not try to catch up
@@ -697,10 +720,15 @@ pub fn run_executor(
                 }
                 let now_abs = wake;
                 let rel = |ns: u64| TimeNs(ns.saturating_sub(t0));
+                // Each sample is validated against the clock read after it
+                // was received (a sample published after the wake-up is not
+                // from the future, however long the tick was preempted in
+                // between), and a stamp after the wake-up is taken as the
+                // tick's now.
                 match latest_from(&odom_sub) {
                     Ok(Some((m, from))) => {
-                        if let Ok(mut o) = odom_v.from_source(from).odometry(&m, now_abs) {
-                            o.stamp = rel(o.stamp.0);
+                        if let Ok(mut o) = odom_v.from_source(from).odometry(&m, monotonic_ns()) {
+                            o.stamp = rel(o.stamp.0.min(now_abs));
                             last_odom = Some(o);
                             odom_pub_ns = m.publish_ns;
                             fresh_odom = true;
@@ -711,8 +739,10 @@ pub fn run_executor(
                 }
                 match latest_from(&joints_sub) {
                     Ok(Some((m, from))) => {
-                        if let Ok(mut j) = joints_v.from_source(from).joint_state(&m, now_abs) {
-                            j.stamp = rel(j.stamp.0);
+                        if let Ok(mut j) =
+                            joints_v.from_source(from).joint_state(&m, monotonic_ns())
+                        {
+                            j.stamp = rel(j.stamp.0.min(now_abs));
                             last_joints = Some(j);
                             joints_pub_ns = m.publish_ns;
                             fresh_joints = true;
@@ -1037,6 +1067,8 @@ pub struct ArmReport {
     pub setpoints_checked: u64,
     /// Setpoints rejected by validation.
     pub rejected: u64,
+    /// Of those: from the future, sequence or stamp backwards, other.
+    pub rejected_why: String,
     /// Limit violations the independent checker found.
     pub violations: Vec<String>,
     /// Joint states published.
@@ -1098,7 +1130,10 @@ pub fn run_mock_arm(
             match sub.receive() {
                 Ok(Some(m)) => {
                     let from = m.header().publisher_id().value();
-                    if let Ok(sp) = v.from_source(from).setpoint(&m, now) {
+                    // Against the clock read now: a setpoint published after
+                    // `now` (this process preempted or stopped meanwhile) is
+                    // not from the future.
+                    if let Ok(sp) = v.from_source(from).setpoint(&m, monotonic_ns()) {
                         if last_sp_seq.is_some_and(|s| m.seq != s + 1) {
                             arm.gap();
                         }
@@ -1150,6 +1185,7 @@ pub fn run_mock_arm(
     let report = ArmReport {
         setpoints_checked: arm.received(),
         rejected: v.rejected().total(),
+        rejected_why: format!("{:?}", v.rejected()),
         violations: arm.violations().iter().map(|x| format!("{x:?}")).collect(),
         joint_states: seq,
         gaps: arm.gaps(),

@@ -279,7 +279,11 @@ pub fn run_recorder<W: Write + Seek>(
                     }
                 }
             }
-            if let Some(l) = logs.get(&id) {
+            if let Some(l) = logs.get_mut(&id) {
+                // The trajectory goes into the recording and nowhere else:
+                // kept here, it grew the process by ~200 kB a plan (60 MB
+                // over a 10-minute real-clock soak).
+                let samples = std::mem::take(&mut l.samples);
                 let p = PlanRecord {
                     request: id,
                     at_tick: l.request.at_tick,
@@ -292,7 +296,7 @@ pub fn run_recorder<W: Write + Seek>(
                         .map(|v| v.q)
                         .unwrap_or(JointVec::zeros(0)),
                     duration_s: l.duration_s,
-                    samples: l.samples.clone(),
+                    samples,
                 };
                 buf.clear();
                 p.put(&mut Enc(&mut buf));

@@ -3,7 +3,9 @@
 //! every time — no setpoint beyond a limit (the mock arm's independent
 //! check), every transient fault recovered from (the patrol finishes,
 //! nothing latched), every driver death latched as `Faulted DriverDead` —
-//! and that memory stays flat.
+//! and that memory stays flat. The same for the real clock: the schedule
+//! of process faults (`lhvp soak --real-s`, which injects them into the
+//! HIL processes) and the judgement of what the executor did about each.
 
 use std::io::Cursor;
 
@@ -75,7 +77,13 @@ pub struct SoakReport {
 
 /// Resident memory of this process, KiB (0 where /proc is not there).
 pub fn rss_kib() -> u64 {
-    std::fs::read_to_string("/proc/self/statm")
+    rss_kib_of("self")
+}
+
+/// Resident memory of process `pid` (a number, or `self`), KiB (0 where it
+/// cannot be read).
+pub fn rss_kib_of(pid: &str) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/statm"))
         .ok()
         .and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok())
         .map(|pages| pages * (rustix::param::page_size() as u64) / 1024)
@@ -213,4 +221,242 @@ pub fn soak_sim(
     report.tick_compute = compute.percentiles();
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// A fault done to a HIL process in the real-clock soak.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ProcessFault {
+    /// The arm driver stopped (SIGSTOP, then SIGCONT) for `s`, shorter than
+    /// the driver-dead timeout: the arm holds on stale joint state and
+    /// resumes.
+    ArmStall {
+        /// Seconds stopped.
+        s: f64,
+    },
+    /// The base stopped for `s`: the arm holds on stale odometry and
+    /// resumes.
+    BaseStall {
+        /// Seconds stopped.
+        s: f64,
+    },
+    /// The base killed (SIGKILL) and a new one started `after_s` later: the
+    /// arm holds (BaseDead), the new writer is resynchronised, it resumes.
+    BaseRestart {
+        /// Seconds without a base.
+        after_s: f64,
+    },
+    /// The arm driver stopped for `s`, longer than the driver-dead timeout:
+    /// Faulted (DriverDead), latched, the arm braked to rest, the run ends
+    /// (exit 3).
+    ArmDies {
+        /// Seconds stopped.
+        s: f64,
+    },
+}
+
+impl ProcessFault {
+    /// Seconds from its start until the process is back (or would be).
+    pub fn duration_s(&self) -> f64 {
+        match *self {
+            Self::ArmStall { s } | Self::BaseStall { s } | Self::ArmDies { s } => s,
+            Self::BaseRestart { after_s } => after_s,
+        }
+    }
+}
+
+/// A fault at a time into the patrol.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Injection {
+    /// Seconds after the patrol's start.
+    pub at_s: f64,
+    /// The fault.
+    pub fault: ProcessFault,
+}
+
+/// The real-clock soak's schedule over a patrol of `span_s` seconds:
+/// transient faults (arm stall, base stall, base restart) 8–20 s apart from
+/// 10 s in, each stall shorter than `driver_dead_s`, and last, 8 s before
+/// the end, the arm driver stopping for good (twice `driver_dead_s` plus a
+/// second), which must latch.
+pub fn draw_process_faults(seed: u64, span_s: f64, driver_dead_s: f64) -> Vec<Injection> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let end = span_s - 8.0;
+    let mut out = Vec::new();
+    let mut at = 10.0;
+    while at + 8.0 < end {
+        let fault = match rng.random_range(0..3) {
+            0 => ProcessFault::ArmStall {
+                s: rng.random_range(0.2..0.8) * driver_dead_s,
+            },
+            1 => ProcessFault::BaseStall {
+                s: rng.random_range(0.2..1.5),
+            },
+            _ => ProcessFault::BaseRestart {
+                after_s: rng.random_range(0.2..1.0),
+            },
+        };
+        out.push(Injection { at_s: at, fault });
+        at += rng.random_range(8.0..20.0);
+    }
+    out.push(Injection {
+        at_s: end,
+        fault: ProcessFault::ArmDies {
+            s: 2.0 * driver_dead_s + 1.0,
+        },
+    });
+    out
+}
+
+/// A status the executor published, seconds after the patrol's start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeenStatus {
+    /// When it was received.
+    pub t_s: f64,
+    /// `Mode` as on the wire.
+    pub mode: u8,
+    /// `FaultReason` as on the wire.
+    pub fault: u8,
+}
+
+/// What the executor did about one injection.
+#[derive(Clone, Debug, Serialize)]
+pub struct Judged {
+    /// The injection.
+    pub injection: Injection,
+    /// Seconds from the fault to the first Holding (or, for `ArmDies`,
+    /// Faulted) status after it.
+    pub reacted_after_s: Option<f64>,
+    /// Seconds from the process being back to the first Running status
+    /// (transient faults).
+    pub resumed_after_s: Option<f64>,
+    /// Recovered or latched as specified.
+    pub ok: bool,
+}
+
+/// Judge each injection from the statuses seen: a transient fault must
+/// bring a Holding status between its start and a second after its end,
+/// then a Running one before the next injection, and never a Faulted one;
+/// the driver's death must bring Faulted (DriverDead) no sooner than
+/// `driver_dead_s` after the stop, no later than a second after that.
+pub fn judge(injections: &[Injection], seen: &[SeenStatus], driver_dead_s: f64) -> Vec<Judged> {
+    let (holding, running, faulted) = (
+        Mode::Holding as u8,
+        Mode::Running as u8,
+        Mode::Faulted as u8,
+    );
+    let driver_dead = FaultReason::DriverDead as u8;
+    injections
+        .iter()
+        .enumerate()
+        .map(|(i, inj)| {
+            let back = inj.at_s + inj.fault.duration_s();
+            let next = injections.get(i + 1).map_or(f64::INFINITY, |n| n.at_s);
+            let first = |from: f64, to: f64, want: &dyn Fn(&SeenStatus) -> bool| {
+                seen.iter()
+                    .find(|s| s.t_s >= from && s.t_s < to && want(s))
+                    .map(|s| s.t_s - from)
+            };
+            if let ProcessFault::ArmDies { .. } = inj.fault {
+                let reacted = first(inj.at_s, f64::INFINITY, &|s| s.mode == faulted);
+                let ok = seen
+                    .iter()
+                    .find(|s| s.t_s >= inj.at_s && s.mode == faulted)
+                    .is_some_and(|s| s.fault == driver_dead)
+                    && reacted
+                        .is_some_and(|r| r >= driver_dead_s - 0.05 && r <= driver_dead_s + 1.0);
+                return Judged {
+                    injection: *inj,
+                    reacted_after_s: reacted,
+                    resumed_after_s: None,
+                    ok,
+                };
+            }
+            let reacted = first(inj.at_s, back + 1.0, &|s| s.mode == holding);
+            let resumed = first(back, next, &|s| s.mode == running);
+            let never_faulted = !seen
+                .iter()
+                .any(|s| s.t_s >= inj.at_s && s.t_s < next && s.mode == faulted);
+            Judged {
+                injection: *inj,
+                reacted_after_s: reacted,
+                resumed_after_s: resumed,
+                ok: reacted.is_some() && resumed.is_some() && never_faulted,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn st(t_s: f64, mode: Mode, fault: FaultReason) -> SeenStatus {
+        SeenStatus {
+            t_s,
+            mode: mode as u8,
+            fault: fault as u8,
+        }
+    }
+
+    #[test]
+    fn the_schedule_is_seeded_spaced_and_ends_with_the_drivers_death() {
+        let a = draw_process_faults(7, 600.0, 0.5);
+        assert_eq!(a, draw_process_faults(7, 600.0, 0.5));
+        assert_ne!(a, draw_process_faults(8, 600.0, 0.5));
+        assert!(a.len() > 25, "{}", a.len());
+        assert!(a.windows(2).all(|w| w[1].at_s - w[0].at_s >= 8.0));
+        let Some((last, transient)) = a.split_last() else {
+            panic!("an empty schedule")
+        };
+        assert!(matches!(last.fault, ProcessFault::ArmDies { s } if s > 1.0));
+        assert!((last.at_s - 592.0).abs() < 1e-9);
+        for i in transient {
+            if let ProcessFault::ArmStall { s } = i.fault {
+                assert!(s < 0.5);
+            }
+            assert!(!matches!(i.fault, ProcessFault::ArmDies { .. }));
+        }
+    }
+
+    #[test]
+    fn a_transient_fault_must_hold_then_run_and_a_death_must_latch_in_time() {
+        use FaultReason::{DriverDead, None as NoFault};
+        use Mode::{Faulted, Holding, Running};
+        let inj = [
+            Injection {
+                at_s: 10.0,
+                fault: ProcessFault::BaseStall { s: 0.5 },
+            },
+            Injection {
+                at_s: 20.0,
+                fault: ProcessFault::ArmDies { s: 2.0 },
+            },
+        ];
+        let good = [
+            st(9.0, Running, NoFault),
+            st(10.2, Holding, NoFault),
+            st(12.0, Running, NoFault),
+            st(20.55, Faulted, DriverDead),
+        ];
+        let j = judge(&inj, &good, 0.5);
+        assert!(j.iter().all(|j| j.ok), "{j:?}");
+        assert!(j[0].reacted_after_s.is_some_and(|s| (s - 0.2).abs() < 1e-9));
+        assert!(j[0].resumed_after_s.is_some_and(|s| (s - 1.5).abs() < 1e-9));
+        // Never resumed: not as specified.
+        let stuck = [st(10.2, Holding, NoFault), st(20.55, Faulted, DriverDead)];
+        assert!(!judge(&inj, &stuck, 0.5)[0].ok);
+        // Never held (the fault went unnoticed).
+        let unseen = [st(12.0, Running, NoFault), st(20.55, Faulted, DriverDead)];
+        assert!(!judge(&inj, &unseen, 0.5)[0].ok);
+        // Faulted too soon, or for another reason, or not at all.
+        for bad in [
+            st(20.1, Faulted, DriverDead),
+            st(20.55, Faulted, FaultReason::LimitViolation),
+            st(20.55, Holding, NoFault),
+        ] {
+            let seen = [good[0], good[1], good[2], bad];
+            assert!(!judge(&inj, &seen, 0.5)[1].ok, "{bad:?}");
+        }
+    }
 }

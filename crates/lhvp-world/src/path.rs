@@ -171,6 +171,24 @@ impl BasePath {
         best
     }
 
+    /// The path walked `laps` times over (at least once): each lap starts
+    /// where the last ended, straight back to the first vertex if the path
+    /// is open. A long patrol from a short path (soaks).
+    pub fn repeated(&self, laps: usize) -> BasePath {
+        let mut points_m = self.points_m.clone();
+        for _ in 1..laps {
+            for &p in &self.points_m {
+                if points_m.last() != Some(&p) {
+                    points_m.push(p);
+                }
+            }
+        }
+        BasePath {
+            name: self.name.clone(),
+            points_m,
+        }
+    }
+
     /// The first `len_m` of the path (the whole path if it is shorter).
     pub fn truncated(&self, len_m: f64) -> BasePath {
         let mut points_m = vec![self.points_m[0]];
@@ -230,6 +248,22 @@ impl BasePath {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_path_repeated_walks_each_lap_with_no_repeated_vertex() {
+        let open = l_path();
+        let (first, last) = (open.points_m[0], open.points_m[open.points_m.len() - 1]);
+        let back = (first[0] - last[0]).hypot(first[1] - last[1]);
+        let three = open.repeated(3);
+        assert!((three.length_m() - (3.0 * open.length_m() + 2.0 * back)).abs() < 1e-9);
+        assert!(three.points_m.windows(2).all(|w| w[0] != w[1]));
+        assert_eq!(open.repeated(0).points_m, open.points_m);
+        let mut closed = open.clone();
+        closed.points_m.push(open.points_m[0]);
+        let two = closed.repeated(2);
+        assert!((two.length_m() - 2.0 * closed.length_m()).abs() < 1e-9);
+        assert!(two.points_m.windows(2).all(|w| w[0] != w[1]));
+    }
 
     fn l_path() -> BasePath {
         BasePath {

@@ -20,40 +20,44 @@ use lhvp_plan::Method;
 pub struct Common {
     /// A scene file, or a built-in scene name (triangle, linear).
     #[arg(long, default_value = "triangle")]
-    scene: String,
+    pub(crate) scene: String,
     /// The base path, by name.
     #[arg(long, default_value = "zigzag")]
-    path: String,
+    pub(crate) path: String,
+    /// Walk the path this many times over (a long patrol from a short
+    /// path); before --steps.
+    #[arg(long, default_value_t = 1)]
+    pub(crate) laps: usize,
     /// Walk only the first N steps of the path (N base poses after the start).
     #[arg(long)]
-    steps: Option<usize>,
+    pub(crate) steps: Option<usize>,
     /// Robot config; the built-in Spot when omitted.
     #[arg(long)]
-    robot: Option<PathBuf>,
+    pub(crate) robot: Option<PathBuf>,
     /// Planner settings (config/planner.toml); the built-in defaults when omitted.
     #[arg(long)]
-    planner: Option<PathBuf>,
+    pub(crate) planner: Option<PathBuf>,
     /// Service prefix (two robots on one host need two prefixes).
     #[arg(long, default_value = "lhvp")]
-    prefix: String,
+    pub(crate) prefix: String,
     /// Patrol start, CLOCK_MONOTONIC ns (now when omitted); `lhvp hil`
     /// gives all three processes the same.
     #[arg(long)]
-    start_ns: Option<u64>,
+    pub(crate) start_ns: Option<u64>,
     /// Candidates per step (M).
     #[arg(long)]
-    candidates: Option<usize>,
+    pub(crate) candidates: Option<usize>,
     /// Executor tick rate, Hz (100 ..= 1000).
     #[arg(long, default_value_t = 500.0)]
-    tick_hz: f64,
+    pub(crate) tick_hz: f64,
     /// The base stands still this many seconds at every base pose (0: it
     /// never stops); the planner gives the arm T_step + S to move.
     #[arg(long, default_value_t = 0.0, value_name = "S")]
-    stop_at_poses: f64,
+    pub(crate) stop_at_poses: f64,
 }
 
 impl Common {
-    fn args(&self) -> Vec<String> {
+    pub(crate) fn args(&self) -> Vec<String> {
         let mut v = vec![
             "--scene".into(),
             self.scene.clone(),
@@ -65,6 +69,8 @@ impl Common {
             self.tick_hz.to_string(),
             "--stop-at-poses".into(),
             self.stop_at_poses.to_string(),
+            "--laps".into(),
+            self.laps.to_string(),
         ];
         if let Some(n) = self.steps {
             v.extend(["--steps".into(), n.to_string()]);
@@ -84,7 +90,7 @@ impl Common {
         v
     }
 
-    fn patrol(&self) -> Result<Patrol> {
+    pub(crate) fn patrol(&self) -> Result<Patrol> {
         if !(100.0..=1000.0).contains(&self.tick_hz) {
             bail!("--tick-hz {}: allowed 100 ..= 1000", self.tick_hz);
         }
@@ -98,6 +104,10 @@ impl Common {
             p.params.max_candidates = m;
         }
         p.set_stop_at_poses(self.stop_at_poses)?;
+        if self.laps == 0 {
+            bail!("--laps 0: allowed 1 or more");
+        }
+        p.path = p.path.repeated(self.laps);
         if let Some(n) = self.steps {
             if n == 0 {
                 bail!("--steps 0: allowed 1 or more");
@@ -107,7 +117,7 @@ impl Common {
         Ok(p)
     }
 
-    fn patrol_s(&self, p: &Patrol) -> f64 {
+    pub(crate) fn patrol_s(&self, p: &Patrol) -> f64 {
         let poses = (p.path.length_m() / p.params.spacing_m()).ceil();
         p.path.length_m() / p.params.v_base_mps + poses * p.params.stop_s
     }
@@ -134,7 +144,7 @@ fn follow_parent(stop: &AtomicUsize) {
 /// The number of a signal of SIGINT, SIGTERM, SIGHUP and SIGQUIT that
 /// arrived (0 until one does): each asks for a clean stop, the arm braked to
 /// rest, everything written. The runtimes read it once, at the first.
-fn stop_flag() -> Result<Arc<AtomicUsize>> {
+pub(crate) fn stop_flag() -> Result<Arc<AtomicUsize>> {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM};
     let stop = Arc::new(AtomicUsize::new(0));
     for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT] {
@@ -212,6 +222,11 @@ fn method(name: &str) -> Result<Method> {
     })
 }
 
+/// A tick this long after the one before stops the run (exit 7) unless
+/// `[supervision] max_tick_gap_ms` says otherwise: 250 ms, half the time
+/// after which the executor takes its arm driver for dead.
+const DEFAULT_MAX_TICK_GAP_NS: u64 = 250_000_000;
+
 /// `config/run.toml`.
 #[derive(serde::Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -219,6 +234,7 @@ struct RunFile {
     prefix: Option<String>,
     scene: Option<String>,
     path: Option<String>,
+    laps: Option<usize>,
     steps: Option<usize>,
     method: Option<String>,
     robot: Option<PathBuf>,
@@ -246,6 +262,9 @@ pub struct Supervision {
     max_lateral_m: Option<f64>,
     /// Progress along the path faster than this is a jump and holds, m/s.
     max_base_speed_mps: Option<f64>,
+    /// A tick waking this long after the one before stops the run (exit 7),
+    /// ms.
+    max_tick_gap_ms: Option<f64>,
 }
 
 impl Supervision {
@@ -277,6 +296,18 @@ impl Supervision {
             c.max_base_speed_mps = check("max_base_speed_mps", v)?;
         }
         Ok(())
+    }
+
+    /// `max_tick_gap_ms` (checked: finite, > 0), ns.
+    fn max_tick_gap_ns(&self, file: &Path) -> Result<Option<u64>> {
+        match self.max_tick_gap_ms {
+            Some(v) if !(v.is_finite() && v > 0.0) => bail!(
+                "{}: [supervision] max_tick_gap_ms = {v}: allowed a finite number > 0",
+                file.display()
+            ),
+            Some(v) => Ok(Some((v * 1e6).round() as u64)),
+            None => Ok(None),
+        }
     }
 }
 
@@ -321,6 +352,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     if let Some(sv) = f.supervision {
         // Checked now, so a bad value is refused before anything starts.
         sv.apply(file, &mut lhvp_exec::ExecConfig::default())?;
+        sv.max_tick_gap_ns(file)?;
         r.supervision = Some((file.clone(), sv));
     }
     let c = &mut r.common;
@@ -343,6 +375,11 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         && from_file("path")
     {
         c.path = v;
+    }
+    if let Some(v) = f.laps
+        && from_file("laps")
+    {
+        c.laps = v;
     }
     if f.steps.is_some() && from_file("steps") {
         c.steps = f.steps;
@@ -427,6 +464,11 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         wakeup: wakeup(&a.wakeup)?,
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
+        max_tick_gap_ns: match &a.supervision {
+            Some((file, sv)) => sv.max_tick_gap_ns(file)?,
+            None => None,
+        }
+        .unwrap_or(DEFAULT_MAX_TICK_GAP_NS),
         inject_panic: match &a.inject_panic {
             Some(site) => Some((
                 lhvp_exec::ipc::PanicSite::parse(site).context("--inject-panic")?,
@@ -495,7 +537,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
 }
 
 /// Leave with `code` once everything printed is out.
-fn exit_with(code: i32) -> Result<()> {
+pub(crate) fn exit_with(code: i32) -> Result<()> {
     if code == 0 {
         return Ok(());
     }
@@ -552,10 +594,11 @@ pub fn mock_arm(a: &MockArgs) -> Result<()> {
     let cfg = mock_cfg(a, &patrol, 100.0)?;
     let r = run_mock_arm(&patrol, MockArmConfig::default(), &cfg, &stop)?;
     println!(
-        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected, {} gaps in their sequence, {} joint states published",
+        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected ({}), {} gaps in their sequence, {} joint states published",
         r.setpoints_checked,
         r.violations.len(),
         r.rejected,
+        r.rejected_why,
         r.gaps,
         r.joint_states
     );
@@ -596,12 +639,12 @@ pub struct HilArgs {
     coverage: crate::sim_cmd::CoverageArgs,
 }
 
-struct Procs {
-    children: Vec<(&'static str, Child)>,
+pub(crate) struct Procs {
+    pub(crate) children: Vec<(&'static str, Child)>,
 }
 
 impl Procs {
-    fn spawn(&mut self, name: &'static str, args: &[String]) -> Result<()> {
+    pub(crate) fn spawn(&mut self, name: &'static str, args: &[String]) -> Result<()> {
         use std::os::unix::process::CommandExt;
         let exe = std::env::current_exe().context("finding the lhvp binary")?;
         // A process group of their own: a Ctrl-C at the terminal reaches
@@ -618,7 +661,7 @@ impl Procs {
         Ok(())
     }
 
-    fn child(&mut self, name: &str) -> Option<&mut Child> {
+    pub(crate) fn child(&mut self, name: &str) -> Option<&mut Child> {
         self.children
             .iter_mut()
             .find(|(n, _)| *n == name)
@@ -629,7 +672,7 @@ impl Procs {
     /// arm to rest while the mock arm still follows and flushes its run
     /// folder; then the mocks. Each gets SIGTERM, then SIGKILL after a
     /// grace period.
-    fn shutdown(&mut self) {
+    pub(crate) fn shutdown(&mut self) {
         for group in [&["executor"][..], &["mock-arm", "mock-base"][..]] {
             for (name, c) in &mut self.children {
                 if group.contains(name) && matches!(c.try_wait(), Ok(None)) {
@@ -887,6 +930,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         common: Common {
             scene: "linear".into(),
             path: "loop".into(),
+            laps: 1,
             steps: Some(steps),
             robot: None,
             planner: None,

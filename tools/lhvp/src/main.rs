@@ -12,6 +12,7 @@ mod robot_cmd;
 mod scene_cmd;
 mod sim_cmd;
 mod soak_cmd;
+mod soak_real;
 
 /// lhvp: long-horizon view planning for a camera on a walking robot's arm.
 #[derive(Parser)]

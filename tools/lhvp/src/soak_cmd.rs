@@ -1,4 +1,6 @@
-//! `lhvp soak`: the simulated patrol again and again with random faults.
+//! `lhvp soak`: the simulated patrol again and again with random faults
+//! (`--ticks`), or the HIL processes on the real clock through one long
+//! patrol with faults done to them (`--real-s`).
 
 use std::path::PathBuf;
 
@@ -8,13 +10,19 @@ use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_exec::soak::soak_sim;
 
 /// Soak the executor: patrols with randomised faults until a number of
-/// ticks; every fault recovered or latched as specified, no setpoint beyond
-/// a limit, memory flat.
+/// ticks (simulated) or seconds (HIL, real clock); every fault recovered or
+/// latched as specified, no setpoint beyond a limit, memory flat.
 #[derive(Args)]
+#[command(group(clap::ArgGroup::new("length").required(true).args(["ticks", "real_s"])))]
 pub struct SoakArgs {
     /// Simulated ticks to run in all (the full soak: 1000000 or more).
     #[arg(long)]
-    ticks: u64,
+    ticks: Option<u64>,
+    /// Seconds of one real-clock HIL patrol (the executor, mock base and
+    /// mock arm as processes; the full soak: 600 or more), with the
+    /// processes stopped, killed and restarted at random times.
+    #[arg(long, value_name = "S")]
+    real_s: Option<f64>,
     /// A scene file, or a built-in scene name (triangle, linear).
     #[arg(long, default_value = "triangle")]
     scene: String,
@@ -27,13 +35,26 @@ pub struct SoakArgs {
     /// Seed of the fault draws.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// The report (JSON).
-    #[arg(long, default_value = "runs/soak.json")]
-    out: PathBuf,
+    /// The report (JSON; default runs/soak.json, or runs/soak-real.json
+    /// with --real-s, whose run folder is runs/soak-real/).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 pub fn soak(a: &SoakArgs) -> Result<()> {
-    if a.ticks == 0 {
+    if let Some(s) = a.real_s {
+        return crate::soak_real::soak_real(
+            s,
+            &a.scene,
+            &a.path,
+            a.candidates,
+            a.seed,
+            a.out.as_deref(),
+        );
+    }
+    let out = a.out.clone().unwrap_or_else(|| "runs/soak.json".into());
+    let ticks = a.ticks.unwrap_or(0);
+    if ticks == 0 {
         bail!("--ticks 0: allowed 1 or more");
     }
     let mut patrol = Patrol::load(&PatrolSpec {
@@ -47,9 +68,9 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
     }
     println!(
         "soak on {}/{}: patrols with random faults until {} ticks (seed {})",
-        patrol.scene.scene.name, patrol.path.name, a.ticks, a.seed
+        patrol.scene.scene.name, patrol.path.name, ticks, a.seed
     );
-    let report = soak_sim(&patrol, &SimConfig::default(), a.ticks, a.seed, &mut |p| {
+    let report = soak_sim(&patrol, &SimConfig::default(), ticks, a.seed, &mut |p| {
         println!(
             "patrol {:>3}: {} ticks, {} beyond a limit, {} → {} ({}), RSS {} KiB; {}",
             p.index,
@@ -66,11 +87,11 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
             p.faults.join(", ")
         );
     })?;
-    if let Some(parent) = a.out.parent() {
+    if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).with_context(|| parent.display().to_string())?;
     }
     let json = serde_json::to_string_pretty(&report).context("the report")?;
-    std::fs::write(&a.out, json + "\n").with_context(|| a.out.display().to_string())?;
+    std::fs::write(&out, json + "\n").with_context(|| out.display().to_string())?;
     println!(
         "{} patrols, {} ticks in {:.0} s; {} faults: {} patrols recovered, {} latched, {} not as specified; {} setpoints beyond a limit; RSS {} KiB after the first patrol, {} KiB after a quarter of them, at most {} KiB after that, {} KiB after the last",
         report.patrols,
@@ -89,9 +110,9 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
     if let Some(p) = report.tick_compute {
         println!("tick compute: {p}");
     }
-    println!("report {}", a.out.display());
+    println!("report {}", out.display());
     if report.unexpected > 0 || report.violations > 0 {
-        bail!("the soak failed: see {}", a.out.display());
+        bail!("the soak failed: see {}", out.display());
     }
     Ok(())
 }

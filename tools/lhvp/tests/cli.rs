@@ -335,6 +335,16 @@ fn sim_rejects_bad_arguments_with_a_message() {
         (vec!["sim", "--method", "best"], "allowed: lhvp"),
         (vec!["sim", "--path", "nowhere"], "has no path `nowhere`"),
         (vec!["sim", "--tick-hz", "5000"], "allowed 100 ..= 1000"),
+        (
+            vec!["soak", "--real-s", "5"],
+            "--real-s 5: allowed 30 ..= 86400",
+        ),
+        (vec!["soak"], "--ticks <TICKS>|--real-s <S>"),
+        (
+            vec!["soak", "--ticks", "10", "--real-s", "60"],
+            "cannot be used with",
+        ),
+        (vec!["hil", "--laps", "0"], "--laps 0: allowed 1 or more"),
         (vec!["replay", "/no/such/file.mcap"], "/no/such/file.mcap"),
     ] {
         let o = lhvp(&args);
@@ -359,6 +369,11 @@ fn run_config_errors_name_the_file_and_the_key() {
             "[supervision] max_lateral_m = -1: allowed a finite number > 0",
         ),
         ("[supervision]\nlateral = 1.0\n", "unknown field `lateral`"),
+        (
+            "[supervision]\nmax_tick_gap_ms = 0.0\n",
+            "[supervision] max_tick_gap_ms = 0: allowed a finite number > 0",
+        ),
+        ("laps = 0\n", "--laps 0: allowed 1 or more"),
     ] {
         let f = dir.join("run.toml");
         std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));

@@ -289,6 +289,8 @@ fn check_csv(dir: &Path) -> Vec<Sample> {
 /// The three processes of a HIL setup, started by the test itself.
 struct Setup {
     prefix: String,
+    /// The flags all three share (the patrol and its start).
+    common: Vec<String>,
     arm: Child,
     base: Child,
     exec: Child,
@@ -321,6 +323,7 @@ impl Setup {
         let o = out.to_string_lossy().into_owned();
         Self {
             prefix: prefix.into(),
+            common: common.iter().map(|a| a.to_string()).collect(),
             arm: with("mock-arm", &[]),
             base: with("mock-base", &[]),
             exec: with(
@@ -328,6 +331,15 @@ impl Setup {
                 &[&["--out", &o, "--pixel-stride", "8"][..], extra].concat(),
             ),
         }
+    }
+
+    /// A new mock base for the same patrol (the last one gone).
+    fn restart_base(&mut self) {
+        let _ = self.base.kill();
+        let _ = self.base.wait();
+        let mut args = vec!["mock-base"];
+        args.extend(self.common.iter().map(String::as_str));
+        self.base = spawn(&args);
     }
 
     fn stop_mocks(mut self) -> Child {
@@ -1131,6 +1143,213 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     assert!(seen.status.iter().all(|(_, m)| m.mode != 4), "faulted");
     check_stream(&seen);
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Each mock stopped (SIGSTOP), terminated (SIGTERM) or hung up (SIGHUP)
+/// mid-patrol, then restarted. The arm driver stopped for less than its
+/// timeout holds the arm on stale joint state, then the patrol moves on.
+/// The base: its stall holds the arm on stale odometry, its exit holds it as BaseDead, and once it is back (continued,
+/// or a new process) the patrol moves on; nothing faults. The arm driver:
+/// its exit faults the executor (DriverDead, exit 3) with the arm braked to
+/// rest, and a new driver and executor on the same prefix run a patrol.
+#[test]
+fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
+    let _serial = serial();
+    let cases = [
+        ("arm", Signal::STOP, "astop"),
+        ("base", Signal::STOP, "bstop"),
+        ("base", Signal::TERM, "bterm"),
+        ("base", Signal::HUP, "bhup"),
+        ("arm", Signal::TERM, "aterm"),
+        ("arm", Signal::HUP, "ahup"),
+    ];
+    for (who, sig, tag) in cases {
+        let prefix = format!("lhvp-t-{tag}-{}", std::process::id());
+        let out = dir(tag);
+        let watch = Watch::new(&prefix);
+        let mut setup = Setup::start(&prefix, &out, "8");
+        watch.until(Duration::from_secs(30), "the arm moving", |s| {
+            s.setpoints.iter().any(|(_, m)| moving(m))
+        });
+        let at = monotonic_ns();
+        let held = |hold: u8| {
+            move |s: &Seen| {
+                s.status
+                    .iter()
+                    .any(|(t, m)| *t > at && m.mode == 3 && m.hold == hold)
+            }
+        };
+        if sig == Signal::STOP || who == "base" {
+            let victim = if who == "arm" {
+                &setup.arm
+            } else {
+                &setup.base
+            };
+            signal(victim, sig);
+            if who == "arm" {
+                // Shorter than the driver-dead timeout: a hold on stale
+                // joint state, not a fault.
+                watch.until(Duration::from_secs(5), "a stale-joints hold", held(2));
+                std::thread::sleep(Duration::from_millis(200));
+                signal(&setup.arm, Signal::CONT);
+            } else if sig == Signal::STOP {
+                watch.until(Duration::from_secs(5), "a stale-odometry hold", held(1));
+                std::thread::sleep(Duration::from_millis(1000));
+                signal(&setup.base, Signal::CONT);
+            } else {
+                watch.until(Duration::from_secs(5), "a BaseDead hold", held(8));
+                let gone = setup.base.wait().unwrap_or_else(|e| panic!("{e}"));
+                assert!(
+                    gone.code().is_some(),
+                    "{tag}: the base did not exit cleanly"
+                );
+                setup.restart_base();
+            }
+            let back = monotonic_ns();
+            watch.until(
+                Duration::from_secs(30),
+                "motion after the base came back",
+                |s| {
+                    s.setpoints
+                        .iter()
+                        .any(|(t, m)| *t > back + 200_000_000 && moving(m))
+                },
+            );
+            let Setup {
+                arm,
+                mut base,
+                exec,
+                ..
+            } = setup;
+            signal(&exec, Signal::TERM);
+            let r = wait_exit(exec, Duration::from_secs(20), "the executor");
+            let _ = base.kill();
+            let _ = base.wait();
+            signal(&arm, Signal::TERM);
+            let arm_said = text(&wait_exit(arm, Duration::from_secs(10), "the mock arm"));
+            let seen = watch.finish();
+            assert_eq!(r.status.code(), Some(143), "{tag}: {}", text(&r));
+            // The driver took every setpoint it received.
+            assert!(
+                arm_said.contains(" 0 beyond a limit, 0 rejected"),
+                "{tag}: {arm_said}"
+            );
+            assert!(
+                seen.status.iter().all(|(_, m)| m.mode != 4),
+                "{tag}: faulted"
+            );
+            check_stream(&seen);
+            println!("{tag}: held, then moving again once the {who} was back");
+        } else {
+            signal(&setup.arm, sig);
+            let Setup {
+                mut arm,
+                mut base,
+                exec,
+                ..
+            } = setup;
+            let r = wait_exit(exec, Duration::from_secs(20), "the executor");
+            let _ = arm.wait();
+            let _ = base.kill();
+            let _ = base.wait();
+            let seen = watch.finish();
+            assert_eq!(r.status.code(), Some(3), "{tag}: {}", text(&r));
+            let faulted = seen
+                .status
+                .iter()
+                .find(|(_, m)| m.mode == 4)
+                .unwrap_or_else(|| panic!("{tag}: no Faulted status"));
+            assert_eq!(faulted.1.fault, 2, "{tag}: DriverDead");
+            let ms = faulted.0.saturating_sub(at) as f64 / 1e6;
+            println!("{tag}: the driver left; Faulted {ms:.1} ms later");
+            assert!(ms < 600.0, "{tag}: {ms} ms");
+            assert_brake_to_rest_after(&seen, faulted.0);
+            check_stream(&seen);
+            // A new driver and executor on the same prefix.
+            let again = dir(&format!("{tag}-again"));
+            let setup = Setup::start(&prefix, &again, "2");
+            let Setup {
+                mut arm,
+                mut base,
+                exec,
+                ..
+            } = setup;
+            let r = wait_exit(exec, Duration::from_secs(60), "the restarted executor");
+            for c in [&mut arm, &mut base] {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+            assert_eq!(r.status.code(), Some(0), "{tag} restarted: {}", text(&r));
+            let _ = std::fs::remove_dir_all(&again);
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+/// The executor itself stopped (SIGSTOP) for a second mid-motion and
+/// continued: its next tick comes a second after the last, beyond
+/// `max_tick_gap_ms` (250), so it does not take the motion up again (the
+/// arm driver may have stopped the arm on its own meanwhile) but brakes
+/// from the last setpoint it sent, to rest, and exits 7 saying so; the next
+/// executor on the prefix runs.
+#[test]
+fn a_stopped_executor_brakes_when_continued_and_exits_7() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-estop-{}", std::process::id());
+    let out = dir("estop");
+    let watch = Watch::new(&prefix);
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = Setup::start(&prefix, &out, "8");
+    watch.until(Duration::from_secs(30), "the arm moving", |s| {
+        s.setpoints.iter().any(|(_, m)| moving(m))
+    });
+    signal(&exec, Signal::STOP);
+    std::thread::sleep(Duration::from_millis(1000));
+    let continued = monotonic_ns();
+    signal(&exec, Signal::CONT);
+    let r = wait_exit(exec, Duration::from_secs(20), "the executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    let seen = watch.finish();
+    let t = text(&r);
+    assert_eq!(r.status.code(), Some(7), "{t}");
+    assert!(t.contains("the tick stalled: it woke"), "{t}");
+    let lat = json(&out.join("latency.json"));
+    assert!(
+        lat["max_tick_gap_ns"].as_u64().unwrap_or(0) > 900_000_000,
+        "{lat}"
+    );
+    let after = seen
+        .setpoints
+        .iter()
+        .filter(|(t, _)| *t > continued)
+        .count();
+    println!("continued: {after} setpoints to rest, then the stream ended");
+    assert!(after > 0, "no brake after the stall");
+    assert_brake_to_rest_after(&seen, continued);
+    check_stream(&seen);
+    let again = dir("estop-again");
+    let Setup {
+        mut arm,
+        mut base,
+        exec,
+        ..
+    } = Setup::start(&prefix, &again, "2");
+    let r = wait_exit(exec, Duration::from_secs(60), "the next executor");
+    for c in [&mut arm, &mut base] {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    assert_eq!(r.status.code(), Some(0), "restarted: {}", text(&r));
+    for d in [out, again] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }
 
 /// Every file a run creates — the run folder, iceoryx2's files under the

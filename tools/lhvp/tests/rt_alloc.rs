@@ -7,6 +7,13 @@
 //! executor calls), for a whole patrol: wake-up, receive, validation, the
 //! handoff, `Executor::tick`, publish, telemetry, the recording push, and
 //! the brake at the end.
+//!
+//! The same patrol proves the tick makes no system call but its sleep: the
+//! tick thread is traced with strace, and the probe marks each tick's work
+//! with two syscalls of its own (getpgid of two process ids that cannot
+//! exist, one at the start, one at the end), so any other syscall between
+//! a pair is one the tick made — a futex wait
+//! of a contended lock, an I/O call, an mmap, a log line.
 #[path = "../../../tests/support/counting_alloc.rs"]
 mod counting_alloc;
 
@@ -29,11 +36,93 @@ thread_local! {
 static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<Counting> =
     lhvp_exec::tick_alloc::TickAlloc::new(Counting);
 
+/// The marks: getpgid of a process id beyond any `pid_max` (2^22), which
+/// the kernel answers with ESRCH, and strace shows with its argument.
+const START: i32 = 2_000_000_001;
+const END: i32 = 2_000_000_002;
+
+fn mark(id: i32) {
+    let _ = rustix::process::getpgid(rustix::process::Pid::from_raw(id));
+}
+
 fn probe(on: bool) {
     if on {
         TICKS.with(|t| t.set(t.get() + 1));
+        mark(START);
     }
     counting(on);
+    if !on {
+        mark(END);
+    }
+}
+
+/// strace attached to one thread, writing every syscall it makes to a file.
+struct Trace {
+    child: Child,
+    file: std::path::PathBuf,
+}
+
+impl Trace {
+    fn attach(tid: i32, file: std::path::PathBuf) -> Self {
+        let child = Command::new("strace")
+            .args(["-qq", "-o"])
+            .arg(&file)
+            .args(["-p", &tid.to_string()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("strace (from Debian's package strace) is needed: {e}"));
+        // Attached once the thread's syscalls show in the file (an end
+        // mark, so nothing here opens a window).
+        let t0 = std::time::Instant::now();
+        while std::fs::metadata(&file).map_or(true, |m| m.len() == 0) {
+            assert!(
+                t0.elapsed().as_secs() < 10,
+                "strace never traced thread {tid}"
+            );
+            mark(END);
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        Self { child, file }
+    }
+
+    /// Detach, and every syscall between a start and an end marker, with
+    /// the number of marked windows.
+    fn finish(self) -> (u64, Vec<String>) {
+        if let Some(pid) = rustix::process::Pid::from_raw(self.child.id() as i32) {
+            let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+        }
+        let o = self
+            .child
+            .wait_with_output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        let text = std::fs::read_to_string(&self.file).unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            !text.is_empty(),
+            "strace wrote nothing: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let (mut windows, mut inside, mut made) = (0, false, Vec::new());
+        for line in text.lines() {
+            if line.starts_with("---") || line.starts_with("+++") {
+                continue;
+            }
+            let start = line.starts_with(&format!("getpgid({START})"));
+            let end = line.starts_with(&format!("getpgid({END})"));
+            match (start, end, inside) {
+                (true, _, false) => inside = true,
+                (_, true, true) => {
+                    inside = false;
+                    windows += 1;
+                }
+                (_, true, false) => {}
+                _ if inside => made.push(line.to_string()),
+                _ => {}
+            }
+        }
+        let _ = std::fs::remove_file(&self.file);
+        (windows, made)
+    }
 }
 
 fn spawn(args: &[&str]) -> Child {
@@ -46,7 +135,7 @@ fn spawn(args: &[&str]) -> Child {
 }
 
 #[test]
-fn the_real_clock_tick_allocates_nothing_over_a_patrol() {
+fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_over_a_patrol() {
     let prefix = format!("lhvp-t-rtalloc-{}", std::process::id());
     let out = std::env::temp_dir().join(format!("lhvp-rtalloc-{}", std::process::id()));
     let mut patrol = Patrol::load(&PatrolSpec {
@@ -88,12 +177,18 @@ fn the_real_clock_tick_allocates_nothing_over_a_patrol() {
         wakeup: Wakeup::Sleep,
         ping: false,
         init_timeout_s: 20.0,
+        max_tick_gap_ns: 250_000_000,
         inject_panic: None,
         tick_probe: Some(probe),
     };
     let stop = AtomicUsize::new(0);
+    let trace = Trace::attach(
+        rustix::thread::gettid().as_raw_nonzero().get(),
+        std::env::temp_dir().join(format!("lhvp-rtalloc-{}.strace", std::process::id())),
+    );
     reset();
     let r = run_executor(&patrol, &cfg, &stop, &mut |_| {});
+    let (windows, syscalls) = trace.finish();
     for c in [&mut arm, &mut base] {
         let _ = c.kill();
         let _ = c.wait();
@@ -110,5 +205,15 @@ fn the_real_clock_tick_allocates_nothing_over_a_patrol() {
     assert!(summary.views.due >= 3, "the patrol's views fell due");
     assert_eq!(allocs, 0, "system allocations on the real-clock tick");
     assert_eq!(lat.tick_alloc_fallbacks, 0);
+    println!(
+        "{windows} ticks traced: {} syscalls on the tick's work",
+        syscalls.len()
+    );
+    assert!(windows + 10 >= ticks, "{windows} of {ticks} ticks traced");
+    assert!(
+        syscalls.is_empty(),
+        "syscalls on the real-clock tick: {:?}",
+        &syscalls[..syscalls.len().min(20)]
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
