@@ -57,6 +57,13 @@ pub struct Common {
 }
 
 impl Common {
+    /// `lhvp SUB` with the flags every process of the setup shares.
+    pub(crate) fn command(&self, sub: &str) -> Vec<String> {
+        let mut v = vec![sub.to_string()];
+        v.extend(self.args());
+        v
+    }
+
     pub(crate) fn args(&self) -> Vec<String> {
         let mut v = vec![
             "--scene".into(),
@@ -703,6 +710,14 @@ impl Drop for Procs {
     }
 }
 
+/// The mock arm's flags for its report in the run folder `dir`.
+pub(crate) fn arm_report(dir: &Path) -> [String; 2] {
+    [
+        "--report".into(),
+        dir.join("arm_report.json").display().to_string(),
+    ]
+}
+
 pub fn hil(a: &HilArgs) -> Result<()> {
     hil_cmd_inner(a)
 }
@@ -740,21 +755,14 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     let mut procs = Procs {
         children: Vec::new(),
     };
-    let mut arm_args = vec!["mock-arm".to_string()];
-    arm_args.extend(common.args());
-    arm_args.extend([
-        "--report".into(),
-        dir.join("arm_report.json").display().to_string(),
-    ]);
+    let mut arm_args = common.command("mock-arm");
+    arm_args.extend(arm_report(&dir));
     if let Some(h) = a.ping_hz {
         arm_args.extend(["--ping-hz".into(), h.to_string()]);
     }
     procs.spawn("mock-arm", &arm_args)?;
-    let mut base_args = vec!["mock-base".to_string()];
-    base_args.extend(common.args());
-    procs.spawn("mock-base", &base_args)?;
-    let mut run_args = vec!["run".to_string()];
-    run_args.extend(common.args());
+    procs.spawn("mock-base", &common.command("mock-base"))?;
+    let mut run_args = common.command("run");
     run_args.extend([
         "--method".into(),
         method.name().into(),

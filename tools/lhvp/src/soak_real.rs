@@ -17,7 +17,7 @@ use lhvp_msgs::{StatusMsg, monotonic_ns};
 use rustix::process::{Pid, Signal, kill_process};
 use serde::Serialize;
 
-use crate::hil_cmd::{Common, Procs, exit_with, stop_flag};
+use crate::hil_cmd::{Common, Procs, arm_report, exit_with, stop_flag};
 
 /// The report of a real-clock soak.
 #[derive(Serialize)]
@@ -173,16 +173,10 @@ pub fn soak_real(
     let mut procs = Procs {
         children: Vec::new(),
     };
-    let mut arm_args = vec!["mock-arm".to_string()];
-    arm_args.extend(common.args());
-    arm_args.extend([
-        "--report".into(),
-        dir.join("arm_report.json").display().to_string(),
-    ]);
-    let mut base_args = vec!["mock-base".to_string()];
-    base_args.extend(common.args());
-    let mut run_args = vec!["run".to_string()];
-    run_args.extend(common.args());
+    let mut arm_args = common.command("mock-arm");
+    arm_args.extend(arm_report(&dir));
+    let base_args = common.command("mock-base");
+    let mut run_args = common.command("run");
     run_args.extend([
         "--out".into(),
         dir.display().to_string(),

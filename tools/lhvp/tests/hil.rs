@@ -178,6 +178,13 @@ impl Watch {
         }
     }
 
+    /// Wait until a moving setpoint was seen, at most 30 s.
+    fn until_moving(&self) {
+        self.until(Duration::from_secs(30), "the arm moving", |s| {
+            s.setpoints.iter().any(|(_, m)| moving(m))
+        });
+    }
+
     /// Wait until `cond` holds of what was seen, at most `limit`.
     fn until(&self, limit: Duration, what: &str, cond: impl Fn(&Seen) -> bool) {
         let t0 = Instant::now();
@@ -333,6 +340,22 @@ impl Setup {
         }
     }
 
+    /// Wait for the executor to exit (at most `limit`), then stop the mocks.
+    fn wait(self, limit: Duration, what: &str) -> Output {
+        let Setup {
+            mut arm,
+            mut base,
+            exec,
+            ..
+        } = self;
+        let o = wait_exit(exec, limit, what);
+        for c in [&mut arm, &mut base] {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        o
+    }
+
     /// A new mock base for the same patrol (the last one gone).
     fn restart_base(&mut self) {
         let _ = self.base.kill();
@@ -430,9 +453,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let out = dir("kill");
     let watch = Watch::new(&prefix);
     let mut setup = Setup::start(&prefix, &out, "4");
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     // An impostor with the driver's node name, alive throughout: the
     // liveness watch follows the node that writes joint state, by id.
     let impostor = lhvp_msgs::Bus::join(&prefix, "arm").unwrap_or_else(|e| panic!("{e}"));
@@ -530,9 +551,7 @@ fn a_signal_brakes_the_arm_to_rest_and_stops_cleanly(sig: Signal, tag: &str) {
     let out = dir(tag);
     let watch = Watch::new(&prefix);
     let setup = Setup::start(&prefix, &out, "10");
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     // Mid-motion, as the test's own subscriber sees it.
     watch.until(Duration::from_secs(30), "the arm moving now", |s| {
         s.setpoints.last().is_some_and(|(_, m)| moving(m))
@@ -631,9 +650,7 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
             .spawn()
             .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
     };
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     if group {
         let pid = rustix::process::Pid::from_raw(hil.id() as i32).unwrap_or_else(|| panic!("pid"));
         rustix::process::kill_process_group(pid, sig).unwrap_or_else(|e| panic!("{e}"));
@@ -1044,9 +1061,7 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
     // on a robot); the test's own subscriber joins after.
     std::thread::sleep(Duration::from_millis(1500));
     let watch = Watch::new(&prefix);
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     signal(&arm, Signal::STOP);
     std::thread::sleep(Duration::from_secs(3));
     signal(&arm, Signal::CONT);
@@ -1104,9 +1119,7 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     let mut arm = spawn(&[&["mock-arm"][..], &common].concat());
     let mut base = spawn(&[&["mock-base"][..], &common].concat());
     let exec = spawn(&[&["run"][..], &common, &["--out", &o, "--pixel-stride", "8"]].concat());
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     let killed_at = monotonic_ns();
     let _ = base.kill();
     let _ = base.wait();
@@ -1168,9 +1181,7 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
         let out = dir(tag);
         let watch = Watch::new(&prefix);
         let mut setup = Setup::start(&prefix, &out, "8");
-        watch.until(Duration::from_secs(30), "the arm moving", |s| {
-            s.setpoints.iter().any(|(_, m)| moving(m))
-        });
+        watch.until_moving();
         let at = monotonic_ns();
         let held = |hold: u8| {
             move |s: &Seen| {
@@ -1268,17 +1279,7 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             // A new driver and executor on the same prefix.
             let again = dir(&format!("{tag}-again"));
             let setup = Setup::start(&prefix, &again, "2");
-            let Setup {
-                mut arm,
-                mut base,
-                exec,
-                ..
-            } = setup;
-            let r = wait_exit(exec, Duration::from_secs(60), "the restarted executor");
-            for c in [&mut arm, &mut base] {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
+            let r = setup.wait(Duration::from_secs(60), "the restarted executor");
             assert_eq!(r.status.code(), Some(0), "{tag} restarted: {}", text(&r));
             let _ = std::fs::remove_dir_all(&again);
         }
@@ -1304,9 +1305,7 @@ fn a_stopped_executor_brakes_when_continued_and_exits_7() {
         exec,
         ..
     } = Setup::start(&prefix, &out, "8");
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     signal(&exec, Signal::STOP);
     std::thread::sleep(Duration::from_millis(1000));
     let continued = monotonic_ns();
@@ -1335,17 +1334,7 @@ fn a_stopped_executor_brakes_when_continued_and_exits_7() {
     assert_brake_to_rest_after(&seen, continued);
     check_stream(&seen);
     let again = dir("estop-again");
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = Setup::start(&prefix, &again, "2");
-    let r = wait_exit(exec, Duration::from_secs(60), "the next executor");
-    for c in [&mut arm, &mut base] {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
+    let r = Setup::start(&prefix, &again, "2").wait(Duration::from_secs(60), "the next executor");
     assert_eq!(r.status.code(), Some(0), "restarted: {}", text(&r));
     for d in [out, again] {
         let _ = std::fs::remove_dir_all(d);
@@ -1369,9 +1358,7 @@ fn every_file_a_run_creates_is_the_owners_alone() {
     // Listed while the run is on (the segments go when it ends).
     let setup = Setup::start(&prefix, &out, "3");
     let watch = Watch::new(&prefix);
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     let mut files = Vec::new();
     fn walk(p: &Path, out: &mut Vec<PathBuf>) {
         if let Ok(rd) = std::fs::read_dir(p) {
@@ -1458,9 +1445,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let out = dir("counter");
     let watch = Watch::new(&prefix);
     let setup = Setup::start(&prefix, &out, "6");
-    watch.until(Duration::from_secs(30), "the arm moving", |s| {
-        s.setpoints.iter().any(|(_, m)| moving(m))
-    });
+    watch.until_moving();
     let counter = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
         .flatten()
@@ -1557,17 +1542,7 @@ fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
     let out = mnt.join("run");
     let watch = Watch::new(&prefix);
     let setup = Setup::start(&prefix, &out, "20");
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = setup;
-    let o = wait_exit(exec, Duration::from_secs(60), "the executor");
-    for c in [&mut arm, &mut base] {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
+    let o = setup.wait(Duration::from_secs(60), "the executor");
     let seen = watch.finish();
     let _ = Command::new("umount").arg(&mnt).output();
     let _ = std::fs::remove_dir_all(&mnt);

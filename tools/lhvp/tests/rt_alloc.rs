@@ -8,8 +8,9 @@
 //! handoff, `Executor::tick`, publish, telemetry, the recording push, and
 //! the brake at the end.
 //!
-//! The same patrol proves the tick makes no system call but its sleep: the
-//! tick thread is traced with strace, and the probe marks each tick's work
+//! The same patrol shows the tick makes no system call but its sleep, bar
+//! iceoryx2 mapping a new peer's segment when one joins: the tick thread is
+//! traced with strace, and the probe marks each tick's work
 //! with two syscalls of its own (getpgid of two process ids that cannot
 //! exist, one at the start, one at the end), so any other syscall between
 //! a pair is one the tick made — a futex wait
@@ -86,9 +87,9 @@ impl Trace {
         Self { child, file }
     }
 
-    /// Detach, and every syscall between a start and an end marker, with
-    /// the number of marked windows.
-    fn finish(self) -> (u64, Vec<String>) {
+    /// Detach; the number of marked windows, and the syscalls of each
+    /// window that made any.
+    fn finish(self) -> (u64, Vec<Vec<String>>) {
         if let Some(pid) = rustix::process::Pid::from_raw(self.child.id() as i32) {
             let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
         }
@@ -103,6 +104,7 @@ impl Trace {
             String::from_utf8_lossy(&o.stderr)
         );
         let (mut windows, mut inside, mut made) = (0, false, Vec::new());
+        let mut this: Vec<String> = Vec::new();
         for line in text.lines() {
             if line.starts_with("---") || line.starts_with("+++") {
                 continue;
@@ -114,15 +116,36 @@ impl Trace {
                 (_, true, true) => {
                     inside = false;
                     windows += 1;
+                    if !this.is_empty() {
+                        made.push(std::mem::take(&mut this));
+                    }
                 }
                 (_, true, false) => {}
-                _ if inside => made.push(line.to_string()),
+                _ if inside => this.push(line.to_string()),
                 _ => {}
             }
         }
         let _ = std::fs::remove_file(&self.file);
         (windows, made)
     }
+}
+
+/// A syscall iceoryx2 makes when a peer's port appears: it opens and maps
+/// the new connection's or data segment's shared memory (in /dev/shm,
+/// non-blocking) on the port's next receive or send.
+fn connecting(windows: &[String]) -> bool {
+    let opens_ours = windows
+        .iter()
+        .filter(|l| l.starts_with("openat("))
+        .all(|l| l.contains("\"/dev/shm/lhvp_"));
+    opens_ours
+        && windows.iter().all(|l| {
+            let name = l.split('(').next().unwrap_or("");
+            matches!(
+                name,
+                "openat" | "fcntl" | "newfstatat" | "fstat" | "mmap" | "munmap" | "close"
+            )
+        })
 }
 
 fn spawn(args: &[&str]) -> Child {
@@ -135,7 +158,7 @@ fn spawn(args: &[&str]) -> Child {
 }
 
 #[test]
-fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_over_a_patrol() {
+fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_over_a_patrol() {
     let prefix = format!("lhvp-t-rtalloc-{}", std::process::id());
     let out = std::env::temp_dir().join(format!("lhvp-rtalloc-{}", std::process::id()));
     let mut patrol = Patrol::load(&PatrolSpec {
@@ -160,8 +183,30 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_over_a_patrol() {
         "--start-ns",
         &start,
     ];
-    let mut arm = spawn(&[&["mock-arm"][..], &common].concat());
-    let mut base = spawn(&[&["mock-base"][..], &common].concat());
+    // The mocks join after the ticks have started, so that their ports
+    // always appear while the tick runs (in a fast build they were there
+    // before it, in a slow one after).
+    let (arm_args, base_args) = (
+        [&["mock-arm"][..], &common]
+            .concat()
+            .iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>(),
+        [&["mock-base"][..], &common]
+            .concat()
+            .iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>(),
+    );
+    let mocks = std::thread::spawn(move || {
+        while monotonic_ns() < start_ns + 500_000_000 {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        fn args(v: &[String]) -> Vec<&str> {
+            v.iter().map(String::as_str).collect()
+        }
+        (spawn(&args(&arm_args)), spawn(&args(&base_args)))
+    });
     let cfg = RunConfig {
         prefix: prefix.clone(),
         method: lhvp_plan::Method::Lhvp,
@@ -189,6 +234,9 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_over_a_patrol() {
     reset();
     let r = run_executor(&patrol, &cfg, &stop, &mut |_| {});
     let (windows, syscalls) = trace.finish();
+    let (mut arm, mut base) = mocks
+        .join()
+        .unwrap_or_else(|_| panic!("spawning the mocks"));
     for c in [&mut arm, &mut base] {
         let _ = c.kill();
         let _ = c.wait();
@@ -205,15 +253,24 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_over_a_patrol() {
     assert!(summary.views.due >= 3, "the patrol's views fell due");
     assert_eq!(allocs, 0, "system allocations on the real-clock tick");
     assert_eq!(lat.tick_alloc_fallbacks, 0);
+    let (connect, other): (Vec<_>, Vec<_>) = syscalls.iter().partition(|w| connecting(w));
     println!(
-        "{windows} ticks traced: {} syscalls on the tick's work",
-        syscalls.len()
+        "{windows} ticks traced: {} with syscalls, all iceoryx2 mapping a new peer's segment: {} syscalls in all",
+        connect.len(),
+        connect.iter().map(|w| w.len()).sum::<usize>()
     );
     assert!(windows + 10 >= ticks, "{windows} of {ticks} ticks traced");
     assert!(
-        syscalls.is_empty(),
+        other.is_empty(),
         "syscalls on the real-clock tick: {:?}",
-        &syscalls[..syscalls.len().min(20)]
+        &other[..other.len().min(5)]
+    );
+    // A connection for each port that appeared: the arm's joint state and
+    // its setpoint subscriber, the base's odometry (a few ticks each).
+    assert!(
+        !connect.is_empty() && connect.len() <= 12,
+        "{} ticks connecting: {connect:?}",
+        connect.len()
     );
     let _ = std::fs::remove_dir_all(&out);
 }
