@@ -197,6 +197,11 @@ pub struct RunArgs {
     /// driver this many seconds after the start.
     #[arg(long, default_value_t = 30.0)]
     init_timeout_s: f64,
+    /// Give up (exit 6, the arm braked to rest) when the patrol has not
+    /// finished this many seconds after its start (default: the patrol's
+    /// own length plus 60 s).
+    #[arg(long, value_name = "S")]
+    max_s: Option<f64>,
     /// Fault injection for tests: panic on this thread (tick, worker,
     /// recorder, watch) --inject-panic-after-s into the patrol.
     #[arg(long, hide = true)]
@@ -342,6 +347,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         wakeup: a.wakeup.clone(),
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
+        max_s: a.max_s,
         inject_panic: a.inject_panic.clone(),
         inject_panic_after_s: a.inject_panic_after_s,
         supervision: None,
@@ -462,7 +468,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         budget_fraction: 0.2,
         out: a.out.clone(),
         start_ns: a.common.start_ns,
-        max_s: a.common.patrol_s(&patrol) + 60.0,
+        max_s: a.max_s.unwrap_or(a.common.patrol_s(&patrol) + 60.0),
         realtime: RealTime {
             fifo_priority: a.fifo_priority,
             lock_memory: a.lock_memory,
@@ -485,6 +491,11 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         },
         tick_probe: None,
     };
+    if let Some(v) = a.max_s
+        && !(v.is_finite() && v > 0.0)
+    {
+        bail!("--max-s {v}: allowed a finite number of seconds > 0");
+    }
     if !(a.init_timeout_s.is_finite() && a.init_timeout_s > 0.0) {
         bail!(
             "--init-timeout-s {}: allowed a finite number of seconds > 0",

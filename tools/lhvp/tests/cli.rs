@@ -345,6 +345,10 @@ fn sim_rejects_bad_arguments_with_a_message() {
             "cannot be used with",
         ),
         (vec!["hil", "--laps", "0"], "--laps 0: allowed 1 or more"),
+        (
+            vec!["run", "--max-s", "0"],
+            "--max-s 0: allowed a finite number of seconds > 0",
+        ),
         (vec!["replay", "/no/such/file.mcap"], "/no/such/file.mcap"),
     ] {
         let o = lhvp(&args);

@@ -1287,6 +1287,38 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
     }
 }
 
+/// A patrol that has not finished by `--max-s` ends there: the arm braked
+/// to rest from wherever it was, the run folder complete, exit 6.
+#[test]
+fn a_patrol_past_its_time_limit_brakes_to_rest_and_exits_6() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-limit-{}", std::process::id());
+    let out = dir("limit");
+    let watch = Watch::new(&prefix);
+    let setup = Setup::start_with(&prefix, &out, "8", &["--max-s", "4"]);
+    let r = setup.wait(Duration::from_secs(30), "the executor");
+    let seen = watch.finish();
+    let t = text(&r);
+    assert_eq!(r.status.code(), Some(6), "{t}");
+    assert!(
+        t.contains("the patrol did not finish within the time limit"),
+        "{t}"
+    );
+    let lat = json(&out.join("latency.json"));
+    assert_eq!(lat["exit_code"], 6, "{lat}");
+    assert!(out.join("summary.json").is_file(), "no summary.json");
+    let last_moving = seen.setpoints.iter().rev().find(|(_, m)| moving(m));
+    assert!(last_moving.is_some(), "never moved");
+    assert!(
+        seen.setpoints
+            .last()
+            .is_some_and(|(_, m)| at_rest(&sample(m))),
+        "the last setpoint is not at rest"
+    );
+    check_stream(&seen);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// The executor itself stopped (SIGSTOP) for a second mid-motion and
 /// continued: its next tick comes a second after the last, beyond
 /// `max_tick_gap_ms` (250), so it does not take the motion up again (the
