@@ -460,6 +460,18 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
     };
     if let Some((file, sv)) = &a.supervision {
         sv.apply(file, &mut exec)?;
+        // A gap of a tick or two is jitter, not a stall.
+        if let Some(gap) = sv.max_tick_gap_ns(file)?
+            && gap < 2 * exec.period_ns()
+        {
+            bail!(
+                "{}: [supervision] max_tick_gap_ms = {}: allowed at least two tick periods ({} ms at {} Hz)",
+                file.display(),
+                gap as f64 * 1e-6,
+                2.0 * exec.period_ns() as f64 * 1e-6,
+                exec.tick_hz
+            );
+        }
     }
     let cfg = RunConfig {
         prefix: a.common.prefix.clone(),

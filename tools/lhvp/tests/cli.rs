@@ -377,6 +377,10 @@ fn run_config_errors_name_the_file_and_the_key() {
             "[supervision]\nmax_tick_gap_ms = 0.0\n",
             "[supervision] max_tick_gap_ms = 0: allowed a finite number > 0",
         ),
+        (
+            "[supervision]\nmax_tick_gap_ms = 3.0\n",
+            "[supervision] max_tick_gap_ms = 3: allowed at least two tick periods (4 ms at 500 Hz)",
+        ),
         ("laps = 0\n", "--laps 0: allowed 1 or more"),
     ] {
         let f = dir.join("run.toml");
