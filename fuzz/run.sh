@@ -12,6 +12,10 @@
 # Needs cargo-fuzz (`cargo install cargo-fuzz`); libFuzzer's flags need a
 # nightly compiler, which the stable toolchain stands in for with
 # RUSTC_BOOTSTRAP=1.
+#
+# LHVP_FUZZ_BUILD picks the build: `-O` (the default: optimised, for real
+# fuzzing) or `--dev` (unoptimised, much quicker to compile: CI's smoke run,
+# which only shows that every target builds and runs its kept cases).
 set -euo pipefail
 cd "$(dirname "$0")"
 secs="${1:-600}"
@@ -22,17 +26,22 @@ if [ ${#targets[@]} -eq 0 ]; then
 fi
 export RUSTC_BOOTSTRAP=1
 command -v cargo-fuzz > /dev/null || cargo install cargo-fuzz --locked
-cargo fuzz build -O
+build="${LHVP_FUZZ_BUILD:--O}"
+case "$build" in
+    -O | --dev) ;;
+    *) echo "LHVP_FUZZ_BUILD must be -O or --dev, not '$build'" >&2; exit 2 ;;
+esac
+cargo fuzz build "$build"
 run() {
     local t="$1"
     mkdir -p "corpus/$t" "artifacts/$t" "regressions/$t" "/tmp/lhvp-fuzz-grow/$t"
     local rc=0
-    cargo fuzz run -O "$t" "/tmp/lhvp-fuzz-grow/$t" "corpus/$t" "seeds/$t" "regressions/$t" -- \
+    cargo fuzz run "$build" "$t" "/tmp/lhvp-fuzz-grow/$t" "corpus/$t" "seeds/$t" "regressions/$t" -- \
         -max_total_time="$secs" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
         -print_final_stats=1 > "/tmp/lhvp-fuzz-$t.log" 2>&1 || rc=$?
     # Keep what the run found that adds coverage: merge it into the kept
     # corpus.
-    cargo fuzz run -O "$t" "corpus/$t" "/tmp/lhvp-fuzz-grow/$t" -- -merge=1 \
+    cargo fuzz run "$build" "$t" "corpus/$t" "/tmp/lhvp-fuzz-grow/$t" -- -merge=1 \
         > /dev/null 2>&1 || true
     echo "$t: exit $rc; $(grep -E 'stat::number_of_executed_units' "/tmp/lhvp-fuzz-$t.log" | tail -1); $(ls "artifacts/$t" | wc -l) crash files"
     return $rc
