@@ -16,6 +16,8 @@
 # LHVP_FUZZ_BUILD picks the build: `-O` (the default: optimised, for real
 # fuzzing) or `--dev` (unoptimised, much quicker to compile: CI's smoke run,
 # which only shows that every target builds and runs its kept cases).
+# LHVP_FUZZ_MERGE=0 skips merging what a run found back into the kept
+# corpus (CI's smoke run, whose few seconds find nothing worth keeping).
 set -euo pipefail
 cd "$(dirname "$0")"
 secs="${1:-600}"
@@ -41,8 +43,10 @@ run() {
         -print_final_stats=1 > "/tmp/lhvp-fuzz-$t.log" 2>&1 || rc=$?
     # Keep what the run found that adds coverage: merge it into the kept
     # corpus.
-    cargo fuzz run "$build" "$t" "corpus/$t" "/tmp/lhvp-fuzz-grow/$t" -- -merge=1 \
-        > /dev/null 2>&1 || true
+    if [ "${LHVP_FUZZ_MERGE:-1}" != 0 ]; then
+        cargo fuzz run "$build" "$t" "corpus/$t" "/tmp/lhvp-fuzz-grow/$t" -- -merge=1 \
+            > /dev/null 2>&1 || true
+    fi
     echo "$t: exit $rc; $(grep -E 'stat::number_of_executed_units' "/tmp/lhvp-fuzz-$t.log" | tail -1); $(ls "artifacts/$t" | wc -l) crash files"
     return $rc
 }

@@ -301,9 +301,17 @@ fn ig_agrees_with_a_first_principles_ray_walk() {
 #[test]
 fn the_ig_bound_is_never_below_the_gain() {
     let w = world("triangle");
+    for weighting in lhvp_plan::IgWeighting::ALL {
+        the_ig_bound_is_never_below_the_score(&w, weighting);
+    }
+}
+
+fn the_ig_bound_is_never_below_the_score(w: &World, weighting: lhvp_plan::IgWeighting) {
+    let weights = lhvp_plan::IgWeights::new(&w.grid, weighting);
     let mut bound = lhvp_plan::IgBound::new(&w.grid, 8);
     let mut scratch = IgScratch::new(&w.grid);
     let mut seen = SeenSet::new(w.grid.surface_count());
+    bound.update(&seen, &weights);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let mut pruned = 0;
     for k in 0..600 {
@@ -325,15 +333,20 @@ fn the_ig_bound_is_never_below_the_gain() {
             rng.random_range(-0.8..0.5),
         );
         let rot = look_at(eye, eye + dir);
-        let ig = marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
-        let ub = bound.bound(&w.bundle, eye, rot);
-        assert!(ub >= ig, "view {k}: bound {ub} < gain {ig}");
-        pruned += (ub < 50) as usize;
+        marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
+        let score = weights.score(&scratch.new_ids);
+        let ub = bound.bound(&w.bundle, &weights, eye, rot);
+        assert!(
+            ub >= score,
+            "{weighting:?} view {k}: bound {ub} < score {score}"
+        );
+        // Useful: far below the trivial bound (50 of the best voxels).
+        pruned += (ub < 50 * weights.max()) as usize;
         if k % 10 == 0 {
             for &id in &scratch.new_ids {
                 seen.insert(id);
             }
-            bound.update(&seen);
+            bound.update(&seen, &weights);
         }
     }
     assert!(
@@ -522,10 +535,22 @@ fn colliding_candidates_are_never_returned() {
 #[test]
 fn greedy_takes_the_largest_gain_at_every_step() {
     let w = world("linear");
-    let p = params(&w, 150);
-    let pl = planner(&w, p);
-    let poses = path_poses(&pl, &w, "straight");
-    let result = patrol(&pl, &w, &poses, pl.empty_seen());
+    for weighting in lhvp_plan::IgWeighting::ALL {
+        greedy_takes_the_largest_score_at_every_step(&w, weighting);
+    }
+}
+
+/// Replays a greedy patrol with the reference IG: every view has the
+/// largest score under `weighting` among its step's candidates.
+fn greedy_takes_the_largest_score_at_every_step(w: &World, weighting: lhvp_plan::IgWeighting) {
+    let p = PlannerParams {
+        ig_weighting: weighting,
+        ..params(w, 150)
+    };
+    let weights = lhvp_plan::IgWeights::new(&w.grid, weighting);
+    let pl = planner(w, p);
+    let poses = path_poses(&pl, w, "straight");
+    let result = patrol(&pl, w, &poses, pl.empty_seen());
     // Replay with the reference IG and the same RNG stream.
     let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
     let mut seen = SeenSet::new(w.grid.surface_count());
@@ -550,17 +575,27 @@ fn greedy_takes_the_largest_gain_at_every_step() {
             &mut || false,
             &mut cands,
         );
-        let igs: Vec<usize> = cands
-            .iter()
-            .map(|c| {
-                marginal_ig_reference(&w.grid, &w.bundle, c.position(), c.rotation(), &seen).len()
-            })
-            .collect();
+        let new = |c: &lhvp_plan::Candidate| -> Vec<u32> {
+            marginal_ig_reference(&w.grid, &w.bundle, c.position(), c.rotation(), &seen)
+                .into_iter()
+                .collect()
+        };
+        let igs: Vec<u64> = cands.iter().map(|c| weights.score(&new(c))).collect();
         let max = igs.iter().copied().max().unwrap_or(0);
+        let took = weights.score(
+            &marginal_ig_reference(
+                &w.grid,
+                &w.bundle,
+                pos(v).translation,
+                pos(v).rotation,
+                &seen,
+            )
+            .into_iter()
+            .collect::<Vec<_>>(),
+        );
         assert_eq!(
-            v.ig as usize, max,
-            "step {i}: greedy took {} of a possible {max}",
-            v.ig
+            took, max,
+            "{weighting:?} step {i}: greedy took {took} of a possible {max}"
         );
         let ties: Vec<usize> = (0..igs.len()).filter(|&k| igs[k] == max).collect();
         if ties.len() > 1 {
@@ -578,6 +613,64 @@ fn greedy_takes_the_largest_gain_at_every_step() {
         }
         assert_eq!(seen.len() as u32, v.seen_total);
     }
+}
+
+/// The mean over targets of the fraction of each target's surface voxels
+/// in `seen`.
+fn mean_target_fraction(w: &World, seen: &SeenSet) -> f64 {
+    let n = w.grid.target_count();
+    (0..n)
+        .map(|t| {
+            let r = w.grid.target_surface(t as u16);
+            let got = r.clone().filter(|&id| seen.contains(id)).count();
+            got as f64 / (r.end - r.start).max(1) as f64
+        })
+        .sum::<f64>()
+        / n as f64
+}
+
+#[test]
+fn each_ig_weighting_plans_for_what_it_counts() {
+    // Per-target weighting is greedy on the mean over targets, voxels on
+    // the voxel count. Greedy is not optimal, so neither wins its own
+    // measure on every path; but per-target must win the mean over targets
+    // summed over both layouts' paths, voxels the voxel count on at least
+    // half of them, and the two must always plan differently.
+    use lhvp_plan::IgWeighting::{PerTarget, Voxels};
+    let (mut mean_gain, mut voxels_won) = (0.0, 0);
+    for layout in ["triangle", "linear"] {
+        let w = world(layout);
+        for path in ["straight", "zigzag", "loop"] {
+            let go = |ig_weighting| {
+                let p = PlannerParams {
+                    ig_weighting,
+                    ..params(&w, 200)
+                };
+                plan(&w, p, path, Method::Lhvp)
+            };
+            let (pt, vx) = (go(PerTarget), go(Voxels));
+            let (mpt, mvx) = (
+                mean_target_fraction(&w, &pt.seen),
+                mean_target_fraction(&w, &vx.seen),
+            );
+            eprintln!(
+                "{layout}/{path}: mean over targets {mpt:.3} (per-target) vs {mvx:.3} (voxels); voxels {} vs {}",
+                pt.seen.len(),
+                vx.seen.len()
+            );
+            assert_ne!(pt.views, vx.views, "{layout}/{path}: the same plan");
+            mean_gain += mpt - mvx;
+            voxels_won += (vx.seen.len() > pt.seen.len()) as usize;
+        }
+    }
+    assert!(
+        mean_gain > 0.0,
+        "per-target lost on the mean over targets: {mean_gain}"
+    );
+    assert!(
+        voxels_won >= 3,
+        "voxels saw more voxels on only {voxels_won} of 6 paths"
+    );
 }
 
 #[test]

@@ -294,6 +294,12 @@ impl Evaluator {
     /// The samples one frame captures, marked into `hit` (one flag per
     /// sample).
     fn frame_into(&self, f: &CameraFrame, hit: &mut [bool]) {
+        self.frame_each(f, &mut |i| hit[i as usize] = true);
+    }
+
+    /// The samples one frame captures, each passed to `mark` (a sample may
+    /// come more than once).
+    fn frame_each(&self, f: &CameraFrame, mark: &mut dyn FnMut(u32)) {
         let r = self.spec.registration_m;
         let r2 = r * r;
         for d in &self.dirs {
@@ -313,7 +319,7 @@ impl Evaluator {
                         };
                         for &i in ids {
                             if (self.samples[i as usize] - h.point).length_squared() <= r2 {
-                                hit[i as usize] = true;
+                                mark(i);
                             }
                         }
                     }
@@ -347,6 +353,46 @@ impl Evaluator {
             )
     }
 
+    /// All images, viewpoint images and the coverage over time (all images,
+    /// every `every_s`, as [`Evaluator::over_time`]) in one pass over the
+    /// frames: each frame is cast once, in parallel over chunks of frames
+    /// (so memory stays bounded on a long patrol), and merged in frame
+    /// order, so the result does not depend on the thread count.
+    pub fn measure(&self, frames: &[CameraFrame], every_s: f64) -> Measured {
+        const CHUNK: usize = 64;
+        let n = self.samples.len();
+        let mut m = Measured {
+            all: vec![false; n],
+            viewpoints: vec![false; n],
+            over_time: Vec::new(),
+        };
+        let mut next = 0.0;
+        for (c, chunk) in frames.chunks(CHUNK).enumerate() {
+            let ids: Vec<Vec<u32>> = chunk
+                .par_iter()
+                .map(|f| {
+                    let mut v = Vec::new();
+                    self.frame_each(f, &mut |i| v.push(i));
+                    v
+                })
+                .collect();
+            for (k, (f, ids)) in chunk.iter().zip(ids).enumerate() {
+                for &i in &ids {
+                    m.all[i as usize] = true;
+                    if f.viewpoint {
+                        m.viewpoints[i as usize] = true;
+                    }
+                }
+                if f.t_s >= next || c * CHUNK + k + 1 == frames.len() {
+                    let mean = self.report_of(&m.all, &[], Images::All).mean;
+                    m.over_time.push((f.t_s, mean));
+                    next = f.t_s + every_s;
+                }
+            }
+        }
+        m
+    }
+
     /// The mean coverage over targets as the frames come in: after every
     /// frame whose time passes the next multiple of `every_s`, and after
     /// the last. Sequential (one frame after another).
@@ -378,6 +424,36 @@ impl Evaluator {
         self.exact
             .cast(f.position, dir, self.camera.depth_max_m)
             .map(|h| h.point)
+    }
+
+    /// The floor-plane footprint of what frame `f` observed: the convex hull,
+    /// seen from above, of the points where an `n`×`n` grid of its pixels'
+    /// rays first meets the scene (an asset or the floor) between the near
+    /// and the far depth. Empty when fewer than three such points are not
+    /// on one line.
+    pub fn footprint(&self, f: &CameraFrame, n: u32) -> Vec<[f64; 2]> {
+        let n = n.max(2);
+        let mut pts = Vec::with_capacity((n * n) as usize);
+        for i in 0..n {
+            for j in 0..n {
+                let u = (j as f32 + 0.5) / n as f32 * self.camera.width_px as f32;
+                let v = (i as f32 + 0.5) / n as f32 * self.camera.height_px as f32;
+                let d = Vec3::new(
+                    (u - self.camera.cx) / self.camera.fx,
+                    (v - self.camera.cy) / self.camera.fy,
+                    1.0,
+                )
+                .normalize();
+                if let Some(h) =
+                    self.exact
+                        .cast(f.position, f.rotation * d, self.camera.depth_max_m)
+                    && (h.point - f.position).length() >= self.camera.depth_min_m
+                {
+                    pts.push([h.point.x as f64, h.point.y as f64]);
+                }
+            }
+        }
+        convex_hull(pts)
     }
 
     /// Coverage per target and over targets, of `frames`.
@@ -496,4 +572,50 @@ pub fn measure_run_folder(
         std::fs::write(&summary, out + "\n").map_err(|e| file_err(&summary, e.to_string()))?;
     }
     Ok(cov)
+}
+
+/// What [`Evaluator::measure`] gives: the samples captured by all images
+/// and by viewpoint images, and the mean coverage (all images) over time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measured {
+    /// Captured by any frame, one flag per sample.
+    pub all: Vec<bool>,
+    /// Captured by a viewpoint frame.
+    pub viewpoints: Vec<bool>,
+    /// (t, mean over targets), as [`Evaluator::over_time`] with all images.
+    pub over_time: Vec<(f64, f64)>,
+}
+
+/// The convex hull of points in the plane, counter-clockwise, without
+/// collinear points (Andrew's monotone chain: twenty lines, where a 2-D
+/// geometry crate would be a dependency for one function). Empty when the
+/// points span no area.
+pub fn convex_hull(mut pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    if pts.len() < 3 {
+        return Vec::new();
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let it: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in it {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    if hull.len() < 3 { Vec::new() } else { hull }
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
-use lhvp_plan::Method;
+use lhvp_plan::{IgWeighting, Method};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -85,6 +85,13 @@ pub struct EvalConfig {
     /// The methods of the coverage study.
     #[serde(serialize_with = "method_names")]
     pub methods: Vec<Method>,
+    /// What a newly seen voxel is worth to the planner, in every run.
+    #[serde(serialize_with = "weighting_name")]
+    pub ig_weighting: IgWeighting,
+}
+
+fn weighting_name<S: serde::Serializer>(w: &IgWeighting, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(w.name())
 }
 
 fn method_names<S: serde::Serializer>(m: &[Method], s: S) -> Result<S::Ok, S::Error> {
@@ -114,6 +121,7 @@ impl EvalConfig {
             layouts: vec!["triangle".into(), "linear".into()],
             paths: vec!["zigzag".into(), "straight".into(), "loop".into()],
             methods: vec![Method::Lhvp, Method::Nearest, Method::LhvpLookahead],
+            ig_weighting: IgWeighting::default(),
         }
     }
 
@@ -200,6 +208,9 @@ pub struct RunResult {
     /// Every viewpoint image of the first patrol: the camera's and its
     /// gaze's floor-plane positions (x, y, x, y), m.
     pub gazes: Vec<[f64; 4]>,
+    /// Every viewpoint image of the first patrol: the floor-plane footprint
+    /// of what it observed ([`Evaluator::footprint`]), m.
+    pub footprints: Vec<Vec<[f64; 2]>>,
 }
 
 /// Every run the configuration asks for, in a fixed order.
@@ -298,6 +309,10 @@ fn run_name(s: &RunSpec) -> String {
     s.label().to_lowercase().replace([' ', '/'], "-")
 }
 
+/// The footprint of a viewpoint image is traced by this many rays along
+/// each image axis.
+const FOOTPRINT_RAYS: u32 = 16;
+
 /// Run one: its patrols in simulation, each into its run folder under
 /// `out`, and their exact coverage.
 pub fn run_one(
@@ -319,6 +334,7 @@ pub fn run_one(
     patrol.params.v_base_mps = spec.v_base_mps;
     patrol.params.t_step_s = spec.t_step_s;
     patrol.params.v_eef_mps = spec.v_eef_mps;
+    patrol.params.ig_weighting = cfg.ig_weighting;
     patrol
         .set_stop_at_poses(spec.stop_s)
         .map_err(|e| e.to_string())?;
@@ -340,17 +356,19 @@ pub fn run_one(
     let mut frames_all = Vec::new();
     let mut over_time = Vec::new();
     let mut gazes = Vec::new();
+    let mut footprints = Vec::new();
     for k in 0..spec.patrols {
         let dir = out.join(format!("{}-patrol{}", run_name(spec), k + 1));
         let (summary, run, _) = sim_to_folder(&patrol, &sim, &dir).map_err(|e| e.to_string())?;
         let text = std::fs::read_to_string(dir.join("camera_poses.csv"))
             .map_err(|e| format!("{}: {e}", dir.display()))?;
         let frames = read_camera_poses(&text).map_err(|e| e.to_string())?;
-        for (acc, images) in [
-            (&mut hit_all, Images::All),
-            (&mut hit_vp, Images::Viewpoints),
+        let measured = evaluator.measure(&frames, 1.0);
+        for (acc, got) in [
+            (&mut hit_all, &measured.all),
+            (&mut hit_vp, &measured.viewpoints),
         ] {
-            for (a, b) in acc.iter_mut().zip(evaluator.captured(&frames, images)) {
+            for (a, b) in acc.iter_mut().zip(got) {
                 *a |= b;
             }
         }
@@ -368,7 +386,7 @@ pub fn run_one(
         if first.is_none() {
             first = Some((summary, run.sim_s - sim.tail_s));
             if spec.experiment == Experiment::Coverage {
-                over_time = evaluator.over_time(&frames, Images::All, 1.0);
+                over_time = measured.over_time;
             }
             gazes = frames
                 .iter()
@@ -384,6 +402,14 @@ pub fn run_one(
                     })
                 })
                 .collect();
+            if spec.experiment == Experiment::Coverage {
+                footprints = frames
+                    .iter()
+                    .filter(|f| f.viewpoint)
+                    .map(|f| evaluator.footprint(f, FOOTPRINT_RAYS))
+                    .filter(|h| !h.is_empty())
+                    .collect();
+            }
         }
         frames_all.extend(frames);
         dirs.push(dir);
@@ -416,6 +442,7 @@ pub fn run_one(
         dirs,
         over_time,
         gazes,
+        footprints,
     })
 }
 
@@ -442,16 +469,72 @@ pub fn run_all(
 ) -> Result<Vec<RunResult>, String> {
     let evs = evaluators(cfg)?;
     let specs = runs(cfg);
-    let results: Vec<Result<RunResult, String>> = specs
+    // Runs are deterministic, and experiments share settings (the
+    // ablation's lhvp on the zig-zag is the coverage study's, and so are the
+    // params sweep's defaults and the stopping experiment's no-stop runs):
+    // each distinct setting runs once, the coverage study's first, and every
+    // experiment that asks for it gets its result.
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (k, s) in specs.iter().enumerate() {
+        match groups.iter_mut().find(|g| same_run(&specs[g[0]], s)) {
+            Some(g) => g.push(k),
+            None => groups.push(vec![k]),
+        }
+    }
+    for g in &mut groups {
+        g.sort_by_key(|&k| specs[k].experiment != Experiment::Coverage);
+    }
+    let ran: Vec<Vec<Result<RunResult, String>>> = groups
         .par_iter()
-        .map(|s| {
+        .map(|g| {
+            let lead = &specs[g[0]];
             let r = evs
-                .get(&s.layout)
-                .ok_or_else(|| format!("no evaluator for {}", s.layout))
-                .and_then(|ev| run_one(s, cfg, ev, out));
-            done(s, &r);
-            r
+                .get(&lead.layout)
+                .ok_or_else(|| format!("no evaluator for {}", lead.layout))
+                .and_then(|ev| run_one(lead, cfg, ev, out));
+            g.iter()
+                .map(|&k| {
+                    let r = r.clone().map(|mut r| {
+                        if specs[k].experiment != r.spec.experiment {
+                            r.over_time.clear();
+                            r.footprints.clear();
+                        }
+                        r.spec = specs[k].clone();
+                        r
+                    });
+                    done(&specs[k], &r);
+                    r
+                })
+                .collect()
         })
         .collect();
-    results.into_iter().collect()
+    let mut by_spec: Vec<Option<Result<RunResult, String>>> = vec![None; specs.len()];
+    for (g, rs) in groups.iter().zip(ran) {
+        for (&k, r) in g.iter().zip(rs) {
+            by_spec[k] = Some(r);
+        }
+    }
+    by_spec
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err("a run was never started".into())))
+        .collect()
+}
+
+/// Two specs that differ in their experiment alone: the same run.
+fn same_run(a: &RunSpec, b: &RunSpec) -> bool {
+    RunSpec {
+        experiment: b.experiment,
+        ..a.clone()
+    } == *b
+}
+
+/// How many distinct runs `specs` hold (see [`run_all`]).
+pub fn distinct_runs(specs: &[RunSpec]) -> usize {
+    let mut lead: Vec<&RunSpec> = Vec::new();
+    for s in specs {
+        if !lead.iter().any(|l| same_run(l, s)) {
+            lead.push(s);
+        }
+    }
+    lead.len()
 }

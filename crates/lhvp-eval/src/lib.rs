@@ -16,5 +16,5 @@ pub mod report;
 
 pub use coverage::{
     AssetCoverage, CameraFrame, CoverageError, CoverageReport, CoverageSpec, Evaluator, Images,
-    RunCoverage, measure_run_folder, read_camera_poses,
+    Measured, RunCoverage, measure_run_folder, read_camera_poses,
 };

@@ -161,7 +161,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     let mut claims = Vec::new();
     let _ = writeln!(
         md,
-        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them. {} runs in {:.0} s.\n",
+        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`. {} runs in {:.0} s.\n",
         100.0 * cfg.coverage.registration_m,
         cfg.coverage.density_per_m2,
         cfg.coverage.pixel_stride,
@@ -172,6 +172,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
         cfg.v_base_mps,
         cfg.t_step_s,
         cfg.v_eef_mps,
+        cfg.ig_weighting.name(),
         results.len(),
         wall_s
     );
@@ -590,9 +591,9 @@ fn method_colour(m: &str) -> (u8, u8, u8) {
 }
 
 /// Coverage over the patrol's time per method, and a top-down map per
-/// layout and path with every viewpoint image's gaze (camera to where its
-/// optical axis meets the scene) coloured by method: first seed, coverage
-/// study.
+/// layout and path with every viewpoint image's footprint (what it
+/// observed, seen from above) and gaze (camera to where its optical axis
+/// meets the scene), coloured by method: first seed, coverage study.
 pub fn study_plots(
     cfg: &EvalConfig,
     results: &[RunResult],
@@ -644,6 +645,9 @@ pub fn study_plots(
             }
             for r in &runs {
                 let c = method_colour(r.spec.method);
+                for f in &r.footprints {
+                    overlay.polygons.push((f.clone(), c));
+                }
                 for g in &r.gazes {
                     overlay
                         .polylines

@@ -237,6 +237,21 @@ fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matt
         with(1) == with(3),
         "the thread count changed what was captured"
     );
+    // One pass gives what the three separate ones give, for any thread
+    // count.
+    let one_pass = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"))
+            .install(|| ev.measure(&frames, 1.0))
+    };
+    let m = one_pass(3);
+    assert_eq!(m, one_pass(1));
+    assert!(m.all == with(1), "measure: all images differ");
+    assert!(m.viewpoints == ev.captured(&frames, Images::Viewpoints));
+    assert_eq!(m.over_time, ev.over_time(&frames, Images::All, 1.0));
+    assert!(m.over_time.len() >= 5, "{} points", m.over_time.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -275,4 +290,70 @@ fn coverage_over_time_rises_to_the_whole_and_the_gaze_meets_the_plane() {
         ev.gaze_hit(&facing_y(1.9 - 3.2)).is_none(),
         "beyond the far depth"
     );
+}
+
+#[test]
+fn a_camera_looking_down_has_the_footprint_of_its_frustum_on_the_floor() {
+    // Nothing but the floor under the camera (the slab stands 3 m away).
+    let s = scene(&boxed("slab", "target", 3.0, [1.0, 0.2, 1.0]));
+    let cam = camera();
+    let ev = Evaluator::new(&s, &cam, spec(0.05, 8)).unwrap_or_else(|e| panic!("{e}"));
+    let h = 1.2f32;
+    // Optical z down, image x along +x, image y along −y.
+    let down = CameraFrame {
+        t_s: 0.0,
+        position: Vec3::new(0.5, -0.5, h),
+        rotation: Quat::from_mat3(&Mat3::from_cols(Vec3::X, -Vec3::Y, -Vec3::Z)),
+        viewpoint: true,
+    };
+    let n = 10;
+    let hull = ev.footprint(&down, n);
+    // A rectangle (the rays along its edges may leave points a rounding
+    // error off its sides).
+    assert!(hull.len() >= 4, "{hull:?}");
+    // The outermost rays are those through the centres of the outer cells
+    // of the n×n grid: the hull spans (n − 1)/n of the image each way.
+    let k = (n - 1) as f64 / n as f64;
+    let w = k * cam.width_px as f64 / cam.fx as f64 * h as f64;
+    let d = k * cam.height_px as f64 / cam.fy as f64 * h as f64;
+    let xs = hull.iter().map(|p| p[0]);
+    let ys = hull.iter().map(|p| p[1]);
+    let (x0, x1) = xs.fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+    let (y0, y1) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+    assert!((x1 - x0 - w).abs() < 1e-3 * w, "{} vs {w}", x1 - x0);
+    assert!((y1 - y0 - d).abs() < 1e-3 * d, "{} vs {d}", y1 - y0);
+    assert!(((x0 + x1) / 2.0 - 0.5).abs() < 0.05 && ((y0 + y1) / 2.0 + 0.5).abs() < 0.05);
+    // Counter-clockwise.
+    let area2: f64 = (0..hull.len())
+        .map(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum();
+    assert!((area2 / 2.0 - w * d).abs() < 1e-2 * w * d, "{area2}");
+    // Higher than the far depth: no footprint.
+    let high = CameraFrame {
+        position: Vec3::new(0.5, -0.5, cam.depth_max_m + 0.5),
+        ..down
+    };
+    assert!(ev.footprint(&high, n).is_empty());
+}
+
+#[test]
+fn the_convex_hull_drops_inner_and_collinear_points() {
+    let pts = vec![
+        [0.0, 0.0],
+        [1.0, 0.0],
+        [2.0, 0.0],
+        [2.0, 2.0],
+        [1.0, 1.0],
+        [0.0, 2.0],
+        [0.5, 1.5],
+        [2.0, 2.0],
+    ];
+    assert_eq!(
+        lhvp_eval::coverage::convex_hull(pts),
+        vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]
+    );
+    assert!(lhvp_eval::coverage::convex_hull(vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).is_empty());
 }

@@ -1,7 +1,9 @@
 //! The experiment grid, the determinism of a run (for any thread count)
 //! and the claims the report decides.
 
-use lhvp_eval::experiments::{EvalConfig, Experiment, Over, RunResult, evaluators, run_one, runs};
+use lhvp_eval::experiments::{
+    EvalConfig, Experiment, Over, RunResult, distinct_runs, evaluators, run_all, run_one, runs,
+};
 use lhvp_eval::report::report;
 
 #[test]
@@ -38,6 +40,61 @@ fn tiny() -> EvalConfig {
     c.coverage.density_per_m2 = 300.0;
     c.layouts = vec!["linear".into()];
     c
+}
+
+#[test]
+fn a_setting_two_experiments_share_runs_once_and_both_get_its_result() {
+    // The quick grid: 88 runs, of which the ablation's lhvp (4), the params
+    // sweep's defaults (12) and the stopping experiment's no-stop runs (12)
+    // are coverage-study runs again.
+    assert_eq!(runs(&EvalConfig::quick()).len(), 88);
+    assert_eq!(distinct_runs(&runs(&EvalConfig::quick())), 60);
+    let cfg = EvalConfig {
+        seeds: vec![0],
+        paths: vec!["zigzag".into()],
+        only: vec![Experiment::Ablation, Experiment::Stopping],
+        ..tiny()
+    };
+    let specs = runs(&cfg);
+    assert_eq!((specs.len(), distinct_runs(&specs)), (4, 3));
+    let out = std::env::temp_dir().join(format!("lhvp-eval-share-{}", std::process::id()));
+    let started = std::sync::atomic::AtomicUsize::new(0);
+    let got = run_all(&cfg, &out, &|_, _| {
+        started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(started.into_inner(), 4, "every spec is reported");
+    assert_eq!(
+        got.iter().map(|r| &r.spec).collect::<Vec<_>>(),
+        specs.iter().collect::<Vec<_>>()
+    );
+    // The ablation's lhvp and the stopping experiment's no-stop run are the
+    // same setting: one result, each under its own spec, and it is what a
+    // run of its own gives.
+    let pick = |e: Experiment, method: &str, stop: f64| {
+        got.iter()
+            .find(|r| r.spec.experiment == e && r.spec.method == method && r.spec.stop_s == stop)
+            .unwrap_or_else(|| panic!("no {e:?} {method} {stop}"))
+    };
+    let (a, b) = (
+        pick(Experiment::Ablation, "lhvp", 0.0),
+        pick(Experiment::Stopping, "lhvp", 0.0),
+    );
+    assert_eq!(a.dirs, b.dirs, "one run folder");
+    assert_eq!(
+        (a.all_images, a.viewpoint_images, a.views),
+        (b.all_images, b.viewpoint_images, b.views)
+    );
+    let evs = evaluators(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let alone = run_one(&b.spec, &cfg, &evs["linear"], &out.join("alone"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((alone.all_images, alone.views), (b.all_images, b.views));
+    // The stop changes the run.
+    assert_ne!(
+        pick(Experiment::Stopping, "lhvp", cfg.stop_s).patrol_s,
+        b.patrol_s
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -103,6 +160,7 @@ fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
         dirs: vec![],
         over_time: vec![(0.0, 0.0), (10.0, mean)],
         gazes: vec![[0.0, 0.0, 1.0, 1.0]],
+        footprints: vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]],
     }
 }
 

@@ -73,6 +73,9 @@ pub struct SummaryParams {
     pub budget_s: f64,
     /// Seed.
     pub seed: u64,
+    /// What a newly seen voxel was worth to the planner (`voxels` or
+    /// `per-target`).
+    pub ig_weighting: String,
     /// Hz.
     pub tick_hz: f64,
     /// Hz.
@@ -248,6 +251,7 @@ pub fn summarize_as(
             stop_at_poses_s: p.stop_s,
             budget_s: run.budget_s,
             seed: p.seed,
+            ig_weighting: p.ig_weighting.name().into(),
             tick_hz: exec.tick_hz,
             camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,

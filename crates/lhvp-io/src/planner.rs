@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use lhvp_plan::PlannerParams;
+use lhvp_plan::{IgWeighting, PlannerParams};
 
 use crate::embedded;
 use crate::error::{LoadError, LoadErrorKind, parse_toml};
@@ -25,6 +25,8 @@ struct RawPlanner {
     min_elevation_deg: f64,
     max_elevation_deg: f64,
     beam_width: usize,
+    #[serde(default)]
+    ig_weighting: Option<String>,
     start_pose: String,
 }
 
@@ -48,6 +50,21 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
     };
     let file = src.display();
     let r: RawPlanner = parse_toml(&file, &src.read_text()?)?;
+    let ig_weighting = match r.ig_weighting.as_deref() {
+        None => IgWeighting::default(),
+        Some(name) => IgWeighting::parse(name).ok_or_else(|| {
+            LoadError::new(
+                file.clone(),
+                LoadErrorKind::Invalid {
+                    key: "ig_weighting".into(),
+                    message: format!(
+                        "`{name}` is not a weighting; allowed: {}",
+                        IgWeighting::ALL.map(IgWeighting::name).join(", ")
+                    ),
+                },
+            )
+        })?,
+    };
     let params = PlannerParams {
         max_candidates: r.max_candidates,
         window: r.window,
@@ -61,6 +78,7 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         min_elevation_deg: r.min_elevation_deg,
         max_elevation_deg: r.max_elevation_deg,
         beam_width: r.beam_width,
+        ig_weighting,
         ..PlannerParams::default()
     };
     params.validate().map_err(|e| {

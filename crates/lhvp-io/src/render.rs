@@ -35,6 +35,9 @@ pub struct Overlay {
     /// Base paths to draw with their discretized poses (the path index picks
     /// the colour).
     pub paths: Vec<(usize, Vec<Pose2>)>,
+    /// Filled polygons in the floor plane, metres, with a colour: drawn
+    /// translucent, under the polylines and points.
+    pub polygons: Vec<(Polyline, Rgb)>,
     /// Polylines in the floor plane, metres, with a colour.
     pub polylines: Vec<(Polyline, Rgb)>,
     /// Points, metres, with a colour.
@@ -197,6 +200,16 @@ fn draw<DB: DrawingBackend>(
             );
             area.draw(&PathElement::new(vec![at, tip], color.stroke_width(2)))?;
         }
+    }
+    for (poly, c) in &overlay.polygons {
+        let pts: Vec<(i32, i32)> = poly
+            .iter()
+            .map(|q| v.px(q[0] as f32, q[1] as f32))
+            .collect();
+        area.draw(&Polygon::new(
+            pts,
+            RGBColor(c.0, c.1, c.2).mix(0.15).filled(),
+        ))?;
     }
     for (line, c) in &overlay.polylines {
         let pts: Vec<(i32, i32)> = line

@@ -3,10 +3,58 @@
 //! A ray of the (downsampled) camera bundle sees the first non-free voxel it
 //! meets (occlusion-aware); it counts when that voxel is a target surface
 //! voxel within the depth range. The marginal gain of a view is the number of
-//! distinct such voxels that the views so far have not seen.
+//! distinct such voxels that the views so far have not seen; the planner
+//! scores it by [`IgWeights`].
 
 use glam::{Quat, Vec3};
 use lhvp_world::{Camera, VoxelGrid};
+
+use crate::params::IgWeighting;
+
+/// What each target surface voxel is worth to the planner's score, by
+/// surface id: 1 each ([`IgWeighting::Voxels`]), or ⌊2³² / n⌋ for a voxel of
+/// a target of n surface voxels ([`IgWeighting::PerTarget`]), so that a
+/// view's score is, up to rounding, 2³² times the sum over targets of the
+/// fraction of each target it newly sees. Integers keep the score exact and
+/// its ties as repeatable as the voxel count's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct IgWeights {
+    by_surface: Vec<u64>,
+    max: u64,
+}
+
+impl IgWeights {
+    /// The weights of `grid`'s surface voxels under `weighting`.
+    pub fn new(grid: &VoxelGrid, weighting: IgWeighting) -> Self {
+        let mut by_surface = vec![1u64; grid.surface_count()];
+        if weighting == IgWeighting::PerTarget {
+            for t in 0..grid.target_count() {
+                let r = grid.target_surface(t as u16);
+                if let Some(w) = (1u64 << 32).checked_div(u64::from(r.end - r.start)) {
+                    by_surface[r.start as usize..r.end as usize].fill(w.max(1));
+                }
+            }
+        }
+        let max = by_surface.iter().copied().max().unwrap_or(1);
+        Self { by_surface, max }
+    }
+
+    /// The weight of surface voxel `id` (0 for an id out of range).
+    #[inline]
+    pub fn of(&self, id: u32) -> u64 {
+        self.by_surface.get(id as usize).copied().unwrap_or(0)
+    }
+
+    /// The score of a set of surface ids: the sum of their weights.
+    pub fn score(&self, ids: &[u32]) -> u64 {
+        ids.iter().map(|&id| self.of(id)).sum()
+    }
+
+    /// The largest weight of any voxel.
+    pub fn max(&self) -> u64 {
+        self.max
+    }
+}
 
 /// The rays of a camera in its optical frame, and its depth range.
 #[derive(Clone, Debug, PartialEq)]
@@ -160,10 +208,10 @@ pub fn marginal_ig(
     scratch.new_ids.len() as u32
 }
 
-/// An upper bound on any view's marginal gain, for pruning: the target
+/// An upper bound on any view's marginal score, for pruning: the target
 /// surface voxels are grouped into clusters of nearby voxels, and a view can
 /// gain at most the unseen voxels of the clusters its ray cone reaches (and
-/// at most one per ray). A candidate whose bound is below the best gain found
+/// at most one per ray, each worth at most the largest weight). A candidate whose bound is below the best gain found
 /// so far cannot be the best, nor tie with it, so skipping it leaves the
 /// greedy choice exactly as it was.
 #[derive(Clone, Debug)]
@@ -174,7 +222,8 @@ pub struct IgBound {
     /// +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
     faces: Vec<u8>,
     members: Vec<Vec<u32>>,
-    unseen: Vec<u32>,
+    /// Per cluster: the summed weight of its voxels not yet seen.
+    unseen: Vec<u64>,
 }
 
 const FACE_DIRS: [Vec3; 6] = [
@@ -238,23 +287,34 @@ impl IgBound {
             out.centres.push(centre);
             out.radii.push(r);
             out.faces.push(mask);
-            out.unseen.push(ids.len() as u32);
+            out.unseen.push(ids.len() as u64);
             out.members.push(ids);
         }
         out
     }
 
-    /// Recount the unseen voxels of every cluster.
-    pub fn update(&mut self, seen: &SeenSet) {
+    /// Re-add the weights of every cluster's voxels not in `seen`.
+    pub fn update(&mut self, seen: &SeenSet, weights: &IgWeights) {
         for (u, m) in self.unseen.iter_mut().zip(&self.members) {
-            *u = m.iter().filter(|&&id| !seen.contains(id)).count() as u32;
+            *u = m
+                .iter()
+                .filter(|&&id| !seen.contains(id))
+                .map(|&id| weights.of(id))
+                .sum();
         }
     }
 
-    /// The bound for a camera at `position` looking along `rotation`'s z.
-    pub fn bound(&self, bundle: &RayBundle, position: Vec3, rotation: Quat) -> u32 {
+    /// The bound for a camera at `position` looking along `rotation`'s z,
+    /// under the `weights` the last [`IgBound::update`] used.
+    pub fn bound(
+        &self,
+        bundle: &RayBundle,
+        weights: &IgWeights,
+        position: Vec3,
+        rotation: Quat,
+    ) -> u64 {
         let axis = rotation * Vec3::Z;
-        let mut total = 0u32;
+        let mut total = 0u64;
         for k in 0..self.centres.len() {
             if self.unseen[k] == 0 {
                 continue;
@@ -279,7 +339,7 @@ impl IgBound {
             }
             total += self.unseen[k];
         }
-        total.min(bundle.dirs.len() as u32)
+        total.min(bundle.dirs.len() as u64 * weights.max())
     }
 }
 

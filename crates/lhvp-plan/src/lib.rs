@@ -32,6 +32,6 @@ pub mod planner;
 pub use candidates::{Candidate, FilterCounts};
 pub use collider::SceneCollider;
 pub use error::PlanError;
-pub use ig::{IgBound, IgScratch, RayBundle, SeenSet};
-pub use params::PlannerParams;
+pub use ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet};
+pub use params::{IgWeighting, PlannerParams};
 pub use planner::{MeasuredState, Method, PlannedView, Planner, ViewPlan, WindowPlan};

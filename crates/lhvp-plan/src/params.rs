@@ -4,6 +4,38 @@ use lhvp_kin::IkParams;
 
 use crate::error::PlanError;
 
+/// What a newly seen target surface voxel is worth to the planner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IgWeighting {
+    /// Every voxel counts one: the paper's gain (the number of new voxels),
+    /// under which one large target outweighs several small ones.
+    #[default]
+    Voxels,
+    /// Each target's new voxels as a fraction of that target's surface:
+    /// every target counts the same however large it is, so the gain is the
+    /// rise in the mean coverage over targets (what the paper reports and
+    /// the evaluation measures).
+    PerTarget,
+}
+
+impl IgWeighting {
+    /// Every weighting, by its config name.
+    pub const ALL: [Self; 2] = [Self::Voxels, Self::PerTarget];
+
+    /// The name in config files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PerTarget => "per-target",
+            Self::Voxels => "voxels",
+        }
+    }
+
+    /// Parse a name of [`IgWeighting::name`].
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|w| w.name() == s)
+    }
+}
+
 /// Everything the planner is tuned by.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlannerParams {
@@ -48,6 +80,8 @@ pub struct PlannerParams {
     pub reach_filter: bool,
     /// Beam width of `lhvp-lookahead`.
     pub beam_width: usize,
+    /// What a newly seen voxel is worth (see [`IgWeighting`]).
+    pub ig_weighting: IgWeighting,
     /// The base stands still this long at every base pose, s: the arm has
     /// `T_step + stop_s` between poses, so the candidate sphere is
     /// `v_eef · (T_step + stop_s)` and the reach time may be that long.
@@ -78,6 +112,7 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
+            ig_weighting: IgWeighting::Voxels,
             stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,

@@ -12,7 +12,7 @@ use rand_chacha::rand_core::SeedableRng;
 use crate::candidates::{Candidate, FilterCounts, OutOfTime, base_iso};
 use crate::collider::SceneCollider;
 use crate::error::PlanError;
-use crate::ig::{IgBound, IgScratch, RayBundle, SeenSet, marginal_ig};
+use crate::ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet, marginal_ig};
 use crate::params::PlannerParams;
 
 /// Which planner.
@@ -166,6 +166,7 @@ pub struct Planner<'a> {
     pub(crate) params: PlannerParams,
     pub(crate) tvp: [f64; MAX_DOF],
     pub(crate) bound: IgBound,
+    pub(crate) weights: IgWeights,
 }
 
 /// Mixed into the seed of the beam members other than greedy's.
@@ -174,6 +175,8 @@ const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
 struct Beam {
     q: JointVec,
     seen: SeenSet,
+    /// The summed score of its views (from the beam's start).
+    score: u64,
     views: Vec<PlannedView>,
 }
 
@@ -210,6 +213,7 @@ impl<'a> Planner<'a> {
             params,
             tvp,
             bound: IgBound::new(grid, 8),
+            weights: IgWeights::new(grid, params.ig_weighting),
         })
     }
 
@@ -295,6 +299,13 @@ impl<'a> Planner<'a> {
         )
     }
 
+    /// Marginal score of a candidate against `seen`: its new voxels, each
+    /// by its weight (`ig_weighting`).
+    fn score_of(&self, c: &Candidate, seen: &SeenSet, scratch: &mut IgScratch) -> u64 {
+        self.ig_of(c, seen, scratch);
+        self.weights.score(&scratch.new_ids)
+    }
+
     /// The view of configuration `q` from `base`, its gain counted into `seen`.
     fn view_at(
         &self,
@@ -323,7 +334,7 @@ impl<'a> Planner<'a> {
         }
     }
 
-    /// Pick among candidates: the largest marginal gain (ties by the RNG),
+    /// Pick among candidates: the largest marginal score (ties by the RNG),
     /// or for `Nearest` the gaze closest to the nearest target's centre.
     pub(crate) fn choose(
         &self,
@@ -367,20 +378,23 @@ impl<'a> Planner<'a> {
         // put back in sampling order, so the RNG picks exactly what a full
         // scan in sampling order would.
         let mut bound = self.bound.clone();
-        bound.update(seen);
-        let mut order: Vec<(u32, usize)> = cands
+        bound.update(seen, &self.weights);
+        let mut order: Vec<(u64, usize)> = cands
             .iter()
             .enumerate()
-            .map(|(k, c)| (bound.bound(self.bundle, c.position(), c.rotation()), k))
+            .map(|(k, c)| {
+                let ub = bound.bound(self.bundle, &self.weights, c.position(), c.rotation());
+                (ub, k)
+            })
             .collect();
         order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-        let mut best_ig = 0u32;
+        let mut best_ig = 0u64;
         let mut ties: Vec<usize> = Vec::new();
         for &(ub, k) in &order {
             if !ties.is_empty() && ub < best_ig {
                 break;
             }
-            let ig = self.ig_of(&cands[k], seen, scratch);
+            let ig = self.score_of(&cands[k], seen, scratch);
             if ties.is_empty() || ig > best_ig {
                 best_ig = ig;
                 ties.clear();
@@ -513,6 +527,7 @@ impl<'a> Planner<'a> {
         let begin = Beam {
             q: *q_start,
             seen: seen0,
+            score: 0,
             views: vec![start],
         };
         let steps: Vec<(usize, Pose2)> = poses.iter().copied().enumerate().skip(1).collect();
@@ -544,7 +559,7 @@ impl<'a> Planner<'a> {
         let mut beams = vec![begin];
         let mut cands = Vec::with_capacity(m);
         struct Child {
-            total: u32,
+            total: u64,
             beam: usize,
             cand: Option<Candidate>,
             counts: FilterCounts,
@@ -562,10 +577,10 @@ impl<'a> Planner<'a> {
                 };
                 let (counts, stopped) =
                     self.candidates(base, &beam.q, m, rng, out_of_time, &mut cands);
-                let before = beam.seen.len() as u32;
-                let igs: Vec<u32> = cands
+                let before = beam.score;
+                let igs: Vec<u64> = cands
                     .iter()
-                    .map(|c| self.ig_of(c, &beam.seen, &mut scratch))
+                    .map(|c| self.score_of(c, &beam.seen, &mut scratch))
                     .collect();
                 if b == 0 {
                     // Greedy's choice, exactly as `choose` makes it: the
@@ -586,7 +601,7 @@ impl<'a> Planner<'a> {
                         stopped,
                     });
                 }
-                let mut scored: Vec<(u32, usize)> = igs.iter().copied().zip(0..).collect();
+                let mut scored: Vec<(u64, usize)> = igs.iter().copied().zip(0..).collect();
                 // Best first; equal gains keep sampling order.
                 scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 if scored.is_empty() && b > 0 {
@@ -627,12 +642,18 @@ impl<'a> Planner<'a> {
                 let mut seen = parent.seen.clone();
                 let q = child.cand.map(|c| c.q).unwrap_or(parent.q);
                 let mut v = self.view_at(i, base, &q, &mut seen, &mut scratch);
+                let score = parent.score + self.weights.score(&scratch.new_ids);
                 v.counts = child.counts;
                 v.held = child.cand.is_none();
                 v.out_of_time = child.stopped;
                 let mut views = parent.views.clone();
                 views.push(v);
-                next.push(Beam { q, seen, views });
+                next.push(Beam {
+                    q,
+                    seen,
+                    score,
+                    views,
+                });
             }
             beams = next;
             if let Some(v) = beams.first().and_then(|b| b.views.last()) {
@@ -642,7 +663,7 @@ impl<'a> Planner<'a> {
         // Best total; on a tie the earlier beam (greedy's) wins.
         let mut best = 0;
         for (k, b) in beams.iter().enumerate() {
-            if b.seen.len() > beams[best].seen.len() {
+            if b.score > beams[best].score {
                 best = k;
             }
         }
@@ -660,6 +681,7 @@ impl<'a> Planner<'a> {
             },
             arm: self.arm.clone(),
             bound: self.bound.clone(),
+            weights: self.weights.clone(),
             ..*self
         })
     }
@@ -718,6 +740,7 @@ impl<'a> Planner<'a> {
             let begin = Beam {
                 q: state.q,
                 seen: seen.clone(),
+                score: 0,
                 views: Vec::with_capacity(width),
             };
             let rngs = [rng, ChaCha8Rng::seed_from_u64(window_seed ^ BEAM_STREAM)];

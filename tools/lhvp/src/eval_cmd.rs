@@ -23,6 +23,10 @@ pub struct EvalArgs {
     /// images, patrols); repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
+    /// The methods of the coverage study (default lhvp, nearest and, but
+    /// for --quick, lhvp-lookahead); repeat or separate by commas.
+    #[arg(long, value_delimiter = ',')]
+    methods: Vec<String>,
     /// Seeds per cell (0, 1, …, N-1).
     #[arg(long)]
     seeds: Option<u64>,
@@ -50,6 +54,11 @@ pub struct EvalArgs {
     /// Target surface samples per square metre.
     #[arg(long)]
     sample_density: Option<f32>,
+    /// What a newly seen voxel is worth to the planner: per-target (each
+    /// target's new voxels as a fraction of its surface) or voxels (the
+    /// paper's count).
+    #[arg(long, value_parser = parse_weighting)]
+    ig_weighting: Option<lhvp_plan::IgWeighting>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.
     #[arg(long)]
@@ -61,6 +70,13 @@ pub struct EvalArgs {
     /// run); by default they are removed once the run is scored.
     #[arg(long)]
     keep_recordings: bool,
+}
+
+fn parse_weighting(s: &str) -> Result<lhvp_plan::IgWeighting, String> {
+    lhvp_plan::IgWeighting::parse(s).ok_or_else(|| {
+        let names = lhvp_plan::IgWeighting::ALL.map(lhvp_plan::IgWeighting::name);
+        format!("allowed: {}", names.join(", "))
+    })
 }
 
 fn config(a: &EvalArgs) -> Result<EvalConfig> {
@@ -77,6 +93,18 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
                 Experiment::from_name(n).with_context(|| {
                     let names: Vec<&str> = Experiment::ALL.iter().map(|(n, _)| *n).collect();
                     format!("--only `{n}`: allowed: {}", names.join(", "))
+                })
+            })
+            .collect::<Result<_>>()?;
+    }
+    if !a.methods.is_empty() {
+        c.methods = a
+            .methods
+            .iter()
+            .map(|n| {
+                lhvp_plan::Method::from_name(n).with_context(|| {
+                    let names: Vec<&str> = lhvp_plan::Method::ALL.iter().map(|(n, _)| *n).collect();
+                    format!("--methods `{n}`: allowed: {}", names.join(", "))
                 })
             })
             .collect::<Result<_>>()?;
@@ -111,6 +139,9 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(v) = a.sample_density {
         c.coverage.density_per_m2 = v;
     }
+    if let Some(w) = a.ig_weighting {
+        c.ig_weighting = w;
+    }
     // Every run's parameters are checked before any runs.
     let mut p = lhvp_plan::PlannerParams {
         max_candidates: c.max_candidates,
@@ -137,10 +168,12 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .context("starting the worker threads")?;
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let total = runs(&cfg).len();
+    let specs = runs(&cfg);
+    let total = specs.len();
     println!(
-        "lhvp eval{}: {total} runs ({} seeds, M = {}, every {} px), into {}",
+        "lhvp eval{}: {total} runs, {} distinct ({} seeds, M = {}, every {} px), into {}",
         if a.quick { " --quick" } else { "" },
+        lhvp_eval::experiments::distinct_runs(&specs),
         cfg.seeds.len(),
         cfg.max_candidates,
         cfg.coverage.pixel_stride,
@@ -211,7 +244,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             p.file_name()
                 .is_some_and(|n| n.to_string_lossy().starts_with("gazes_"))
         }) {
-            md.push_str("The gaze maps draw, for every viewpoint image of the first seed, a line from the camera to where its optical axis meets the scene: lhvp blue, nearest orange, lhvp-lookahead green.\n\n");
+            md.push_str("The maps draw, for every viewpoint image of the first seed, its footprint (the convex hull, seen from above, of where a 16×16 grid of its rays met the scene), shaded, and a line from the camera to where its optical axis meets the scene: lhvp blue, nearest orange, lhvp-lookahead green.\n\n");
         }
         for p in plots
             .iter()

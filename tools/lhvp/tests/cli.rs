@@ -517,7 +517,28 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         .unwrap_or_else(|e| panic!("{e}"))
         .replace("t_step_s = 2.0", "t_step_s = -2.0"),
     );
+    let weighting = planner(
+        "weighting.toml",
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/planner.toml"
+        ))
+        .unwrap_or_else(|e| panic!("{e}"))
+        .replace("ig_weighting = \"voxels\"", "ig_weighting = \"pixels\""),
+    );
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["sim", "--config", &weighting],
+            "ig_weighting`: `pixels` is not a weighting; allowed: voxels, per-target",
+        ),
+        (
+            vec!["eval", "--ig-weighting", "pixels"],
+            "allowed: voxels, per-target",
+        ),
+        (
+            vec!["eval", "--methods", "best"],
+            "--methods `best`: allowed: lhvp",
+        ),
         (
             vec!["bench", "latency", "--rate", "5000"],
             "allowed 100 ..= 1000",
