@@ -508,23 +508,21 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         f.to_string_lossy().into_owned()
     };
     let unknown = planner("unknown.toml", "max_candidates = 10\nwindw = 3\n");
-    let bad = planner(
-        "bad.toml",
-        &std::fs::read_to_string(concat!(
+    // The shipped planner.toml with one line changed.
+    let shipped_but = |name: &str, from: &str, to: &str| {
+        let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../config/planner.toml"
         ))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .replace("t_step_s = 2.0", "t_step_s = -2.0"),
-    );
-    let weighting = planner(
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!(text.contains(from), "planner.toml has no `{from}`");
+        planner(name, &text.replace(from, to))
+    };
+    let bad = shipped_but("bad.toml", "t_step_s = 2.0", "t_step_s = -2.0");
+    let weighting = shipped_but(
         "weighting.toml",
-        &std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../config/planner.toml"
-        ))
-        .unwrap_or_else(|e| panic!("{e}"))
-        .replace("ig_weighting = \"voxels\"", "ig_weighting = \"pixels\""),
+        "ig_weighting = \"voxels\"",
+        "ig_weighting = \"pixels\"",
     );
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
