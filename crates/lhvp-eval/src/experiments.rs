@@ -474,13 +474,7 @@ pub fn run_all(
     // params sweep's defaults and the stopping experiment's no-stop runs):
     // each distinct setting runs once, the coverage study's first, and every
     // experiment that asks for it gets its result.
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for (k, s) in specs.iter().enumerate() {
-        match groups.iter_mut().find(|g| same_run(&specs[g[0]], s)) {
-            Some(g) => g.push(k),
-            None => groups.push(vec![k]),
-        }
-    }
+    let mut groups = same_runs(&specs);
     for g in &mut groups {
         g.sort_by_key(|&k| specs[k].experiment != Experiment::Coverage);
     }
@@ -528,13 +522,20 @@ fn same_run(a: &RunSpec, b: &RunSpec) -> bool {
     } == *b
 }
 
-/// How many distinct runs `specs` hold (see [`run_all`]).
-pub fn distinct_runs(specs: &[RunSpec]) -> usize {
-    let mut lead: Vec<&RunSpec> = Vec::new();
-    for s in specs {
-        if !lead.iter().any(|l| same_run(l, s)) {
-            lead.push(s);
+/// The indices of `specs` grouped by run: each group one setting, in the
+/// order of its first spec.
+fn same_runs(specs: &[RunSpec]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (k, s) in specs.iter().enumerate() {
+        match groups.iter_mut().find(|g| same_run(&specs[g[0]], s)) {
+            Some(g) => g.push(k),
+            None => groups.push(vec![k]),
         }
     }
-    lead.len()
+    groups
+}
+
+/// How many distinct runs `specs` hold (see [`run_all`]).
+pub fn distinct_runs(specs: &[RunSpec]) -> usize {
+    same_runs(specs).len()
 }

@@ -201,23 +201,20 @@ fn draw<DB: DrawingBackend>(
             area.draw(&PathElement::new(vec![at, tip], color.stroke_width(2)))?;
         }
     }
-    for (poly, c) in &overlay.polygons {
-        let pts: Vec<(i32, i32)> = poly
-            .iter()
+    let pixels = |line: &Polyline| -> Vec<(i32, i32)> {
+        line.iter()
             .map(|q| v.px(q[0] as f32, q[1] as f32))
-            .collect();
+            .collect()
+    };
+    for (poly, c) in &overlay.polygons {
         area.draw(&Polygon::new(
-            pts,
+            pixels(poly),
             RGBColor(c.0, c.1, c.2).mix(0.15).filled(),
         ))?;
     }
     for (line, c) in &overlay.polylines {
-        let pts: Vec<(i32, i32)> = line
-            .iter()
-            .map(|q| v.px(q[0] as f32, q[1] as f32))
-            .collect();
         area.draw(&PathElement::new(
-            pts,
+            pixels(line),
             RGBColor(c.0, c.1, c.2).stroke_width(1),
         ))?;
     }
