@@ -16,12 +16,12 @@
 //! captured is a set, and sets are merged by union, so the result does not
 //! depend on the number of threads.
 
-use std::collections::HashMap;
 use std::ops::Range;
 
 use glam::{Quat, Vec3};
 use lhvp_world::{Camera, ExactScene, Scene, SurfaceSamples};
 use rayon::prelude::*;
+use rustc_hash::FxHashMap;
 use serde::Serialize;
 
 /// How coverage is measured.
@@ -198,8 +198,12 @@ pub struct Evaluator {
     samples: Vec<Vec3>,
     ranges: Vec<Range<u32>>,
     names: Vec<String>,
-    /// Sample indices by cell of edge `registration_m`.
-    cells: HashMap<[i32; 3], Vec<u32>>,
+    /// Each cell's samples, cells of edge `2 · registration_m`: the cell's
+    /// `(start, len)` in `cell_samples`. Fx hashing, as the lookups are most
+    /// of the casting's time and the keys are no attacker's.
+    cells: FxHashMap<[i32; 3], (u32, u32)>,
+    /// Samples (position and index), grouped by cell.
+    cell_samples: Vec<(Vec3, u32)>,
     /// Ray directions of the strided image, optical frame.
     dirs: Vec<Vec3>,
 }
@@ -240,12 +244,16 @@ impl Evaluator {
             return Err(CoverageError::NoTargets);
         }
         let s = SurfaceSamples::new(scene, spec.density_per_m2, spec.sample_seed);
-        let mut cells: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
-        for (i, p) in s.points.iter().enumerate() {
-            cells
-                .entry(cell(*p, spec.registration_m))
-                .or_default()
-                .push(i as u32);
+        let size = 2.0 * spec.registration_m;
+        let mut keyed: Vec<([i32; 3], u32)> = (s.points.iter().enumerate())
+            .map(|(i, p)| (cell(*p, size), i as u32))
+            .collect();
+        keyed.sort_unstable();
+        let mut cells = FxHashMap::default();
+        let mut cell_samples = Vec::with_capacity(keyed.len());
+        for group in keyed.chunk_by(|a, b| a.0 == b.0) {
+            cells.insert(group[0].0, (cell_samples.len() as u32, group.len() as u32));
+            cell_samples.extend(group.iter().map(|k| (s.points[k.1 as usize], k.1)));
         }
         let stride = spec.pixel_stride;
         let mut dirs = Vec::new();
@@ -272,6 +280,7 @@ impl Evaluator {
             ranges: s.target_ranges,
             names: scene.targets().map(|a| a.name.clone()).collect(),
             cells,
+            cell_samples,
             dirs,
         })
     }
@@ -310,15 +319,22 @@ impl Evaluator {
             if h.distance_m < self.camera.depth_min_m {
                 continue;
             }
-            let c = cell(h.point, r);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let Some(ids) = self.cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+            // Every cell a sample within r of the hit can be in (a cell is
+            // 2r wide: 1 or 2 per axis), with a margin for rounding.
+            let reach = Vec3::splat(1.01 * r);
+            let (lo, hi) = (
+                cell(h.point - reach, 2.0 * r),
+                cell(h.point + reach, 2.0 * r),
+            );
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        let Some(&(start, len)) = self.cells.get(&[x, y, z]) else {
                             continue;
                         };
-                        for &i in ids {
-                            if (self.samples[i as usize] - h.point).length_squared() <= r2 {
+                        let ids = &self.cell_samples[start as usize..(start + len) as usize];
+                        for &(q, i) in ids {
+                            if (q - h.point).length_squared() <= r2 {
                                 mark(i);
                             }
                         }
