@@ -629,6 +629,23 @@ fn mean_target_fraction(w: &World, seen: &SeenSet) -> f64 {
         / n as f64
 }
 
+/// What the planner maximises, recomputed here from the seen set: the
+/// number of target surface voxels (`voxels`), or each target's count
+/// weighted ⌊2³²/n⌋ for its n surface voxels (`per-target`).
+fn planner_objective(w: &World, weighting: lhvp_plan::IgWeighting, seen: &SeenSet) -> u64 {
+    (0..w.grid.target_count())
+        .map(|t| {
+            let r = w.grid.target_surface(t as u16);
+            let n = u64::from(r.end - r.start);
+            let got = r.filter(|&id| seen.contains(id)).count() as u64;
+            match weighting {
+                lhvp_plan::IgWeighting::Voxels => got,
+                lhvp_plan::IgWeighting::PerTarget => got * ((1u64 << 32) / n.max(1)),
+            }
+        })
+        .sum()
+}
+
 #[test]
 fn each_ig_weighting_plans_for_what_it_counts() {
     // Per-target weighting is greedy on the mean over targets, voxels on
@@ -690,17 +707,27 @@ fn plans_are_bit_identical_for_the_same_seed() {
         Method::Lhvp,
     );
     assert_ne!(a.golden_hash(), c.golden_hash(), "the seed must matter");
-    // The golden hash of this scenario: a change here means plans changed.
-    assert_eq!(
-        a.golden_hash(),
-        GOLDEN_TRIANGLE_ZIGZAG_M120,
-        "golden hash {:016x}",
-        a.golden_hash()
-    );
+    // The golden hash of this scenario under each weighting, the default
+    // first: a change here means plans changed.
+    use lhvp_plan::IgWeighting::{PerTarget, Voxels};
+    assert_eq!(PlannerParams::default().ig_weighting, PerTarget);
+    for (weighting, golden) in [
+        (PerTarget, GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET),
+        (Voxels, GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS),
+    ] {
+        let p = PlannerParams {
+            ig_weighting: weighting,
+            ..params(&w, 120)
+        };
+        let h = plan(&w, p, "zigzag", Method::Lhvp).golden_hash();
+        assert_eq!(h, golden, "{}: golden hash {h:016x}", weighting.name());
+    }
 }
 
-// Set when the triangle layout was revised (every target in range of every path).
-const GOLDEN_TRIANGLE_ZIGZAG_M120: u64 = 0x06fe_bb99_f3c8_40a6;
+// Set when the triangle layout was revised (every target in range of every
+// path); the per-target one when that weighting became the default.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x06fe_bb99_f3c8_40a6;
+const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0x5501_e707_0f6b_d292;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -1015,41 +1042,40 @@ fn a_second_patrol_looks_at_what_the_first_missed() {
 #[test]
 fn lhvp_beats_nearest_and_lookahead_is_at_least_greedy_on_every_path() {
     // Greedy's own path is member 0 of the beam, so `look >= lhvp` holds by
-    // construction; what can fail is the search itself: a beam that never
-    // keeps a non-greedy member plans exactly greedy's coverage everywhere.
-    let mut strictly_better = 0;
-    for layout in ["triangle", "linear"] {
-        let w = world(layout);
-        for path in ["straight", "loop", "zigzag"] {
-            let p = params(&w, 200);
-            let lhvp = plan(&w, p, path, Method::Lhvp).coverage();
-            let nearest = plan(&w, p, path, Method::Nearest).coverage();
-            let look = plan(
-                &w,
-                PlannerParams { beam_width: 2, ..p },
-                path,
-                Method::LhvpLookahead,
-            )
-            .coverage();
-            eprintln!(
-                "{layout}/{path}: lhvp {:.3} nearest {:.3} lookahead {:.3}",
-                lhvp, nearest, look
-            );
-            assert!(
-                lhvp > nearest,
-                "{layout}/{path}: lhvp {lhvp} <= nearest {nearest}"
-            );
-            assert!(
-                look >= lhvp,
-                "{layout}/{path}: lookahead {look} < lhvp {lhvp}"
-            );
-            if look > lhvp {
-                strictly_better += 1;
+    // construction, on the objective the planner maximises under each
+    // weighting; what can fail is the search itself: a beam that never
+    // keeps a non-greedy member plans exactly greedy's value everywhere.
+    for weighting in lhvp_plan::IgWeighting::ALL {
+        let name = weighting.name();
+        let mut strictly_better = 0;
+        for layout in ["triangle", "linear"] {
+            let w = world(layout);
+            for path in ["straight", "loop", "zigzag"] {
+                let p = PlannerParams {
+                    ig_weighting: weighting,
+                    ..params(&w, 200)
+                };
+                let value = |m, p| planner_objective(&w, weighting, &plan(&w, p, path, m).seen);
+                let lhvp = value(Method::Lhvp, p);
+                let nearest = value(Method::Nearest, p);
+                let look = value(Method::LhvpLookahead, PlannerParams { beam_width: 2, ..p });
+                eprintln!("{name} {layout}/{path}: lhvp {lhvp} nearest {nearest} lookahead {look}");
+                assert!(
+                    lhvp > nearest,
+                    "{name} {layout}/{path}: lhvp {lhvp} <= nearest {nearest}"
+                );
+                assert!(
+                    look >= lhvp,
+                    "{name} {layout}/{path}: lookahead {look} < lhvp {lhvp}"
+                );
+                if look > lhvp {
+                    strictly_better += 1;
+                }
             }
         }
+        assert!(
+            strictly_better >= 3,
+            "{name}: the beam found a better patrol than greedy on only {strictly_better} of 6 paths"
+        );
     }
-    assert!(
-        strictly_better >= 3,
-        "the beam found a better patrol than greedy on only {strictly_better} of 6 paths"
-    );
 }

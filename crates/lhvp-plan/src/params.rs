@@ -9,12 +9,12 @@ use crate::error::PlanError;
 pub enum IgWeighting {
     /// Every voxel counts one: the paper's gain (the number of new voxels),
     /// under which one large target outweighs several small ones.
-    #[default]
     Voxels,
     /// Each target's new voxels as a fraction of that target's surface:
     /// every target counts the same however large it is, so the gain is the
     /// rise in the mean coverage over targets (what the paper reports and
-    /// the evaluation measures).
+    /// the evaluation measures). The default: see ARCHITECTURE.md.
+    #[default]
     PerTarget,
 }
 
@@ -112,7 +112,7 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
-            ig_weighting: IgWeighting::Voxels,
+            ig_weighting: IgWeighting::default(),
             stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,

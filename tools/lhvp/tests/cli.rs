@@ -521,7 +521,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     let bad = shipped_but("bad.toml", "t_step_s = 2.0", "t_step_s = -2.0");
     let weighting = shipped_but(
         "weighting.toml",
-        "ig_weighting = \"voxels\"",
+        "ig_weighting = \"per-target\"",
         "ig_weighting = \"pixels\"",
     );
     let cases: Vec<(Vec<&str>, &str)> = vec![
