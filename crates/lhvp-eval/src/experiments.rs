@@ -125,18 +125,20 @@ impl EvalConfig {
         }
     }
 
-    /// The reduced grid of `lhvp eval --quick`: 2 seeds, M = 250, every 8th
-    /// pixel, the sweeps at their ends, 2 patrols, no lookahead row.
+    /// The reduced grid of `lhvp eval --quick`: 2 seeds, every 10th pixel
+    /// (64 × 48 rays), the sweeps at their ends, 2 patrols, no lookahead
+    /// row. The planner keeps the paper's settings (M = 980 among them), so
+    /// the claims are checked on the planner the full run measures; the
+    /// coarser image only lowers coverage (ARCHITECTURE.md).
     pub fn quick() -> Self {
         Self {
             seeds: vec![0, 1],
-            max_candidates: 250,
             v_base_sweep: vec![0.25, 0.5, 1.0],
             t_step_sweep: vec![1.0, 2.0],
             v_eef_sweep: vec![0.2, 0.4],
             patrols: 2,
             coverage: CoverageSpec {
-                pixel_stride: 8,
+                pixel_stride: 10,
                 ..CoverageSpec::default()
             },
             methods: vec![Method::Lhvp, Method::Nearest],

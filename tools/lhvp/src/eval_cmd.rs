@@ -15,8 +15,8 @@ pub struct EvalArgs {
     /// Where report.md, results.json and every run's folder go.
     #[arg(long, default_value = "runs/eval")]
     out: PathBuf,
-    /// The reduced grid (2 seeds, M = 250, every 8th pixel, the sweeps'
-    /// ends): a few minutes on 2 cores.
+    /// The reduced grid (2 seeds, every 10th pixel, the sweeps' ends; the
+    /// planner at the paper's settings): about 2 minutes on 2 cores.
     #[arg(long)]
     quick: bool,
     /// Run only these experiments (coverage, ablation, params, stopping,
