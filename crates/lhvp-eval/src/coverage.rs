@@ -319,8 +319,9 @@ impl Evaluator {
             if h.distance_m < self.camera.depth_min_m {
                 continue;
             }
-            // Every cell a sample within r of the hit can be in (a cell is
-            // 2r wide: 1 or 2 per axis), with a margin for rounding.
+            // Every cell a sample within r of the hit can be in: cells are
+            // 2r wide, so 2 per axis (3 when the 1 % margin for rounding
+            // crosses a boundary).
             let reach = Vec3::splat(1.01 * r);
             let (lo, hi) = (
                 cell(h.point - reach, 2.0 * r),
