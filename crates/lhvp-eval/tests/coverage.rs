@@ -2,7 +2,8 @@
 //! facing a plane captures its footprint grown by the registration
 //! distance; a target behind an obstacle captures nothing; the registration
 //! distance decides as defined; viewpoint images never capture more than
-//! all images; threads do not change the result.
+//! all images; threads do not change the result; what a frame captures is
+//! what a brute-force search over every sample finds.
 
 use glam::{Mat3, Quat, Vec3};
 use lhvp_eval::{CameraFrame, CoverageSpec, Evaluator, Images, read_camera_poses};
@@ -356,4 +357,73 @@ fn the_convex_hull_drops_inner_and_collinear_points() {
         vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]
     );
     assert!(lhvp_eval::coverage::convex_hull(vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).is_empty());
+}
+
+#[test]
+fn what_a_frame_captures_is_every_sample_within_r_of_a_hit_found_by_brute_force() {
+    // The evaluator looks samples up by cell; here every hit is checked
+    // against every sample. Boxes off the grid, cameras at odd poses, radii
+    // that are not round numbers: the cell boundaries fall everywhere.
+    let s = scene(&format!(
+        "{}{}{}",
+        boxed("a", "target", 1.37, [1.3, 0.4, 1.1]),
+        boxed("b", "target", 2.61, [0.7, 0.9, 1.9]),
+        boxed("wall", "obstacle", 3.4, [5.0, 0.1, 3.0]),
+    ));
+    let cam = camera();
+    let frames: Vec<CameraFrame> = (0..6)
+        .map(|k| {
+            let k = k as f32;
+            let yaw = Quat::from_rotation_z(0.31 * k - 0.8);
+            let pitch = Quat::from_rotation_x(-0.17 * k);
+            CameraFrame {
+                t_s: f64::from(k),
+                position: Vec3::new(0.23 * k - 0.61, -0.37 + 0.05 * k, 0.7 + 0.19 * k),
+                rotation: yaw
+                    * pitch
+                    * Quat::from_mat3(&Mat3::from_cols(Vec3::X, -Vec3::Z, Vec3::Y)),
+                viewpoint: true,
+            }
+        })
+        .collect();
+    let exact = lhvp_world::ExactScene::new(&s);
+    for (r, stride) in [(0.05f32, 16u32), (0.0731, 12), (0.137, 20)] {
+        let sp = CoverageSpec {
+            density_per_m2: 400.0,
+            ..spec(r, stride)
+        };
+        let ev = Evaluator::new(&s, &cam, sp).unwrap_or_else(|e| panic!("{e}"));
+        let samples = lhvp_world::SurfaceSamples::new(&s, sp.density_per_m2, sp.sample_seed);
+        let mut want = vec![false; samples.points.len()];
+        for f in &frames {
+            // Pixel centres of every stride-th row and column, the first at
+            // the middle of its stride block.
+            let half = 0.5 * stride as f32;
+            let mut v = half;
+            while v < cam.height_px as f32 {
+                let mut u = half;
+                while u < cam.width_px as f32 {
+                    let d =
+                        Vec3::new((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0).normalize();
+                    if let Some(h) = exact.cast(f.position, f.rotation * d, cam.depth_max_m)
+                        && h.distance_m >= cam.depth_min_m
+                    {
+                        for (w, p) in want.iter_mut().zip(&samples.points) {
+                            *w |= (*p - h.point).length_squared() <= r * r;
+                        }
+                    }
+                    u += stride as f32;
+                }
+                v += stride as f32;
+            }
+        }
+        let got = ev.captured(&frames, Images::All);
+        let n = want.iter().filter(|w| **w).count();
+        println!(
+            "r = {r} m, every {stride} px: {n} of {} captured",
+            want.len()
+        );
+        assert!(n > 50, "the frames see the targets: {n}");
+        assert_eq!(got, want, "r = {r} m, every {stride} px");
+    }
 }
