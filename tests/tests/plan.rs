@@ -615,33 +615,37 @@ fn greedy_takes_the_largest_score_at_every_step(w: &World, weighting: lhvp_plan:
     }
 }
 
+/// Per target: its surface voxels in `seen`, and its surface voxels.
+fn target_counts(w: &World, seen: &SeenSet) -> Vec<(u64, u64)> {
+    (0..w.grid.target_count())
+        .map(|t| {
+            let r = w.grid.target_surface(t as u16);
+            let n = u64::from(r.end - r.start);
+            (r.filter(|&id| seen.contains(id)).count() as u64, n)
+        })
+        .collect()
+}
+
 /// The mean over targets of the fraction of each target's surface voxels
 /// in `seen`.
 fn mean_target_fraction(w: &World, seen: &SeenSet) -> f64 {
-    let n = w.grid.target_count();
-    (0..n)
-        .map(|t| {
-            let r = w.grid.target_surface(t as u16);
-            let got = r.clone().filter(|&id| seen.contains(id)).count();
-            got as f64 / (r.end - r.start).max(1) as f64
-        })
-        .sum::<f64>()
-        / n as f64
+    let counts = target_counts(w, seen);
+    let sum: f64 = counts
+        .iter()
+        .map(|&(got, n)| got as f64 / n.max(1) as f64)
+        .sum();
+    sum / counts.len() as f64
 }
 
 /// What the planner maximises, recomputed here from the seen set: the
 /// number of target surface voxels (`voxels`), or each target's count
 /// weighted ⌊2³²/n⌋ for its n surface voxels (`per-target`).
 fn planner_objective(w: &World, weighting: lhvp_plan::IgWeighting, seen: &SeenSet) -> u64 {
-    (0..w.grid.target_count())
-        .map(|t| {
-            let r = w.grid.target_surface(t as u16);
-            let n = u64::from(r.end - r.start);
-            let got = r.filter(|&id| seen.contains(id)).count() as u64;
-            match weighting {
-                lhvp_plan::IgWeighting::Voxels => got,
-                lhvp_plan::IgWeighting::PerTarget => got * ((1u64 << 32) / n.max(1)),
-            }
+    target_counts(w, seen)
+        .into_iter()
+        .map(|(got, n)| match weighting {
+            lhvp_plan::IgWeighting::Voxels => got,
+            lhvp_plan::IgWeighting::PerTarget => got * ((1u64 << 32) / n.max(1)),
         })
         .sum()
 }

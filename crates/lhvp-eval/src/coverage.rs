@@ -265,9 +265,7 @@ impl Evaluator {
         while v < camera.height_px as f32 {
             let mut u = off;
             while u < camera.width_px as f32 {
-                let x = (u - camera.cx) / camera.fx;
-                let y = (v - camera.cy) / camera.fy;
-                dirs.push(Vec3::new(x, y, 1.0).normalize());
+                dirs.push(camera.ray_through(u, v));
                 u += stride as f32;
             }
             v += stride as f32;
@@ -455,12 +453,7 @@ impl Evaluator {
             for j in 0..n {
                 let u = (j as f32 + 0.5) / n as f32 * self.camera.width_px as f32;
                 let v = (i as f32 + 0.5) / n as f32 * self.camera.height_px as f32;
-                let d = Vec3::new(
-                    (u - self.camera.cx) / self.camera.fx,
-                    (v - self.camera.cy) / self.camera.fy,
-                    1.0,
-                )
-                .normalize();
+                let d = self.camera.ray_through(u, v);
                 if let Some(h) =
                     self.exact
                         .cast(f.position, f.rotation * d, self.camera.depth_max_m)

@@ -52,15 +52,12 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
     let r: RawPlanner = parse_toml(&file, &src.read_text()?)?;
     let ig_weighting = match r.ig_weighting.as_deref() {
         None => IgWeighting::default(),
-        Some(name) => IgWeighting::parse(name).ok_or_else(|| {
+        Some(name) => IgWeighting::parse(name).map_err(|message| {
             LoadError::new(
                 file.clone(),
                 LoadErrorKind::Invalid {
                     key: "ig_weighting".into(),
-                    message: format!(
-                        "`{name}` is not a weighting; allowed: {}",
-                        IgWeighting::ALL.map(IgWeighting::name).join(", ")
-                    ),
+                    message,
                 },
             )
         })?,

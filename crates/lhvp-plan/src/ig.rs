@@ -211,9 +211,9 @@ pub fn marginal_ig(
 /// An upper bound on any view's marginal score, for pruning: the target
 /// surface voxels are grouped into clusters of nearby voxels, and a view can
 /// gain at most the unseen voxels of the clusters its ray cone reaches (and
-/// at most one per ray, each worth at most the largest weight). A candidate whose bound is below the best gain found
-/// so far cannot be the best, nor tie with it, so skipping it leaves the
-/// greedy choice exactly as it was.
+/// at most one per ray, each worth at most the largest weight). A candidate
+/// whose bound is below the best score found so far cannot be the best, nor
+/// tie with it, so skipping it leaves the greedy choice exactly as it was.
 #[derive(Clone, Debug)]
 pub struct IgBound {
     centres: Vec<Vec3>,

@@ -30,9 +30,16 @@ impl IgWeighting {
         }
     }
 
-    /// Parse a name of [`IgWeighting::name`].
-    pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|w| w.name() == s)
+    /// Parse a name of [`IgWeighting::name`]; the error says what is
+    /// allowed.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|w| w.name() == s)
+            .ok_or_else(|| {
+                let names = Self::ALL.map(Self::name);
+                format!("`{s}` is not a weighting; allowed: {}", names.join(", "))
+            })
     }
 }
 

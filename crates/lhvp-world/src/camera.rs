@@ -139,12 +139,16 @@ impl Camera {
         let mut out = Vec::with_capacity((self.width_px * self.height_px) as usize);
         for v in 0..self.height_px {
             for u in 0..self.width_px {
-                let x = (u as f32 + 0.5 - self.cx) / self.fx;
-                let y = (v as f32 + 0.5 - self.cy) / self.fy;
-                out.push(Vec3::new(x, y, 1.0).normalize());
+                out.push(self.ray_through(u as f32 + 0.5, v as f32 + 0.5));
             }
         }
         out
+    }
+
+    /// Unit ray direction through image point (u, v), pixels, in the optical
+    /// frame: the inverse of [`Camera::project`].
+    pub fn ray_through(&self, u: f32, v: f32) -> Vec3 {
+        Vec3::new((u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0).normalize()
     }
 
     /// Pixel of a point in the optical frame, if in front and in the image.

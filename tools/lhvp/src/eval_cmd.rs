@@ -57,7 +57,7 @@ pub struct EvalArgs {
     /// What a newly seen voxel is worth to the planner: per-target (each
     /// target's new voxels as a fraction of its surface) or voxels (the
     /// paper's count).
-    #[arg(long, value_parser = parse_weighting)]
+    #[arg(long, value_parser = lhvp_plan::IgWeighting::parse)]
     ig_weighting: Option<lhvp_plan::IgWeighting>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.
@@ -70,13 +70,6 @@ pub struct EvalArgs {
     /// run); by default they are removed once the run is scored.
     #[arg(long)]
     keep_recordings: bool,
-}
-
-fn parse_weighting(s: &str) -> Result<lhvp_plan::IgWeighting, String> {
-    lhvp_plan::IgWeighting::parse(s).ok_or_else(|| {
-        let names = lhvp_plan::IgWeighting::ALL.map(lhvp_plan::IgWeighting::name);
-        format!("allowed: {}", names.join(", "))
-    })
 }
 
 fn config(a: &EvalArgs) -> Result<EvalConfig> {
