@@ -442,7 +442,6 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             "loop" => "59.7%, 47.3%",
             _ => "—",
         };
-        let mut holds = true;
         for layout in &cfg.layouts {
             for path in &cfg.paths {
                 let sel = |r: &RunResult| {
@@ -466,15 +465,19 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 }
             }
         }
-        for r in results {
-            holds &= r.all_images.mean >= r.viewpoint_images.mean;
-        }
-        claims.push(Claim {
-            claim: "all images cover at least as much as viewpoint images only, in every run"
-                .into(),
-            holds,
-            detail: format!("{} runs", results.len()),
-        });
+        // Viewpoint frames are a subset of all frames, so this holds by
+        // construction: a sanity check of the evaluator, not a claim of
+        // the paper.
+        let below = results
+            .iter()
+            .filter(|r| r.all_images.mean < r.viewpoint_images.mean)
+            .count();
+        let _ = writeln!(
+            md,
+            "\nSanity check (true by construction, no claim of the paper): all images cover at least as much as viewpoint images only in {} of {} runs.",
+            results.len() - below,
+            results.len()
+        );
         md.push('\n');
     }
 
@@ -663,4 +666,21 @@ pub fn study_plots(
         }
     }
     Ok(out)
+}
+
+/// `results.json`: the configuration, the wall time, the binary's claims
+/// and every run's figures. `tools/claims_check.py` decides the claims
+/// again from `config` and `runs` alone.
+pub fn results_json(
+    cfg: &EvalConfig,
+    results: &[RunResult],
+    claims: &[Claim],
+    wall_s: f64,
+) -> serde_json::Value {
+    serde_json::json!({
+        "config": cfg,
+        "wall_s": wall_s,
+        "claims": claims,
+        "runs": results,
+    })
 }

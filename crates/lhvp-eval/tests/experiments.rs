@@ -2,7 +2,8 @@
 //! and the claims the report decides.
 
 use lhvp_eval::experiments::{
-    EvalConfig, Experiment, Over, RunResult, distinct_runs, evaluators, run_all, run_one, runs,
+    EvalConfig, Experiment, Over, RunResult, RunSpec, distinct_runs, evaluators, run_all, run_one,
+    runs,
 };
 use lhvp_eval::report::report;
 
@@ -164,36 +165,227 @@ fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
     }
 }
 
-#[test]
-fn the_report_decides_each_claim_on_the_numbers() {
-    let cfg = EvalConfig {
-        only: vec![Experiment::Coverage],
+/// Every run of a one-layout, one-path quick grid, with the figures `f`
+/// gives its spec: (all images, viewpoint images, patrol time).
+fn synthetic(cfg: &EvalConfig, f: impl Fn(&RunSpec) -> (f64, f64, f64)) -> Vec<RunResult> {
+    runs(cfg)
+        .into_iter()
+        .map(|spec| {
+            let (all, vp, t) = f(&spec);
+            let mut r = result("lhvp", "zigzag", all);
+            r.viewpoint_images.mean = vp;
+            r.patrol_s = t;
+            r.spec = spec;
+            r
+        })
+        .collect()
+}
+
+fn one_cell() -> EvalConfig {
+    EvalConfig {
         layouts: vec!["triangle".into()],
         paths: vec!["zigzag".into()],
         ..EvalConfig::quick()
+    }
+}
+
+/// The figures of a grid on which every claim holds.
+fn nominal(s: &RunSpec) -> (f64, f64, f64) {
+    let all = match (s.experiment, s.method) {
+        (Experiment::Coverage, "nearest") => 0.5,
+        (Experiment::Ablation, "lhvp-nofilter") => 0.55,
+        (Experiment::Params, _) => 0.7 - 0.1 * s.v_base_mps,
+        (Experiment::Stopping, _) if s.stop_s > 0.0 => 0.62,
+        _ => 0.6,
     };
-    let claim = |rs: &[RunResult]| {
-        let (md, claims) = report(&cfg, rs, 1.0);
-        assert!(md.contains("| lhvp | zigzag | triangle |"), "{md}");
-        assert!(
-            md.contains("78.2% (91.5%, 59.3%)"),
-            "the paper's number beside"
-        );
+    let vp = if s.method == "lhvp-nofilter" {
+        0.3
+    } else {
+        0.5
+    };
+    let t = if s.stop_s > 0.0 { 50.0 } else { 40.0 };
+    (all, vp, t)
+}
+
+/// The binary's verdict on the claim whose text has `words`.
+fn verdict(cfg: &EvalConfig, rs: &[RunResult], words: &str) -> bool {
+    let (md, claims) = report(cfg, rs, 1.0);
+    let c: Vec<_> = claims.iter().filter(|c| c.claim.contains(words)).collect();
+    assert_eq!(c.len(), 1, "{words}: {claims:?}\n{md}");
+    c[0].holds
+}
+
+#[test]
+fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
+    let cfg = one_cell();
+    let ok = synthetic(&cfg, nominal);
+    let (md, claims) = report(&cfg, &ok, 1.0);
+    assert!(md.contains("| lhvp | zigzag | triangle |"), "{md}");
+    assert!(
+        md.contains("78.2% (91.5%, 59.3%)"),
+        "the paper's number beside"
+    );
+    assert_eq!(claims.len(), 5, "{claims:?}");
+    assert!(claims.iter().all(|c| c.holds), "{claims:?}");
+    // The by-construction check is a sanity line, not a claim.
+    assert!(
         claims
             .iter()
-            .find(|c| c.claim.contains("see-nearest"))
-            .map(|c| c.holds)
-    };
-    let better = [
-        result("lhvp", "zigzag", 0.6),
-        result("nearest", "zigzag", 0.5),
+            .all(|c| !c.claim.contains("viewpoint images only"))
+    );
+    assert!(md.contains("in 28 of 28 runs"), "{md}");
+
+    // Each rule broken alone: only its own verdict turns.
+    type Break = fn(&RunSpec, (f64, f64, f64)) -> (f64, f64, f64);
+    let cases: [(&str, Break); 5] = [
+        ("see-nearest", |s, (a, v, t)| {
+            let a = if s.experiment == Experiment::Coverage && s.method == "lhvp" {
+                0.45
+            } else {
+                a
+            };
+            (a, v.min(a), t)
+        }),
+        ("(all images)", |s, (a, v, t)| {
+            let a = if s.method == "lhvp-nofilter" { 0.65 } else { a };
+            (a, v, t)
+        }),
+        ("(viewpoint images)", |s, (a, v, t)| {
+            let v = if s.method == "lhvp-nofilter" { 0.52 } else { v };
+            (a, v, t)
+        }),
+        // The slowest base 1.1 points below the fastest: more than the
+        // one point the rule allows.
+        ("slower base", |s, (a, v, t)| {
+            let a = match (s.experiment, s.v_base_mps) {
+                (Experiment::Params, 0.25) => 0.589,
+                (Experiment::Params, 1.0) => 0.6,
+                _ => a,
+            };
+            (a, v, t)
+        }),
+        // Stopping: 0.8 in 50 s is 1.6 %/s against 0.6 in 40 s, 1.5 %/s.
+        ("not stopping", |s, (a, v, t)| {
+            let a = if s.experiment == Experiment::Stopping && s.stop_s > 0.0 {
+                0.8
+            } else {
+                a
+            };
+            (a, v, t)
+        }),
     ];
-    let worse = [
-        result("lhvp", "zigzag", 0.4),
-        result("nearest", "zigzag", 0.5),
-    ];
-    assert_eq!(claim(&better), Some(true));
-    assert_eq!(claim(&worse), Some(false));
+    for (words, brk) in cases {
+        let bad = synthetic(&cfg, |s| brk(s, nominal(s)));
+        assert!(!verdict(&cfg, &bad, words), "{words} should not hold");
+        for (other, _) in cases.iter().filter(|(w, _)| *w != words) {
+            assert!(verdict(&cfg, &bad, other), "{other} broken by {words}");
+        }
+    }
+    // At its bound: the slowest base 0.9 points below the fastest holds.
+    let edge = synthetic(&cfg, |s| match (s.experiment, s.v_base_mps) {
+        (Experiment::Params, 0.25) => (0.591, 0.5, 40.0),
+        (Experiment::Params, 1.0) => (0.6, 0.5, 40.0),
+        _ => nominal(s),
+    });
+    assert!(verdict(&cfg, &edge, "slower base"));
+    // Equal is not more: ties fail the strict rules.
+    let tie = synthetic(&cfg, |s| {
+        let (_, v, t) = nominal(s);
+        (0.6, v.min(0.6), if s.stop_s > 0.0 { 40.0 } else { t })
+    });
+    for words in ["see-nearest", "(all images)", "not stopping"] {
+        assert!(!verdict(&cfg, &tie, words), "{words} on a tie");
+    }
+}
+
+/// `tools/claims_check.py`, the checker outside the binary, run on a
+/// `results.json` written as `lhvp eval` writes it.
+fn claims_check(doc: &serde_json::Value, args: &[&str]) -> (i32, String) {
+    let dir = std::env::temp_dir().join(format!(
+        "lhvp-claims-{}-{}",
+        std::process::id(),
+        args.join("_").replace(['-', ' '], "")
+    ));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let f = dir.join("results.json");
+    std::fs::write(&f, doc.to_string()).unwrap_or_else(|e| panic!("{e}"));
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/claims_check.py");
+    let o = std::process::Command::new("python3")
+        .arg(script)
+        .arg(&f)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("python3: {e}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    (
+        o.status.code().unwrap_or(-1),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+    )
+}
+
+#[test]
+fn the_independent_checker_decides_the_claims_and_fails_on_an_edited_results_json() {
+    let cfg = one_cell();
+    let rs = synthetic(&cfg, nominal);
+    let (_, claims) = report(&cfg, &rs, 1.0);
+    let doc = lhvp_eval::report::results_json(&cfg, &rs, &claims, 1.0);
+    let (code, out) = claims_check(&doc, &["--compare", "--min-claims", "5"]);
+    assert_eq!(code, 0, "{out}");
+    assert_eq!(out.matches(": holds").count(), 5, "{out}");
+
+    // One run's figure edited: lhvp's coverage-study runs below
+    // see-nearest. The checker decides from the runs, so it fails, even
+    // though the binary's verdicts in the file still say it holds.
+    let mut bad = doc.clone();
+    for r in bad["runs"].as_array_mut().into_iter().flatten() {
+        if r["spec"]["experiment"] == "coverage" && r["spec"]["method"] == "lhvp" {
+            r["all_images"]["mean"] = 0.45.into();
+            r["viewpoint_images"]["mean"] = 0.4.into();
+        }
+    }
+    let (code, out) = claims_check(&bad, &[]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("claim does not hold: see_nearest"), "{out}");
+    // With --compare it also names the disagreement with the binary.
+    let (code, out) = claims_check(&bad, &["--compare"]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("disagreement: see_nearest"), "{out}");
+
+    // A claim reported as not reproduced is not asserted, but still decided.
+    let mut nofilter = doc.clone();
+    for r in nofilter["runs"].as_array_mut().into_iter().flatten() {
+        if r["spec"]["method"] == "lhvp-nofilter" {
+            r["all_images"]["mean"] = 0.9.into();
+        }
+    }
+    let (code, out) = claims_check(&nofilter, &[]);
+    assert_eq!(code, 1, "{out}");
+    let (code, out) = claims_check(&nofilter, &["--unreproduced", "filter_all"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(
+        out.contains("DOES NOT HOLD (reported, not asserted)"),
+        "{out}"
+    );
+    // Fewer claims than asked for fails.
+    let (code, out) = claims_check(&doc, &["--min-claims", "6"]);
+    assert_eq!(code, 1, "{out}");
+
+    // The sanity check: a run whose viewpoint images cover more than all
+    // images fails it.
+    let mut insane = doc.clone();
+    insane["runs"][0]["viewpoint_images"]["mean"] = 0.99.into();
+    let (code, out) = claims_check(&insane, &[]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("sanity check failed"), "{out}");
+    // A file with no runs decides nothing: exit 2, not a pass.
+    let mut empty = doc.clone();
+    empty["runs"] = serde_json::json!([]);
+    assert_eq!(claims_check(&empty, &[]).0, 2);
 }
 
 #[test]

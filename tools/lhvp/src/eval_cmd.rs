@@ -215,12 +215,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     bar.finish_and_clear();
     let wall_s = t0.elapsed().as_secs_f64();
     let (md, claims) = lhvp_eval::report::report(&cfg, &results, wall_s);
-    let json = serde_json::json!({
-        "config": cfg,
-        "wall_s": wall_s,
-        "claims": claims,
-        "runs": results,
-    });
+    let json = lhvp_eval::report::results_json(&cfg, &results, &claims, wall_s);
     let rj = a.out.join("results.json");
     std::fs::write(&rj, serde_json::to_string_pretty(&json)? + "\n")
         .with_context(|| format!("writing {}", rj.display()))?;
