@@ -58,39 +58,32 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
     );
     assert_eq!(rows.len() as u64, run.setpoints_checked);
     assert!(rows.iter().filter(|r| !setpoint_check::at_rest(r)).count() > 1000);
-    let broken = setpoint_check::check(&rows, &setpoint_check::spot_limits(), 0.01, 1e-9);
+    let rec =
+        read_recording(&read(&dir_a.join("recording.mcap"))).unwrap_or_else(|e| panic!("{e}"));
+    // The check starts from the arm's measured state before the first
+    // setpoint, one tick before it: a jump from where the arm is to where
+    // the first setpoint says is a break like any other.
+    let stream = from_measured_start(&rec, rows);
+    let broken = setpoint_check::check(&stream, &setpoint_check::spot_limits(), 0.01, 1e-9);
     assert!(broken.is_empty(), "{:?}", &broken[..broken.len().min(5)]);
+    // That start is what it says: a first setpoint moved by 1 mrad from
+    // the measured state is found, at the first difference.
+    let mut jumped = stream.clone();
+    jumped[1].q[0] += 1e-3;
+    let broken = setpoint_check::check(&jumped, &setpoint_check::spot_limits(), 0.01, 1e-9);
+    assert!(
+        broken
+            .iter()
+            .any(|b| b.index == 1 && b.joint == 0 && b.what.starts_with("position")),
+        "{broken:?}"
+    );
     assert_eq!(run.final_mode, lhvp_exec::Mode::Running, "{:?}", run.fault);
 
     // Every view fell due once; each was reached before the base reached
     // the next pose, or its miss is counted and explained.
     let steps = run.poses.len() - 1;
-    // The account of each view, recomputed from what the recording holds
-    // (odometry, commanded setpoints, the plans handed over) by the test's
-    // own rules, not the executor's.
-    let rec =
-        read_recording(&read(&dir_a.join("recording.mcap"))).unwrap_or_else(|e| panic!("{e}"));
-    let pose_s: Vec<f64> = rec.init.pose_s.clone();
-    let recomputed = account_views(&rec.init.path.points_m, &pose_s, &rec);
-    let reported: Vec<(usize, ViewOutcome)> = {
-        let mut v: Vec<_> = run.views.iter().map(|v| (v.step, v.outcome)).collect();
-        v.sort_by_key(|x| x.0);
-        v
-    };
-    assert_eq!(
-        recomputed.len(),
-        reported.len(),
-        "{recomputed:?}\n{reported:?}"
-    );
-    for ((k, mine), (k2, theirs)) in recomputed.iter().zip(&reported) {
-        assert_eq!(k, k2);
-        match (mine, theirs) {
-            (ViewOutcome::Late { ticks: a }, ViewOutcome::Late { ticks: b }) => {
-                assert!(a.abs_diff(*b) <= 1, "view {k}: late {a} vs {b} ticks")
-            }
-            _ => assert_eq!(mine, theirs, "view {k}"),
-        }
-    }
+    let outcomes = check_view_account(&rec, &run);
+    assert_eq!(outcomes.len(), steps);
     let mut due: Vec<usize> = run.views.iter().map(|v| v.step).collect();
     due.sort();
     assert_eq!(due, (1..=steps).collect::<Vec<_>>(), "{:?}", run.views);
@@ -272,6 +265,9 @@ fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
     assert_eq!(run.final_mode, lhvp_exec::Mode::Running, "{:?}", run.fault);
     let steps = run.poses.len() - 1;
     assert_eq!(run.views.len(), steps, "{:?}", run.views);
+    // The view account holds on noisy, late, dropped odometry too.
+    let rec = read_recording(&read(&dir.join("recording.mcap"))).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(check_view_account(&rec, &run).len(), steps);
     // Stopping only gives the arm more time.
     assert!(
         summary.views.on_time as usize >= steps - 1,
@@ -281,6 +277,95 @@ fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
     // The walk took a second longer per pose (the last segment is short).
     assert!(run.sim_s > (steps - 1) as f64 * (patrol.params.t_step_s + 1.0));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The stream the tick sent, led by the arm's measured state before it:
+/// the last joint state the executor took before its first published
+/// setpoint (at rest, so no velocity or acceleration), stamped one tick
+/// before the first row.
+fn from_measured_start(
+    rec: &lhvp_exec::record::Recording,
+    rows: Vec<setpoint_check::Sample>,
+) -> Vec<setpoint_check::Sample> {
+    let mut measured = None;
+    for (r, _) in &rec.ticks {
+        if let Some(j) = r.input.joints {
+            measured = Some(j);
+        }
+        if r.output.core.publish {
+            break;
+        }
+    }
+    let j = measured.unwrap_or_else(|| panic!("no joint state before the first setpoint"));
+    let dof = j.q.len();
+    assert!(dof > 0 && j.qd.as_slice().iter().all(|v| *v == 0.0));
+    let first_t = rows
+        .first()
+        .map(|r| r.t_s)
+        .unwrap_or_else(|| panic!("no setpoints"));
+    let start = setpoint_check::Sample {
+        t_s: first_t - 1.0 / rec.init.cfg.tick_hz,
+        q: j.q.as_slice().to_vec(),
+        qd: vec![0.0; dof],
+        qdd: vec![0.0; dof],
+    };
+    std::iter::once(start).chain(rows).collect()
+}
+
+/// The arc length of each base pose, found by the test: each pose projected
+/// onto the path polyline, searched forward from the last one.
+fn own_pose_s(path: &[[f64; 2]], poses: &[lhvp_world::Pose2]) -> Vec<f64> {
+    let total: f64 = path
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    let mut out: Vec<f64> = Vec::new();
+    for p in poses {
+        let lo = out.last().copied().unwrap_or(0.0);
+        let s = arc_near(path, p.x_m, p.y_m, lo, total);
+        out.push(s);
+    }
+    out
+}
+
+/// The account of each view, recomputed from what the recording holds
+/// (odometry, commanded setpoints, the plans handed over) by the test's own
+/// rules, and the base poses' arc lengths by its own projection, not the
+/// executor's: it must be the executor's account. Returns the outcomes.
+fn check_view_account<W>(
+    rec: &lhvp_exec::record::Recording,
+    run: &lhvp_exec::sim::SimRun<W>,
+) -> Vec<ViewOutcome> {
+    let path = &rec.init.path.points_m;
+    let pose_s = own_pose_s(path, &run.poses);
+    assert_eq!(pose_s.len(), rec.init.pose_s.len());
+    for (k, (a, b)) in pose_s.iter().zip(&rec.init.pose_s).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-6,
+            "pose {k}: at {a} m, the executor's at {b} m"
+        );
+    }
+    let recomputed = account_views(path, &pose_s, rec);
+    let reported: Vec<(usize, ViewOutcome)> = {
+        let mut v: Vec<_> = run.views.iter().map(|v| (v.step, v.outcome)).collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    assert_eq!(
+        recomputed.len(),
+        reported.len(),
+        "{recomputed:?}\n{reported:?}"
+    );
+    for ((k, mine), (k2, theirs)) in recomputed.iter().zip(&reported) {
+        assert_eq!(k, k2);
+        match (mine, theirs) {
+            (ViewOutcome::Late { ticks: a }, ViewOutcome::Late { ticks: b }) => {
+                assert!(a.abs_diff(*b) <= 1, "view {k}: late {a} vs {b} ticks")
+            }
+            _ => assert_eq!(mine, theirs, "view {k}"),
+        }
+    }
+    recomputed.into_iter().map(|(_, o)| o).collect()
 }
 
 /// Nearest point of a polyline to (x, y) among arc lengths in [lo, hi]:
@@ -589,6 +674,17 @@ fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more
     patrol.params.max_candidates = 200;
     let (s_f, with) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
     let (s_n, without) = sim_run(&patrol, lhvp_plan::Method::LhvpNoFilter);
+    // The view account, recomputed on the patrol that misses views: late
+    // and overtaken views are decided by the test's rules too.
+    let rec = read_recording(without.recorded.mcap.get_ref()).unwrap_or_else(|e| panic!("{e}"));
+    let outcomes = check_view_account(&rec, &without);
+    let count = |f: fn(&ViewOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count();
+    let (late, overtaken) = (
+        count(|o| matches!(o, ViewOutcome::Late { .. })),
+        count(|o| *o == ViewOutcome::Overtaken),
+    );
+    eprintln!("nofilter outcomes: {outcomes:?}");
+    assert!(late >= 1 && overtaken >= 2, "{outcomes:?}");
     let reach_s = s_f.params.reach_time_s;
     let rf = reach_ratios(&with, &patrol, reach_s);
     let rn = reach_ratios(&without, &patrol, reach_s);

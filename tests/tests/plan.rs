@@ -128,7 +128,7 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
     views.push(views[0]);
     for (k, (eye, rot)) in views.iter().enumerate() {
         let fast = marginal_ig(&w.grid, &w.bundle, *eye, *rot, &seen, &mut scratch);
-        let reference = marginal_ig_reference(&w.grid, &w.bundle, *eye, *rot, &seen);
+        let reference = checked_reference(&w, *eye, *rot, &seen);
         assert_eq!(fast as usize, reference.len(), "view {k}");
         let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
         assert_eq!(
@@ -226,6 +226,22 @@ fn ig_first_principles(
         }
     }
     out
+}
+
+/// The planner's naive reference IG (`marginal_ig_reference`, which casts
+/// with the grid's own traversal), checked against the test's
+/// first-principles walk before it is used to judge anything: the two may
+/// differ only where an f32 ray grazes a voxel corner.
+fn checked_reference(w: &World, eye: Vec3, rot: Quat, seen: &SeenSet) -> BTreeSet<u32> {
+    let reference = marginal_ig_reference(&w.grid, &w.bundle, eye, rot, seen);
+    let mine = ig_first_principles(&w.grid, &w.bundle, eye, rot, seen);
+    let d = reference.symmetric_difference(&mine).count();
+    assert!(
+        d <= 2 + mine.len() / 100,
+        "the reference IG and the first-principles walk differ in {d} of {} voxels",
+        mine.len()
+    );
+    reference
 }
 
 #[test]
@@ -556,13 +572,7 @@ fn greedy_takes_the_largest_score_at_every_step(w: &World, weighting: lhvp_plan:
     let mut seen = SeenSet::new(w.grid.surface_count());
     let first = &result.views[0];
     let pos = |v: &lhvp_plan::PlannedView| lhvp_kin::math::to_parry_pose(&v.camera);
-    for id in marginal_ig_reference(
-        &w.grid,
-        &w.bundle,
-        pos(first).translation,
-        pos(first).rotation,
-        &seen,
-    ) {
+    for id in checked_reference(w, pos(first).translation, pos(first).rotation, &seen) {
         seen.insert(id);
     }
     for (i, v) in result.views.iter().enumerate().skip(1) {
@@ -575,23 +585,32 @@ fn greedy_takes_the_largest_score_at_every_step(w: &World, weighting: lhvp_plan:
             &mut || false,
             &mut cands,
         );
-        let new = |c: &lhvp_plan::Candidate| -> Vec<u32> {
-            marginal_ig_reference(&w.grid, &w.bundle, c.position(), c.rotation(), &seen)
-                .into_iter()
-                .collect()
-        };
-        let igs: Vec<u64> = cands.iter().map(|c| weights.score(&new(c))).collect();
-        let max = igs.iter().copied().max().unwrap_or(0);
-        let took = weights.score(
-            &marginal_ig_reference(
-                &w.grid,
-                &w.bundle,
-                pos(v).translation,
-                pos(v).rotation,
-                &seen,
-            )
+        // Every 10th candidate's reference gain is checked against the
+        // first-principles walk (all of them would only cost time), and so
+        // are the best one's and the one taken.
+        let new = |k: usize, c: &lhvp_plan::Candidate| -> Vec<u32> {
+            if k.is_multiple_of(10) {
+                checked_reference(w, c.position(), c.rotation(), &seen)
+            } else {
+                marginal_ig_reference(&w.grid, &w.bundle, c.position(), c.rotation(), &seen)
+            }
             .into_iter()
-            .collect::<Vec<_>>(),
+            .collect()
+        };
+        let igs: Vec<u64> = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| weights.score(&new(k, c)))
+            .collect();
+        let max = igs.iter().copied().max().unwrap_or(0);
+        if let Some(best) = (0..igs.len()).find(|&k| igs[k] == max) {
+            let c = &cands[best];
+            checked_reference(w, c.position(), c.rotation(), &seen);
+        }
+        let took = weights.score(
+            &checked_reference(w, pos(v).translation, pos(v).rotation, &seen)
+                .into_iter()
+                .collect::<Vec<_>>(),
         );
         assert_eq!(
             took, max,

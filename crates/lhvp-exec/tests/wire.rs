@@ -57,18 +57,47 @@ fn inputs() -> Vec<TickInput> {
         (None, Some(joints)),
         (Some(odom), Some(joints)),
     ] {
-        for (dead, stop) in [(false, false), (true, false), (false, true), (true, true)] {
+        // Every combination of the three flags.
+        for bits in 0..8u8 {
             v.push(TickInput {
                 now: TimeNs(42),
                 odom: o,
                 joints: j,
-                driver_dead: dead,
-                base_dead: false,
-                stop,
+                driver_dead: bits & 1 != 0,
+                base_dead: bits & 2 != 0,
+                stop: bits & 4 != 0,
             });
         }
     }
     v
+}
+
+/// Every hold reason. The match below stops compiling when a reason is
+/// added and not listed here, so none goes untested.
+const ALL_HOLDS: [HoldReason; 9] = [
+    HoldReason::None,
+    HoldReason::StaleOdometry,
+    HoldReason::StaleJoints,
+    HoldReason::InvalidInput,
+    HoldReason::NoPlan,
+    HoldReason::Shutdown,
+    HoldReason::BaseOffPath,
+    HoldReason::BaseJump,
+    HoldReason::BaseDead,
+];
+
+fn listed(h: HoldReason) -> bool {
+    match h {
+        HoldReason::None
+        | HoldReason::StaleOdometry
+        | HoldReason::StaleJoints
+        | HoldReason::InvalidInput
+        | HoldReason::NoPlan
+        | HoldReason::Shutdown
+        | HoldReason::BaseOffPath
+        | HoldReason::BaseJump
+        | HoldReason::BaseDead => ALL_HOLDS.contains(&h),
+    }
 }
 
 fn core_outputs() -> Vec<TickOutput> {
@@ -79,14 +108,7 @@ fn core_outputs() -> Vec<TickOutput> {
         Mode::Holding,
         Mode::Faulted,
     ];
-    let holds = [
-        HoldReason::None,
-        HoldReason::StaleOdometry,
-        HoldReason::StaleJoints,
-        HoldReason::InvalidInput,
-        HoldReason::NoPlan,
-        HoldReason::Shutdown,
-    ];
+    let holds = ALL_HOLDS;
     let faults = [
         FaultReason::None,
         FaultReason::LimitViolation,
@@ -255,16 +277,35 @@ fn round_trip_and_corrupt<T: Wire>(values: &[T], what: &'static str) -> usize {
 
 #[test]
 fn every_record_type_round_trips_to_the_same_bytes_and_survives_corruption() {
-    assert_eq!(round_trip_and_corrupt(&inputs(), "input"), 16);
-    assert_eq!(round_trip_and_corrupt(&core_outputs(), "core output"), 30);
-    assert_eq!(round_trip_and_corrupt(&outputs(), "output"), 30);
-    assert_eq!(round_trip_and_corrupt(&ticks(), "tick"), 30);
+    assert_eq!(round_trip_and_corrupt(&inputs(), "input"), 32);
+    assert_eq!(round_trip_and_corrupt(&core_outputs(), "core output"), 45);
+    assert_eq!(round_trip_and_corrupt(&outputs(), "output"), 45);
+    assert_eq!(round_trip_and_corrupt(&ticks(), "tick"), 45);
     assert_eq!(round_trip_and_corrupt(&plans(), "plan"), 3);
     assert_eq!(round_trip_and_corrupt(&[init()], "init"), 1);
 }
 
 #[test]
 fn decoded_values_are_the_encoded_ones_bit_for_bit() {
+    assert!(ALL_HOLDS.iter().all(|&h| listed(h)));
+    // Every flag of the input, and every hold reason, decodes as itself.
+    let ins = inputs();
+    assert!(ins.iter().any(|i| i.base_dead) && ins.iter().any(|i| !i.base_dead));
+    for i in &ins {
+        let back: TickInput = from_bytes(&to_bytes(i), "input").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (back.driver_dead, back.base_dead, back.stop),
+            (i.driver_dead, i.base_dead, i.stop)
+        );
+    }
+    for o in core_outputs() {
+        let back: TickOutput =
+            from_bytes(&to_bytes(&o), "core output").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (back.mode, back.hold, back.fault),
+            (o.mode, o.hold, o.fault)
+        );
+    }
     for t in ticks() {
         let back: TickRecord = from_bytes(&to_bytes(&t), "tick").unwrap_or_else(|e| panic!("{e}"));
         // PartialEq fails on NaN; the Debug text shows every field, and

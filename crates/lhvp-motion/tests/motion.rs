@@ -1,5 +1,6 @@
-//! Ruckig trajectories through lhvp-motion, checked by the independent
-//! setpoint checker.
+//! Ruckig trajectories through lhvp-motion, judged by the tests' own
+//! setpoint check (`tests/support/setpoint_check.rs`, which shares no code
+//! with this crate), and by the crate's `SetpointChecker` beside it.
 
 use lhvp_kin::{JointDynamics, JointLimits, JointVec};
 use lhvp_motion::{
@@ -10,6 +11,9 @@ use proptest::prelude::*;
 #[path = "../../../tests/support/proptest_config.rs"]
 mod proptest_config;
 use proptest_config::config;
+
+#[path = "../../../tests/support/setpoint_check.rs"]
+mod setpoint_check;
 
 const DT: f64 = 0.002;
 
@@ -57,11 +61,55 @@ fn q(v: &[f64]) -> JointVec {
     JointVec::from_slice(v).unwrap_or_else(|| panic!("too many joints"))
 }
 
-fn check_all(traj: &SampledTrajectory, from: &Setpoint) -> Option<lhvp_motion::Violation> {
-    let mut checker = SetpointChecker::new(&limits(), DT, 0.01);
+/// `limits()` as the independent check takes them.
+fn own_limits(l: &[JointLimits]) -> Vec<setpoint_check::Lim> {
+    l.iter()
+        .map(|l| setpoint_check::Lim {
+            lower: l.lower,
+            upper: l.upper,
+            v: l.dynamics.max_velocity,
+            a: l.dynamics.max_acceleration,
+            j: l.dynamics.max_jerk,
+        })
+        .collect()
+}
+
+/// A setpoint as the independent check's sample at time `t_s`.
+fn sample(t_s: f64, s: &Setpoint) -> setpoint_check::Sample {
+    setpoint_check::Sample {
+        t_s,
+        q: s.q.as_slice().to_vec(),
+        qd: s.qd.as_slice().to_vec(),
+        qdd: s.qdd.as_slice().to_vec(),
+    }
+}
+
+/// The first break of a stream that starts at `from` (the state the
+/// motion was planned from) and goes on with every sample of `traj` but
+/// its first (which must be `from`): by the independent check first, then
+/// by the crate's checker.
+fn check_stream(l: &[JointLimits], from: &Setpoint, rest: &[Setpoint]) -> Option<String> {
+    let stream: Vec<setpoint_check::Sample> = std::iter::once(sample(0.0, from))
+        .chain(
+            rest.iter()
+                .enumerate()
+                .map(|(k, s)| sample((k + 1) as f64 * DT, s)),
+        )
+        .collect();
+    if let Some(b) = setpoint_check::check(&stream, &own_limits(l), 0.01, 1e-12).first() {
+        return Some(format!("independent check: {b:?}"));
+    }
+    let mut checker = SetpointChecker::new(l, DT, 0.01);
+    std::iter::once(from)
+        .chain(rest)
+        .find_map(|s| checker.check(s))
+        .map(|v| format!("crate checker: {v:?}"))
+}
+
+fn check_all(traj: &SampledTrajectory, from: &Setpoint) -> Option<String> {
     // The stream continues from the state it starts at.
-    assert!(checker.check(from).is_none());
-    traj.samples().iter().skip(1).find_map(|s| checker.check(s))
+    assert_eq!(traj.samples().first().map(|s| s.q), Some(from.q));
+    check_stream(&limits(), from, &traj.samples()[1..])
 }
 
 #[test]
@@ -298,15 +346,13 @@ proptest! {
                 prop_assume!(sp.qd[i].abs() + sp.qdd[i] * sp.qdd[i] / (2.0 * d.max_jerk) <= d.max_velocity);
             }
         }
-        let mut checker = SetpointChecker::new(&l, DT, 0.01);
-        prop_assert!(checker.check(&sp).is_none());
+        let start = sp;
+        let mut stream = Vec::new();
         let mut stopped = false;
-        for k in 0..5000 {
+        for _ in 0..5000 {
             let before = sp;
             stopped = lhvp_motion::Brake::step(&l, &mut sp, DT);
-            if let Some(v) = checker.check(&sp) {
-                prop_assert!(false, "tick {k}: {v:?}");
-            }
+            stream.push(sp);
             for (i, li) in l.iter().enumerate() {
                 // Never speeds up by more than one period at full acceleration.
                 prop_assert!(sp.qd[i].abs() <= before.qd[i].abs() + li.dynamics.max_acceleration * DT + 1e-9);
@@ -316,6 +362,9 @@ proptest! {
             }
         }
         prop_assert!(stopped, "not at rest after 10 s: {sp:?}");
+        // Every braking step within the limits, by the independent check.
+        let broken = check_stream(&l, &start, &stream);
+        prop_assert!(broken.is_none(), "{broken:?}");
         prop_assert!(sp.qd.as_slice().iter().all(|v| *v == 0.0));
         // A second stop from rest stays at rest.
         let rest = sp;

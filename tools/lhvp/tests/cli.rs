@@ -9,6 +9,27 @@ fn lhvp(args: &[&str]) -> Output {
         .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
 }
 
+/// The numbers of the safety line "N setpoints checked on the arm, M
+/// beyond a limit": (N, M). Panics when the line is not there.
+fn safety_counts(t: &str) -> (u64, u64) {
+    let line = t
+        .lines()
+        .find(|l| l.starts_with("safety:") && l.contains("setpoints checked on the arm"))
+        .unwrap_or_else(|| panic!("no safety line:\n{t}"));
+    let num_before = |words: &str| -> u64 {
+        let head = &line[..line
+            .find(words)
+            .unwrap_or_else(|| panic!("`{words}` missing: {line}"))];
+        let n = head.trim_end().rsplit([' ', ';', ',']).next().unwrap_or("");
+        n.parse()
+            .unwrap_or_else(|e| panic!("`{n}` before `{words}`: {e}: {line}"))
+    };
+    (
+        num_before("setpoints checked on the arm"),
+        num_before("beyond a limit"),
+    )
+}
+
 fn text(o: &Output) -> String {
     format!(
         "{}{}",
@@ -195,18 +216,30 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
         "on time",
         "tick compute: p50",
         "planner: p50",
-        "0 beyond a limit",
         "coverage (exact meshes, executed camera)",
         "cast every 8 px",
     ] {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
+    // The safety line's counts, read as numbers: the mock arm checked
+    // setpoints and found none beyond a limit.
+    let (checked, beyond) = safety_counts(&t);
+    assert!(checked > 1000, "{checked} setpoints checked:\n{t}");
+    assert_eq!(beyond, 0, "{t}");
     // The exact coverage is in summary.json, per asset, with how it was
     // measured; the planner's own figure beside it, named as such.
     let s: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("summary.json")).unwrap_or_default(),
     )
     .unwrap_or_else(|e| panic!("{e}"));
+    // And the same in summary.json, with the run's end.
+    let f = &s["safety"];
+    assert_eq!(f["limit_violations"].as_u64(), Some(0), "{f}");
+    assert_eq!(f["setpoints_checked"].as_u64(), Some(checked), "{f}");
+    assert_eq!(f["final_mode"], "Running", "{f}");
+    assert_eq!(f["fault"], "None", "{f}");
+    assert_eq!(f["odom_rejected"].as_u64(), Some(0), "{f}");
+    assert_eq!(f["joints_rejected"].as_u64(), Some(0), "{f}");
     let c = &s["coverage_exact"];
     assert_eq!(c["spec"]["pixel_stride"], 8);
     assert_eq!(c["spec"]["density_per_m2"], 1000.0);
@@ -253,15 +286,17 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
 
     // A recorded input, plan or output changed, or a topic left out: the
     // replay fails and says where.
+    // The tick whose input was edited, as the edit saw it.
+    let edited = std::rc::Rc::new(std::cell::Cell::new(usize::MAX));
     let tick_at = |k: usize| {
-        let mut done = false;
+        let edited = edited.clone();
         move |topic: &str, i: usize, data: &mut Vec<u8>| -> bool {
             // The first tick from k on that read odometry (its option tag
             // after the 8-byte time is 1): its x, after seq and stamp.
-            if topic == "/lhvp/tick" && i >= k && !done && data[8] == 1 {
+            if topic == "/lhvp/tick" && i >= k && edited.get() == usize::MAX && data[8] == 1 {
                 let x = f64::from_le_bytes(data[25..33].try_into().unwrap_or([0; 8]));
                 data[25..33].copy_from_slice(&(x + 0.5).to_le_bytes());
-                done = true;
+                edited.set(i);
             }
             true
         }
@@ -270,7 +305,7 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
         (
             "input",
             Box::new(tick_at(3000)) as Edit,
-            "not bit-identical: first difference at tick 30",
+            "not bit-identical: first difference at tick ",
         ),
         (
             "plan",
@@ -294,7 +329,7 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
                 }
                 true
             }),
-            "first difference at tick 1234",
+            "first difference at tick 1234, byte",
         ),
         (
             "no plans",
@@ -319,6 +354,16 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
         assert!(!o.status.success(), "{name}: {t}");
         assert!(t.contains(needle), "{name}: `{needle}` missing:\n{t}");
         assert!(!t.contains("panicked"), "{name}: {t}");
+        if name == "input" {
+            // The tick whose odometry moved half a metre differs at once:
+            // its number exactly, not one that starts with the same digits.
+            let k = edited.get();
+            assert!((3000..3100).contains(&k), "edited tick {k}");
+            assert!(
+                t.contains(&format!("first difference at tick {k}, byte")),
+                "tick {k}: {t}"
+            );
+        }
     }
 
     // Not a recording at all.
@@ -692,7 +737,7 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
     let lock = out
         .lines()
         .find(|l| l.starts_with("memory locking"))
-        .unwrap_or("");
+        .unwrap_or_else(|| panic!("`run` printed no memory locking line:\n{out}"));
     assert!(!lock.contains("not requested"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
