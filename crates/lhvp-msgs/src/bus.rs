@@ -6,7 +6,8 @@
 //! The config is never looked up (iceoryx2 would read
 //! `./config/iceoryx2.toml` from the working directory first): every
 //! process uses [`config`], whose root is a directory of the user's own
-//! (mode 0700) and whose files are prefixed `lhvp_`. Drivers written in C++
+//! (mode 0700) and whose files are prefixed `lhvp_`, or those of the
+//! [`Namespace`] that `LHVP_IPC_NAMESPACE` names. Drivers written in C++
 //! or Python load the same settings from `<root>/iceoryx2.toml`, which
 //! [`Bus::join`] writes.
 
@@ -103,18 +104,90 @@ impl Services {
     }
 }
 
-/// The directory under which the project's iceoryx2 files live:
-/// `/tmp/lhvp-<uid>/`, the user's own (mode 0700).
+/// The environment variable that names the iceoryx2 namespace a process
+/// joins ([`Namespace::from_env`]); unset or empty, the default one.
+pub const NAMESPACE_ENV: &str = "LHVP_IPC_NAMESPACE";
+
+/// Where processes meet: an iceoryx2 root directory and file prefix of
+/// their own. The default namespace has the root `/tmp/lhvp-<uid>/` and
+/// the prefix `lhvp_`; a named one, `/tmp/lhvp-<uid>-<name>/` and
+/// `lhvp_<name>_`, so that its services, nodes and node counter (in
+/// /dev/shm) are apart from every other namespace's. Processes in
+/// different namespaces never see each other, whatever their `--prefix`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Namespace {
+    name: Option<String>,
+}
+
+impl Namespace {
+    /// A named namespace: 1 to 24 of a-z 0-9 and `-`.
+    pub fn named(name: &str) -> Result<Self, IpcError> {
+        let ok = !name.is_empty()
+            && name.len() <= 24
+            && name
+                .chars()
+                .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+        if !ok {
+            return Err(IpcError {
+                what: format!("iceoryx2 namespace `{name}` ({NAMESPACE_ENV})"),
+                why: "allowed: 1 to 24 of a-z 0-9 -".into(),
+            });
+        }
+        Ok(Self {
+            name: Some(name.into()),
+        })
+    }
+
+    /// The namespace [`NAMESPACE_ENV`] names; the default one when it is
+    /// unset or empty.
+    pub fn from_env() -> Result<Self, IpcError> {
+        match std::env::var(NAMESPACE_ENV) {
+            Ok(v) if !v.is_empty() => Self::named(&v),
+            Ok(_) | Err(std::env::VarError::NotPresent) => Ok(Self::default()),
+            Err(std::env::VarError::NotUnicode(v)) => Err(IpcError {
+                what: format!("iceoryx2 namespace {v:?} ({NAMESPACE_ENV})"),
+                why: "not UTF-8; allowed: 1 to 24 of a-z 0-9 -".into(),
+            }),
+        }
+    }
+
+    /// Its name; `None` for the default namespace.
+    pub fn name(&self) -> Option<&str> {
+        self.name.as_deref()
+    }
+
+    /// The directory under which its iceoryx2 files live, the user's own
+    /// (mode 0700).
+    pub fn root_dir(&self) -> PathBuf {
+        let uid = rustix::process::getuid().as_raw();
+        match &self.name {
+            None => PathBuf::from(format!("/tmp/lhvp-{uid}/")),
+            Some(n) => PathBuf::from(format!("/tmp/lhvp-{uid}-{n}/")),
+        }
+    }
+
+    /// The prefix of its iceoryx2 files (in the root and in /dev/shm).
+    pub fn file_prefix(&self) -> String {
+        match &self.name {
+            None => "lhvp_".into(),
+            Some(n) => format!("lhvp_{n}_"),
+        }
+    }
+}
+
+/// The root directory of the namespace [`NAMESPACE_ENV`] names (the
+/// default one's, `/tmp/lhvp-<uid>/`, when it is unset or not a valid
+/// name, which [`Bus::join`] refuses).
 pub fn root_dir() -> PathBuf {
-    PathBuf::from(format!("/tmp/lhvp-{}/", rustix::process::getuid().as_raw()))
+    Namespace::from_env().unwrap_or_default().root_dir()
 }
 
 /// Make sure the root is a directory of this user's, open to nobody else;
 /// refuse it otherwise (someone else could then create or read the
 /// services).
-fn private_root() -> Result<PathBuf, IpcError> {
+fn private_root(ns: &Namespace) -> Result<PathBuf, IpcError> {
     use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
-    let root = root_dir();
+    let root = ns.root_dir();
     let what = || format!("iceoryx2 root `{}`", root.display());
     match std::fs::DirBuilder::new().mode(0o700).create(&root) {
         Ok(()) => {}
@@ -166,25 +239,32 @@ pub fn owner_only() {
     rustix::process::umask(rustix::fs::Mode::from_raw_mode(0o077));
 }
 
-/// The project's iceoryx2 config: iceoryx2's defaults, with the root
-/// [`root_dir`] and the file prefix `lhvp_`. Nothing is read from disk.
+/// The project's iceoryx2 config in the namespace [`NAMESPACE_ENV`] names
+/// (see [`config_in`]).
 pub fn config() -> Result<Config, IpcError> {
+    config_in(&Namespace::from_env()?)
+}
+
+/// The project's iceoryx2 config in `ns`: iceoryx2's defaults, with the
+/// namespace's root and file prefix. Nothing is read from disk.
+pub fn config_in(ns: &Namespace) -> Result<Config, IpcError> {
     // Everything this process creates from here on — iceoryx2's files and
     // segments, the run folder — is the user's own.
     owner_only();
-    let root = private_root()?;
+    let root = private_root(ns)?;
     let mut c = Config::default();
     let path = Path::new(root.to_string_lossy().as_bytes())
         .map_err(|e| ipc_err(format!("iceoryx2 root `{}`", root.display()), e))?;
     c.global.set_root_path(&path);
-    c.global.prefix = FileName::new(b"lhvp_").map_err(|e| ipc_err("iceoryx2 prefix", e))?;
+    c.global.prefix =
+        FileName::new(ns.file_prefix().as_bytes()).map_err(|e| ipc_err("iceoryx2 prefix", e))?;
     Ok(c)
 }
 
-/// Write [`config`] to `<root>/iceoryx2.toml` for drivers in other
+/// Write the config to `<root>/iceoryx2.toml` for drivers in other
 /// languages, unless it is there already.
-fn write_config_file(c: &Config) -> Result<(), IpcError> {
-    let file = root_dir().join("iceoryx2.toml");
+fn write_config_file(ns: &Namespace, c: &Config) -> Result<(), IpcError> {
+    let file = ns.root_dir().join("iceoryx2.toml");
     let text = toml::to_string(c).map_err(|e| ipc_err("writing the iceoryx2 config", e))?;
     if std::fs::read_to_string(&file).ok().as_deref() != Some(text.as_str()) {
         use std::io::Write;
@@ -245,13 +325,19 @@ impl Bus {
     /// were killed are removed first, so a start after a crash needs no
     /// manual cleanup. Signals are left to the caller.
     pub fn join(prefix: &str, role: &str) -> Result<Self, IpcError> {
+        Self::join_in(&Namespace::from_env()?, prefix, role)
+    }
+
+    /// [`Bus::join`] in the namespace `ns` rather than the one the
+    /// environment names.
+    pub fn join_in(ns: &Namespace, prefix: &str, role: &str) -> Result<Self, IpcError> {
         iceoryx2::prelude::set_log_level(LogLevel::Error);
         let services = Services::new(prefix)?;
         let name = services.node_name(role);
         let node_name =
             NodeName::new(&name).map_err(|e| ipc_err(format!("node name `{name}`"), e))?;
-        let config = config()?;
-        write_config_file(&config)?;
+        let config = config_in(ns)?;
+        write_config_file(ns, &config)?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&config)
@@ -443,6 +529,17 @@ impl Bus {
             CallbackProgression::Stop
         });
         out
+    }
+
+    /// Whether a publish-subscribe service named `service` exists (someone
+    /// created it), without creating it. Off the tick: it reads the file
+    /// system.
+    pub fn has_service(&self, service: &str) -> Result<bool, IpcError> {
+        let sn: ServiceName = service
+            .try_into()
+            .map_err(|e| ipc_err(format!("service name `{service}`"), e))?;
+        ipc::Service::does_exist(&sn, self.node.config(), MessagingPattern::PublishSubscribe)
+            .map_err(|e| ipc_err(format!("looking up `{service}`"), e))
     }
 
     /// Remove what dead participants left behind.

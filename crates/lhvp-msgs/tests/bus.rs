@@ -95,3 +95,46 @@ fn the_root_is_the_users_own_and_the_config_file_for_drivers_matches() {
     let file: Config = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(file, config().unwrap_or_else(|e| panic!("{e}")));
 }
+
+#[test]
+fn namespaces_are_apart_and_a_bad_name_is_refused() {
+    use lhvp_msgs::bus::{Namespace, config_in};
+    let ns = Namespace::named(&format!("t{}-apart", std::process::id()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let p = prefix("ns");
+    // A writer in the default namespace and one in `ns`, on the same
+    // service name: both are let in, since they never meet.
+    let a = Bus::join(&p, "base").unwrap_or_else(|e| panic!("{e}"));
+    let b = Bus::join_in(&ns, &p, "base").unwrap_or_else(|e| panic!("{e}"));
+    let _first = a
+        .publisher::<OdometryMsg>(&a.services().odometry())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let second = b.publisher::<OdometryMsg>(&b.services().odometry());
+    assert!(second.is_ok(), "the namespaces share the service");
+    // Neither sees the other's nodes.
+    assert!(a.peers().iter().all(|n| n.id != b.id()));
+    assert!(b.peers().iter().all(|n| n.id != a.id()));
+    // Its own root, private like the default one, and its own file prefix.
+    let root = ns.root_dir();
+    assert_ne!(root, Namespace::default().root_dir());
+    let md = std::fs::metadata(&root).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(md.mode() & 0o777, 0o700);
+    let c = config_in(&ns).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        c.global.prefix.as_bytes(),
+        ns.file_prefix().as_bytes(),
+        "{:?}",
+        c.global.prefix
+    );
+    assert!(ns.file_prefix() != Namespace::default().file_prefix());
+    for bad in ["", "UPPER", "a/b", "../x", "x".repeat(25).as_str()] {
+        let e = Namespace::named(bad).err().map(|e| e.to_string());
+        assert!(
+            e.as_ref()
+                .is_some_and(|e| e.contains("LHVP_IPC_NAMESPACE") && e.contains("a-z 0-9 -")),
+            "`{bad}`: {e:?}"
+        );
+    }
+    drop(b);
+    let _ = std::fs::remove_dir_all(&root);
+}

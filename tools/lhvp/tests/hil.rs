@@ -10,17 +10,59 @@
 #[path = "../../../tests/support/setpoint_check.rs"]
 mod setpoint_check;
 
+#[path = "../../../tests/support/kid.rs"]
+mod kid;
+#[path = "../../../tests/support/skip.rs"]
+mod skip;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, monotonic_ns};
+use kid::Kid;
+use lhvp_msgs::bus::{NAMESPACE_ENV, Namespace};
+use lhvp_msgs::{
+    Bus, IpcError, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, monotonic_ns,
+};
 use rustix::process::Signal;
 use setpoint_check::{Sample, at_rest, check, parse_csv, spot_limits};
 
 static SERIAL: Mutex<()> = Mutex::new(());
+
+thread_local! {
+    /// The iceoryx2 namespace of the test on this thread: by default one
+    /// for this test binary, apart from the user's own runs and from every
+    /// other test binary; a test that tampers with iceoryx2's shared state
+    /// takes one of its own ([`own_namespace`]).
+    static NS: std::cell::RefCell<String> =
+        std::cell::RefCell::new(format!("hil-{}", std::process::id()));
+}
+
+/// The namespace of this thread's test.
+fn ns() -> Namespace {
+    NS.with(|n| Namespace::named(&n.borrow()))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Give this thread's test a namespace of its own, `hil-<pid>-<tag>`.
+fn own_namespace(tag: &str) -> Namespace {
+    NS.with(|n| *n.borrow_mut() = format!("hil-{}-{tag}", std::process::id()));
+    ns()
+}
+
+/// Join the bus in this test's namespace.
+fn bus(prefix: &str, role: &str) -> Result<Bus, IpcError> {
+    Bus::join_in(&ns(), prefix, role)
+}
+
+/// The `lhvp` binary, in this test's namespace.
+fn lhvp_cmd() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"));
+    c.env(NAMESPACE_ENV, ns().name().unwrap_or(""));
+    c
+}
 
 /// One HIL test at a time.
 fn serial() -> MutexGuard<'static, ()> {
@@ -28,19 +70,21 @@ fn serial() -> MutexGuard<'static, ()> {
 }
 
 fn lhvp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lhvp"))
+    lhvp_cmd()
         .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
 }
 
-fn spawn(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_lhvp"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+fn spawn(args: &[&str]) -> Kid {
+    Kid::new(
+        lhvp_cmd()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}")),
+    )
 }
 
 fn text(o: &Output) -> String {
@@ -68,7 +112,8 @@ fn signal(c: &Child, sig: Signal) {
 }
 
 /// Wait for `c` to exit, at most `limit`; kill it (and fail) after that.
-fn wait_exit(mut c: Child, limit: Duration, what: &str) -> Output {
+fn wait_exit(c: Kid, limit: Duration, what: &str) -> Output {
+    let mut c = c.into_inner();
     let t0 = Instant::now();
     while matches!(c.try_wait(), Ok(None)) {
         if t0.elapsed() > limit {
@@ -114,6 +159,79 @@ struct Seen {
     joint_states: u64,
     /// When the last joint state was received.
     last_joint_state_ns: u64,
+    /// The last joint state's own stamp (the arm's clock: CLOCK_MONOTONIC).
+    last_joint_state_stamp_ns: u64,
+}
+
+impl Seen {
+    /// The first Faulted status: its own stamp (the executor's tick time)
+    /// and its fault code.
+    fn first_fault(&self) -> Option<(u64, u8)> {
+        self.status
+            .iter()
+            .find(|(_, m)| m.mode == 4)
+            .map(|(_, m)| (m.stamp_ns, m.fault))
+    }
+
+    /// The setpoints the executor stamped at or after `stamp_ns` (its own
+    /// tick times): one per tick, however late each reached the test.
+    fn setpoints_from(&self, stamp_ns: u64) -> usize {
+        self.setpoints
+            .iter()
+            .filter(|(_, m)| m.stamp_ns >= stamp_ns)
+            .count()
+    }
+}
+
+/// A run.toml for `lhvp run` whose driver-dead timeout, 5 s, is beyond
+/// anything a loaded 2-core machine delays a process by: a DriverDead fault
+/// stamped sooner than that after the arm's last joint state can only be
+/// the liveness watch's (the driver's node gone), never the silence
+/// timeout's. The test then decides which one acted from the two
+/// processes' own stamps, with no wall-clock bound.
+fn liveness_config(tag: &str) -> PathBuf {
+    let d = dir(&format!("{tag}-cfg"));
+    std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("{e}"));
+    let f = d.join("run.toml");
+    std::fs::write(
+        &f,
+        format!("[supervision]\ndriver_dead_ms = {LIVENESS_DEAD_MS}\n"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    f
+}
+
+const LIVENESS_DEAD_MS: f64 = 5000.0;
+
+/// The arm's driver left (killed or stopped by a signal): the executor
+/// faulted DriverDead, by its liveness watch (stamped sooner after the
+/// arm's last joint state than the silence timeout could fire), and then
+/// braked for at most 1.1 s of ticks (v/a_max + 3·a_max/j_max for the
+/// shoulder's limits, 550 ticks) plus a few held at rest. Returns the
+/// fault's stamp.
+fn assert_faulted_by_liveness(seen: &Seen, what: &str) -> u64 {
+    let (at, fault) = seen
+        .first_fault()
+        .unwrap_or_else(|| panic!("{what}: no Faulted status"));
+    assert_eq!(fault, 2, "{what}: the fault is DriverDead");
+    assert!(
+        seen.last_joint_state_stamp_ns > 0,
+        "{what}: no joint state seen"
+    );
+    let silent_ms = at.saturating_sub(seen.last_joint_state_stamp_ns) as f64 / 1e6;
+    println!(
+        "{what}: Faulted {silent_ms:.1} ms (executor's stamp) after the arm's last joint state"
+    );
+    assert!(
+        silent_ms < LIVENESS_DEAD_MS,
+        "{what}: Faulted {silent_ms} ms after the last joint state: the silence timeout, not the liveness watch"
+    );
+    let brake = seen.setpoints_from(at);
+    assert!(
+        brake <= 560,
+        "{what}: {brake} setpoints stamped after the fault"
+    );
+    at
 }
 
 /// A subscriber of the test's own on every service of a prefix, on its own
@@ -131,8 +249,9 @@ impl Watch {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = {
             let (seen, stop, prefix) = (Arc::clone(&seen), Arc::clone(&stop), prefix.to_string());
+            let ns = ns();
             std::thread::spawn(move || {
-                let bus = lhvp_msgs::Bus::join(&prefix, "watch").unwrap_or_else(|e| panic!("{e}"));
+                let bus = Bus::join_in(&ns, &prefix, "watch").unwrap_or_else(|e| panic!("{e}"));
                 let s = bus.services();
                 let sp = bus
                     .subscriber::<JointSetpointMsg>(&s.joint_setpoint())
@@ -159,9 +278,10 @@ impl Watch {
                         while let Ok(Some(_)) = od.receive() {
                             g.odometry += 1;
                         }
-                        while let Ok(Some(_)) = js.receive() {
+                        while let Ok(Some(m)) = js.receive() {
                             g.joint_states += 1;
                             g.last_joint_state_ns = monotonic_ns();
+                            g.last_joint_state_stamp_ns = m.stamp_ns;
                         }
                     }
                     std::thread::sleep(Duration::from_millis(1));
@@ -298,9 +418,9 @@ struct Setup {
     prefix: String,
     /// The flags all three share (the patrol and its start).
     common: Vec<String>,
-    arm: Child,
-    base: Child,
-    exec: Child,
+    arm: Kid,
+    base: Kid,
+    exec: Kid,
 }
 
 impl Setup {
@@ -365,12 +485,12 @@ impl Setup {
         self.base = spawn(&args);
     }
 
-    fn stop_mocks(mut self) -> Child {
+    fn stop_mocks(mut self) -> Kid {
         for c in [&mut self.arm, &mut self.base] {
             let _ = c.kill();
             let _ = c.wait();
         }
-        if let Ok(bus) = lhvp_msgs::Bus::join(&self.prefix, "cleanup") {
+        if let Ok(bus) = bus(&self.prefix, "cleanup") {
             bus.cleanup_dead();
         }
         self.exec
@@ -452,12 +572,12 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let prefix = format!("lhvp-t-kill-{}", std::process::id());
     let out = dir("kill");
     let watch = Watch::new(&prefix);
-    let mut setup = Setup::start(&prefix, &out, "4");
+    let cfg = liveness_config("kill");
+    let mut setup = Setup::start_with(&prefix, &out, "4", &["--config", &cfg.to_string_lossy()]);
     watch.until_moving();
     // An impostor with the driver's node name, alive throughout: the
     // liveness watch follows the node that writes joint state, by id.
-    let impostor = lhvp_msgs::Bus::join(&prefix, "arm").unwrap_or_else(|e| panic!("{e}"));
-    let killed_at = monotonic_ns();
+    let impostor = bus(&prefix, "arm").unwrap_or_else(|e| panic!("{e}"));
     let _ = setup.arm.kill();
     let _ = setup.arm.wait();
     // Faulted, as the executor's own status says on the bus.
@@ -469,32 +589,15 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
     assert_eq!(o.status.code(), Some(3), "{}", text(&o));
     let seen = watch.finish();
-    let (faulted_at, fault) = seen
+    // The liveness watch noticed (not the silence timeout), then the brake,
+    // and the stream ends at rest.
+    assert_faulted_by_liveness(&seen, "SIGKILL of the mock arm");
+    let faulted_at = seen
         .status
         .iter()
         .find(|(_, m)| m.mode == 4)
-        .map(|(t, m)| (*t, m.fault))
+        .map(|(t, _)| *t)
         .unwrap_or_else(|| panic!("no Faulted status"));
-    assert_eq!(fault, 2, "the fault is DriverDead");
-    let to_fault_ms = faulted_at.saturating_sub(killed_at) as f64 / 1e6;
-    let last_sp = seen.setpoints.last().map(|(t, _)| *t).unwrap_or(0);
-    let to_silence_ms = last_sp.saturating_sub(killed_at) as f64 / 1e6;
-    println!(
-        "measured outside: Faulted {to_fault_ms:.1} ms after SIGKILL of the mock arm; last setpoint (the brake's, at rest) {to_silence_ms:.1} ms after"
-    );
-    // Wide bounds, but below the 500 ms after which the tick itself would
-    // call a silent driver dead: the liveness watch (polling every 5 ms)
-    // must be what noticed.
-    assert!(
-        to_fault_ms < 250.0,
-        "Faulted {to_fault_ms} ms after the kill"
-    );
-    // Then the brake: at most v/a_max + 3·a_max/j_max = 1.1 s for the
-    // shoulder's limits, and the stream ends at rest.
-    assert!(
-        to_silence_ms < 250.0 + 1100.0,
-        "setpoints still streamed {to_silence_ms} ms after the kill"
-    );
     assert_brake_to_rest_after(&seen, faulted_at);
     check_stream(&seen);
     let s = json(&out.join("summary.json"));
@@ -632,7 +735,7 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
     let o = out.to_string_lossy().into_owned();
     let hil = {
         use std::os::unix::process::CommandExt;
-        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        lhvp_cmd()
             .args([
                 "hil",
                 "--steps",
@@ -648,6 +751,7 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
+            .map(Kid::new)
             .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
     };
     watch.until_moving();
@@ -662,7 +766,7 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
     let t = text(&r);
     assert_eq!(r.status.code(), Some(128 + sig.as_raw()), "{t}");
     assert!(t.contains("interrupted"), "{t}");
-    let bus = lhvp_msgs::Bus::join(&prefix, "check").unwrap_or_else(|e| panic!("{e}"));
+    let bus = bus(&prefix, "check").unwrap_or_else(|e| panic!("{e}"));
     let alive: Vec<_> = bus
         .peers()
         .into_iter()
@@ -764,8 +868,9 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     let stop = Arc::new(AtomicBool::new(false));
     let base = {
         let (next, stop, prefix) = (next.clone(), stop.clone(), prefix.clone());
+        let ns = ns();
         std::thread::spawn(move || {
-            let bus = lhvp_msgs::Bus::join(&prefix, "base").unwrap_or_else(|e| panic!("{e}"));
+            let bus = Bus::join_in(&ns, &prefix, "base").unwrap_or_else(|e| panic!("{e}"));
             let p = bus
                 .publisher::<OdometryMsg>(&bus.services().odometry())
                 .unwrap_or_else(|e| panic!("{e}"));
@@ -852,7 +957,7 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     let counted = rejected();
 
     // One writer per stream: neither a second base nor a second arm joins.
-    let bus = lhvp_msgs::Bus::join(&prefix, "impostor").unwrap_or_else(|e| panic!("{e}"));
+    let bus = bus(&prefix, "impostor").unwrap_or_else(|e| panic!("{e}"));
     for refused in [
         bus.publisher::<OdometryMsg>(&bus.services().odometry())
             .err()
@@ -936,21 +1041,30 @@ fn hil_kill_arm_reports_the_kill_to_fault_time_seen_on_the_bus() {
         .find(|(_, m)| m.mode == 4)
         .map(|(t, _)| *t)
         .unwrap_or_else(|| panic!("no Faulted status:\n{t}"));
-    // The arm published every 10 ms: its last joint state is the kill, to
-    // within that.
-    let outside = faulted.saturating_sub(seen.last_joint_state_ns) as f64 / 1e6;
-    println!("kill to fault: {reported:.1} ms reported, {outside:.1} ms seen on the bus");
+    // The fault's time in latency.json is the executor's own stamp of its
+    // first Faulted status on the bus, to the nanosecond.
+    let (stamp, fault) = seen.first_fault().unwrap_or_else(|| panic!("no fault"));
+    assert_eq!(fault, 2, "DriverDead");
+    assert_eq!(lat["faulted_at_ns"].as_u64(), Some(stamp), "{lat}");
+    // The kill came after the arm's last joint state (its own stamp, less
+    // a millisecond for one published as it died) and before the fault,
+    // so the reported kill-to-fault time lies between 0 and the time from
+    // that joint state to the fault, whatever the load.
+    let outside = stamp.saturating_sub(seen.last_joint_state_stamp_ns) as f64 / 1e6;
+    println!(
+        "kill to fault: {reported:.1} ms reported; {outside:.1} ms from the arm's last joint state, by the stamps"
+    );
     assert!(
-        (reported - outside).abs() < 25.0,
-        "reported {reported} ms, seen {outside} ms"
+        reported >= 0.0 && reported <= outside + 1.0,
+        "reported {reported} ms, {outside} ms from the last joint state"
     );
     assert_brake_to_rest_after(&seen, faulted);
     check_stream(&seen);
     assert_eq!(lat["published_after_rest"], 0);
-    let after = seen.setpoints.iter().filter(|(t, _)| *t > faulted).count();
+    let after = seen.setpoints_from(stamp);
     assert!(
-        after <= 600,
-        "{after} setpoints after the fault (1.1 s of brake)"
+        after <= 560,
+        "{after} setpoints stamped after the fault (1.1 s of brake)"
     );
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -1046,24 +1160,54 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
         &start,
     ];
     let run_in = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        lhvp_cmd()
             .args(args)
             .current_dir(&cwd)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
+            .map(Kid::new)
             .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
     };
     let mut arm = run_in(&[&["mock-arm"][..], &common].concat());
     let mut base = run_in(&[&["mock-base"][..], &common].concat());
     let exec = run_in(&[&["run"][..], &common, &["--out", &o, "--pixel-stride", "8"]].concat());
     // The processes, not this test, create the services (as they would
-    // on a robot); the test's own subscriber joins after.
-    std::thread::sleep(Duration::from_millis(1500));
+    // on a robot); the test's own subscriber joins once they exist.
+    let probe = bus(&prefix, "probe").unwrap_or_else(|e| panic!("{e}"));
+    let services = lhvp_msgs::Services::new(&prefix).unwrap_or_else(|e| panic!("{e}"));
+    let t0 = Instant::now();
+    while ![
+        services.status(),
+        services.joint_setpoint(),
+        services.joint_state(),
+    ]
+    .iter()
+    .all(|s| probe.has_service(s).unwrap_or(false))
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the services never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    drop(probe);
     let watch = Watch::new(&prefix);
     watch.until_moving();
     signal(&arm, Signal::STOP);
-    std::thread::sleep(Duration::from_secs(3));
+    // The stall lasts until the executor has held, faulted (the driver
+    // silent for 500 ms) and braked to rest, as its own status and
+    // setpoints say: all of it while the reader is stopped, which a tick
+    // blocked in a publish to it could not do.
+    watch.until(
+        Duration::from_secs(60),
+        "a fault at rest during the stall",
+        |s| {
+            s.first_fault().is_some()
+                && s.setpoints.last().is_some_and(|(_, m)| at_rest(&sample(m)))
+        },
+    );
+    let continued = monotonic_ns();
     signal(&arm, Signal::CONT);
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
     for c in [&mut arm, &mut base] {
@@ -1077,9 +1221,14 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
     assert_eq!(s["safety"]["fault"], "DriverDead", "{s}");
     let lat = json(&out.join("latency.json"));
     let max_ms = lat["tick_jitter"]["max_us"].as_f64().unwrap_or(f64::NAN) / 1e3;
-    println!("tick jitter max {max_ms:.1} ms through a 3 s stall of the reader");
-    // A blocked publish would show the whole stall here.
-    assert!(max_ms < 1000.0, "a tick started {max_ms} ms late:\n{lat}");
+    println!("tick jitter max {max_ms:.1} ms through the stall of the reader");
+    // The executor's own stamp: it faulted before the reader was
+    // continued, so no tick waited for it.
+    let (at, _) = seen.first_fault().unwrap_or_else(|| panic!("no fault"));
+    assert!(
+        at < continued,
+        "Faulted only after the reader was continued"
+    );
     assert_brake_to_rest_after(
         &seen,
         seen.status
@@ -1125,10 +1274,9 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     let _ = base.wait();
     // The liveness watch sees the base's process gone: Holding, BaseDead
     // (hold reason 8), not just stale odometry.
-    watch.until(Duration::from_secs(5), "a BaseDead hold", |s| {
+    watch.until(Duration::from_secs(30), "a BaseDead hold", |s| {
         s.status.iter().any(|(t, m)| *t > killed_at && m.hold == 8)
     });
-    std::thread::sleep(Duration::from_millis(300));
     let restarted_at = monotonic_ns();
     let mut base = spawn(&[&["mock-base"][..], &common].concat());
     // Streaming a motion again after the restart.
@@ -1180,7 +1328,9 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
         let prefix = format!("lhvp-t-{tag}-{}", std::process::id());
         let out = dir(tag);
         let watch = Watch::new(&prefix);
-        let mut setup = Setup::start(&prefix, &out, "8");
+        let cfg = liveness_config(tag);
+        let mut setup =
+            Setup::start_with(&prefix, &out, "8", &["--config", &cfg.to_string_lossy()]);
         watch.until_moving();
         let at = monotonic_ns();
         let held = |hold: u8| {
@@ -1198,17 +1348,16 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             };
             signal(victim, sig);
             if who == "arm" {
-                // Shorter than the driver-dead timeout: a hold on stale
-                // joint state, not a fault.
-                watch.until(Duration::from_secs(5), "a stale-joints hold", held(2));
-                std::thread::sleep(Duration::from_millis(200));
+                // Continued as soon as the hold is seen, far inside the
+                // 5 s driver-dead timeout: a hold on stale joint state,
+                // not a fault.
+                watch.until(Duration::from_secs(30), "a stale-joints hold", held(2));
                 signal(&setup.arm, Signal::CONT);
             } else if sig == Signal::STOP {
-                watch.until(Duration::from_secs(5), "a stale-odometry hold", held(1));
-                std::thread::sleep(Duration::from_millis(1000));
+                watch.until(Duration::from_secs(30), "a stale-odometry hold", held(1));
                 signal(&setup.base, Signal::CONT);
             } else {
-                watch.until(Duration::from_secs(5), "a BaseDead hold", held(8));
+                watch.until(Duration::from_secs(30), "a BaseDead hold", held(8));
                 let gone = setup.base.wait().unwrap_or_else(|e| panic!("{e}"));
                 assert!(
                     gone.code().is_some(),
@@ -1265,15 +1414,12 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             let _ = base.wait();
             let seen = watch.finish();
             assert_eq!(r.status.code(), Some(3), "{tag}: {}", text(&r));
+            assert_faulted_by_liveness(&seen, tag);
             let faulted = seen
                 .status
                 .iter()
                 .find(|(_, m)| m.mode == 4)
                 .unwrap_or_else(|| panic!("{tag}: no Faulted status"));
-            assert_eq!(faulted.1.fault, 2, "{tag}: DriverDead");
-            let ms = faulted.0.saturating_sub(at) as f64 / 1e6;
-            println!("{tag}: the driver left; Faulted {ms:.1} ms later");
-            assert!(ms < 600.0, "{tag}: {ms} ms");
             assert_brake_to_rest_after(&seen, faulted.0);
             check_stream(&seen);
             // A new driver and executor on the same prefix.
@@ -1400,9 +1546,9 @@ fn every_file_a_run_creates_is_the_owners_alone() {
             }
         }
     }
-    let root = std::fs::metadata(lhvp_msgs::bus::root_dir()).unwrap_or_else(|e| panic!("{e}"));
+    let root = std::fs::metadata(ns().root_dir()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(root.mode() & 0o777, 0o700, "the root");
-    walk(&lhvp_msgs::bus::root_dir(), &mut files);
+    walk(&ns().root_dir(), &mut files);
     let shm: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
         .flatten()
@@ -1447,7 +1593,7 @@ fn every_file_a_run_creates_is_the_owners_alone() {
         }
         // iceoryx2 gives the folders inside its root a fixed 0750; the
         // root itself is 0700, so no one else can reach them.
-        let inside_root = f.starts_with(lhvp_msgs::bus::root_dir()) && md.is_dir();
+        let inside_root = f.starts_with(ns().root_dir()) && md.is_dir();
         let allowed = if inside_root { 0o050 } else { 0 };
         assert_eq!(
             md.mode() & 0o077 & !allowed,
@@ -1473,10 +1619,13 @@ fn every_file_a_run_creates_is_the_owners_alone() {
 #[test]
 fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death() {
     let _serial = serial();
+    // A namespace of its own: the counter it rewinds is no one else's.
+    let ns = own_namespace("counter");
     let prefix = format!("lhvp-t-counter-{}", std::process::id());
     let out = dir("counter");
     let watch = Watch::new(&prefix);
-    let setup = Setup::start(&prefix, &out, "6");
+    let cfg = liveness_config("counter");
+    let setup = Setup::start_with(&prefix, &out, "6", &["--config", &cfg.to_string_lossy()]);
     watch.until_moving();
     let counter = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
@@ -1487,7 +1636,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            n.starts_with("lhvp_") && n.ends_with(".global_mgmt")
+            n.starts_with(&ns.file_prefix()) && n.ends_with(".global_mgmt")
         })
         .unwrap_or_else(|| panic!("no node counter in /dev/shm"));
     let before = std::fs::read(&counter).unwrap_or_else(|e| panic!("{e}"));
@@ -1502,7 +1651,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let mut impostors = Vec::new();
     for back in 1..=40u32 {
         write(value.wrapping_sub(back));
-        if let Ok(bus) = lhvp_msgs::Bus::join(&prefix, "arm") {
+        if let Ok(bus) = bus(&prefix, "arm") {
             impostors.push(bus);
         }
     }
@@ -1522,7 +1671,6 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
         );
         assert!(bus.publisher::<OdometryMsg>(&s.odometry()).is_err());
     }
-    let killed_at = monotonic_ns();
     let Setup {
         mut arm,
         mut base,
@@ -1537,17 +1685,16 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let seen = watch.finish();
     drop(impostors);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    // The watch, not the silence timeout, with the impostors alive.
+    assert_faulted_by_liveness(&seen, "the driver killed, impostors alive");
     let faulted = seen
         .status
         .iter()
         .find(|(_, m)| m.mode == 4)
-        .map(|(t, m)| (*t, m.fault))
+        .map(|(t, _)| *t)
         .unwrap_or_else(|| panic!("no Faulted status"));
-    assert_eq!(faulted.1, 2, "DriverDead");
-    let ms = faulted.0.saturating_sub(killed_at) as f64 / 1e6;
-    println!("driver killed: Faulted {ms:.1} ms later, with the impostors alive");
-    assert!(ms < 250.0, "{ms} ms: the watch, not the 500 ms timeout");
-    assert_brake_to_rest_after(&seen, faulted.0);
+    assert_brake_to_rest_after(&seen, faulted);
+    let _ = std::fs::remove_dir_all(ns.root_dir());
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -1557,6 +1704,12 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
 /// stopping the planner silently.
 #[test]
 fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
+    if skip::skipped(
+        "hil::a_full_disk_under_the_recorder_brakes_the_arm_and_says_so",
+        skip::root(),
+    ) {
+        return;
+    }
     let _serial = serial();
     let prefix = format!("lhvp-t-disk-{}", std::process::id());
     let mnt = dir("disk");

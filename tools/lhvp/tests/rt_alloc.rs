@@ -17,19 +17,29 @@
 //! of a contended lock, an I/O call, an mmap, a log line.
 #[path = "../../../tests/support/counting_alloc.rs"]
 mod counting_alloc;
+#[path = "../../../tests/support/kid.rs"]
+mod kid;
+#[path = "../../../tests/support/skip.rs"]
+mod skip;
 
 use lhvp_exec::ipc::{RealTime, RunConfig, Wakeup, run_executor};
 use lhvp_exec::sim::{Patrol, PatrolSpec};
 use lhvp_msgs::monotonic_ns;
 use std::cell::Cell;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::AtomicUsize;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+
+use kid::Kid;
 
 use counting_alloc::{Counting, count, counting, reset};
 
 thread_local! {
     static TICKS: Cell<u64> = const { Cell::new(0) };
 }
+
+/// Ticks begun, for the other threads: the mocks are started once the
+/// first has (an atomic add on the tick: no allocation, no syscall).
+static TICKS_BEGUN: AtomicU64 = AtomicU64::new(0);
 
 /// As the `lhvp` binary has it: the tick thread's pool in front, then what
 /// reaches the system allocator is counted.
@@ -49,6 +59,7 @@ fn mark(id: i32) {
 fn probe(on: bool) {
     if on {
         TICKS.with(|t| t.set(t.get() + 1));
+        TICKS_BEGUN.fetch_add(1, Ordering::Relaxed);
         mark(START);
     }
     counting(on);
@@ -64,27 +75,44 @@ struct Trace {
 }
 
 impl Trace {
-    fn attach(tid: i32, file: std::path::PathBuf) -> Self {
-        let child = Command::new("strace")
+    /// strace on thread `tid`; the reason when it cannot trace here (no
+    /// strace, or no right to ptrace).
+    fn attach(tid: i32, file: std::path::PathBuf) -> Result<Self, String> {
+        skip::strace()?;
+        // strace is this process's child, and may trace it even where
+        // Yama allows tracing descendants only.
+        let _ = rustix::process::set_ptracer(rustix::process::PTracer::Any);
+        let mut child = Command::new("strace")
             .args(["-qq", "-o"])
             .arg(&file)
             .args(["-p", &tid.to_string()])
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
-            .unwrap_or_else(|e| panic!("strace (from Debian's package strace) is needed: {e}"));
+            .map_err(|e| format!("strace: {e}"))?;
         // Attached once the thread's syscalls show in the file (an end
         // mark, so nothing here opens a window).
         let t0 = std::time::Instant::now();
         while std::fs::metadata(&file).map_or(true, |m| m.len() == 0) {
+            if let Ok(Some(status)) = child.try_wait() {
+                let mut err = String::new();
+                if let Some(mut e) = child.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut err);
+                }
+                return Err(format!(
+                    "strace cannot trace here ({status}): {}",
+                    err.trim()
+                ));
+            }
             assert!(
-                t0.elapsed().as_secs() < 10,
+                t0.elapsed().as_secs() < 30,
                 "strace never traced thread {tid}"
             );
             mark(END);
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
-        Self { child, file }
+        Ok(Self { child, file })
     }
 
     /// Detach; the number of marked windows, and the syscalls of each
@@ -148,13 +176,15 @@ fn connecting(windows: &[String]) -> bool {
         })
 }
 
-fn spawn(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_lhvp"))
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
+fn spawn(args: &[&str]) -> Kid {
+    Kid::new(
+        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}")),
+    )
 }
 
 #[test]
@@ -183,9 +213,9 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
         "--start-ns",
         &start,
     ];
-    // The mocks join after the ticks have started, so that their ports
+    // The mocks join once the first tick has begun, so that their ports
     // always appear while the tick runs (in a fast build they were there
-    // before it, in a slow one after).
+    // before it, in a slow one after): the probe counts the ticks.
     let (arm_args, base_args) = (
         [&["mock-arm"][..], &common]
             .concat()
@@ -199,7 +229,9 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
             .collect::<Vec<_>>(),
     );
     let mocks = std::thread::spawn(move || {
-        while monotonic_ns() < start_ns + 500_000_000 {
+        let t0 = std::time::Instant::now();
+        while TICKS_BEGUN.load(Ordering::Relaxed) == 0 {
+            assert!(t0.elapsed().as_secs() < 120, "the tick never began");
             std::thread::sleep(std::time::Duration::from_millis(10));
         }
         fn args(v: &[String]) -> Vec<&str> {
@@ -231,16 +263,25 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
         rustix::thread::gettid().as_raw_nonzero().get(),
         std::env::temp_dir().join(format!("lhvp-rtalloc-{}.strace", std::process::id())),
     );
+    // Without strace (or the right to trace), the allocations are still
+    // counted; the syscall part is skipped, and says so.
+    let trace = match trace {
+        Ok(t) => Some(t),
+        Err(why) => {
+            assert!(skip::skipped(
+                "the real-clock tick's syscall trace (rt_alloc)",
+                Err(why)
+            ));
+            None
+        }
+    };
     reset();
     let r = run_executor(&patrol, &cfg, &stop, &mut |_| {});
-    let (windows, syscalls) = trace.finish();
-    let (mut arm, mut base) = mocks
+    let traced = trace.map(Trace::finish);
+    let (arm, base) = mocks
         .join()
         .unwrap_or_else(|_| panic!("spawning the mocks"));
-    for c in [&mut arm, &mut base] {
-        let _ = c.kill();
-        let _ = c.wait();
-    }
+    drop((arm, base));
     let (summary, lat) = r.unwrap_or_else(|e| panic!("{e}"));
     let ticks = TICKS.with(|t| t.get());
     let allocs = count();
@@ -253,6 +294,10 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
     assert!(summary.views.due >= 3, "the patrol's views fell due");
     assert_eq!(allocs, 0, "system allocations on the real-clock tick");
     assert_eq!(lat.tick_alloc_fallbacks, 0);
+    let Some((windows, syscalls)) = traced else {
+        let _ = std::fs::remove_dir_all(&out);
+        return;
+    };
     let (connect, other): (Vec<_>, Vec<_>) = syscalls.iter().partition(|w| connecting(w));
     println!(
         "{windows} ticks traced: {} with syscalls, all iceoryx2 mapping a new peer's segment: {} syscalls in all",
