@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Mutation testing of one scope with cargo-mutants (config:
+# .cargo/mutants.toml). Results go to target/mutants/<scope>/mutants.out/
+# (caught.txt, missed.txt, timeout.txt, unviable.txt, outcomes.json).
+#
+#   tools/mutants.sh SCOPE [cargo-mutants args...]
+#
+# SCOPE is one of the scopes below (the files, and the tests that judge
+# them), or a path to a source file, whose crate's tests judge it.
+#   motion     crates/lhvp-motion/src/**       lhvp-motion's tests
+#   validate   crates/lhvp-msgs/src/validate.rs  lhvp-msgs's tests
+#   coverage   crates/lhvp-eval/src/coverage.rs  lhvp-eval --test coverage
+#   claims     the claim rules in crates/lhvp-eval/src/report.rs
+#                                              lhvp-eval --test experiments
+#   executor   crates/lhvp-exec/src/executor.rs  lhvp-exec's tests, and the
+#                                              end-to-end patrols (tests/tests/exec.rs)
+#   ig         crates/lhvp-plan/src/ig.rs        lhvp-plan's unit tests, and
+#                                              tests/tests/plan.rs
+# Extra arguments go to cargo-mutants (--list to see the mutants only,
+# -j 2 for two jobs, --re REGEX for some of them).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+command -v cargo-mutants >/dev/null || {
+    echo "cargo-mutants is needed: cargo install --locked cargo-mutants" >&2
+    exit 2
+}
+scope=${1:?usage: tools/mutants.sh SCOPE [cargo-mutants args...]}
+shift
+args=()
+case "$scope" in
+motion) args=(--file 'crates/lhvp-motion/src/**' --test-package lhvp-motion) ;;
+validate) args=(--file crates/lhvp-msgs/src/validate.rs --test-package lhvp-msgs) ;;
+coverage) args=(--file crates/lhvp-eval/src/coverage.rs --test-package lhvp-eval
+    --cargo-test-arg=--test=coverage) ;;
+claims) args=(--file crates/lhvp-eval/src/report.rs --test-package lhvp-eval
+    --cargo-test-arg=--test=experiments
+    # The claim rules: report() and what it decides with (Cell, Pick,
+    # Param's selection); not the plots.
+    --re 'report\.rs.*(in report\b|Cell::|Pick::|Param::(order|cells|values))') ;;
+executor) args=(--file crates/lhvp-exec/src/executor.rs --test-package lhvp-exec
+    --test-package lhvp-tests --cargo-test-arg=--test=core --cargo-test-arg=--test=executor
+    --cargo-test-arg=--test=exec) ;;
+ig) args=(--file crates/lhvp-plan/src/ig.rs --test-package lhvp-plan --test-package lhvp-tests
+    --cargo-test-arg=--lib --cargo-test-arg=--test=plan) ;;
+*.rs)
+    [ -f "$scope" ] || { echo "no file $scope" >&2; exit 2; }
+    crate=$(cd "$(dirname "$scope")" && cargo metadata --no-deps --format-version 1 |
+        python3 -c 'import json,sys,os; m=json.load(sys.stdin); d=os.getcwd()
+print(max((p for p in m["packages"] if d.startswith(os.path.dirname(p["manifest_path"]))), key=lambda p: len(p["manifest_path"]))["name"])')
+    args=(--file "$scope" --test-package "$crate")
+    scope=$(basename "$scope" .rs)
+    ;;
+*) echo "unknown scope $scope (motion, validate, coverage, claims, executor, ig, or a .rs file)" >&2; exit 2 ;;
+esac
+mkdir -p "target/mutants/$scope"
+exec cargo mutants --output "target/mutants/$scope" "${args[@]}" "$@"
