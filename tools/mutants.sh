@@ -27,6 +27,7 @@ command -v cargo-mutants >/dev/null || {
 scope=${1:?usage: tools/mutants.sh SCOPE [cargo-mutants args...]}
 shift
 args=()
+tail=()
 case "$scope" in
 motion) args=(--file 'crates/lhvp-motion/src/**' --test-package lhvp-motion) ;;
 validate) args=(--file crates/lhvp-msgs/src/validate.rs --test-package lhvp-msgs) ;;
@@ -36,7 +37,9 @@ claims) args=(--file crates/lhvp-eval/src/report.rs --test-package lhvp-eval
     --cargo-test-arg=--test=experiments
     # The claim rules: report() and what it decides with (Cell, Pick,
     # Param's selection); not the plots.
-    --re 'report\.rs.*(in report\b|Cell::|Pick::|Param::(order|cells|values))') ;;
+    --re 'report\.rs.*(in report\b|Cell::|Pick::|Param::(order|cells|values))')
+    # The report's and the claims' tests, not the patrols.
+    tail=(-- -- claim report checker) ;;
 executor) args=(--file crates/lhvp-exec/src/executor.rs --test-package lhvp-exec
     --test-package lhvp-tests --cargo-test-arg=--test=core --cargo-test-arg=--test=executor
     --cargo-test-arg=--test=exec) ;;
@@ -53,4 +56,4 @@ print(max((p for p in m["packages"] if d.startswith(os.path.dirname(p["manifest_
 *) echo "unknown scope $scope (motion, validate, coverage, claims, executor, ig, or a .rs file)" >&2; exit 2 ;;
 esac
 mkdir -p "target/mutants/$scope"
-exec cargo mutants --output "target/mutants/$scope" "${args[@]}" "$@"
+exec cargo mutants --workspace --output "target/mutants/$scope" "${args[@]}" "$@" "${tail[@]}"
