@@ -288,6 +288,12 @@ fn every_record_type_round_trips_to_the_same_bytes_and_survives_corruption() {
 #[test]
 fn decoded_values_are_the_encoded_ones_bit_for_bit() {
     assert!(ALL_HOLDS.iter().all(|&h| listed(h)));
+    // The recording's hold codes are fixed, the status message's (0 none
+    // ... 8 base dead): a recording replays with the reasons it was
+    // written with.
+    for (code, h) in ALL_HOLDS.iter().enumerate() {
+        assert_eq!(to_bytes(h), vec![code as u8], "{h:?}");
+    }
     // Every flag of the input, and every hold reason, decodes as itself.
     let ins = inputs();
     assert!(ins.iter().any(|i| i.base_dead) && ins.iter().any(|i| !i.base_dead));
