@@ -36,7 +36,7 @@ for n in "${names[@]}"; do
     log=$root/target/breaks/$n.log
     start=$SECONDS
     # A break that does not build proves nothing about the test.
-    if ! (cd "$tree" && CARGO_TARGET_DIR=$root/target $test --no-run) >"$log" 2>&1; then
+    if ! (cd "$tree" && CARGO_TARGET_DIR=$root/target ${test/cargo test/cargo test --no-run}) >"$log" 2>&1; then
         echo "$n: DOES NOT BUILD (see $log)"
         missed=1
         continue

@@ -273,3 +273,64 @@ fn a_restarted_writer_is_resynchronised_counted_and_the_domain_sequence_keeps_ri
     assert_eq!(v.rejected().total(), 1);
     assert!(seqs.windows(2).all(|w| w[1] > w[0]), "{seqs:?}");
 }
+
+/// The total is the sum of every reason's count, each counted once.
+#[test]
+fn the_total_is_every_reason_counted_once() {
+    let mut v = Validator::new(6, SKEW);
+    assert_eq!(v.rejected().total(), 0);
+    assert!(v.odometry(&odom(5), NOW).is_ok());
+    let mut nan = odom(6);
+    nan.x_m = f64::NAN;
+    let mut future = odom(7);
+    future.stamp_ns = NOW + 10 * SKEW;
+    let rejects = [
+        v.odometry(&odom(5), NOW).err(),   // sequence backwards
+        v.odometry(&nan, NOW).err(),       // non-finite
+        v.odometry(&future, NOW).err(),    // from the future
+        v.odometry(&future, NOW).err(),    // again
+    ];
+    assert_eq!(
+        rejects,
+        [
+            Some(Reject::SeqBackwards),
+            Some(Reject::NonFinite),
+            Some(Reject::FromFuture),
+            Some(Reject::FromFuture)
+        ]
+    );
+    let mut j = Validator::new(6, SKEW);
+    assert_eq!(j.joint_state(&joints(1, 3), NOW).err(), Some(Reject::JointCount));
+    let r = v.rejected();
+    assert_eq!((r.seq_backwards, r.non_finite, r.from_future), (1, 1, 2));
+    assert_eq!(r.total(), 4);
+    assert_eq!(j.rejected().total(), 1);
+}
+
+/// A writer that changes before any sample of the stream was accepted is
+/// no restart (nothing to resynchronise); two changes after are two.
+#[test]
+fn restarts_count_writer_changes_after_a_sample_was_taken() {
+    let mut v = Validator::new(6, SKEW);
+    assert_eq!(v.restarts(), 0);
+    let mut bad = odom(1);
+    bad.y_m = f64::INFINITY;
+    assert!(v.from_source(1).odometry(&bad, NOW).is_err());
+    assert!(v.from_source(2).odometry(&odom(1), NOW).is_ok());
+    assert_eq!(v.restarts(), 0, "a change before anything was accepted");
+    assert!(v.from_source(2).odometry(&odom(2), NOW).is_ok());
+    assert_eq!(v.restarts(), 0, "the same writer");
+    assert!(v.from_source(3).odometry(&odom(1), NOW).is_ok());
+    assert!(v.from_source(4).odometry(&odom(1), NOW).is_ok());
+    assert_eq!(v.restarts(), 2);
+}
+
+/// A joint vector into a payload array: its values first, zeros after.
+#[test]
+fn to_array_copies_the_joints_in_use_and_zeroes_the_rest() {
+    let v = lhvp_kin::JointVec::from_slice(&[0.5, -1.5, 2.0]).unwrap_or_else(|| panic!("dof"));
+    let a = lhvp_msgs::validate::to_array(&v);
+    assert_eq!(&a[..3], &[0.5, -1.5, 2.0]);
+    assert!(a[3..].iter().all(|x| *x == 0.0), "{a:?}");
+    assert_eq!(a.len(), MAX_JOINTS);
+}
