@@ -296,6 +296,223 @@ fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
     for words in ["see-nearest", "(all images)", "not stopping"] {
         assert!(!verdict(&cfg, &tie, words), "{words} on a tie");
     }
+    let vp_tie = synthetic(&cfg, |s| {
+        let (a, _, t) = nominal(s);
+        (a, 0.5, t)
+    });
+    assert!(
+        !verdict(&cfg, &vp_tie, "(viewpoint images)"),
+        "a tie on viewpoint images"
+    );
+    // A sweep of one base speed decides nothing about a slower base.
+    let one = EvalConfig {
+        v_base_sweep: vec![0.5],
+        ..one_cell()
+    };
+    let (_, claims) = report(&one, &synthetic(&one, nominal), 1.0);
+    assert!(
+        claims.iter().all(|c| !c.claim.contains("slower base")),
+        "{claims:?}"
+    );
+}
+
+/// `mean% [lo–hi]` of two seeds' values, as the tables print a cell.
+fn pct2(a: f64, b: f64) -> String {
+    format!(
+        "{:.1}% [{:.1}–{:.1}]",
+        100.0 * (a + b) / 2.0,
+        100.0 * a.min(b),
+        100.0 * a.max(b)
+    )
+}
+
+/// Distinct figures for every setting of a grid: (all images, viewpoint
+/// images, patrol time, after each patrol).
+fn figures(s: &RunSpec) -> (f64, f64, f64, [f64; 2]) {
+    let layout = if s.layout == "linear" { 1.0 } else { 0.0 };
+    let path = match s.path.as_str() {
+        "zigzag" => 0.0,
+        "straight" => 1.0,
+        _ => 2.0,
+    };
+    let method = match s.method {
+        "lhvp" => 2.0,
+        "lhvp-nofilter" => 1.0,
+        _ => 0.0,
+    };
+    let all = 0.3
+        + 0.01 * layout
+        + 0.03 * path
+        + 0.1 * method
+        + 0.002 * s.seed as f64
+        + 0.05 * (s.v_base_mps - 0.5)
+        + 0.04 * s.stop_s;
+    let t = 40.0 + 10.0 * s.stop_s + path;
+    (all, all - 0.1, t, [all, all + 0.05])
+}
+
+#[test]
+fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
+    let cfg = EvalConfig::quick();
+    let rs: Vec<RunResult> = runs(&cfg)
+        .into_iter()
+        .map(|spec| {
+            let (all, vp, t, after) = figures(&spec);
+            let mut r = result("lhvp", "zigzag", all);
+            r.viewpoint_images.mean = vp;
+            r.patrol_s = t;
+            r.after_patrol = after.to_vec();
+            r.views = [10, 7, 2, 1, 0];
+            r.spec = spec;
+            r
+        })
+        .collect();
+    let (md, _) = report(&cfg, &rs, 1.0);
+    let at = |layout: &str,
+              path: &str,
+              method: &'static str,
+              f: fn(&(f64, f64, f64, [f64; 2])) -> f64| {
+        let v: Vec<f64> = [0, 1]
+            .iter()
+            .map(|&seed| {
+                let mut s = runs(&cfg).remove(0);
+                s.layout = layout.into();
+                s.path = path.into();
+                s.method = method;
+                s.seed = seed;
+                f(&figures(&s))
+            })
+            .collect();
+        pct2(v[0], v[1])
+    };
+    let mut want = Vec::new();
+    for (layout, paper_l, paper_n) in [
+        (
+            "triangle",
+            [
+                "78.2% (91.5%, 59.3%)",
+                "40.1% (53.1%, 9.6%)",
+                "59.7% (81.3%, 33.2%)",
+            ],
+            "64.5% (70.3%, 56.1%)",
+        ),
+        (
+            "linear",
+            [
+                "62.9% (77.5%, 30.7%)",
+                "49.5% (55.1%, 31.4%)",
+                "61.3% (74.7%, 51.9%)",
+            ],
+            "51.8% (64.4%, 25.9%)",
+        ),
+    ] {
+        for (k, path) in ["zigzag", "straight", "loop"].iter().enumerate() {
+            let a = at(layout, path, "lhvp", |f| f.0);
+            let mean: f64 = [0.0, 1.0]
+                .iter()
+                .map(|seed| {
+                    0.3 + if layout == "linear" { 0.01 } else { 0.0 }
+                        + 0.03 * k as f64
+                        + 0.2
+                        + 0.002 * seed
+                })
+                .sum::<f64>()
+                / 2.0;
+            want.push(format!(
+                "| lhvp | {path} | {layout} | {a} | ({:.1}%, {:.1}%) | {} |",
+                100.0 * mean,
+                100.0 * mean,
+                paper_l[k]
+            ));
+            // All images against viewpoint images, the paper's beside.
+            let v = at(layout, path, "lhvp", |f| f.1);
+            let paper = ["78.25%, 69.8%", "40.1%, 23.41%", "59.7%, 47.3%"][k];
+            want.push(format!("| {layout} | {path} | {a} | {v} | {paper} |"));
+        }
+        let n = at(layout, "zigzag", "nearest", |f| f.0);
+        want.push(format!("| nearest | zigzag | {layout} | {n} | "));
+        want.push(paper_n.to_string());
+        // The ablation, with its view counts and the paper's figure.
+        for (m, paper) in [
+            (
+                "lhvp",
+                if layout == "linear" {
+                    "62.85%"
+                } else {
+                    "78.25%"
+                },
+            ),
+            (
+                "lhvp-nofilter",
+                if layout == "linear" {
+                    "36.32%"
+                } else {
+                    "47.45%"
+                },
+            ),
+        ] {
+            want.push(format!(
+                "| {layout} | {m} | {} | {} | 7.0 / 2.0 / 1.0 / 0.0 | {paper} |",
+                at(layout, "zigzag", m, |f| f.0),
+                at(layout, "zigzag", m, |f| f.1)
+            ));
+        }
+        // Stopping: coverage, time and rate, with and without.
+        for (path, paper) in [
+            ("zigzag", "(1.49 %/s, 42 s), (1.34 %/s, 52 s)"),
+            ("straight", "(2.72 %/s, 18 s), (2.34 %/s, 24 s)"),
+            ("loop", "(1.27 %/s, 48 s), (1.14 %/s, 59 s)"),
+        ] {
+            let col = |stop: f64| {
+                let v: Vec<(f64, f64)> = [0u64, 1]
+                    .iter()
+                    .map(|&seed| {
+                        let mut s = runs(&cfg).remove(0);
+                        s.layout = layout.into();
+                        s.path = path.into();
+                        s.seed = seed;
+                        s.stop_s = stop;
+                        let f = figures(&s);
+                        (f.0, f.2)
+                    })
+                    .collect();
+                let rate = v.iter().map(|(a, t)| 100.0 * a / t).sum::<f64>() / 2.0;
+                format!(
+                    "{}, {:.0} s, {rate:.2} %/s",
+                    pct2(v[0].0, v[1].0),
+                    (v[0].1 + v[1].1) / 2.0
+                )
+            };
+            want.push(format!(
+                "| {layout} | {path} | {} | {} | {paper} |",
+                col(0.0),
+                col(cfg.stop_s)
+            ));
+        }
+        // Multiple patrols: after the first and the second.
+        let p1 = at(layout, "zigzag", "lhvp", |f| f.3[0]);
+        let p2 = at(layout, "zigzag", "lhvp", |f| f.3[1]);
+        want.push(format!("| {layout} | {p1} | {p2} |"));
+    }
+    for w in &want {
+        assert!(md.contains(w.as_str()), "missing `{w}` in:\n{md}");
+    }
+    assert!(md.contains("in 88 of 88 runs"), "{md}");
+    // The stopping claim's numbers are the rates, to the hundredth.
+    let (_, claims) = report(&cfg, &rs, 1.0);
+    let stop = claims
+        .iter()
+        .find(|c| c.claim.contains("not stopping"))
+        .unwrap_or_else(|| panic!("{claims:?}"));
+    let rate = |a: f64, t: f64| 100.0 * a / t;
+    let r0 = (rate(0.5, 40.0) + rate(0.502, 40.0)) / 2.0;
+    let r1 = (rate(0.5 + 0.02, 45.0) + rate(0.502 + 0.02, 45.0)) / 2.0;
+    assert!(
+        stop.detail
+            .starts_with(&format!("triangle/zigzag {r0:.2} vs {r1:.2} %/s")),
+        "{} vs {r0:.2}, {r1:.2}",
+        stop.detail
+    );
 }
 
 /// `tools/claims_check.py`, the checker outside the binary, run on a

@@ -285,10 +285,10 @@ fn the_total_is_every_reason_counted_once() {
     let mut future = odom(7);
     future.stamp_ns = NOW + 10 * SKEW;
     let rejects = [
-        v.odometry(&odom(5), NOW).err(),   // sequence backwards
-        v.odometry(&nan, NOW).err(),       // non-finite
-        v.odometry(&future, NOW).err(),    // from the future
-        v.odometry(&future, NOW).err(),    // again
+        v.odometry(&odom(5), NOW).err(), // sequence backwards
+        v.odometry(&nan, NOW).err(),     // non-finite
+        v.odometry(&future, NOW).err(),  // from the future
+        v.odometry(&future, NOW).err(),  // again
     ];
     assert_eq!(
         rejects,
@@ -300,7 +300,10 @@ fn the_total_is_every_reason_counted_once() {
         ]
     );
     let mut j = Validator::new(6, SKEW);
-    assert_eq!(j.joint_state(&joints(1, 3), NOW).err(), Some(Reject::JointCount));
+    assert_eq!(
+        j.joint_state(&joints(1, 3), NOW).err(),
+        Some(Reject::JointCount)
+    );
     let r = v.rejected();
     assert_eq!((r.seq_backwards, r.non_finite, r.from_future), (1, 1, 2));
     assert_eq!(r.total(), 4);
