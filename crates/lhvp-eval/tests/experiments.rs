@@ -326,9 +326,11 @@ fn pct2(a: f64, b: f64) -> String {
     )
 }
 
-/// Distinct figures for every setting of a grid: (all images, viewpoint
-/// images, patrol time, after each patrol).
-fn figures(s: &RunSpec) -> (f64, f64, f64, [f64; 2]) {
+/// (all images, viewpoint images, patrol time, after each patrol).
+type Figures = (f64, f64, f64, [f64; 2]);
+
+/// Distinct figures for every setting of a grid.
+fn figures(s: &RunSpec) -> Figures {
     let layout = if s.layout == "linear" { 1.0 } else { 0.0 };
     let path = match s.path.as_str() {
         "zigzag" => 0.0,
@@ -368,10 +370,7 @@ fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
         })
         .collect();
     let (md, _) = report(&cfg, &rs, 1.0);
-    let at = |layout: &str,
-              path: &str,
-              method: &'static str,
-              f: fn(&(f64, f64, f64, [f64; 2])) -> f64| {
+    let at = |layout: &str, path: &str, method: &'static str, f: fn(&Figures) -> f64| {
         let v: Vec<f64> = [0, 1]
             .iter()
             .map(|&seed| {
