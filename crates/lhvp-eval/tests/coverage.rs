@@ -427,3 +427,45 @@ fn what_a_frame_captures_is_every_sample_within_r_of_a_hit_found_by_brute_force(
         assert_eq!(got, want, "r = {r} m, every {stride} px");
     }
 }
+
+/// What the evaluator says of itself: its settings as given, its samples as
+/// many as the density over the target's area, its rays one per stride
+/// of the image in each direction.
+#[test]
+fn the_evaluator_reports_its_settings_samples_and_rays() {
+    let s = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let cam = camera();
+    for stride in [2, 5] {
+        let sp = spec(0.05, stride);
+        let ev = Evaluator::new(&s, &cam, sp).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(ev.spec(), &sp);
+        let per_axis = |n: u32| n.div_ceil(stride) as usize;
+        assert_eq!(
+            ev.rays_per_frame(),
+            per_axis(cam.width_px) * per_axis(cam.height_px),
+            "stride {stride}"
+        );
+        // Every face of the box.
+        let area = 2.0 * (4.0 * 3.0 + 0.2 * 3.0 + 4.0 * 0.2);
+        let n = ev.sample_count() as f64;
+        assert!(
+            (n - 2000.0 * area).abs() < 0.02 * 2000.0 * area,
+            "{n} samples on {area} m²"
+        );
+    }
+}
+
+/// A surface nearer than the camera's near depth is not observed; the same
+/// surface within the depth range is.
+#[test]
+fn nothing_nearer_than_the_near_depth_is_captured() {
+    let s = scene(&boxed("slab", "target", 2.0, [4.0, 0.2, 3.0]));
+    let cam = camera();
+    assert!(cam.depth_min_m > 0.02, "{}", cam.depth_min_m);
+    let ev = Evaluator::new(&s, &cam, spec(0.01, 8)).unwrap_or_else(|e| panic!("{e}"));
+    // The front face is at y = 1.9.
+    let near = ev.report(&[facing_y(1.9 - 0.5 * cam.depth_min_m)], Images::All);
+    assert_eq!(near.per_asset[0].captured, 0, "inside the near depth");
+    let within = ev.report(&[facing_y(1.9 - 2.0 * cam.depth_min_m)], Images::All);
+    assert!(within.per_asset[0].captured > 0);
+}
