@@ -1746,3 +1746,37 @@ fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
     );
     check_stream(&seen);
 }
+
+/// A test that fails leaves nothing running: a setup whose test panics
+/// (here on purpose, once the three processes are up) has its executor and
+/// mocks killed and reaped by their guards while the panic unwinds, so
+/// none of them loads the next test.
+#[test]
+fn a_failing_test_leaves_no_process_of_its_setup_running() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-guard-{}", std::process::id());
+    let out = dir("guard");
+    let pids = std::sync::Mutex::new(Vec::new());
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let watch = Watch::new(&prefix);
+        let setup = Setup::start(&prefix, &out, "8");
+        *pids.lock().unwrap_or_else(|p| p.into_inner()) =
+            vec![setup.arm.id(), setup.base.id(), setup.exec.id()];
+        watch.until(Duration::from_secs(60), "an executor status", |s| {
+            !s.status.is_empty()
+        });
+        panic!("a test failing mid-patrol");
+    }));
+    assert!(r.is_err());
+    let pids = pids.into_inner().unwrap_or_else(|p| p.into_inner());
+    assert_eq!(pids.len(), 3);
+    for pid in pids {
+        let p = rustix::process::Pid::from_raw(pid as i32).unwrap_or_else(|| panic!("pid"));
+        // Signal 0 tests for existence: the process is gone and reaped.
+        assert!(
+            rustix::process::test_kill_process(p).is_err(),
+            "process {pid} still there"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
