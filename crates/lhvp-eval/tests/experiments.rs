@@ -314,6 +314,18 @@ fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
         claims.iter().all(|c| !c.claim.contains("slower base")),
         "{claims:?}"
     );
+    // The images table comes with either experiment alone.
+    for only in [Experiment::Images, Experiment::Coverage] {
+        let c = EvalConfig {
+            only: vec![only],
+            ..one_cell()
+        };
+        let (md, _) = report(&c, &synthetic(&c, nominal), 1.0);
+        assert!(
+            md.contains("## 5. All images against viewpoint images"),
+            "{only:?}: {md}"
+        );
+    }
 }
 
 /// `mean% [lo–hi]` of two seeds' values, as the tables print a cell.
