@@ -469,3 +469,61 @@ fn nothing_nearer_than_the_near_depth_is_captured() {
     let within = ev.report(&[facing_y(1.9 - 2.0 * cam.depth_min_m)], Images::All);
     assert!(within.per_asset[0].captured > 0);
 }
+
+/// Two targets, one seen: each asset's own sample count, the mean over
+/// both, and the rays cast, all as defined.
+#[test]
+fn the_report_counts_each_target_alone_and_means_over_targets() {
+    let s = scene(&format!(
+        "{}{}",
+        boxed("front", "target", 2.0, [4.0, 0.2, 3.0]),
+        boxed("back", "target", -3.0, [1.0, 0.2, 1.0])
+    ));
+    let cam = camera();
+    let ev = Evaluator::new(&s, &cam, spec(0.05, 8)).unwrap_or_else(|e| panic!("{e}"));
+    let frames = [facing_y(0.9), facing_y(0.8)];
+    let rep = ev.report(&frames, Images::All);
+    assert_eq!(rep.per_asset.len(), 2);
+    let (a, b) = (&rep.per_asset[0], &rep.per_asset[1]);
+    assert_eq!(
+        (a.samples + b.samples) as usize,
+        ev.sample_count(),
+        "{a:?} {b:?}"
+    );
+    // 2000 per m² over each box's faces.
+    let area = |x: f64, y: f64, z: f64| 2.0 * (x * y + y * z + x * z);
+    assert!((f64::from(b.samples) - 2000.0 * area(1.0, 0.2, 1.0)).abs() < 100.0);
+    assert!(a.captured > 0 && b.captured == 0, "{a:?} {b:?}");
+    assert_eq!(a.fraction, f64::from(a.captured) / f64::from(a.samples));
+    assert_eq!(rep.mean, (a.fraction + b.fraction) / 2.0);
+    assert_eq!((rep.max, rep.min), (a.fraction, 0.0));
+    assert_eq!(rep.rays, 2 * ev.rays_per_frame() as u64);
+}
+
+/// The footprint leaves out hits nearer than the near depth, as the
+/// capture does.
+#[test]
+fn the_footprint_leaves_out_what_is_nearer_than_the_near_depth() {
+    // Looking down at the floor (the slab stands 3 m away).
+    let s = scene(&boxed("slab", "target", 3.0, [1.0, 0.2, 1.0]));
+    let cam = camera();
+    let ev = Evaluator::new(&s, &cam, spec(0.05, 8)).unwrap_or_else(|e| panic!("{e}"));
+    let down = |h: f32| CameraFrame {
+        t_s: 0.0,
+        position: Vec3::new(0.5, -0.5, h),
+        rotation: Quat::from_mat3(&Mat3::from_cols(Vec3::X, -Vec3::Y, -Vec3::Z)),
+        viewpoint: true,
+    };
+    assert!(ev.footprint(&down(0.5 * cam.depth_min_m), 8).is_empty());
+    assert!(ev.footprint(&down(2.0 * cam.depth_min_m), 8).len() >= 4);
+}
+
+/// Three points that span a triangle are their own hull.
+#[test]
+fn a_triangle_is_its_own_hull() {
+    let hull = lhvp_eval::coverage::convex_hull(vec![[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]]);
+    assert_eq!(hull.len(), 3, "{hull:?}");
+    for p in [[0.0, 0.0], [2.0, 0.0], [0.0, 1.0]] {
+        assert!(hull.contains(&p), "{hull:?}");
+    }
+}
