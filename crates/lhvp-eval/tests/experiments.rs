@@ -365,6 +365,26 @@ fn figures(s: &RunSpec) -> Figures {
     (all, all - 0.1, t, [all, all + 0.05])
 }
 
+/// The figures of seeds 0 and 1 of one setting (the other settings at the
+/// defaults).
+fn seed_figures(
+    cfg: &EvalConfig,
+    layout: &str,
+    path: &str,
+    method: &'static str,
+    stop_s: f64,
+) -> [Figures; 2] {
+    [0, 1].map(|seed| {
+        let mut s = runs(cfg).remove(0);
+        s.layout = layout.into();
+        s.path = path.into();
+        s.method = method;
+        s.seed = seed;
+        s.stop_s = stop_s;
+        figures(&s)
+    })
+}
+
 #[test]
 fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
     let cfg = EvalConfig::quick();
@@ -383,18 +403,8 @@ fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
         .collect();
     let (md, _) = report(&cfg, &rs, 1.0);
     let at = |layout: &str, path: &str, method: &'static str, f: fn(&Figures) -> f64| {
-        let v: Vec<f64> = [0, 1]
-            .iter()
-            .map(|&seed| {
-                let mut s = runs(&cfg).remove(0);
-                s.layout = layout.into();
-                s.path = path.into();
-                s.method = method;
-                s.seed = seed;
-                f(&figures(&s))
-            })
-            .collect();
-        pct2(v[0], v[1])
+        let [a, b] = seed_figures(&cfg, layout, path, method, 0.0);
+        pct2(f(&a), f(&b))
     };
     let mut want = Vec::new();
     for (layout, paper_l, paper_n) in [
@@ -475,18 +485,7 @@ fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
             ("loop", "(1.27 %/s, 48 s), (1.14 %/s, 59 s)"),
         ] {
             let col = |stop: f64| {
-                let v: Vec<(f64, f64)> = [0u64, 1]
-                    .iter()
-                    .map(|&seed| {
-                        let mut s = runs(&cfg).remove(0);
-                        s.layout = layout.into();
-                        s.path = path.into();
-                        s.seed = seed;
-                        s.stop_s = stop;
-                        let f = figures(&s);
-                        (f.0, f.2)
-                    })
-                    .collect();
+                let v = seed_figures(&cfg, layout, path, "lhvp", stop).map(|f| (f.0, f.2));
                 let rate = v.iter().map(|(a, t)| 100.0 * a / t).sum::<f64>() / 2.0;
                 format!(
                     "{}, {:.0} s, {rate:.2} %/s",
