@@ -138,3 +138,27 @@ fn namespaces_are_apart_and_a_bad_name_is_refused() {
     drop(b);
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A namespace knows its name; a service exists once someone opened it,
+/// and asking does not create it.
+#[test]
+fn a_namespace_has_its_name_and_a_service_exists_once_opened() {
+    use lhvp_msgs::bus::Namespace;
+    let name = format!("t{}-svc", std::process::id());
+    let ns = Namespace::named(&name).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(ns.name(), Some(name.as_str()));
+    assert_eq!(Namespace::default().name(), None);
+    let bus = Bus::join_in(&ns, &prefix("svc"), "check").unwrap_or_else(|e| panic!("{e}"));
+    let service = bus.services().odometry();
+    assert_eq!(bus.has_service(&service).ok(), Some(false));
+    assert_eq!(
+        bus.has_service(&service).ok(),
+        Some(false),
+        "asking created it"
+    );
+    let _p = bus
+        .publisher::<OdometryMsg>(&service)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(bus.has_service(&service).ok(), Some(true));
+    let _ = std::fs::remove_dir_all(ns.root_dir());
+}
