@@ -411,3 +411,309 @@ fn the_jerk_reach_bound_matches_ruckig_durations() {
         }
     }
 }
+
+/// A stream at rest at `q0`, and a checker that has seen it.
+fn checker_at_rest() -> (SetpointChecker, Setpoint) {
+    let base = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    let mut c = SetpointChecker::new(&limits(), DT, 0.01);
+    assert!(c.check(&base).is_none());
+    (c, base)
+}
+
+/// The largest `x` with `x / DT` not above `bound` (so a change of `x` in
+/// one period is exactly at the bound, or one ulp under).
+fn at_bound_over_dt(bound: f64) -> f64 {
+    let mut x = bound * DT;
+    while x / DT > bound {
+        x = f64::from_bits(x.to_bits() - 1);
+    }
+    while f64::from_bits(x.to_bits() + 1) / DT <= bound {
+        x = f64::from_bits(x.to_bits() + 1);
+    }
+    x
+}
+
+#[test]
+fn the_checker_reports_the_value_and_the_bound_it_broke() {
+    let l = limits();
+    let k = 1.01;
+    // Below the lower limit: the value is the distance past it.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.q[0] = l[0].lower - 0.25;
+    let v = c
+        .check(&s)
+        .unwrap_or_else(|| panic!("below the lower limit"));
+    assert_eq!((v.joint, v.limit), (0, Limit::Position));
+    assert!((v.value - 0.25).abs() < 1e-12, "{v:?}");
+    assert_eq!(v.bound, 1e-9);
+    // Above the upper limit.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.q[1] = l[1].upper + 0.125;
+    let v = c
+        .check(&s)
+        .unwrap_or_else(|| panic!("above the upper limit"));
+    assert_eq!((v.joint, v.limit), (1, Limit::Position));
+    assert!((v.value - 0.125).abs() < 1e-12, "{v:?}");
+    // Velocity and acceleration as reported: bounds with the tolerance.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.qd[3] = -2.0;
+    s.q[3] = base.q[3] - 2.0 * DT * 0.5;
+    let v = c.check(&s).unwrap_or_else(|| panic!("too fast"));
+    assert_eq!((v.joint, v.limit, v.value), (3, Limit::Velocity, 2.0));
+    assert_eq!(v.bound, l[3].dynamics.max_velocity * k + 1e-9);
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.qdd[4] = 4.0;
+    let v = c.check(&s).unwrap_or_else(|| panic!("too hard"));
+    assert_eq!((v.joint, v.limit, v.value), (4, Limit::Acceleration, 4.0));
+    assert_eq!(v.bound, l[4].dynamics.max_acceleration * k + 1e-9);
+    // Jerk: acceleration 0.5 rad/s² switched on in one period.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.qdd[2] = 0.5;
+    let v = c.check(&s).unwrap_or_else(|| panic!("too jerky"));
+    assert_eq!((v.joint, v.limit), (2, Limit::Jerk));
+    assert!((v.value - 0.5 / DT).abs() < 1e-9, "{v:?}");
+    assert_eq!(v.bound, l[2].dynamics.max_jerk * k + 1e-6);
+    // Finite differences: a jump in position, a jump in velocity.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.q[5] += 0.004;
+    let v = c.check(&s).unwrap_or_else(|| panic!("jumped"));
+    assert_eq!((v.joint, v.limit), (5, Limit::Velocity));
+    assert!((v.value - 0.004 / DT).abs() < 1e-9, "{v:?}");
+    assert_eq!(v.bound, l[5].dynamics.max_velocity * k + 1e-6);
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.qd[0] = 0.02;
+    s.q[0] += 0.5 * 0.02 * DT;
+    let v = c.check(&s).unwrap_or_else(|| panic!("velocity jumped"));
+    assert_eq!((v.joint, v.limit), (0, Limit::Acceleration));
+    assert!((v.value - 0.02 / DT).abs() < 1e-9, "{v:?}");
+    assert_eq!(v.bound, l[0].dynamics.max_acceleration * k + 1e-6);
+    assert_eq!(c.count(), 2);
+}
+
+#[test]
+fn the_checker_allows_exactly_its_bounds() {
+    let l = limits();
+    let k = 1.01;
+    // Reported velocity and acceleration exactly at their bounds pass.
+    let (mut c, base) = checker_at_rest();
+    let mut s = base;
+    s.qd[0] = l[0].dynamics.max_velocity * k + 1e-9;
+    c.reset();
+    assert_eq!(c.check(&s), None);
+    let mut s = base;
+    s.qdd[1] = l[1].dynamics.max_acceleration * k + 1e-9;
+    c.reset();
+    assert_eq!(c.check(&s), None);
+    // At a position limit, exactly.
+    let mut s = base;
+    s.q[2] = l[2].lower;
+    s.q[4] = l[4].upper;
+    c.reset();
+    assert_eq!(c.check(&s), None);
+    // A change of acceleration, of position and of velocity in one period,
+    // each exactly at its bound, passes; one ulp more does not.
+    type Edit = fn(&mut Setpoint, f64);
+    let cases: [(Edit, f64, Limit); 3] = [
+        (
+            |s, x| s.qdd[3] += x,
+            l[3].dynamics.max_jerk * k + 1e-6,
+            Limit::Jerk,
+        ),
+        (
+            |s, x| s.q[3] += x,
+            l[3].dynamics.max_velocity * k + 1e-6,
+            Limit::Velocity,
+        ),
+        (
+            |s, x| s.qd[3] += x,
+            l[3].dynamics.max_acceleration * k + 1e-6,
+            Limit::Acceleration,
+        ),
+    ];
+    for (edit, bound, limit) in cases {
+        let x = at_bound_over_dt(bound);
+        let (mut c, base) = checker_at_rest();
+        let mut s = base;
+        edit(&mut s, x);
+        assert_eq!(c.check(&s), None, "{limit:?} at its bound");
+        let (mut c, base) = checker_at_rest();
+        let mut s = base;
+        edit(&mut s, f64::from_bits(x.to_bits() + 1));
+        assert_eq!(c.check(&s).map(|v| v.limit), Some(limit), "{limit:?} past");
+    }
+}
+
+#[test]
+fn a_reset_or_a_resume_sets_what_the_next_setpoint_is_judged_from() {
+    let (mut c, base) = checker_at_rest();
+    // 0.5 rad away, at rest: a jump from `base`, a fine start on its own.
+    let mut far = base;
+    far.q[0] += 0.5;
+    let mut c2 = c.clone();
+    assert_eq!(
+        c2.check(&far).map(|v| (v.limit, v.index)),
+        Some((Limit::Velocity, 1))
+    );
+    c.reset();
+    assert_eq!(c.check(&far), None, "a new stream starts anywhere");
+    // A refused setpoint, then the stream goes on from the last one sent.
+    let mut bad = far;
+    bad.q[0] -= 0.3;
+    assert!(c.check(&bad).is_some());
+    let mut next = c.clone();
+    assert!(
+        next.check(&far).is_some(),
+        "without a resume, judged from the refused one"
+    );
+    c.resume_from(&far);
+    assert_eq!(c.check(&far), None, "judged from the last one sent");
+    assert_eq!(c.count(), 4);
+}
+
+#[test]
+fn a_setpoint_with_the_wrong_number_of_joints_is_malformed() {
+    let six = q(&[0.0; 6]);
+    let five = q(&[0.0; 5]);
+    for wrong in 0..3 {
+        let (mut c, base) = checker_at_rest();
+        let mut s = base;
+        match wrong {
+            0 => s.q = five,
+            1 => s.qd = five,
+            _ => s.qdd = five,
+        }
+        let v = c.check(&s).unwrap_or_else(|| panic!("field {wrong}"));
+        assert_eq!(v.limit, Limit::Malformed);
+        // After a malformed one the stream starts again.
+        let mut far = Setpoint::at_rest(six);
+        far.q[2] = 1.0;
+        assert_eq!(c.check(&far), None);
+    }
+}
+
+#[test]
+fn a_trajectory_buffer_holds_what_it_was_sized_for() {
+    let mut g = MotionGenerator::new(&limits());
+    assert_eq!(g.dofs(), 6);
+    let from = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    let target = q(&[0.8, -0.4, 1.2, 0.6, 0.3, -1.0]);
+    let mut big = SampledTrajectory::with_capacity(DT, 20.0);
+    assert!(big.is_empty());
+    g.plan_into(&from, &target, &mut big)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!big.is_empty());
+    assert_eq!(big.dt_s(), DT);
+    let d = big.duration_s();
+    // The samples cover the duration, every DT, and fit the capacity.
+    assert_eq!(big.len(), (d / DT).ceil() as usize + 1);
+    assert!(big.len() <= big.capacity());
+    // A buffer sized just over the duration holds it; one just under does not.
+    let mut fits = SampledTrajectory::with_capacity(DT, d + 0.5 * DT);
+    assert!(fits.capacity() >= big.len());
+    g.plan_into(&from, &target, &mut fits)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(fits.samples(), big.samples());
+    let mut short = SampledTrajectory::with_capacity(DT, 0.9 * d);
+    let r = g.plan_into(&from, &target, &mut short);
+    assert!(matches!(r, Err(MotionError::TooLong { .. })), "{r:?}");
+    assert!(short.is_empty());
+    // Refilled from recorded samples (replay): as many as fit, and no more.
+    let cap = fits.capacity();
+    let samples = big.samples().to_vec();
+    let mut replayed = SampledTrajectory::with_capacity(DT, d + 0.5 * DT);
+    assert_eq!(replayed.fill_from(&samples, d), Ok(()));
+    assert_eq!(
+        (replayed.samples(), replayed.duration_s()),
+        (&samples[..], d)
+    );
+    let full = vec![samples[0]; cap];
+    assert_eq!(replayed.fill_from(&full, 9.0), Ok(()));
+    assert_eq!(replayed.len(), cap);
+    let over = vec![samples[0]; cap + 1];
+    let capacity_s = (cap - 2) as f64 * DT;
+    assert_eq!(
+        replayed.fill_from(&over, 9.0),
+        Err(MotionError::TooLong {
+            duration_s: 9.0,
+            capacity_s
+        })
+    );
+    assert!(replayed.is_empty() && replayed.duration_s() == 0.0);
+    assert_eq!(replayed.capacity(), cap, "refilling never reallocates");
+    // Fault injection moves joint 0 of one sample, and only that.
+    let mut hurt = big.clone();
+    hurt.corrupt_for_test(3, 0.25);
+    assert_eq!(hurt.samples()[3].q[0], big.samples()[3].q[0] + 0.25);
+    assert_eq!(hurt.samples()[4], big.samples()[4]);
+    hurt.corrupt_for_test(usize::MAX, 1.0);
+}
+
+/// Time of the fastest jerk-limited stop of a joint moving at `v` with zero
+/// acceleration (the S-curve of `stop_distance`).
+fn stop_time(v: f64, a: f64, j: f64) -> f64 {
+    let v = v.abs();
+    if v >= a * a / j {
+        v / a + a / j
+    } else {
+        2.0 * (v / j).sqrt()
+    }
+}
+
+proptest! {
+    #![proptest_config(config(64, 14))]
+
+    /// From a steady motion the brake never reverses a joint (but for a
+    /// sliver), and stops
+    /// nearly as soon and as short as the time-optimal S-curve: within 25 %
+    /// of its time and 10 % of its distance (measured over 0.02–1.5 rad/s
+    /// for four sets of limits: at most 22 % and 9 %).
+    #[test]
+    fn the_brake_stops_a_steady_motion_nearly_as_fast_as_possible(
+        vel in prop::collection::vec(-1.0f64..1.0, 6),
+    ) {
+        let l = limits();
+        let mut sp = Setpoint::at_rest(q(&[0.0, -1.0, 1.5, 0.0, 0.0, 0.0]));
+        for i in 0..6 {
+            sp.qd[i] = vel[i] * l[i].dynamics.max_velocity;
+        }
+        let start = sp;
+        let mut rest_at = [None; 6];
+        for k in 1..5000usize {
+            let before = sp;
+            let stopped = lhvp_motion::Brake::step(&l, &mut sp, DT);
+            for (i, li) in l.iter().enumerate() {
+                // It tracks its braking curve a period at a time, so its
+                // last step may overshoot rest by a sliver: less than half
+                // a period's velocity change at full jerk.
+                let sliver = 0.5 * li.dynamics.max_jerk * DT * DT;
+                prop_assert!(sp.qd[i] * start.qd[i].signum() >= -sliver, "joint {} reversed at tick {}: {}", i, k, sp.qd[i]);
+                if rest_at[i].is_none() && sp.qd[i] == 0.0 && before.qd[i] != 0.0 {
+                    rest_at[i] = Some(k);
+                }
+            }
+            if stopped {
+                break;
+            }
+        }
+        for (i, li) in l.iter().enumerate() {
+            let d = &li.dynamics;
+            let (v, a, j) = (start.qd[i], d.max_acceleration, d.max_jerk);
+            if v.abs() < 1e-3 {
+                continue;
+            }
+            let t = rest_at[i].map(|k| k as f64 * DT);
+            let best = stop_time(v, a, j);
+            prop_assert!(t.is_some_and(|t| t <= 1.25 * best + 2.0 * DT), "joint {} v {}: stopped at {:?}, best {}", i, v, t, best);
+            let dist = (sp.q[i] - start.q[i]).abs();
+            let short = stop_distance(v, a, j);
+            prop_assert!(dist <= 1.1 * short + 1e-4 && dist >= 0.99 * short - 1e-4, "joint {} v {}: {} rad, best {}", i, v, dist, short);
+        }
+    }
+}
