@@ -13,6 +13,9 @@ use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
 #[path = "../support/setpoint_check.rs"]
 mod setpoint_check;
 
+#[path = "../support/mcap_chunks.rs"]
+mod mcap_chunks;
+
 fn patrol() -> Patrol {
     Patrol::load(&PatrolSpec {
         scene: "triangle".into(),
@@ -220,6 +223,35 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
     let report = replay(&tampered).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(report.mismatches, 1);
     assert_eq!(report.first_mismatch.map(|m| m.tick), Some(k as u64));
+
+    // A byte flipped anywhere in a chunk's records, even where the replay
+    // would not see it (a message's sequence or publish time), is refused
+    // by the chunk's CRC: 60 flips spread over every chunk.
+    let chunks = mcap_chunks::chunks(&bytes);
+    let total: usize = chunks.iter().map(|c| c.records_len).sum();
+    assert!(chunks.len() > 1 && total > 0, "{chunks:?}");
+    for n in 0..60 {
+        let mut at = n * total / 60 + 7;
+        let c = chunks
+            .iter()
+            .find(|c| {
+                let inside = at < c.records_len;
+                if !inside {
+                    at -= c.records_len;
+                }
+                inside
+            })
+            .unwrap_or_else(|| panic!("flip {n}"));
+        let mut flipped = bytes.clone();
+        flipped[c.records_at + at] ^= 0x10;
+        match read_recording(&flipped) {
+            Err(e) => assert!(e.to_string().contains("CRC"), "flip {n}: {e}"),
+            Ok(_) => panic!(
+                "flip {n} at byte {} read as a sound recording",
+                c.records_at + at
+            ),
+        }
+    }
 
     let _ = std::fs::remove_dir_all(&dir_a);
     let _ = std::fs::remove_dir_all(&dir_b);

@@ -46,7 +46,9 @@ fn every_kept_fuzz_case_passes() {
 /// before reading), a record longer than its chunk and a record length of
 /// 2^64 − 1 (both indexed past a buffer), and a chunk index whose table is
 /// not whole entries (read on past it, into a string length of 2.6 GB).
-/// Each is refused by name before the reader sees it.
+/// Each is refused by name: before the reader sees it, by its lengths or
+/// by a chunk's CRC; or, the one whose last chunk runs past the file, read
+/// up to that chunk's last whole record and refused for what it holds.
 #[test]
 fn every_recording_the_fuzzer_broke_the_reader_with_is_refused_by_name() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/regressions/recording");
@@ -60,13 +62,18 @@ fn every_recording_the_fuzzer_broke_the_reader_with_is_refused_by_name() {
             .err()
             .unwrap_or_else(|| panic!("{} was read", e.path().display()))
             .to_string();
-        // Refused by the length check, before the MCAP reader runs.
+        // Refused by the length check, before the MCAP reader runs; or,
+        // where the file ends inside a chunk (which the reader now closes
+        // after its last whole record), by what those records hold.
         assert!(
-            err.starts_with("MCAP: record 0x")
+            (err.starts_with("MCAP: ")
                 && (err.contains("runs past")
                     || err.contains("beyond any recording")
-                    || err.contains("not whole entries")),
-            "{err}"
+                    || err.contains("not whole entries")
+                    || err.contains("do not match its CRC")))
+                || err.starts_with("/lhvp/"),
+            "{}: {err}",
+            e.path().display()
         );
         seen += 1;
     }

@@ -532,6 +532,13 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
             if uncompressed != records.len() as u64 {
                 return Err("an uncompressed chunk whose sizes disagree".into());
             }
+            // The writer's CRC-32 of the records (0: none, as MCAP allows).
+            let crc = u32::from_le_bytes(body[24..28].try_into().unwrap_or([0; 4]));
+            if crc != 0 && crc != crc32fast::hash(records) {
+                return Err(format!(
+                    "a chunk whose records do not match its CRC (0x{crc:08x}): the file is corrupt"
+                ));
+            }
             check_chunk_records(records, records.len() as u64)?;
         }
         b = &rest[body.len()..];
@@ -599,8 +606,89 @@ fn check_chunk_records(mut b: &[u8], declared: u64) -> Result<(), String> {
     Ok(())
 }
 
-/// Read a recording.
+/// The recording as its writer would have left it had it closed, there,
+/// the chunk it died in. A writer killed (SIGKILL) or stopped by a full
+/// disk inside a chunk leaves the chunk's header as the MCAP writer first
+/// wrote it, with placeholders of all ones for its length, sizes and CRC
+/// until the chunk closes, and its records up to where the writing stopped.
+/// The copy returned ends with that chunk closed after its last whole
+/// record: the lengths and sizes those records make, no CRC (0, as MCAP
+/// allows), their log times as the chunk's bounds. Any file whose last
+/// record is whole (or is not an uncompressed chunk) is returned as it is.
+pub fn close_open_chunk(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+    use std::borrow::Cow;
+    let le64 = |b: &[u8], i: usize| {
+        b.get(i..i.saturating_add(8))
+            .map(|v| u64::from_le_bytes(v.try_into().unwrap_or([0; 8])))
+    };
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Cow::Borrowed(bytes);
+    }
+    let mut at = mcap::MAGIC.len();
+    // The top-level record the file ends inside, if any.
+    let open = loop {
+        let Some(len) = le64(bytes, at + 1) else {
+            return Cow::Borrowed(bytes);
+        };
+        match usize::try_from(len)
+            .ok()
+            .and_then(|n| n.checked_add(at + 9))
+        {
+            Some(end) if end <= bytes.len() => at = end,
+            _ => break at,
+        }
+    };
+    // A chunk: opcode, length, then start and end times, uncompressed size,
+    // CRC, compression (u32 length and name), records (u64 length and them).
+    let header = open + 9;
+    let compression = bytes
+        .get(header + 28..header + 32)
+        .map(|v| u32::from_le_bytes(v.try_into().unwrap_or([0; 4])));
+    if bytes[open] != mcap::records::op::CHUNK || compression != Some(0) {
+        return Cow::Borrowed(bytes);
+    }
+    let records_at = header + 40;
+    let Some(records) = bytes.get(records_at..) else {
+        return Cow::Borrowed(bytes);
+    };
+    let (mut whole, mut times) = (0usize, None::<(u64, u64)>);
+    while let Some(len) = le64(records, whole + 1) {
+        let Some(end) = usize::try_from(len)
+            .ok()
+            .and_then(|n| n.checked_add(whole + 9))
+            .filter(|&end| end <= records.len())
+        else {
+            break;
+        };
+        // A message: channel (u16), sequence (u32), log time (u64), ...
+        if records[whole] == mcap::records::op::MESSAGE
+            && let Some(t) = le64(records, whole + 9 + 6)
+        {
+            times = Some(times.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
+        }
+        whole = end;
+    }
+    let (start, end) = times.unwrap_or((0, 0));
+    let mut out = Vec::with_capacity(records_at + whole);
+    out.extend_from_slice(&bytes[..open]);
+    out.push(mcap::records::op::CHUNK);
+    out.extend_from_slice(&((40 + whole) as u64).to_le_bytes());
+    out.extend_from_slice(&start.to_le_bytes());
+    out.extend_from_slice(&end.to_le_bytes());
+    out.extend_from_slice(&(whole as u64).to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes()); // no CRC
+    out.extend_from_slice(&0u32.to_le_bytes()); // no compression
+    out.extend_from_slice(&(whole as u64).to_le_bytes());
+    out.extend_from_slice(&records[..whole]);
+    Cow::Owned(out)
+}
+
+/// Read a recording. One its writer died in the middle of (see
+/// [`close_open_chunk`]) reads up to its last whole record, with
+/// [`Recording::truncated`] saying it ends early.
 pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
+    let closed = close_open_chunk(bytes);
+    let bytes = &closed[..];
     check_mcap_lengths(bytes).map_err(|why| RecordError::Mcap(why.to_string()))?;
     // The MCAP reader on its own, under `catch_unwind`: a malformed file
     // that makes it panic (it indexes by lengths from the file) is an error

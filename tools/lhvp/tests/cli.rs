@@ -2,6 +2,9 @@
 
 use std::process::{Command, Output};
 
+#[path = "../../../tests/support/mcap_chunks.rs"]
+mod mcap_chunks;
+
 fn lhvp(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lhvp"))
         .args(args)
@@ -283,6 +286,23 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
     let o = lhvp(&["replay", "--partial", &cut.to_string_lossy()]);
     let t = text(&o);
     assert!(o.status.success() && t.contains("ends early"), "{t}");
+
+    // A writer that died inside a chunk (killed, or its disk full) leaves
+    // the chunk's header as the MCAP writer first wrote it: length, sizes
+    // and CRC all ones, and its records up to where the writing stopped.
+    // That replays up to its last whole record.
+    let crashed = dir.join("crashed.mcap");
+    std::fs::write(&crashed, mcap_chunks::killed_inside_last_chunk(&bytes))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let o = lhvp(&["replay", &crashed.to_string_lossy()]);
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("ends early"), "{t}");
+    let o = lhvp(&["replay", "--partial", &crashed.to_string_lossy()]);
+    let t = text(&o);
+    assert!(
+        o.status.success() && t.contains("ends early") && t.contains("bit-identical"),
+        "{t}"
+    );
 
     // A recorded input, plan or output changed, or a topic left out: the
     // replay fails and says where.

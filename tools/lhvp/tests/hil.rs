@@ -1729,10 +1729,21 @@ fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
     let setup = Setup::start(&prefix, &out, "20");
     let o = setup.wait(Duration::from_secs(60), "the executor");
     let seen = watch.finish();
+    // What the run recorded before the disk filled, replayed below.
+    let rec = dir("disk-recording.mcap");
+    let copied = std::fs::copy(out.join("recording.mcap"), &rec);
     let _ = Command::new("umount").arg(&mnt).output();
     let _ = std::fs::remove_dir_all(&mnt);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
+    copied.unwrap_or_else(|e| panic!("the recording: {e}"));
+    let r = lhvp(&["replay", "--partial", &rec.to_string_lossy()]);
+    let rt = text(&r);
+    assert!(
+        r.status.success() && rt.contains("ends early") && rt.contains("bit-identical"),
+        "{rt}"
+    );
+    let _ = std::fs::remove_file(&rec);
     assert!(
         t.contains("No space left") && t.contains("braked to rest"),
         "{t}"
@@ -1745,6 +1756,41 @@ fn a_full_disk_under_the_recorder_brakes_the_arm_and_says_so() {
         "the last setpoint is not at rest"
     );
     check_stream(&seen);
+}
+
+/// `lhvp run` killed mid-patrol (SIGKILL: no handler runs, the recorder
+/// dies inside an open chunk): its recording replays, with `--partial`, up
+/// to its last whole record, bit-identical; without it the replay fails
+/// and says the run is not all there.
+#[test]
+fn a_sigkilled_run_leaves_a_recording_that_replays_up_to_its_last_record() {
+    use std::os::unix::process::ExitStatusExt;
+    let _serial = serial();
+    let prefix = format!("lhvp-t-kill9-{}", std::process::id());
+    let out = dir("kill9");
+    let watch = Watch::new(&prefix);
+    let setup = Setup::start(&prefix, &out, "10");
+    watch.until_moving();
+    // Well into the patrol: the recorder has closed chunks and opened another.
+    watch.until(Duration::from_secs(60), "300 setpoints", |s| {
+        s.setpoints.len() > 300
+    });
+    let mut exec = setup.stop_mocks();
+    let _ = exec.kill();
+    let o = exec.wait().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(o.signal(), Some(9), "{o:?}");
+    drop(watch);
+    let rec = out.join("recording.mcap");
+    let r = lhvp(&["replay", &rec.to_string_lossy()]);
+    let t = text(&r);
+    assert!(!r.status.success() && t.contains("ends early"), "{t}");
+    let r = lhvp(&["replay", "--partial", &rec.to_string_lossy()]);
+    let t = text(&r);
+    assert!(
+        r.status.success() && t.contains("ends early") && t.contains("bit-identical"),
+        "{t}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A test that fails leaves nothing running: a setup whose test panics
