@@ -28,6 +28,7 @@ scope=${1:?usage: tools/mutants.sh SCOPE [cargo-mutants args...]}
 shift
 args=()
 tail=()
+baseline=()
 case "$scope" in
 motion) args=(--file 'crates/lhvp-motion/src/**' --test-package lhvp-motion) ;;
 validate) args=(--file crates/lhvp-msgs/src/validate.rs --test-package lhvp-msgs) ;;
@@ -42,9 +43,11 @@ claims) args=(--file crates/lhvp-eval/src/report.rs --test-package lhvp-eval
     tail=(-- -- claim report checker) ;;
 executor) args=(--file crates/lhvp-exec/src/executor.rs --test-package lhvp-exec
     --test-package lhvp-tests --cargo-test-arg=--test=core --cargo-test-arg=--test=executor
-    --cargo-test-arg=--test=exec) ;;
+    --cargo-test-arg=--test=exec)
+    baseline=(-p lhvp-exec -p lhvp-tests --test core --test executor --test exec) ;;
 ig) args=(--file crates/lhvp-plan/src/ig.rs --test-package lhvp-plan --test-package lhvp-tests
-    --cargo-test-arg=--lib --cargo-test-arg=--test=plan) ;;
+    --cargo-test-arg=--lib --cargo-test-arg=--test=plan)
+    baseline=(-p lhvp-plan -p lhvp-tests --lib --test plan) ;;
 *.rs)
     [ -f "$scope" ] || { echo "no file $scope" >&2; exit 2; }
     crate=$(cd "$(dirname "$scope")" && cargo metadata --no-deps --format-version 1 |
@@ -56,4 +59,19 @@ print(max((p for p in m["packages"] if d.startswith(os.path.dirname(p["manifest_
 *) echo "unknown scope $scope (motion, validate, coverage, claims, executor, ig, or a .rs file)" >&2; exit 2 ;;
 esac
 mkdir -p "target/mutants/$scope"
+if [ ${#baseline[@]} -gt 0 ] && [[ " $* " != *" --list "* ]]; then
+    # cargo-mutants (27.1) runs its baseline with the mutated package's
+    # tests only, where a test of another package (--test exec) is not
+    # found; so the baseline is run here, with every judging package, and
+    # the mutants' test timeout set from it (3 x, at least 20 s, as the
+    # config's multiplier would).
+    t0=$(date +%s)
+    cargo test "${baseline[@]}" >"target/mutants/$scope/baseline.log" 2>&1 || {
+        echo "the tests fail on the unmutated tree: target/mutants/$scope/baseline.log" >&2
+        exit 1
+    }
+    took=$(( $(date +%s) - t0 ))
+    timeout=$(( took * 3 > 20 ? took * 3 : 20 ))
+    args+=(--baseline=skip --timeout "$timeout" --build-timeout 600)
+fi
 exec cargo mutants --workspace --output "target/mutants/$scope" "${args[@]}" "$@" "${tail[@]}"
