@@ -31,10 +31,15 @@ pub fn skipped(test: &str, needs: Result<(), String>) -> bool {
 
 /// Root, for a mount.
 pub fn root() -> Result<(), String> {
+    root_to("mount a tmpfs")
+}
+
+/// Root, to do `what`.
+pub fn root_to(what: &str) -> Result<(), String> {
     if rustix::process::geteuid().is_root() {
         Ok(())
     } else {
-        Err("needs root (it mounts a tmpfs)".into())
+        Err(format!("needs root (to {what})"))
     }
 }
 

@@ -336,17 +336,76 @@ pub struct FolderClaim {
 
 /// Claim `dir` for one run: create it, take the lock (refused, naming the
 /// holder, while another run has it), and remove what an earlier run left.
+///
+/// The folder and its lock must be the user's own: the owner of a folder
+/// could put links in it that the run would write through, and so could
+/// anyone who can write to it (refused: it may hold such links already).
+/// A folder that exists already is made the owner's alone (0700), as a new
+/// one is, and
+/// the lock is opened without following a link (a `.lock` that is one is
+/// refused, its target left alone).
 pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
     let err = |e: &dyn std::fmt::Display| SimError::Invalid(format!("{}: {e}", dir.display()));
     std::fs::create_dir_all(dir).map_err(|e| err(&e))?;
+    let me = rustix::process::geteuid().as_raw();
+    let owned = |what: &Path, md: &std::fs::Metadata| {
+        if md.uid() == me {
+            Ok(())
+        } else {
+            Err(SimError::Invalid(format!(
+                "{} belongs to user {}, not to this run's user {me}: give this run a folder of your own (--out)",
+                what.display(),
+                md.uid()
+            )))
+        }
+    };
+    let md = std::fs::metadata(dir).map_err(|e| err(&e))?;
+    owned(dir, &md)?;
+    if md.mode() & 0o022 != 0 {
+        // Others may have put links in it already (and chmod on a shared
+        // folder such as /tmp would take it from everyone).
+        return Err(SimError::Invalid(format!(
+            "{} can be written by others (mode {:o}): lhvp writes a run only into a folder no one else can write to; give it a folder of its own (--out)",
+            dir.display(),
+            md.mode() & 0o7777
+        )));
+    }
+    if md.mode() & 0o077 != 0 {
+        std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
+            .map_err(|e| err(&format!("making it the owner's alone (0700): {e}")))?;
+    }
     let path = dir.join(".lock");
     let mut lock = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .read(true)
         .write(true)
+        .mode(0o600)
+        .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
         .open(&path)
-        .map_err(|e| err(&e))?;
+        .map_err(|e| {
+            if e.raw_os_error() == Some(rustix::io::Errno::LOOP.raw_os_error()) {
+                SimError::Invalid(format!(
+                    "{} is a symbolic link: lhvp does not follow it (remove it, or give this run another --out)",
+                    path.display()
+                ))
+            } else {
+                err(&format!(".lock: {e}"))
+            }
+        })?;
+    let md = lock.metadata().map_err(|e| err(&e))?;
+    owned(&path, &md)?;
+    if !md.is_file() {
+        return Err(SimError::Invalid(format!(
+            "{} is not a regular file: remove it, or give this run another --out",
+            path.display()
+        )));
+    }
+    if md.mode() & 0o077 != 0 {
+        lock.set_permissions(std::fs::Permissions::from_mode(0o600))
+            .map_err(|e| err(&format!(".lock: {e}")))?;
+    }
     if rustix::fs::flock(&lock, rustix::fs::FlockOperation::NonBlockingLockExclusive).is_err() {
         let holder = std::fs::read_to_string(&path).unwrap_or_default();
         return Err(SimError::Invalid(format!(
