@@ -185,9 +185,18 @@ pub fn at_rest(s: &Sample) -> bool {
     s.qd.iter().chain(&s.qdd).all(|v| *v == 0.0)
 }
 
+/// The last line of a `setpoints.csv` that says where and why it ends.
+pub fn csv_trailer(text: &str) -> Option<&str> {
+    text.lines().last().filter(|l| l.starts_with('#'))
+}
+
 /// Parse a `setpoints.csv` (t, q…, qd…, qdd…) of a `dof`-joint arm.
 pub fn parse_csv(text: &str, dof: usize) -> Vec<Sample> {
-    let mut lines = text.lines();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    // A `#` line may only be the last: where and why the file ends.
+    if let Some(i) = text.lines().position(|l| l.starts_with('#')) {
+        assert_eq!(i + 1, text.lines().count(), "a # line before the last");
+    }
     let header = lines
         .next()
         .unwrap_or_else(|| panic!("empty setpoints.csv"));

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use lhvp_hw::{
@@ -30,7 +30,7 @@ use rtrb::RingBuffer;
 use serde::Serialize;
 
 use crate::executor::{Executor, Trigger};
-use crate::record::{RecorderJob, TickRecord, run_recorder};
+use crate::record::{RecorderJob, SetpointRow, TickRecord, run_recorder, setpoints_trailer};
 use crate::run_folder::{Summary, summarize_as, write_rest};
 use crate::sim::{Patrol, Setup, SimError, setup};
 use crate::telemetry::{Latency, Percentiles, Telemetry};
@@ -321,14 +321,16 @@ fn signal_name(s: i32) -> String {
 }
 
 /// After a panic on the tick: brake from the last setpoint sent with the
-/// jerk-limited brake, on the tick's period, until at rest. Returns the
-/// setpoints sent.
+/// jerk-limited brake, on the tick's period, until at rest; each setpoint
+/// also into `rows` (for `setpoints.csv`; time from `t0`, as the tick's).
+/// Returns the setpoints sent.
 fn brake_out(
     limits: &[lhvp_kin::JointLimits],
     last: JointSetpointMsg,
     p: &Pub<JointSetpointMsg>,
-    period: u64,
+    (period, t0): (u64, u64),
     dof: usize,
+    rows: &mut rtrb::Producer<SetpointRow>,
 ) -> u64 {
     let take = |a: &[f64; lhvp_msgs::MAX_JOINTS]| {
         lhvp_kin::JointVec::from_slice(&a[..dof]).unwrap_or(lhvp_kin::JointVec::zeros(dof))
@@ -354,6 +356,12 @@ fn brake_out(
         msg.qdd = to_array(&sp.qdd);
         let _ = publish(p, msg);
         sent += 1;
+        // A row that does not fit is missing from the file, which then
+        // says so (the count of rows falls short of the count sent).
+        let _ = rows.push(SetpointRow {
+            t_s: TimeNs(msg.stamp_ns.saturating_sub(t0)).secs(),
+            sp,
+        });
         if rest {
             break;
         }
@@ -383,6 +391,11 @@ pub struct RunLatency {
     pub driver_death_to_fault_ms: Option<f64>,
     /// When the executor went Faulted, CLOCK_MONOTONIC ns (0: never).
     pub faulted_at_ns: u64,
+    /// Setpoints sent to the arm, the brake's included.
+    pub setpoints_sent: u64,
+    /// Of those, the rows in `setpoints.csv` (fewer only when the file's
+    /// last line says where and why it ends).
+    pub setpoints_in_file: u64,
     /// Brake setpoints published after the executor went Faulted, the last
     /// of them at rest.
     pub fault_brake_setpoints: u64,
@@ -479,9 +492,17 @@ pub fn run_executor(
     metadata.insert("path".into(), patrol.path.name.clone());
     metadata.insert("method".into(), cfg.method.name().into());
     metadata.insert("seed".into(), params.seed.to_string());
+    // The brake after a panic on the tick sends setpoints the tick never
+    // records: they reach setpoints.csv through this ring (10 s of them;
+    // the brake takes about one).
+    let (mut late_tx, late_rx) =
+        RingBuffer::<SetpointRow>::new((10.0 * exec_cfg.tick_hz).ceil() as usize);
+    let setpoint_rows = AtomicU64::new(0);
     let rjob = RecorderJob {
         mcap: create("recording.mcap")?,
         setpoints: Some(Box::new(create("setpoints.csv")?)),
+        late_setpoints: Some(late_rx),
+        setpoint_rows: Some(&setpoint_rows),
         camera_poses: Some(Box::new(create("camera_poses.csv")?)),
         robot: &patrol.robot.robot,
         init,
@@ -495,7 +516,7 @@ pub fn run_executor(
     let stop_watch = AtomicBool::new(false);
     let arm_dead = AtomicBool::new(false);
     let base_dead = AtomicBool::new(false);
-    let arm_dead_at = std::sync::atomic::AtomicU64::new(0);
+    let arm_dead_at = AtomicU64::new(0);
     let mut telemetry = Telemetry::default();
     let mut e2e_odom = Latency::new();
     let mut e2e_joints = Latency::new();
@@ -892,7 +913,7 @@ pub fn run_executor(
         if looped.is_err() {
             cause = Some(StopCause::TickPanicked);
             if let Some(m) = last_sent {
-                let sent = brake_out(&limits, m, &sp_pub, period, dof);
+                let sent = brake_out(&limits, m, &sp_pub, (period, t0), dof, &mut late_tx);
                 seq += sent;
             }
         }
@@ -920,6 +941,31 @@ pub fn run_executor(
     let cause = cause.unwrap_or(StopCause::Finished);
     lat.stop_cause = cause.describe();
     lat.exit_code = cause.exit_code();
+    // setpoints.csv holds every setpoint sent, or its last line says where
+    // and why it ends.
+    lat.setpoints_sent = seq;
+    lat.setpoints_in_file = setpoint_rows.load(Ordering::Acquire);
+    if lat.setpoints_in_file < seq {
+        let why = match &recorded {
+            Err(e) => format!("the recorder stopped ({e}); {}", cause.describe()),
+            Ok(_) if lat.recording_dropped > 0 => format!(
+                "the recorder fell behind the tick, and {} ticks' records were dropped",
+                lat.recording_dropped
+            ),
+            Ok(_) => format!(
+                "they were sent after the recorder's last row ({})",
+                cause.describe()
+            ),
+        };
+        let f = cfg.out.join("setpoints.csv");
+        // Best effort: a full disk that stopped the recorder stops this too.
+        let _ = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&f)
+            .and_then(|mut w| {
+                writeln!(w, "{}", setpoints_trailer(lat.setpoints_in_file, seq, &why))
+            });
+    }
     let mut recorded = recorded.map_err(|e| {
         SimError::Invalid(format!(
             "{e}; streaming ended with the arm braked to rest ({})",

@@ -16,7 +16,7 @@
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::Duration;
 
@@ -117,12 +117,28 @@ pub struct CameraFrame {
     pub viewpoint: bool,
 }
 
+/// A setpoint sent outside the tick (the brake after a panic on the tick),
+/// for `setpoints.csv`.
+#[derive(Clone, Copy, Debug)]
+pub struct SetpointRow {
+    /// Time, s, on the tick's time base.
+    pub t_s: f64,
+    /// The setpoint.
+    pub sp: lhvp_motion::Setpoint,
+}
+
 /// Where the recorder writes.
 pub struct RecorderJob<'a, W: Write + Seek> {
     /// The MCAP file.
     pub mcap: W,
     /// `setpoints.csv`, if wanted.
     pub setpoints: Option<Box<dyn Write + Send + 'a>>,
+    /// Setpoints sent after the tick's last record (the brake after a panic
+    /// on the tick), written to `setpoints.csv` after every tick's.
+    pub late_setpoints: Option<Consumer<SetpointRow>>,
+    /// Rows written to `setpoints.csv` so far, for a caller that outlives a
+    /// recorder that died.
+    pub setpoint_rows: Option<&'a AtomicU64>,
     /// `camera_poses.csv`, if wanted.
     pub camera_poses: Option<Box<dyn Write + Send + 'a>>,
     /// The robot, for the camera poses.
@@ -174,6 +190,33 @@ impl Sink<'_> {
     }
 }
 
+/// One row of `setpoints.csv`.
+fn setpoint_row(
+    to: &mut Sink<'_>,
+    line: &mut String,
+    t_s: f64,
+    sp: &lhvp_motion::Setpoint,
+) -> Result<(), RecordError> {
+    line.clear();
+    line.push_str(&format!("{t_s:.6}"));
+    for v in [&sp.q, &sp.qd, &sp.qdd] {
+        for x in v.as_slice() {
+            line.push_str(&format!(",{x}"));
+        }
+    }
+    to.line(line)
+}
+
+/// The last line of a `setpoints.csv` that does not hold every setpoint
+/// sent: where it ends and why. It starts with `#`, as a comment to CSV
+/// readers that take them (`pandas.read_csv(comment="#")`).
+pub fn setpoints_trailer(rows: u64, sent: u64, why: &str) -> String {
+    format!(
+        "# setpoints.csv ends here: the {rows} rows above are {rows} of the {sent} setpoints sent; the last {} are not in this file: {why}",
+        sent.saturating_sub(rows)
+    )
+}
+
 /// The header of `setpoints.csv` for `dof` joints.
 pub fn setpoints_header(dof: usize) -> String {
     let mut h = String::from("t_s");
@@ -192,7 +235,7 @@ pub const CAMERA_POSES_HEADER: &str = "t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint";
 /// is flushed at the end, also when a write fails midway: what was written
 /// up to the fault stays readable.
 pub fn run_recorder<W: Write + Seek>(
-    job: RecorderJob<'_, W>,
+    mut job: RecorderJob<'_, W>,
     mut ticks: Consumer<TickRecord>,
     plans: Receiver<PlanLog>,
     stop: &AtomicBool,
@@ -317,18 +360,14 @@ pub fn run_recorder<W: Write + Seek>(
         n_ticks += 1;
 
         let t_s = rec.input.now.secs();
-        let sp = &rec.output.core.setpoint;
         if rec.output.core.publish {
-            line.clear();
-            line.push_str(&format!("{t_s:.6}"));
-            for v in [&sp.q, &sp.qd, &sp.qdd] {
-                for x in v.as_slice() {
-                    line.push_str(&format!(",{x}"));
-                }
-            }
-            if let Err(e) = setpoints.line(&line) {
+            if let Err(e) = setpoint_row(&mut setpoints, &mut line, t_s, &rec.output.core.setpoint)
+            {
                 result = Err(e);
                 break;
+            }
+            if let Some(n) = job.setpoint_rows {
+                n.fetch_add(1, Ordering::Release);
             }
         }
         if let Some(j) = rec.input.joints.filter(|j| j.q.is_finite()) {
@@ -355,6 +394,20 @@ pub fn run_recorder<W: Write + Seek>(
             if let Err(e) = cameras.line(&row) {
                 result = Err(e);
                 break;
+            }
+        }
+    }
+    // The setpoints sent after the last tick, in order, after its.
+    if let Some(late) = job.late_setpoints.as_mut()
+        && result.is_ok()
+    {
+        while let Ok(r) = late.pop() {
+            if let Err(e) = setpoint_row(&mut setpoints, &mut line, r.t_s, &r.sp) {
+                result = Err(e);
+                break;
+            }
+            if let Some(n) = job.setpoint_rows {
+                n.fetch_add(1, Ordering::Release);
             }
         }
     }

@@ -421,6 +421,10 @@ pub fn run_sim<W: Write + Seek + Send>(
     let rjob = RecorderJob {
         mcap: sinks.mcap,
         setpoints: sinks.setpoints,
+        // The simulated tick never panics past its loop: every setpoint is
+        // a tick's.
+        late_setpoints: None,
+        setpoint_rows: None,
         camera_poses: sinks.camera_poses,
         robot: &patrol.robot.robot,
         init,

@@ -1119,6 +1119,57 @@ fn a_panic_on_any_executor_thread_brakes_the_arm_to_rest_and_exits_non_zero() {
             "{site}: the last setpoint received is not at rest"
         );
         check_stream(&seen);
+        // setpoints.csv holds every setpoint sent, the brake's included
+        // (within every limit, ending at rest), or, when the recorder that
+        // writes it died, says where and why it ends.
+        let rows = check_csv(&out);
+        let csv = std::fs::read_to_string(out.join("setpoints.csv")).unwrap_or_default();
+        let trailer = setpoint_check::csv_trailer(&csv);
+        if site == "recorder" {
+            let t = trailer.unwrap_or_else(|| panic!("recorder: the file does not say it ends"));
+            let sent = seen.setpoints.len();
+            assert!(
+                t.contains(&format!(
+                    "the {} rows above are {} of the ",
+                    rows.len(),
+                    rows.len()
+                )) && t.contains("setpoints sent")
+                    && t.contains("the recorder stopped"),
+                "{t}"
+            );
+            let said: usize = t
+                .split(" of the ")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("no count sent in {t}"));
+            assert!(
+                said >= sent && said > rows.len(),
+                "{said} sent, {sent} seen: {t}"
+            );
+        } else {
+            assert_eq!(trailer, None, "{site}");
+            assert!(
+                rows.last().is_some_and(at_rest),
+                "{site}: the file's last row {:?}",
+                rows.last()
+            );
+            let lat = json(&out.join("latency.json"));
+            assert_eq!(
+                lat["setpoints_sent"].as_u64(),
+                Some(rows.len() as u64),
+                "{site}: {lat}"
+            );
+            assert_eq!(
+                lat["setpoints_in_file"], lat["setpoints_sent"],
+                "{site}: {lat}"
+            );
+            assert_eq!(
+                rows.len(),
+                seen.setpoints.len(),
+                "{site}: every one sent was seen"
+            );
+        }
         if site != "recorder" {
             let s = json(&out.join("summary.json"));
             assert_eq!(s["safety"]["fault"], "None", "{site}: {s}");
