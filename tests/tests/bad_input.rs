@@ -578,3 +578,84 @@ fn obj_and_stl_meshes_load_and_voxelize_solid() {
     assert_eq!(grid.label(centre(1.5, 1.5)), lhvp_world::Label::target(1));
     assert_eq!(grid.label(centre(-1.5, 1.5)), lhvp_world::Label::OBSTACLE);
 }
+
+/// A mesh in millimetres (one triangle with a vertex 1e3 m out, and 1e5
+/// and 1e30), with the scene's grid given or covering the assets, is
+/// refused naming the asset and suggesting the unit, never an allocation
+/// that aborts the process (before: "memory allocation of 6442450944 bytes
+/// failed", exit 134). A grid too large to hold is refused by name.
+#[test]
+fn a_mesh_in_millimetres_or_a_grid_too_large_is_refused_by_name() {
+    let no_grid = SCENE_OK.replace(
+        "[grid]\nvoxel_size_m = 0.1\nmin_m = [-3.0, -3.0]\nmax_m = [3.0, 3.0]\nheight_m = 2.0\n",
+        "",
+    );
+    assert!(!no_grid.contains("[grid]"));
+    for far in ["1e3", "1e5", "1e30"] {
+        let obj = format!("o t\nv 0 0 0\nv {far} 0 0\nv 0 0.5 0\nf 1 2 3\n");
+        for text in [&SCENE_OK, &no_grid.as_str()] {
+            let scene = text.replace(
+                "kind = \"vertical_tank\"",
+                "kind = \"mesh\"\nfile = \"mm.obj\"",
+            );
+            let dir = write_files("mesh-mm", &[("scene.toml", &scene), ("mm.obj", &obj)]);
+            let e = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
+            assert!(
+                e.contains("scene.toml")
+                    && e.contains("asset[0]")
+                    && e.contains("mm.obj")
+                    && e.contains("millimetres")
+                    && e.contains("scale = 0.001"),
+                "{far}: {e}"
+            );
+        }
+    }
+    // Assets and paths far apart: the grid that covers them is too large.
+    let wide = no_grid.replace("[2.5, -2.0]]", "[9000.0, -2.0]]");
+    scene_err(
+        &wide,
+        &["voxel grid would be", "300000000 allowed", "[grid]"],
+    );
+    let fine = SCENE_OK
+        .replace("voxel_size_m = 0.1", "voxel_size_m = 0.005")
+        .replace("[3.0, 3.0]", "[300.0, 300.0]");
+    scene_err(&fine, &["`grid`", "voxel grid would be", "larger voxels"]);
+}
+
+/// A mesh file that is a device (`/dev/zero` behind an .obj name), or
+/// larger than the limit, is refused by name before it is read (before:
+/// read until memory ran out).
+#[test]
+fn a_mesh_file_that_never_ends_or_is_too_large_is_refused() {
+    let scene = SCENE_OK.replace(
+        "kind = \"vertical_tank\"",
+        "kind = \"mesh\"\nfile = \"zero.obj\"",
+    );
+    let dir = write_files("mesh-zero", &[("scene.toml", &scene)]);
+    std::os::unix::fs::symlink("/dev/zero", dir.join("zero.obj")).unwrap_or_else(|e| panic!("{e}"));
+    let e = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        e.contains("zero.obj") && e.contains("not a regular file"),
+        "{e}"
+    );
+    // Larger than the limit: a sparse file, so nothing is written.
+    let big = std::fs::File::create(dir.join("big.obj")).unwrap_or_else(|e| panic!("{e}"));
+    big.set_len(lhvp_io::source::MAX_MESH_BYTES + 1)
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("scene.toml"), scene.replace("zero.obj", "big.obj"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        e.contains("big.obj") && e.contains("larger than the 512 MiB"),
+        "{e}"
+    );
+}

@@ -748,9 +748,12 @@ fn plans_are_bit_identical_for_the_same_seed() {
 }
 
 // Set when the triangle layout was revised (every target in range of every
-// path); the per-target one when that weighting became the default.
-const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x06fe_bb99_f3c8_40a6;
-const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0x5501_e707_0f6b_d292;
+// path); the per-target one when that weighting became the default; both
+// when a base pose's position came to be found in one walk along the path
+// (the arc length into its segment as `s - s0`, not by subtracting each
+// segment's length in turn: the same poses to within a few ulps).
+const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x2f45_9de9_6e83_3613;
+const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {

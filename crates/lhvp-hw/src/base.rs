@@ -1,6 +1,6 @@
 //! The mock base: walks a path at a set speed and publishes odometry.
 
-use lhvp_world::{BasePath, Pose2};
+use lhvp_world::{BasePath, PathIndex, Pose2};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -60,7 +60,8 @@ pub enum BaseFault {
 
 /// A base walking a path.
 pub struct MockBase {
-    path: BasePath,
+    /// The path, indexed: the pose at a time in O(log n) of its vertices.
+    path: PathIndex,
     cfg: MockBaseConfig,
     rng: ChaCha8Rng,
     next_pub: TimeNs,
@@ -73,7 +74,7 @@ impl MockBase {
     /// A base at the start of `path` at time 0.
     pub fn new(path: BasePath, cfg: MockBaseConfig) -> Self {
         Self {
-            path,
+            path: PathIndex::new(&path),
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             cfg,
             next_pub: TimeNs(0),

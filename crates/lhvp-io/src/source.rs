@@ -5,6 +5,13 @@ use std::path::{Path, PathBuf};
 use crate::embedded;
 use crate::error::{LoadError, LoadErrorKind};
 
+/// The most a text file (a scene, robot, planner or run file, a URDF) may
+/// hold.
+pub const MAX_TEXT_BYTES: u64 = 16 << 20;
+
+/// The most a mesh file may hold (an OBJ of about 8 M triangles).
+pub const MAX_MESH_BYTES: u64 = 512 << 20;
+
 /// A file to read.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Source {
@@ -23,11 +30,12 @@ impl Source {
         }
     }
 
-    /// Read the whole file as UTF-8 text.
+    /// Read the whole file as UTF-8 text (at most [`MAX_TEXT_BYTES`]).
     pub fn read_text(&self) -> Result<String, LoadError> {
         match self {
-            Self::File(p) => std::fs::read_to_string(p)
-                .map_err(|e| LoadError::new(self.display(), LoadErrorKind::Io(e.to_string()))),
+            Self::File(_) => String::from_utf8(self.read_limited(MAX_TEXT_BYTES)?).map_err(|_| {
+                LoadError::new(self.display(), LoadErrorKind::Io("not UTF-8 text".into()))
+            }),
             Self::Embedded(p) => embedded::get(p).map(str::to_string).ok_or_else(|| {
                 LoadError::new(
                     self.display(),
@@ -37,13 +45,49 @@ impl Source {
         }
     }
 
-    /// Read the whole file as bytes.
+    /// Read the whole file as bytes (a mesh: at most [`MAX_MESH_BYTES`]).
     pub fn read_bytes(&self) -> Result<Vec<u8>, LoadError> {
         match self {
-            Self::File(p) => std::fs::read(p)
-                .map_err(|e| LoadError::new(self.display(), LoadErrorKind::Io(e.to_string()))),
+            Self::File(_) => self.read_limited(MAX_MESH_BYTES),
             Self::Embedded(_) => self.read_text().map(String::into_bytes),
         }
+    }
+
+    /// Read a regular file on disk of at most `limit` bytes: a longer one
+    /// is refused before it is read, and so is a device or a pipe (a path
+    /// to `/dev/zero` would never end); one that grows while read stops at
+    /// the limit.
+    fn read_limited(&self, limit: u64) -> Result<Vec<u8>, LoadError> {
+        use std::io::Read;
+        let err = |why: String| LoadError::new(self.display(), LoadErrorKind::Io(why));
+        let Self::File(p) = self else {
+            return Err(err("not a file on disk".into()));
+        };
+        let f = std::fs::File::open(p).map_err(|e| err(e.to_string()))?;
+        let md = f.metadata().map_err(|e| err(e.to_string()))?;
+        if !md.is_file() {
+            return Err(err(
+                "not a regular file (a device, a pipe or a folder)".into()
+            ));
+        }
+        if md.len() > limit {
+            return Err(err(format!(
+                "{} MiB, larger than the {} MiB lhvp reads of such a file",
+                md.len() >> 20,
+                limit >> 20
+            )));
+        }
+        let mut out = Vec::new();
+        f.take(limit + 1)
+            .read_to_end(&mut out)
+            .map_err(|e| err(e.to_string()))?;
+        if out.len() as u64 > limit {
+            return Err(err(format!(
+                "larger than the {} MiB lhvp reads of such a file",
+                limit >> 20
+            )));
+        }
+        Ok(out)
     }
 
     /// The file `rel` names, relative to this one's folder.

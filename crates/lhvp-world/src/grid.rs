@@ -69,9 +69,11 @@ impl GridSpec {
             ) * self.voxel_size_m
     }
 
-    /// Total voxels.
+    /// Total voxels (saturating: a grid too large to count is too large).
     pub fn voxel_count(&self) -> usize {
-        self.dims[0] as usize * self.dims[1] as usize * self.dims[2] as usize
+        (self.dims[0] as usize)
+            .saturating_mul(self.dims[1] as usize)
+            .saturating_mul(self.dims[2] as usize)
     }
 
     /// Flat index of voxel `(x, y, z)`.

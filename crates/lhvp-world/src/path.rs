@@ -45,6 +45,19 @@ impl PathIndex {
         self.s_m.last().copied().unwrap_or(0.0)
     }
 
+    /// The same as [`BasePath::pose_at`], to the bit, with the segment found
+    /// by binary search.
+    pub fn pose_at(&self, s_m: f64) -> Pose2 {
+        let n = self.points_m.len();
+        if n < 2 {
+            return BasePath::start_pose(&self.points_m);
+        }
+        let s = s_m.max(0.0);
+        // The first segment that ends at or after s (the last if none does).
+        let i = self.s_m[1..].partition_point(|e| *e < s).min(n - 2);
+        on_segment(&self.points_m[i..i + 2], s - self.s_m[i])
+    }
+
     /// The same as [`BasePath::project_between`] (the nearest point of the
     /// path between arc lengths `from_m` and `to_m`: its arc length and the
     /// distance to it), visiting only the segments that overlap the window.
@@ -108,8 +121,20 @@ impl BasePath {
         let total = self.length_m();
         let n = (total / spacing_m + 1e-9).floor() as usize;
         let mut out = Vec::with_capacity(n + 2);
+        // One walk along the segments for all the poses, as pose_at finds
+        // each (a pose_at per pose would walk from the start each time:
+        // quadratic in a long path).
+        let last_seg = self.points_m.len() - 2;
+        let (mut i, mut s0) = (0, 0.0);
+        let mut end = s0 + self.seg_len(0);
         for k in 0..=n {
-            out.push(self.pose_at(k as f64 * spacing_m));
+            let s = k as f64 * spacing_m;
+            while s > end && i < last_seg {
+                i += 1;
+                s0 = end;
+                end = s0 + self.seg_len(i);
+            }
+            out.push(on_segment(&self.points_m[i..i + 2], s - s0));
         }
         let last = self.pose_at(total);
         let gap = out
@@ -215,33 +240,53 @@ impl BasePath {
         }
     }
 
-    /// The pose at arc length `s_m` (clamped to the path).
+    /// The pose at arc length `s_m` (clamped to the path), heading along
+    /// its segment: on the first segment that ends at or after `s_m`, at
+    /// `s_m` less the arc length at the segment's start.
     pub fn pose_at(&self, s_m: f64) -> Pose2 {
-        let mut left = s_m.max(0.0);
-        let segs = self.points_m.len().saturating_sub(1);
-        for (i, w) in self.points_m.windows(2).enumerate() {
-            let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
-            let len = dx.hypot(dy);
-            if left <= len || i + 1 == segs {
-                let t = if len > 0.0 {
-                    (left / len).min(1.0)
-                } else {
-                    0.0
-                };
-                return Pose2 {
-                    x_m: w[0][0] + t * dx,
-                    y_m: w[0][1] + t * dy,
-                    yaw_rad: dy.atan2(dx),
-                };
-            }
-            left -= len;
+        let n = self.points_m.len();
+        if n < 2 {
+            return Self::start_pose(&self.points_m);
         }
-        let p = self.points_m.first().copied().unwrap_or([0.0, 0.0]);
+        let s = s_m.max(0.0);
+        let (mut i, mut s0) = (0, 0.0);
+        let mut end = s0 + self.seg_len(0);
+        while s > end && i < n - 2 {
+            i += 1;
+            s0 = end;
+            end = s0 + self.seg_len(i);
+        }
+        on_segment(&self.points_m[i..i + 2], s - s0)
+    }
+
+    fn seg_len(&self, i: usize) -> f64 {
+        let (a, b) = (self.points_m[i], self.points_m[i + 1]);
+        (b[0] - a[0]).hypot(b[1] - a[1])
+    }
+
+    fn start_pose(points_m: &[[f64; 2]]) -> Pose2 {
+        let p = points_m.first().copied().unwrap_or([0.0, 0.0]);
         Pose2 {
             x_m: p[0],
             y_m: p[1],
             yaw_rad: 0.0,
         }
+    }
+}
+
+/// The pose `left` along segment `w` (clamped to it), heading along it.
+fn on_segment(w: &[[f64; 2]], left: f64) -> Pose2 {
+    let (dx, dy) = (w[1][0] - w[0][0], w[1][1] - w[0][1]);
+    let len = dx.hypot(dy);
+    let t = if len > 0.0 {
+        (left / len).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    Pose2 {
+        x_m: w[0][0] + t * dx,
+        y_m: w[0][1] + t * dy,
+        yaw_rad: dy.atan2(dx),
     }
 }
 
@@ -263,6 +308,49 @@ mod tests {
         let two = closed.repeated(2);
         assert!((two.length_m() - 2.0 * closed.length_m()).abs() < 1e-9);
         assert!(two.points_m.windows(2).all(|w| w[0] != w[1]));
+    }
+
+    /// The pose at an arc length is one thing, however it is found: the
+    /// poses of `discretize` (one walk), `pose_at` (a walk from the start)
+    /// and the index's (a binary search) are the same to the bit, at every
+    /// pose and between, on a path of many laps and segments of odd length.
+    #[test]
+    fn discretize_pose_at_and_the_index_agree_to_the_bit() {
+        let path = BasePath {
+            name: "odd".into(),
+            points_m: vec![[0.0, 0.0], [1.3, 0.1], [1.3, 2.7], [-0.4, 2.2], [0.1, 0.9]],
+        }
+        .repeated(40);
+        let index = PathIndex::new(&path);
+        assert_eq!(index.length_m().to_bits(), path.length_m().to_bits());
+        let spacing = 0.37;
+        let poses = path.discretize(spacing);
+        assert!(poses.len() > 100);
+        for (k, p) in poses.iter().enumerate().take(poses.len() - 1) {
+            let s = k as f64 * spacing;
+            assert_eq!(*p, path.pose_at(s), "pose {k}");
+            assert_eq!(*p, index.pose_at(s), "pose {k}");
+        }
+        assert_eq!(poses.last(), Some(&path.pose_at(path.length_m())));
+        // Between poses, at vertices, before the start and past the end.
+        let mut s = -1.0;
+        while s < path.length_m() + 1.0 {
+            assert_eq!(path.pose_at(s), index.pose_at(s), "at {s}");
+            s += 0.0913;
+        }
+        for v in 0..path.points_m.len() {
+            let at: f64 = path.points_m[..=v]
+                .windows(2)
+                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+                .sum();
+            let (p, q) = (path.pose_at(at), index.pose_at(at));
+            assert_eq!(p, q, "vertex {v}");
+            let want = path.points_m[v];
+            assert!(
+                (p.x_m - want[0]).abs() < 1e-9 && (p.y_m - want[1]).abs() < 1e-9,
+                "vertex {v}: {p:?}"
+            );
+        }
     }
 
     fn l_path() -> BasePath {

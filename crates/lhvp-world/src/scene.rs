@@ -106,6 +106,13 @@ pub enum SceneError {
     },
 }
 
+/// The largest an asset may be across, m: more is a mesh in other units.
+pub const MAX_ASSET_M: f32 = 500.0;
+
+/// The most voxels a scene's grid may hold (about 1.8 GB of the planner's
+/// and evaluator's maps; a 60 x 60 m site 3 m high at 5 cm is 88 M).
+pub const MAX_GRID_VOXELS: usize = 300_000_000;
+
 fn invalid(key: impl Into<String>, message: impl Into<String>) -> SceneError {
     SceneError::Invalid {
         key: key.into(),
@@ -455,6 +462,24 @@ impl Scene {
                 parts,
             });
         }
+        for (i, a) in assets.iter().enumerate() {
+            let b = a.aabb();
+            let size = b.max - b.min;
+            let across = size.x.max(size.y).max(size.z);
+            if !(across.is_finite() && across <= MAX_ASSET_M) {
+                let file = match &a.source {
+                    AssetSource::Mesh { file } => format!(" (mesh `{file}`)"),
+                    AssetSource::Procedural(_) => String::new(),
+                };
+                return Err(invalid(
+                    format!("asset[{i}]"),
+                    format!(
+                        "`{}`{file} is {across} m across, larger than any one piece of equipment ({MAX_ASSET_M} m at most): is the mesh in millimetres? Then give the asset scale = 0.001 (or 0.0254 for inches)",
+                        a.name
+                    ),
+                ));
+            }
+        }
         let grid = match spec.grid {
             Some(g) => GridSpec::covering(
                 g.voxel_size_m,
@@ -482,6 +507,24 @@ impl Scene {
                 )
             }
         };
+        if grid.voxel_count() > MAX_GRID_VOXELS {
+            return Err(invalid(
+                if spec.grid.is_some() { "grid" } else { "asset" },
+                format!(
+                    "the voxel grid would be {} x {} x {} = {} voxels of {} m, more than the {MAX_GRID_VOXELS} allowed; {}",
+                    grid.dims[0],
+                    grid.dims[1],
+                    grid.dims[2],
+                    grid.voxel_count(),
+                    grid.voxel_size_m,
+                    if spec.grid.is_some() {
+                        "give [grid] larger voxels or a smaller extent"
+                    } else {
+                        "the grid covers the assets and paths: give the scene a [grid] with larger voxels, or place them closer"
+                    }
+                ),
+            ));
+        }
         let scene = Self {
             name: spec.name.clone(),
             description: spec.description.clone(),

@@ -108,11 +108,17 @@ impl Common {
             planner: self.planner.clone(),
         })?;
         if let Some(m) = self.candidates {
+            if !(1..=MAX_CANDIDATES).contains(&m) {
+                bail!("--candidates {m}: allowed 1 ..= {MAX_CANDIDATES}");
+            }
             p.params.max_candidates = m;
         }
         p.set_stop_at_poses(self.stop_at_poses)?;
-        if self.laps == 0 {
-            bail!("--laps 0: allowed 1 or more");
+        if !(1..=MAX_LAPS).contains(&self.laps) {
+            bail!(
+                "--laps {}: allowed 1 ..= {MAX_LAPS} (a longer patrol: a longer path)",
+                self.laps
+            );
         }
         p.path = p.path.repeated(self.laps);
         if let Some(n) = self.steps {
@@ -129,6 +135,13 @@ impl Common {
         p.path.length_m() / p.params.v_base_mps + poses * p.params.stop_s
     }
 }
+
+/// The most laps a patrol may walk: set up in about a second, a patrol
+/// of days.
+const MAX_LAPS: usize = 10_000;
+
+/// The most candidates per step, as the planner file allows.
+const MAX_CANDIDATES: usize = 1_000_000;
 
 /// Set by `hil` for its children: its process id.
 const PARENT_ENV: &str = "LHVP_HIL_PARENT";
@@ -449,10 +462,12 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
 }
 
 pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
+    // First: a signal during the setup stops the run as one during the
+    // patrol does.
+    let stop = stop_flag()?;
     let a = &with_run_file(a, given)?;
     let method = method(&a.method)?;
     let patrol = a.common.patrol()?;
-    let stop = stop_flag()?;
     let mut exec = lhvp_exec::ExecConfig {
         tick_hz: a.common.tick_hz,
         camera_rate_hz: patrol.robot.camera_rate_hz,

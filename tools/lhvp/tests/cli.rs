@@ -409,7 +409,7 @@ fn sim_rejects_bad_arguments_with_a_message() {
             vec!["soak", "--ticks", "10", "--real-s", "60"],
             "cannot be used with",
         ),
-        (vec!["hil", "--laps", "0"], "--laps 0: allowed 1 or more"),
+        (vec!["hil", "--laps", "0"], "--laps 0: allowed 1 ..= 10000"),
         (
             vec!["run", "--max-s", "0"],
             "--max-s 0: allowed a finite number of seconds > 0",
@@ -446,7 +446,7 @@ fn run_config_errors_name_the_file_and_the_key() {
             "[supervision]\nmax_tick_gap_ms = 3.0\n",
             "[supervision] max_tick_gap_ms = 3: allowed at least two tick periods (4 ms at 500 Hz)",
         ),
-        ("laps = 0\n", "--laps 0: allowed 1 or more"),
+        ("laps = 0\n", "--laps 0: allowed 1 ..= 10000"),
     ] {
         let f = dir.join("run.toml");
         std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
@@ -834,6 +834,72 @@ fn run_with_no_peers_says_so_and_gives_up_with_exit_5() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(lat["exit_code"], 5);
     assert!(dir.join("summary.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every count a user gives has a bound the error names, checked before
+/// anything is built for it: `--laps` beyond 10000 (4e9 laps once reached
+/// 4.3 GB in 6 s) and `--candidates` beyond the planner's 1000000 are
+/// refused, by every command that takes them.
+#[test]
+fn counts_beyond_their_bound_are_refused_by_name() {
+    for cmd in ["run", "mock-base", "mock-arm", "hil"] {
+        for (flag, value, allowed) in [
+            ("--laps", "4000000000", "allowed 1 ..= 10000"),
+            ("--laps", "10001", "allowed 1 ..= 10000"),
+            ("--candidates", "4000000000", "allowed 1 ..= 1000000"),
+        ] {
+            let o = lhvp(&[cmd, flag, value, "--prefix", "lhvp-t-bounds"]);
+            let t = text(&o);
+            assert!(
+                !o.status.success() && t.contains(&format!("{flag} {value}: {allowed}")),
+                "{cmd} {flag} {value}: {t}"
+            );
+        }
+    }
+}
+
+/// The longest patrol allowed (10000 laps) is set up in time linear in
+/// its length, and a signal during its setup stops the run with the
+/// signal's exit status (before: 10000 laps took 47 s to set up, and a
+/// signal was not seen until then).
+#[test]
+fn a_signal_during_the_setup_of_the_longest_patrol_stops_the_run() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-setup-sig-{}", std::process::id()));
+    let prefix = format!("lhvp-t-setup-sig-{}", std::process::id());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        .args([
+            "run",
+            "--laps",
+            "10000",
+            "--init-timeout-s",
+            "600",
+            "--prefix",
+            &prefix,
+            "--out",
+        ])
+        .arg(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let pid = rustix::process::Pid::from_child(&child);
+    let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
+    // A hang guard only (the run would otherwise wait 600 s for peers).
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap_or_else(|e| panic!("{e}")) {
+            break s;
+        }
+        if t0.elapsed() > std::time::Duration::from_secs(120) {
+            let _ = child.kill();
+            panic!("the run did not stop within 120 s of SIGTERM");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let o = child.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(status.code(), Some(128 + 15), "{status}: {}", text(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
