@@ -332,19 +332,9 @@ impl Executor {
             .is_some_and(|(_, at)| at <= self.core.next_tick())
     }
 
-    /// Arc lengths of the base poses, m.
-    pub fn pose_s(&self) -> &[f64] {
-        &self.pose_s
-    }
-
     /// The path.
     pub fn path(&self) -> &BasePath {
         &self.path
-    }
-
-    /// Ticks from a request to its adoption.
-    pub fn budget_ticks(&self) -> u64 {
-        self.budget_ticks
     }
 
     /// True once the last base pose is reached and its view accounted for.

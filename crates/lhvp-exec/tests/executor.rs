@@ -70,9 +70,20 @@ impl Bench {
         y: f64,
         base_dead: bool,
     ) -> lhvp_exec::ExecOutput {
+        let input = self.input(x, y, base_dead);
+        let out = self.exec.tick(&input, delivery);
+        if out.core.publish {
+            self.q = out.core.setpoint.q;
+        }
+        out
+    }
+
+    /// The next tick's input: the base at (x, y), the arm where it was
+    /// commanded.
+    fn input(&self, x: f64, y: f64, base_dead: bool) -> TickInput {
         let k = self.exec.core().next_tick();
         let now = TimeNs(k * self.period);
-        let input = TickInput {
+        TickInput {
             now,
             odom: Some(Odometry {
                 seq: k + 1,
@@ -94,12 +105,18 @@ impl Bench {
             driver_dead: false,
             base_dead,
             stop: false,
-        };
-        let out = self.exec.tick(&input, delivery);
-        if out.core.publish {
-            self.q = out.core.setpoint.q;
         }
-        out
+    }
+
+    /// The first request answered with the motion to `target`, handed over
+    /// and adopted at its tick (200).
+    fn first_plan_adopted(&mut self, target: &[f64]) {
+        let req = self.tick(None).request.unwrap_or_else(|| panic!("request"));
+        let mut res = self.answer(&req, target);
+        for _ in 1..200 {
+            self.tick(None);
+        }
+        assert_eq!(self.tick(Some(&mut res)).delivery, Delivery::Accepted);
     }
 
     /// Answer a request as the worker would: the motion to `target`.
@@ -192,6 +209,16 @@ fn a_plan_that_does_not_start_where_the_arm_will_be_is_refused_at_its_tick() {
     assert_eq!(out.delivery, Delivery::Accepted);
     assert_eq!(out.core.mode, Mode::Ready);
     assert_eq!(b.exec.core().counters().refused, 1);
+    // Refused, it is no commitment: its view is not adopted when the base
+    // gets there, not waited for as one coming.
+    let ev = until_view(&mut b, 900, None);
+    assert_eq!(
+        ev.first()
+            .map(|(t, v)| (v.step, v.outcome, (999..=1001).contains(t))),
+        Some((1, ViewOutcome::NotAdopted, true)),
+        "{ev:?}"
+    );
+    assert_eq!(b.exec.counters().views_not_adopted, 1);
 }
 
 /// Tick until the view for a step falls due or settles; returns the tick
@@ -328,9 +355,16 @@ fn a_boundary_while_a_request_is_outstanding_skips_its_request() {
         "skipped at P_1 (tick 100), not {at}"
     );
     assert_eq!(b.exec.counters().requests, 1);
-    // Answering the first still works; the next boundary asks again.
+    // Answering the first still works; the next boundary asks again. Its
+    // view (P_1, passed at tick 100 while the plan was on its way) was
+    // waited for, and taken late when the arm got there.
     let mut res = b.answer(&first, &[0.2, 0.1]);
     assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Accepted);
+    let ev = until_view(&mut b, 600, None);
+    assert!(
+        matches!(ev.first(), Some((_, v)) if v.step == 1 && matches!(v.outcome, ViewOutcome::Late { .. })),
+        "{ev:?}"
+    );
     for _ in 0..3000 {
         if b.tick(None).request.is_some() {
             break;
@@ -412,4 +446,213 @@ fn a_base_off_the_path_jumping_along_it_or_dead_holds_and_back_on_track_resumes(
     wide.tick_with(None, 0.0, 0.0, false);
     let o = wide.tick_with(None, 0.001, 1.5, false);
     assert_eq!(o.core.hold, HoldReason::None, "1.5 m is within a 2 m bound");
+}
+
+/// A plan handed over before its tick (the runtime may, the contract
+/// allows it) is held until then; a pose reached in between waits for it,
+/// and its view is taken late when the arm arrives, not lost.
+#[test]
+fn a_plan_handed_over_early_is_adopted_at_its_tick_and_its_view_waited_for() {
+    // P_1 at 0.05 m: reached at tick 50, before the adoption at 200.
+    let mut b = Bench::with_poses(vec![0.0, 0.05, 2.0, 4.0]);
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut res = b.answer(&req, &[0.2, 0.1]);
+    for _ in 1..20 {
+        b.tick(None);
+    }
+    assert!(!b.exec.plan_due(), "due only at its tick");
+    let o = b.tick(Some(&mut res));
+    assert_eq!(o.delivery, Delivery::Accepted);
+    assert_eq!(o.core.mode, Mode::Ready, "held until its tick");
+    let mut ev = Vec::new();
+    for _ in 21..1000 {
+        let o = b.tick(None);
+        if o.core.tick == 200 {
+            assert_eq!(o.core.mode, Mode::Running, "adopted at its tick");
+        }
+        ev.extend(
+            [o.view, o.settled]
+                .into_iter()
+                .flatten()
+                .map(|v| (o.core.tick, v)),
+        );
+    }
+    let first = ev.first().copied();
+    assert!(
+        matches!(first, Some((t, v)) if v.step == 1 && t > 200 && matches!(v.outcome, ViewOutcome::Late { ticks } if ticks + 50 >= t - 1)),
+        "{ev:?}"
+    );
+}
+
+/// When a plan is due: from its adoption tick on, not before.
+#[test]
+fn a_plan_is_due_from_its_adoption_tick() {
+    let mut b = Bench::new();
+    assert!(!b.exec.plan_due(), "nothing outstanding");
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    for k in 1..req.at_tick {
+        assert!(!b.exec.plan_due(), "due at tick {k}");
+        b.tick(None);
+    }
+    assert_eq!(b.exec.core().next_tick(), req.at_tick);
+    assert!(b.exec.plan_due(), "not due at its tick");
+    b.tick(None);
+    assert!(b.exec.plan_due(), "no longer due once late");
+}
+
+/// Nothing is planned before the executor is ready: no joint state yet,
+/// no step reached and no request.
+#[test]
+fn no_step_is_reached_and_nothing_requested_before_the_executor_is_ready() {
+    let mut b = Bench::new();
+    for k in 0..5 {
+        let input = TickInput {
+            now: TimeNs(k * b.period),
+            odom: None,
+            joints: None,
+            driver_dead: false,
+            base_dead: false,
+            stop: false,
+        };
+        let o = b.exec.tick(&input, None);
+        assert_eq!(o.core.mode, Mode::Init, "tick {k}");
+        assert!(o.request.is_none(), "tick {k}: a request before ready");
+        assert_eq!(b.exec.counters().requests, 0);
+    }
+    assert!(b.tick(None).request.is_some(), "ready: the first request");
+}
+
+/// The progress along the path is the base's arc length, and its distance
+/// from the path what odometry says: on the 4 m line, x and |y|. A pose
+/// with one coordinate not finite moves neither.
+#[test]
+fn progress_and_distance_from_the_path_follow_the_odometry() {
+    let mut b = Bench::new();
+    for k in 0..400u64 {
+        let x = 0.5 * k as f64 * 0.002;
+        b.tick_with(None, x, 0.25, false);
+        assert!(
+            (b.exec.progress_m() - x).abs() < 1e-12,
+            "tick {k}: {}",
+            b.exec.progress_m()
+        );
+        assert!(
+            (b.exec.lateral_m() - 0.25).abs() < 1e-12,
+            "tick {k}: {}",
+            b.exec.lateral_m()
+        );
+    }
+    let (p, d) = (b.exec.progress_m(), b.exec.lateral_m());
+    for (x, y) in [(p + 0.01, f64::NAN), (f64::NAN, 0.1), (f64::INFINITY, 0.1)] {
+        b.tick_with(None, x, y, false);
+        assert_eq!(
+            (b.exec.progress_m(), b.exec.lateral_m()),
+            (p, d),
+            "({x}, {y})"
+        );
+    }
+}
+
+/// The supervision bounds are inclusive: a base exactly 1 m from the path
+/// (the default bound) is on it, a hair more is off it.
+#[test]
+fn a_base_exactly_at_the_lateral_bound_is_on_the_path() {
+    use lhvp_exec::HoldReason;
+    let mut b = Bench::new();
+    for k in 0..50u64 {
+        let o = b.tick_with(None, 0.5 * k as f64 * 0.002, 1.0, false);
+        assert_eq!(o.core.hold, HoldReason::None, "tick {k}");
+    }
+    assert_eq!(b.exec.lateral_m(), 1.0);
+    let o = b.tick_with(None, 0.05, 1.0 + 1e-9, false);
+    assert_eq!(o.core.hold, HoldReason::BaseOffPath);
+}
+
+/// A view the arm is at is taken as executed: the measured base and arm of
+/// that tick, with the view's step; a tick without a view takes none.
+#[test]
+fn a_view_taken_is_the_measured_base_and_arm_of_its_tick() {
+    let mut b = Bench::new();
+    b.first_plan_adopted(&[0.6, -0.4]);
+    let mut taken = Vec::new();
+    for k in 201..1100u64 {
+        let x = 0.5 * TimeNs(k * b.period).secs();
+        let input = b.input(x, 0.125, false);
+        let o = b.exec.tick(&input, None);
+        if o.core.publish {
+            b.q = o.core.setpoint.q;
+        }
+        match o.executed(&input) {
+            Some(e) => {
+                assert_eq!(o.trigger, Trigger::View);
+                let q = input.joints.map(|j| j.q);
+                assert_eq!(
+                    (e.step, e.base.x_m, e.base.y_m, Some(e.q)),
+                    (1, x, 0.125, q)
+                );
+                taken.push(k);
+            }
+            None => assert_ne!(o.trigger, Trigger::View, "tick {k}"),
+        }
+    }
+    assert_eq!(taken.len(), 1, "{taken:?}");
+    assert!((999..=1001).contains(&taken[0]), "{taken:?}");
+}
+
+/// A view settled for one step is measured against that step's target
+/// only: a view not adopted after another step's plan has no error.
+#[test]
+fn a_views_error_is_against_its_own_steps_target() {
+    let mut b = Bench::new();
+    b.first_plan_adopted(&[0.6, -0.4]);
+    // View 1 on time; the request made there (tick 1000) answered late.
+    let mut ev = Vec::new();
+    let mut second = None;
+    for _ in 201..1001 {
+        let o = b.tick(None);
+        ev.extend(o.view.map(|v| (o.core.tick, v)));
+        second = second.or(o.request);
+    }
+    let req = second.unwrap_or_else(|| panic!("no request at P_1"));
+    let mut res = b.answer(&req, &[0.1, 0.1]);
+    while b.exec.core().next_tick() <= req.at_tick {
+        b.tick(None);
+    }
+    assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Late);
+    ev.extend(until_view(&mut b, 1000, None));
+    let outcomes: Vec<_> = ev.iter().map(|(_, v)| (v.step, v.outcome)).collect();
+    assert_eq!(
+        outcomes,
+        vec![(1, ViewOutcome::OnTime), (2, ViewOutcome::NotAdopted)],
+        "{ev:?}"
+    );
+    assert!(ev[0].1.q_err_rad < 1e-9);
+    assert!(ev[1].1.q_err_rad.is_nan(), "{:?}", ev[1]);
+}
+
+/// A patrol is finished once its last pose is reached and its view
+/// settled, not before.
+#[test]
+fn a_patrol_is_finished_once_its_last_view_is_settled() {
+    // P_1 at 0.2 m, reached at tick 200 as the plan for it is adopted.
+    let mut b = Bench::with_poses(vec![0.0, 0.2]);
+    assert!(!b.exec.finished());
+    b.first_plan_adopted(&[0.3, -0.2]);
+    let mut settled_at = None;
+    for _ in 0..2000 {
+        let o = b.tick(None);
+        if o.view.or(o.settled).is_some_and(|v| v.step == 1) {
+            settled_at = Some(o.core.tick);
+        }
+        assert_eq!(
+            b.exec.finished(),
+            settled_at.is_some(),
+            "tick {}",
+            o.core.tick
+        );
+        if settled_at.is_some() {
+            break;
+        }
+    }
+    assert!(settled_at.is_some_and(|t| t > 200), "{settled_at:?}");
 }
