@@ -1119,8 +1119,12 @@ pub struct ArmReport {
     pub violations: Vec<String>,
     /// Joint states published.
     pub joint_states: u64,
-    /// Gaps in the setpoint sequence (setpoints lost on the way).
+    /// Gaps in the setpoint sequence (setpoints lost on the way), and
+    /// changes of writer.
     pub gaps: u64,
+    /// Setpoints refused, not followed: beyond a limit, or, after a gap,
+    /// not continuing from the arm's state (each also a violation).
+    pub refused: u64,
 }
 
 /// The mock arm as a process: takes every setpoint in order, tracks it,
@@ -1166,7 +1170,7 @@ pub fn run_mock_arm(
     let end = t0 + (cfg.max_s * 1e9) as u64;
     let mut seq = 0u64;
     let mut last_state = None;
-    let mut last_sp_seq: Option<u64> = None;
+    let mut last_sp: Option<(u128, u64)> = None;
     let mut report_err = None;
     while stop.load(Ordering::Acquire) == 0 && monotonic_ns() < end {
         let now = monotonic_ns();
@@ -1180,10 +1184,15 @@ pub fn run_mock_arm(
                     // `now` (this process preempted or stopped meanwhile) is
                     // not from the future.
                     if let Ok(sp) = v.from_source(from).setpoint(&m, monotonic_ns()) {
-                        if last_sp_seq.is_some_and(|s| m.seq != s + 1) {
-                            arm.gap();
+                        // A gap in the sequence, or another writer (whose
+                        // sequence says nothing of this one's): the next
+                        // setpoint must continue from the arm's state.
+                        match last_sp {
+                            Some((id, s)) if id == from && m.seq > s + 1 => arm.gap(m.seq - s - 1),
+                            Some((id, s)) if id != from || m.seq != s + 1 => arm.gap(0),
+                            _ => {}
                         }
-                        last_sp_seq = Some(m.seq);
+                        last_sp = Some((from, m.seq));
                         arm.send(t, &sp);
                     }
                 }
@@ -1235,6 +1244,7 @@ pub fn run_mock_arm(
         violations: arm.violations().iter().map(|x| format!("{x:?}")).collect(),
         joint_states: seq,
         gaps: arm.gaps(),
+        refused: arm.refused(),
     };
     if let Some(f) = &cfg.report {
         let json = serde_json::to_string_pretty(&report)

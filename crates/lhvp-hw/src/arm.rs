@@ -63,6 +63,14 @@ pub struct MockArm {
     violations: Vec<Violation>,
     received: u64,
     gaps: u64,
+    refused: u64,
+    /// The next setpoint resumes from the arm's measured state.
+    resume: bool,
+    /// The setpoint last followed: its index among those received, and
+    /// when it came.
+    followed: Option<(u64, TimeNs)>,
+    /// Setpoints lost on the way since the last one followed.
+    lost: u64,
     faults: Vec<(TimeNs, TimeNs, ArmFault)>,
 }
 
@@ -82,6 +90,10 @@ impl MockArm {
             violations: Vec::new(),
             received: 0,
             gaps: 0,
+            refused: 0,
+            resume: false,
+            followed: None,
+            lost: 0,
             faults: Vec::new(),
         }
     }
@@ -107,13 +119,23 @@ impl MockArm {
         self.received
     }
 
-    /// Setpoints were lost on the way (a gap in their sequence numbers):
-    /// the checker's finite differences restart from the next one, so the
-    /// gap is not mistaken for a jump; the limits each setpoint reports are
-    /// still checked. Counted in [`MockArm::gaps`].
-    pub fn gap(&mut self) {
-        self.checker.reset();
+    /// `lost` setpoints were lost on the way (a gap in their sequence
+    /// numbers; 0 when unknown, as for a new writer): the next setpoint
+    /// must continue from the arm's measured state within the limits over
+    /// the time since the last one followed (by count, with the lost ones,
+    /// or by the clock, whichever is longer), or it is refused. Counted in
+    /// [`MockArm::gaps`].
+    pub fn gap(&mut self, lost: u64) {
         self.gaps += 1;
+        self.lost += lost;
+        self.resume = true;
+    }
+
+    /// Setpoints refused: beyond a limit, or not continuing from the arm's
+    /// state (each also in [`MockArm::violations`]). A refused setpoint is
+    /// not followed; the next is judged from the arm's measured state.
+    pub fn refused(&self) -> u64 {
+        self.refused
     }
 
     /// Gaps seen.
@@ -152,16 +174,37 @@ impl MockArm {
 impl ArmDriver for MockArm {
     fn send(&mut self, now: TimeNs, setpoint: &Setpoint) {
         self.advance(now);
+        let index = self.received;
         self.received += 1;
+        if self.resume {
+            self.resume = false;
+            // From the arm as it is (its last commanded acceleration: the
+            // mock measures none), over the time since the last setpoint
+            // it followed.
+            let measured = Setpoint {
+                q: self.q,
+                qd: self.qd,
+                qdd: self.target.qdd,
+            };
+            let periods = self.followed.map_or(1.0, |(k, at)| {
+                let by_count = (index - k + self.lost) as f64;
+                let by_clock = now.since(at) as f64 * 1e-9 / self.cfg.setpoint_dt_s;
+                by_count.max(by_clock)
+            });
+            self.checker.resume_after(&measured, periods);
+        }
         if let Some(v) = self.checker.check(setpoint) {
             self.violations.push(v);
+            self.refused += 1;
+            self.resume = true;
+            return;
         }
-        if setpoint.is_finite() && setpoint.q.len() == self.q.len() {
-            self.target = *setpoint;
-            if self.cfg.tracking == Tracking::Ideal {
-                self.q = setpoint.q;
-                self.qd = setpoint.qd;
-            }
+        self.followed = Some((index, now));
+        self.lost = 0;
+        self.target = *setpoint;
+        if self.cfg.tracking == Tracking::Ideal {
+            self.q = setpoint.q;
+            self.qd = setpoint.qd;
         }
     }
 

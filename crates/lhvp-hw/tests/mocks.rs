@@ -239,3 +239,73 @@ fn arm_faults() {
     );
     assert_eq!(arm.q(), jv(&[0.0, 0.0]));
 }
+
+/// A smooth ramp of `n` setpoints every 2 ms from rest: joint 0 at
+/// q = 0.5 t³ (within the limits for t ≤ 0.25 s).
+fn ramp(k: u64) -> Setpoint {
+    let t = k as f64 * 0.002;
+    let mut sp = Setpoint::at_rest(jv(&[0.5 * t.powi(3), 0.0]));
+    sp.qd[0] = 1.5 * t * t;
+    sp.qdd[0] = 3.0 * t;
+    sp
+}
+
+/// After a gap in the sequence, or a new writer, the next setpoint must
+/// continue from the arm's measured state within the limits: a stream
+/// 2.02 rad from the arm (a second publisher that took the slot of a dead
+/// executor) is refused, every setpoint of it, and the arm stays where it
+/// was; a stream that goes on where the arm is, after setpoints were lost,
+/// is followed (before: a gap reset the checker, and the arm followed the
+/// jump with "0 beyond a limit").
+#[test]
+fn after_a_gap_a_setpoint_must_continue_from_the_arms_state_or_is_refused() {
+    let mut arm = MockArm::new(&limits(), jv(&[0.0, 0.0]), MockArmConfig::default());
+    for k in 1..=50u64 {
+        arm.send(TimeNs(k * 2_000_000), &ramp(k));
+    }
+    assert_eq!((arm.violations().len(), arm.refused()), (0, 0));
+    // Ten setpoints lost: the 61st continues the motion, 11 periods on.
+    arm.gap(10);
+    arm.send(TimeNs(61 * 2_000_000), &ramp(61));
+    assert_eq!(arm.refused(), 0, "{:?}", arm.violations());
+    assert_eq!(arm.q(), ramp(61).q);
+    // The writer changes (a new one starts its own sequence) and sends 100
+    // setpoints 2.02 rad away: each refused, none followed.
+    let here = arm.q();
+    arm.gap(0);
+    for k in 0..100u64 {
+        let mut far = Setpoint::at_rest(here);
+        far.q[0] += 2.02;
+        arm.send(TimeNs((62 + k) * 2_000_000), &far);
+        assert_eq!(arm.q(), here, "setpoint {k} of the stream was followed");
+    }
+    assert_eq!(arm.refused(), 100);
+    assert_eq!(arm.violations().len(), 100);
+    assert_eq!(arm.gaps(), 2);
+    // A writer that goes on from where the arm is, at rest, is followed.
+    let mut hold = Setpoint::at_rest(here);
+    hold.qd = ramp(61).qd;
+    hold.qdd = ramp(61).qdd;
+    arm.send(TimeNs(162 * 2_000_000), &hold);
+    assert_eq!(arm.refused(), 100, "{:?}", arm.violations().last());
+    assert_eq!(arm.q(), here);
+}
+
+/// A setpoint beyond a limit is refused, not followed, also without a gap;
+/// the stream resumes from the arm's state.
+#[test]
+fn a_setpoint_beyond_a_limit_is_refused_and_the_stream_resumes_from_the_arm() {
+    let mut arm = MockArm::new(&limits(), jv(&[0.0, 0.0]), MockArmConfig::default());
+    for k in 1..=20u64 {
+        arm.send(TimeNs(k * 2_000_000), &ramp(k));
+    }
+    let mut jump = ramp(21);
+    jump.q[1] = 0.5;
+    arm.send(TimeNs(21 * 2_000_000), &jump);
+    assert_eq!(arm.refused(), 1);
+    assert_eq!(arm.q(), ramp(20).q, "the jump was followed");
+    // The next of the ramp is two periods on from the last followed: fine.
+    arm.send(TimeNs(22 * 2_000_000), &ramp(22));
+    assert_eq!(arm.refused(), 1, "{:?}", arm.violations());
+    assert_eq!(arm.q(), ramp(22).q);
+}

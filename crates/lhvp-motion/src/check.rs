@@ -47,6 +47,9 @@ pub struct SetpointChecker {
     dt_s: f64,
     tolerance: f64,
     prev: Option<Setpoint>,
+    /// The period to the next setpoint when it is not `dt_s` (a resume
+    /// after setpoints were lost or refused).
+    next_dt_s: Option<f64>,
     index: u64,
 }
 
@@ -59,6 +62,7 @@ impl SetpointChecker {
             dt_s,
             tolerance,
             prev: None,
+            next_dt_s: None,
             index: 0,
         }
     }
@@ -66,6 +70,16 @@ impl SetpointChecker {
     /// Forget the previous setpoint (the next one starts a new stream).
     pub fn reset(&mut self) {
         self.prev = None;
+        self.next_dt_s = None;
+    }
+
+    /// Judge the next setpoint as coming `periods` periods after `sp` (the
+    /// arm's state when setpoints were lost on the way, or refused): its
+    /// changes of position, velocity and acceleration are bounded by the
+    /// limits over that time. At least one period.
+    pub fn resume_after(&mut self, sp: &Setpoint, periods: f64) {
+        self.prev = Some(*sp);
+        self.next_dt_s = Some(self.dt_s * periods.max(1.0));
     }
 
     /// Continue the stream from `sp`, the last setpoint actually sent (after
@@ -78,6 +92,7 @@ impl SetpointChecker {
     pub fn check(&mut self, sp: &Setpoint) -> Option<Violation> {
         let index = self.index;
         self.index += 1;
+        let dt = self.next_dt_s.take().unwrap_or(self.dt_s);
         let n = self.limits.len();
         let v = |joint, limit, value: f64, bound: f64| {
             Some(Violation {
@@ -119,7 +134,6 @@ impl SetpointChecker {
                 }
             }
             if let Some(p) = &self.prev {
-                let dt = self.dt_s;
                 let jerk = (sp.qdd[i] - p.qdd[i]).abs() / dt;
                 let fd_vel = (sp.q[i] - p.q[i]).abs() / dt;
                 let fd_acc = (sp.qd[i] - p.qd[i]).abs() / dt;

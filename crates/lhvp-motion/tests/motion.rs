@@ -717,3 +717,39 @@ proptest! {
         }
     }
 }
+
+/// A resume after setpoints were lost judges the next one over the time
+/// since: a change the limits allow over five periods passes after five,
+/// not after four; only for that one setpoint; and a reset forgets it.
+#[test]
+fn a_resume_after_lost_setpoints_judges_the_next_over_the_time_since() {
+    let (mut c, base) = checker_at_rest();
+    let v = limits()[0].dynamics.max_velocity;
+    let mut moved = base;
+    // 4.5 periods at full speed: within five periods' reach, not four.
+    moved.q[0] += 4.5 * v * DT;
+    let mut four = c.clone();
+    four.resume_after(&base, 4.0);
+    assert_eq!(four.check(&moved).map(|v| v.limit), Some(Limit::Velocity));
+    c.resume_after(&base, 5.0);
+    assert_eq!(c.check(&moved), None);
+    // The next is one period after that again.
+    let mut again = moved;
+    again.q[0] += 4.5 * v * DT;
+    assert_eq!(
+        c.clone().check(&again).map(|v| v.limit),
+        Some(Limit::Velocity)
+    );
+    // Less than a period counts as one; a reset forgets the resume.
+    let mut short = checker_at_rest().0;
+    short.resume_after(&base, 0.2);
+    assert_eq!(short.check(&moved).map(|v| v.limit), Some(Limit::Velocity));
+    let mut forgot = checker_at_rest().0;
+    forgot.resume_after(&base, 5.0);
+    forgot.reset();
+    assert!(forgot.check(&base).is_none());
+    assert!(
+        forgot.check(&moved).is_some(),
+        "judged over one period after the reset"
+    );
+}

@@ -639,9 +639,10 @@ pub fn mock_arm(a: &MockArgs) -> Result<()> {
     let cfg = mock_cfg(a, &patrol, 100.0)?;
     let r = run_mock_arm(&patrol, MockArmConfig::default(), &cfg, &stop)?;
     println!(
-        "mock-arm: {} setpoints checked, {} beyond a limit, {} rejected ({}), {} gaps in their sequence, {} joint states published",
+        "mock-arm: {} setpoints checked, {} beyond a limit ({} refused, not followed), {} rejected ({}), {} gaps in their sequence or changes of writer, {} joint states published",
         r.setpoints_checked,
         r.violations.len(),
+        r.refused,
         r.rejected,
         r.rejected_why,
         r.gaps,
