@@ -456,6 +456,8 @@ pub fn run_executor(
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
     // One executor per prefix, one writer per service: refused before the
     // run folder is touched.
+    // The role first, before any node or service: one per prefix, atomically.
+    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
     bus.refuse_if_alive(EXECUTOR_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
@@ -1060,6 +1062,8 @@ pub fn run_mock_base(
     cfg: &MockConfig,
     stop: &AtomicUsize,
 ) -> Result<u64, SimError> {
+    // The role first, before any node or service: one per prefix, atomically.
+    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let p = bus
         .publisher::<OdometryMsg>(&bus.services().odometry())
@@ -1136,6 +1140,8 @@ pub fn run_mock_arm(
     cfg: &MockConfig,
     stop: &AtomicUsize,
 ) -> Result<ArmReport, SimError> {
+    // The role first, before any node or service: one per prefix, atomically.
+    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
     let sub = bus

@@ -233,6 +233,69 @@ fn private_root(ns: &Namespace) -> Result<PathBuf, IpcError> {
     Ok(root)
 }
 
+/// A role held under a prefix: an exclusive lock (`flock`) on a file in
+/// the namespace's root, taken before any node or service is made, so two
+/// processes started together for one role on one prefix cannot both get
+/// it (the second is refused at once, naming the first); released when
+/// dropped or when the process dies, however it dies.
+#[derive(Debug)]
+pub struct RoleClaim {
+    _file: std::fs::File,
+}
+
+/// Claim `role` under `prefix` in the namespace [`NAMESPACE_ENV`] names
+/// (see [`claim_role_in`]).
+pub fn claim_role(prefix: &str, role: &str) -> Result<RoleClaim, IpcError> {
+    claim_role_in(&Namespace::from_env()?, prefix, role)
+}
+
+/// Claim `role` under `prefix` in `ns`: refused while another process
+/// holds it.
+pub fn claim_role_in(ns: &Namespace, prefix: &str, role: &str) -> Result<RoleClaim, IpcError> {
+    use std::io::{Read, Seek, Write};
+    use std::os::unix::fs::OpenOptionsExt;
+    Services::new(prefix)?;
+    owner_only();
+    let root = private_root(ns)?;
+    // `/` may be in a prefix, never `+`: one file per prefix and role.
+    let path = root.join(format!(
+        "{}claim.{}.{role}",
+        ns.file_prefix(),
+        prefix.replace('/', "+")
+    ));
+    let what = || {
+        format!(
+            "claiming `{role}` on prefix `{prefix}` ({})",
+            path.display()
+        )
+    };
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .mode(0o600)
+        .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
+        .open(&path)
+        .map_err(|e| ipc_err(what(), e))?;
+    if rustix::fs::flock(&file, rustix::fs::FlockOperation::NonBlockingLockExclusive).is_err() {
+        let mut holder = String::new();
+        let _ = file.read_to_string(&mut holder);
+        return Err(IpcError {
+            what: what(),
+            why: format!(
+                "process {} holds it: one `{role}` per prefix; stop it or use another --prefix",
+                holder.trim()
+            ),
+        });
+    }
+    file.set_len(0)
+        .and_then(|()| file.rewind())
+        .and_then(|()| write!(file, "{}", std::process::id()))
+        .map_err(|e| ipc_err(what(), e))?;
+    Ok(RoleClaim { _file: file })
+}
+
 /// Set the process's file-creation mask to 077: files and directories it
 /// creates are readable and writable by the owning user only.
 pub fn owner_only() {

@@ -162,3 +162,35 @@ fn a_namespace_has_its_name_and_a_service_exists_once_opened() {
     assert_eq!(bus.has_service(&service).ok(), Some(true));
     let _ = std::fs::remove_dir_all(ns.root_dir());
 }
+
+/// A role under a prefix is one process's at a time, taken before any
+/// service: a second claim is refused naming the holder; another role, or
+/// another prefix (a `/` in one is not another's `+`), is free; and the
+/// role is free again once its holder lets go.
+#[test]
+fn a_role_on_a_prefix_is_claimed_once_and_freed_by_its_holder() {
+    use lhvp_msgs::bus::{Namespace, claim_role_in};
+    let ns = Namespace::named(&format!("t{}-claim", std::process::id()))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let p = prefix("claim");
+    let held = claim_role_in(&ns, &p, "executor").unwrap_or_else(|e| panic!("{e}"));
+    let why = claim_role_in(&ns, &p, "executor")
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_else(|| panic!("claimed twice"));
+    assert!(
+        why.contains(&format!("process {} holds it", std::process::id()))
+            && why.contains("one `executor` per prefix")
+            && why.contains(&p),
+        "{why}"
+    );
+    let arm = claim_role_in(&ns, &p, "arm").unwrap_or_else(|e| panic!("{e}"));
+    let other = claim_role_in(&ns, &format!("{p}/x"), "executor").unwrap_or_else(|e| panic!("{e}"));
+    let plus_free = claim_role_in(&ns, &format!("{p}-x"), "executor");
+    assert!(plus_free.is_ok(), "{plus_free:?}");
+    drop(held);
+    let again = claim_role_in(&ns, &p, "executor");
+    assert!(again.is_ok(), "{again:?}");
+    drop((arm, other, plus_free, again));
+    let _ = std::fs::remove_dir_all(ns.root_dir());
+}

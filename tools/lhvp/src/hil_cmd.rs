@@ -773,11 +773,15 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             method.name()
         ))
     });
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut common = a.common.clone();
     if common.prefix == "lhvp" {
         common.prefix = format!("lhvp-hil-{}", std::process::id());
     }
+    // The prefix is this setup's before any process of it starts: a second
+    // `hil` on it is refused here, not cross-wired with this one's.
+    let _setup =
+        lhvp_msgs::bus::claim_role(&common.prefix, "hil").map_err(|e| anyhow::anyhow!("{e}"))?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     // Everyone loads the scene first; the patrol starts together.
     common.start_ns = Some(lhvp_msgs::monotonic_ns() + 2_000_000_000);
     let patrol_s = common.patrol_s(&patrol);

@@ -1844,6 +1844,37 @@ fn a_sigkilled_run_leaves_a_recording_that_replays_up_to_its_last_record() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// Two `hil` started together on one prefix: the prefix is claimed before
+/// any process of a setup starts, so exactly one runs its patrol through
+/// and the other is refused at once, naming the holder, without a run
+/// folder (before: both started, executor A drove mock arm B, and in 5 of
+/// 8 pairs neither run got through).
+#[test]
+fn two_hil_on_one_prefix_one_runs_and_the_other_is_refused() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-twohil-{}", std::process::id());
+    let (a, b) = (dir("twohil-a"), dir("twohil-b"));
+    let (oa, ob) = std::thread::scope(|s| {
+        let ta = s.spawn(|| hil(&prefix, &a, &[]));
+        let tb = s.spawn(|| hil(&prefix, &b, &[]));
+        (
+            ta.join().unwrap_or_else(|_| panic!("hil a")),
+            tb.join().unwrap_or_else(|_| panic!("hil b")),
+        )
+    });
+    let (ta, tb) = (text(&oa), text(&ob));
+    let ran: Vec<bool> = [&oa, &ob].iter().map(|o| o.status.success()).collect();
+    assert_eq!(ran.iter().filter(|r| **r).count(), 1, "a: {ta}\nb: {tb}");
+    let (refused, folder) = if ran[0] { (&tb, &b) } else { (&ta, &a) };
+    assert!(
+        refused.contains("holds it") && refused.contains("one `hil` per prefix"),
+        "{refused}"
+    );
+    assert!(!folder.exists(), "the refused hil made its run folder");
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
 /// A test that fails leaves nothing running: a setup whose test panics
 /// (here on purpose, once the three processes are up) has its executor and
 /// mocks killed and reaped by their guards while the panic unwinds, so
