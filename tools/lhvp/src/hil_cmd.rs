@@ -293,47 +293,46 @@ pub struct Supervision {
 }
 
 impl Supervision {
-    /// Laid over `c`, each value checked (finite, > 0).
+    /// Laid over `c`, each value checked against its bound (a watchdog
+    /// that never fires is not one).
     fn apply(&self, file: &Path, c: &mut lhvp_exec::ExecConfig) -> Result<()> {
-        let check = |key: &str, v: f64| -> Result<f64> {
-            if !(v.is_finite() && v > 0.0) {
-                bail!(
-                    "{}: [supervision] {key} = {v}: allowed a finite number > 0",
-                    file.display()
-                );
-            }
-            Ok(v)
-        };
         let ms = |v: f64| (v * 1e6).round() as u64;
         if let Some(v) = self.odom_timeout_ms {
-            c.odom_timeout_ns = ms(check("odom_timeout_ms", v)?);
+            c.odom_timeout_ns = ms(bounded(file, "odom_timeout_ms", v, 10_000.0)?);
         }
         if let Some(v) = self.joints_timeout_ms {
-            c.joints_timeout_ns = ms(check("joints_timeout_ms", v)?);
+            c.joints_timeout_ns = ms(bounded(file, "joints_timeout_ms", v, 10_000.0)?);
         }
         if let Some(v) = self.driver_dead_ms {
-            c.driver_dead_ns = ms(check("driver_dead_ms", v)?);
+            c.driver_dead_ns = ms(bounded(file, "driver_dead_ms", v, 60_000.0)?);
         }
         if let Some(v) = self.max_lateral_m {
-            c.max_lateral_m = check("max_lateral_m", v)?;
+            c.max_lateral_m = bounded(file, "max_lateral_m", v, 10.0)?;
         }
         if let Some(v) = self.max_base_speed_mps {
-            c.max_base_speed_mps = check("max_base_speed_mps", v)?;
+            c.max_base_speed_mps = bounded(file, "max_base_speed_mps", v, 10.0)?;
         }
         Ok(())
     }
 
-    /// `max_tick_gap_ms` (checked: finite, > 0), ns.
+    /// `max_tick_gap_ms` (checked: > 0, at most 10 s), ns.
     fn max_tick_gap_ns(&self, file: &Path) -> Result<Option<u64>> {
-        match self.max_tick_gap_ms {
-            Some(v) if !(v.is_finite() && v > 0.0) => bail!(
-                "{}: [supervision] max_tick_gap_ms = {v}: allowed a finite number > 0",
-                file.display()
-            ),
-            Some(v) => Ok(Some((v * 1e6).round() as u64)),
-            None => Ok(None),
-        }
+        self.max_tick_gap_ms
+            .map(|v| bounded(file, "max_tick_gap_ms", v, 10_000.0).map(|v| (v * 1e6).round() as u64))
+            .transpose()
     }
+}
+
+/// `v` of `[supervision] key`, or an error naming the file, the key and
+/// the range allowed, (0, max].
+fn bounded(file: &Path, key: &str, v: f64, max: f64) -> Result<f64> {
+    if !(v.is_finite() && v > 0.0 && v <= max) {
+        bail!(
+            "{}: [supervision] {key} = {v}: allowed a number > 0 and at most {max}",
+            file.display()
+        );
+    }
+    Ok(v)
 }
 
 #[derive(serde::Deserialize, Default)]

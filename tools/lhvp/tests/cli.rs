@@ -435,12 +435,37 @@ fn run_config_errors_name_the_file_and_the_key() {
         ("[realtime]\nlock = true\n", "unknown field `lock`"),
         (
             "[supervision]\nmax_lateral_m = -1.0\n",
-            "[supervision] max_lateral_m = -1: allowed a finite number > 0",
+            "[supervision] max_lateral_m = -1: allowed a number > 0 and at most 10",
+        ),
+        // A watchdog that never fires is not one: each has an upper bound.
+        (
+            "[supervision]\ndriver_dead_ms = 1e9\n",
+            "[supervision] driver_dead_ms = 1000000000: allowed a number > 0 and at most 60000",
+        ),
+        (
+            "[supervision]\nodom_timeout_ms = 1e9\n",
+            "[supervision] odom_timeout_ms = 1000000000: allowed a number > 0 and at most 10000",
+        ),
+        (
+            "[supervision]\njoints_timeout_ms = 1e9\n",
+            "[supervision] joints_timeout_ms = 1000000000: allowed a number > 0 and at most 10000",
+        ),
+        (
+            "[supervision]\nmax_lateral_m = 1e9\n",
+            "[supervision] max_lateral_m = 1000000000: allowed a number > 0 and at most 10",
+        ),
+        (
+            "[supervision]\nmax_base_speed_mps = 1e9\n",
+            "[supervision] max_base_speed_mps = 1000000000: allowed a number > 0 and at most 10",
+        ),
+        (
+            "[supervision]\nmax_tick_gap_ms = 1e9\n",
+            "[supervision] max_tick_gap_ms = 1000000000: allowed a number > 0 and at most 10000",
         ),
         ("[supervision]\nlateral = 1.0\n", "unknown field `lateral`"),
         (
             "[supervision]\nmax_tick_gap_ms = 0.0\n",
-            "[supervision] max_tick_gap_ms = 0: allowed a finite number > 0",
+            "[supervision] max_tick_gap_ms = 0: allowed a number > 0 and at most 10000",
         ),
         (
             "[supervision]\nmax_tick_gap_ms = 3.0\n",
