@@ -318,7 +318,9 @@ impl Supervision {
     /// `max_tick_gap_ms` (checked: > 0, at most 10 s), ns.
     fn max_tick_gap_ns(&self, file: &Path) -> Result<Option<u64>> {
         self.max_tick_gap_ms
-            .map(|v| bounded(file, "max_tick_gap_ms", v, 10_000.0).map(|v| (v * 1e6).round() as u64))
+            .map(|v| {
+                bounded(file, "max_tick_gap_ms", v, 10_000.0).map(|v| (v * 1e6).round() as u64)
+            })
             .transpose()
     }
 }

@@ -134,10 +134,25 @@ fn given(m: Option<&clap::ArgMatches>) -> std::collections::BTreeSet<String> {
 static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<std::alloc::System> =
     lhvp_exec::tick_alloc::TickAlloc::new(std::alloc::System);
 
+/// Every flag that takes a value takes a negative number as one, so
+/// `--max-s -1` gets the flag's own range error, not "unexpected argument
+/// '-1'".
+fn negative_numbers_are_values(cmd: clap::Command) -> clap::Command {
+    cmd.mut_args(|a| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    })
+    .mut_subcommands(negative_numbers_are_values)
+}
+
 fn main() -> Result<()> {
     // Run folders, recordings and iceoryx2's files: the user's own.
     lhvp_msgs::bus::owner_only();
-    let matches = <Cli as clap::CommandFactory>::command().get_matches();
+    let matches =
+        negative_numbers_are_values(<Cli as clap::CommandFactory>::command()).get_matches();
     let cli =
         <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {

@@ -862,6 +862,39 @@ fn run_with_no_peers_says_so_and_gives_up_with_exit_5() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A negative number is a value like any other: it gets the flag's own
+/// range message, not clap's "unexpected argument '-1'".
+#[test]
+fn a_negative_number_gets_the_flags_range_message() {
+    for (args, needle) in [
+        (
+            &["run", "--max-s", "-1"][..],
+            "--max-s -1: allowed a finite number of seconds > 0",
+        ),
+        (
+            &["run", "--init-timeout-s", "-1"][..],
+            "--init-timeout-s -1: allowed",
+        ),
+        (
+            &["hil", "--tick-hz", "-5"][..],
+            "--tick-hz -5: allowed 100 ..= 1000",
+        ),
+        (
+            &["run", "--stop-at-poses", "-2"][..],
+            "-2 s: allowed 0 ..= 60 s",
+        ),
+        (
+            &["run", "--laps", "-1"][..],
+            "invalid value '-1' for '--laps",
+        ),
+    ] {
+        let o = lhvp(args);
+        let t = text(&o);
+        assert!(!o.status.success() && t.contains(needle), "{args:?}: {t}");
+        assert!(!t.contains("unexpected argument"), "{args:?}: {t}");
+    }
+}
+
 /// Every count a user gives has a bound the error names, checked before
 /// anything is built for it: `--laps` beyond 10000 (4e9 laps once reached
 /// 4.3 GB in 6 s) and `--candidates` beyond the planner's 1000000 are
