@@ -1023,7 +1023,11 @@ pub fn run_executor(
         "run",
         cfg.method,
         &exec_cfg,
-        lat.deadline_misses,
+        crate::run_folder::RealClock {
+            deadline_misses: lat.deadline_misses,
+            odom_restarts: lat.restarts_odometry,
+            joints_restarts: lat.restarts_joint_state,
+        },
         &run,
     );
     write_rest(patrol, cfg.method, &run, &summary, &cfg.out)?;

@@ -167,6 +167,12 @@ pub struct SummarySafety {
     pub limit_violations: usize,
     /// Tick deadlines missed (real clock only).
     pub deadline_misses: u64,
+    /// Odometry writers that restarted and were resynchronised (real clock
+    /// only).
+    pub odom_restarts: u64,
+    /// Joint-state writers that restarted and were resynchronised (real
+    /// clock only).
+    pub joints_restarts: u64,
 }
 
 /// Coverage.
@@ -193,7 +199,26 @@ pub struct SummaryTiming {
 
 /// The summary of a simulated run.
 pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> Summary {
-    summarize_as(patrol, "sim", cfg.method, &cfg.exec, 0, run)
+    summarize_as(
+        patrol,
+        "sim",
+        cfg.method,
+        &cfg.exec,
+        RealClock::default(),
+        run,
+    )
+}
+
+/// What only a run on the real clock counts, for its summary (zero in a
+/// simulated one).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RealClock {
+    /// Tick deadlines missed.
+    pub deadline_misses: u64,
+    /// Odometry writers that restarted (resynchronised).
+    pub odom_restarts: u64,
+    /// Joint-state writers that restarted (resynchronised).
+    pub joints_restarts: u64,
 }
 
 /// The summary of a run on any runtime.
@@ -202,7 +227,7 @@ pub fn summarize_as(
     runtime: &str,
     method: lhvp_plan::Method,
     exec: &crate::tick::ExecConfig,
-    deadline_misses: u64,
+    rt: RealClock,
     run: &SimRun<impl Sized>,
 ) -> Summary {
     let c = &run.counters;
@@ -295,7 +320,9 @@ pub fn summarize_as(
             joints_rejected: run.core.joints_rejected,
             setpoints_checked: run.setpoints_checked,
             limit_violations: run.violations.len(),
-            deadline_misses,
+            deadline_misses: rt.deadline_misses,
+            odom_restarts: rt.odom_restarts,
+            joints_restarts: rt.joints_restarts,
         },
         coverage_voxel: SummaryCoverage {
             planned: run.planned_coverage,

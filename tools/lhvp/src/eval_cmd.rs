@@ -160,7 +160,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .build_global()
             .context("starting the worker threads")?;
     }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
     let specs = runs(&cfg);
     let total = specs.len();
     println!(

@@ -682,6 +682,13 @@ pub struct HilArgs {
     /// and locked memory; what the OS grants is printed.
     #[arg(long)]
     rt: bool,
+    /// (testing) Passed to the executor: panic on this thread of it
+    /// (tick, worker, recorder, watch).
+    #[arg(long, hide = true)]
+    inject_panic: Option<String>,
+    /// (testing) ... this many seconds into the patrol.
+    #[arg(long, hide = true, default_value_t = 1.0)]
+    inject_panic_after_s: f64,
     #[command(flatten)]
     coverage: crate::sim_cmd::CoverageArgs,
 }
@@ -782,7 +789,8 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     // `hil` on it is refused here, not cross-wired with this one's.
     let _setup =
         lhvp_msgs::bus::claim_role(&common.prefix, "hil").map_err(|e| anyhow::anyhow!("{e}"))?;
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     // Everyone loads the scene first; the patrol starts together.
     common.start_ns = Some(lhvp_msgs::monotonic_ns() + 2_000_000_000);
     let patrol_s = common.patrol_s(&patrol);
@@ -825,6 +833,14 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             "--fifo-priority".into(),
             "80".into(),
             "--lock-memory".into(),
+        ]);
+    }
+    if let Some(site) = &a.inject_panic {
+        run_args.extend([
+            "--inject-panic".into(),
+            site.clone(),
+            "--inject-panic-after-s".into(),
+            a.inject_panic_after_s.to_string(),
         ]);
     }
     procs.spawn("executor", &run_args)?;
@@ -884,10 +900,19 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     // Killing the arm must fault the executor (exit 3); otherwise the
     // patrol must finish (exit 0).
     let expected = if killed { 3 } else { 0 };
+    // The arm's independent check goes into the summary whatever the
+    // executor's end: a failed run is the one whose figures matter most.
+    let reported = report(&dir, killed.then_some(killed_at_ns));
     if status.code() != Some(expected) {
-        bail!("the executor failed ({status}; expected exit {expected})");
+        bail!(
+            "the executor failed ({status}; expected exit {expected}){}",
+            reported
+                .err()
+                .map(|e| format!("; and {e:#}"))
+                .unwrap_or_default()
+        );
     }
-    report(&dir, killed.then_some(killed_at_ns))?;
+    reported?;
     a.coverage.measure(&dir, &patrol)
 }
 
@@ -995,6 +1020,8 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         method: "lhvp".into(),
         out: Some(dir.clone()),
         kill_arm_after_s: None,
+        inject_panic: None,
+        inject_panic_after_s: 1.0,
         wakeup: a.wakeup.clone(),
         ping_hz: Some(1000.0),
         rt: !a.no_rt,

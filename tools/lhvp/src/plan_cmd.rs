@@ -259,7 +259,8 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     );
     println!("golden hash {:016x}", plan.golden_hash());
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
         let file = dir.join("views.csv");
         lhvp_io::views::write_views_csv(&file, &plan, params.t_step_s)?;
         println!("wrote {}", file.display());

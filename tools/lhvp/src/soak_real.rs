@@ -145,7 +145,8 @@ pub fn soak_real(
     let driver_dead_s = lhvp_exec::ExecConfig::default().driver_dead_ns as f64 * 1e-9;
     let injections = draw_process_faults(seed, real_s, driver_dead_s);
     let dir = PathBuf::from("runs/soak-real");
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let out = out.map_or_else(|| PathBuf::from("runs/soak-real.json"), Path::to_path_buf);
     // Everyone loads the scene first; the patrol starts together.
     let start_ns = monotonic_ns() + 3_000_000_000;

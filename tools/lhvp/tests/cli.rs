@@ -862,6 +862,29 @@ fn run_with_no_peers_says_so_and_gives_up_with_exit_5() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A run folder that cannot be made is an error that says why, on the
+/// one line (a path under a file: "Not a directory").
+#[test]
+fn a_run_folder_that_cannot_be_made_says_why() {
+    let file = std::env::temp_dir().join(format!("lhvp-cli-notdir-{}", std::process::id()));
+    std::fs::write(&file, "").unwrap_or_else(|e| panic!("{e}"));
+    let out = file.join("run");
+    let out = out.to_string_lossy();
+    for args in [
+        &["hil", "--steps", "1", "--prefix", "lhvp-t-notdir", "--out", &out][..],
+        &["eval", "--quick", "--out", &out][..],
+    ] {
+        let o = lhvp(args);
+        let t = text(&o);
+        assert!(
+            !o.status.success()
+                && t.lines().any(|l| l.contains(&format!("creating {out}: Not a directory"))),
+            "{args:?}: {t}"
+        );
+    }
+    let _ = std::fs::remove_file(&file);
+}
+
 /// A negative number is a value like any other: it gets the flag's own
 /// range message, not clap's "unexpected argument '-1'".
 #[test]

@@ -1348,6 +1348,10 @@ fn a_restarted_base_is_resynchronised_and_counted_not_locked_out() {
     let lat = json(&out.join("latency.json"));
     assert_eq!(lat["restarts_odometry"], 1, "{lat}");
     assert_eq!(lat["rejected_odometry"], 0, "{lat}");
+    // And in the summary, beside the safety counters.
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["odom_restarts"], 1, "{s}");
+    assert_eq!(s["safety"]["joints_restarts"], 0, "{s}");
     assert!(
         t.contains("writer restarts (resynchronised): odometry 1"),
         "{t}"
@@ -1873,6 +1877,40 @@ fn two_hil_on_one_prefix_one_runs_and_the_other_is_refused() {
     assert!(!folder.exists(), "the refused hil made its run folder");
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
+}
+
+/// A `hil` whose executor fails still puts the mock arm's independent
+/// check into the run's summary (before: `setpoints_checked` was 0 whenever
+/// `hil` failed, so the failed runs lost the figure that mattered most).
+#[test]
+fn a_failed_hil_still_has_the_arms_check_in_its_summary() {
+    let _serial = serial();
+    let prefix = format!("lhvp-t-hilfail-{}", std::process::id());
+    let out = dir("hilfail");
+    let o = hil(
+        &prefix,
+        &out,
+        &[
+            "--inject-panic",
+            "tick",
+            "--inject-panic-after-s",
+            "1.5",
+            "--no-coverage",
+        ],
+    );
+    let t = text(&o);
+    assert!(
+        !o.status.success() && t.contains("the executor failed"),
+        "{t}"
+    );
+    let s = json(&out.join("summary.json"));
+    let checked = s["safety"]["setpoints_checked"].as_u64().unwrap_or(0);
+    let arm = json(&out.join("arm_report.json"));
+    assert!(checked > 500, "{s}");
+    assert_eq!(Some(checked), arm["setpoints_checked"].as_u64(), "{arm}");
+    assert_eq!(s["safety"]["limit_violations"], 0, "{s}");
+    assert_eq!(s["runtime"], "hil", "{s}");
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A test that fails leaves nothing running: a setup whose test panics
