@@ -367,7 +367,9 @@ mod tests {
     #[test]
     fn seen_set_basics() {
         let mut s = SeenSet::new(130);
+        assert!(s.is_empty());
         assert!(s.insert(0) && s.insert(129) && !s.insert(129));
+        assert!(!s.is_empty());
         assert!(!s.insert(500), "out of range ids are ignored");
         assert_eq!(s.len(), 2);
         assert_eq!(s.iter().collect::<Vec<_>>(), vec![0, 129]);
