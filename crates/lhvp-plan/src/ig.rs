@@ -374,4 +374,77 @@ mod tests {
         assert_eq!(s.len(), 2);
         assert_eq!(s.iter().collect::<Vec<_>>(), vec![0, 129]);
     }
+
+    /// One target voxel whose only free face is +x (obstacles on its five
+    /// other sides), in a 4 x 4 x 2 m grid of 0.1 m voxels; the bound over
+    /// it, and the voxel's centre.
+    fn walled_voxel() -> (IgBound, IgWeights, Vec3) {
+        use lhvp_world::{GridSpec, Label};
+        let spec = GridSpec {
+            voxel_size_m: 0.1,
+            min: Vec3::ZERO,
+            dims: [40, 40, 20],
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        let c = [20u32, 20, 10];
+        labels[spec.index(c)] = Label::target(0);
+        for (dx, dy, dz) in [(-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
+            let n = [
+                (c[0] as i32 + dx) as u32,
+                (c[1] as i32 + dy) as u32,
+                (c[2] as i32 + dz) as u32,
+            ];
+            labels[spec.index(n)] = Label::OBSTACLE;
+        }
+        let grid = VoxelGrid::from_labels(spec, labels, 1);
+        assert_eq!(grid.surface_count(), 1);
+        let weights = IgWeights::new(&grid, IgWeighting::Voxels);
+        let mut bound = IgBound::new(&grid, 8);
+        bound.update(&SeenSet::new(1), &weights);
+        (bound, weights, spec.center(spec.index(c)))
+    }
+
+    /// A camera's bound over the walled voxel, from `eye` looking along
+    /// `axis`.
+    fn bound_from(eye: Vec3, axis: Vec3) -> u64 {
+        let (bound, weights, _) = walled_voxel();
+        let bundle = RayBundle {
+            dirs: vec![Vec3::Z; 4],
+            depth_min_m: 0.1,
+            depth_max_m: 3.0,
+            cone_half_angle_rad: 0.6,
+        };
+        let rot = Quat::from_rotation_arc(Vec3::Z, axis.normalize());
+        bound.bound(&bundle, &weights, eye, rot)
+    }
+
+    /// The bound leaves out a cluster that no ray of the camera can reach:
+    /// beyond its far depth, outside its cone (by the cone's half-angle
+    /// plus the cluster's own angular radius, no more), or with no free
+    /// face towards the camera; and counts it otherwise.
+    #[test]
+    fn the_bound_leaves_out_what_no_ray_can_reach_and_only_that() {
+        let p = walled_voxel().2;
+        // In front of its free face, looking at it, 2.5 m off: counted.
+        let eye = p + Vec3::new(2.5, 0.0, 0.0);
+        assert_eq!(bound_from(eye, p - eye), 1);
+        // Beyond the far depth (3 m, less its radius 0.087 m): not.
+        let far = p + Vec3::new(3.2, 0.0, 0.0);
+        assert_eq!(bound_from(far, p - far), 0);
+        // Off the axis by more than the cone and the cluster's angle
+        // (0.6 + asin(0.087 / 2.5) = 0.635 rad): not; within it: counted.
+        let off = |angle: f32| {
+            let to = (p - eye).normalize();
+            let axis = Quat::from_rotation_z(angle) * to;
+            bound_from(eye, axis)
+        };
+        assert_eq!(off(0.66), 0, "0.66 rad off the axis");
+        assert_eq!(off(1.21), 0, "1.21 rad off the axis");
+        assert_eq!(off(0.62), 1, "0.62 rad off the axis");
+        assert_eq!(off(0.0), 1);
+        // From behind its walls (its only free face turned away): not,
+        // though it lies in range and in the cone.
+        let behind = p - Vec3::new(1.0, 0.0, 0.0);
+        assert_eq!(bound_from(behind, p - behind), 0);
+    }
 }
