@@ -107,3 +107,43 @@ pub fn recording(data: &[u8]) {
         let _ = lhvp_exec::replay::replay(&rec);
     }
 }
+
+/// Bytes as a scene file that names a mesh, and the mesh file it names: up
+/// to the first NUL the scene.toml, after it the mesh, written as both
+/// `mesh.obj` and `mesh.stl` beside it. Extents, counts, degenerate and
+/// huge meshes: an error or a scene, within the fuzzer's memory limit.
+pub fn scene_mesh(data: &[u8]) {
+    let dir = scratch("scene-mesh");
+    let (toml, mesh) = match data.iter().position(|b| *b == 0) {
+        Some(i) => (&data[..i], &data[i + 1..]),
+        None => (data, &[][..]),
+    };
+    let ok = std::fs::write(dir.join("scene.toml"), toml).is_ok()
+        && std::fs::write(dir.join("mesh.obj"), mesh).is_ok()
+        && std::fs::write(dir.join("mesh.stl"), mesh).is_ok();
+    if ok {
+        let _ = lhvp_io::load_scene(&dir.join("scene.toml").to_string_lossy());
+    }
+}
+
+/// The recording a run killed inside a chunk leaves (its header the
+/// writer's placeholders, its last record cut), as `lhvp replay --partial`
+/// reads it.
+const CRASHED: &[u8] = include_bytes!("fixtures/killed-60k-into-its-second-chunk.mcap");
+
+/// A crashed run's recording, changed as the bytes say: the first four
+/// (little-endian) where it is cut, then each five (four for where, one
+/// to xor there) a byte flipped. Read and replayed as `lhvp replay` does.
+pub fn recording_crashed(data: &[u8]) {
+    let mut file = CRASHED.to_vec();
+    let (cut, flips) = match data.split_first_chunk::<4>() {
+        Some((c, rest)) => (u32::from_le_bytes(*c) as usize % (file.len() + 1), rest),
+        None => (file.len(), data),
+    };
+    for f in flips.chunks_exact(5) {
+        let at = u32::from_le_bytes([f[0], f[1], f[2], f[3]]) as usize % file.len();
+        file[at] ^= f[4];
+    }
+    file.truncate(cut);
+    recording(&file);
+}

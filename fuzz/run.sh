@@ -24,7 +24,7 @@ secs="${1:-600}"
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(msgs scene_toml robot mesh recording)
+    targets=(msgs scene_toml robot mesh recording scene_mesh recording_crashed)
 fi
 export RUSTC_BOOTSTRAP=1
 command -v cargo-fuzz > /dev/null || cargo install cargo-fuzz --locked

@@ -34,6 +34,8 @@ fn every_kept_fuzz_case_passes() {
         ("robot", cases::robot),
         ("mesh", cases::mesh),
         ("recording", cases::recording),
+        ("scene_mesh", cases::scene_mesh),
+        ("recording_crashed", cases::recording_crashed),
     ] {
         let n = each_case(target, f);
         println!("{target}: {n} cases");
