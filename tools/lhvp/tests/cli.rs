@@ -871,14 +871,23 @@ fn a_run_folder_that_cannot_be_made_says_why() {
     let out = file.join("run");
     let out = out.to_string_lossy();
     for args in [
-        &["hil", "--steps", "1", "--prefix", "lhvp-t-notdir", "--out", &out][..],
+        &[
+            "hil",
+            "--steps",
+            "1",
+            "--prefix",
+            "lhvp-t-notdir",
+            "--out",
+            &out,
+        ][..],
         &["eval", "--quick", "--out", &out][..],
     ] {
         let o = lhvp(args);
         let t = text(&o);
         assert!(
             !o.status.success()
-                && t.lines().any(|l| l.contains(&format!("creating {out}: Not a directory"))),
+                && t.lines()
+                    .any(|l| l.contains(&format!("creating {out}: Not a directory"))),
             "{args:?}: {t}"
         );
     }
