@@ -987,7 +987,8 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     let t2 = text(&second);
     assert_eq!(second.status.code(), Some(1), "{t2}");
     assert!(
-        t2.contains("another `") && t2.contains(":executor` is alive"),
+        t2.contains("claiming `executor` on prefix")
+            && t2.contains("holds it: one `executor` per prefix"),
         "{t2}"
     );
     assert!(
@@ -1446,7 +1447,7 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             assert_eq!(r.status.code(), Some(143), "{tag}: {}", text(&r));
             // The driver took every setpoint it received.
             assert!(
-                arm_said.contains(" 0 beyond a limit, 0 rejected"),
+                arm_said.contains(" 0 beyond a limit (0 refused, not followed), 0 rejected"),
                 "{tag}: {arm_said}"
             );
             assert!(
