@@ -5,8 +5,19 @@ use std::process::{Command, Output};
 #[path = "../../../tests/support/mcap_chunks.rs"]
 mod mcap_chunks;
 
+/// `lhvp`, in an iceoryx2 namespace of this test binary's own (its own
+/// root, services, nodes and node counter), apart from every other run.
+fn lhvp_cmd() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"));
+    c.env(
+        lhvp_msgs::bus::NAMESPACE_ENV,
+        format!("cli-{}", std::process::id()),
+    );
+    c
+}
+
 fn lhvp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lhvp"))
+    lhvp_cmd()
         .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"))
@@ -532,7 +543,7 @@ fn two_sim_processes_write_the_same_run_but_for_wall_clock_figures() {
     let base = std::env::temp_dir().join(format!("lhvp-cli-det-{}", std::process::id()));
     let (a, b) = (base.join("a"), base.join("b"));
     let spawn = |d: &std::path::Path| {
-        Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        lhvp_cmd()
             .args([
                 "sim",
                 "--candidates",
@@ -749,7 +760,7 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
     // A switch given wins over `false` in the file: memory locking is
     // asked for (and the start-up line says what the OS made of it).
     let prefix = format!("lhvp-t-prec-{}", std::process::id());
-    let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+    let mut c = lhvp_cmd()
         .args([
             "run",
             "--config",
@@ -803,7 +814,7 @@ fn impossible_realtime_requests_are_refused_up_front() {
         vec!["run", "--fifo-priority", "150"],
     ] {
         // Spawned with a deadline: the old failure was a hang.
-        let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+        let mut c = lhvp_cmd()
             .args(&args)
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
@@ -957,7 +968,7 @@ fn counts_beyond_their_bound_are_refused_by_name() {
 fn a_signal_during_the_setup_of_the_longest_patrol_stops_the_run() {
     let dir = std::env::temp_dir().join(format!("lhvp-cli-setup-sig-{}", std::process::id()));
     let prefix = format!("lhvp-t-setup-sig-{}", std::process::id());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lhvp"))
+    let mut child = lhvp_cmd()
         .args([
             "run",
             "--laps",
