@@ -475,6 +475,17 @@ impl Executor {
         let mut settled = None;
         let mut request = None;
 
+        // The plan a view that fell due was waiting for came late or empty:
+        // nothing will take the arm there (without this, the last view of a
+        // patrol would wait, and the patrol not finish, for ever).
+        if matches!(delivered, Delivery::Late | Delivery::Empty)
+            && let Some((k, _)) = self.due
+            && self.commit.is_none_or(|c| c.step != k)
+        {
+            self.due = None;
+            settled = Some(self.settle(k, ViewOutcome::NotAdopted, q_meas, base));
+        }
+
         // A late view arrives.
         if let Some((k, since)) = self.due
             && core.arrived

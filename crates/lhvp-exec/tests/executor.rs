@@ -656,3 +656,32 @@ fn a_patrol_is_finished_once_its_last_view_is_settled() {
     }
     assert!(settled_at.is_some_and(|t| t > 200), "{settled_at:?}");
 }
+
+/// A view that fell due while its plan was on its way, whose plan then
+/// comes late: it is not adopted, at once, and a patrol whose last view
+/// that was finishes (it waited for ever before, and a real-clock run
+/// went on to its time limit).
+#[test]
+fn a_due_view_whose_plan_comes_late_is_not_adopted_and_the_patrol_finishes() {
+    // P_1 (the last pose) at 0.1 m, reached at tick 100; its plan is due at 200.
+    let mut b = Bench::with_poses(vec![0.0, 0.1]);
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    let mut res = b.answer(&req, &[0.2, 0.1]);
+    while b.exec.core().next_tick() <= req.at_tick {
+        let o = b.tick(None);
+        assert!(
+            o.view.or(o.settled).is_none(),
+            "tick {}: waited for",
+            o.core.tick
+        );
+    }
+    assert!(!b.exec.finished());
+    let o = b.tick(Some(&mut res));
+    assert_eq!(o.delivery, Delivery::Late);
+    assert_eq!(
+        o.settled.map(|v| (v.step, v.outcome)),
+        Some((1, ViewOutcome::NotAdopted))
+    );
+    assert_eq!(b.exec.counters().views_not_adopted, 1);
+    assert!(b.exec.finished());
+}
