@@ -372,7 +372,7 @@ pub struct FolderClaim {
 /// the lock is opened without following a link (a `.lock` that is one is
 /// refused, its target left alone).
 pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
-    use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let err = |e: &dyn std::fmt::Display| SimError::Invalid(format!("{}: {e}", dir.display()));
     std::fs::create_dir_all(dir).map_err(|e| err(&e))?;
     let me = rustix::process::geteuid().as_raw();
@@ -403,15 +403,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
             .map_err(|e| err(&format!("making it the owner's alone (0700): {e}")))?;
     }
     let path = dir.join(".lock");
-    let mut lock = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .read(true)
-        .write(true)
-        .mode(0o600)
-        .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
-        .open(&path)
-        .map_err(|e| {
+    let mut lock = lhvp_msgs::bus::open_lock_file(&path).map_err(|e| {
             if e.raw_os_error() == Some(rustix::io::Errno::LOOP.raw_os_error()) {
                 SimError::Invalid(format!(
                     "{} is a symbolic link: lhvp does not follow it (remove it, or give this run another --out)",

@@ -243,6 +243,21 @@ pub struct RoleClaim {
     _file: std::fs::File,
 }
 
+/// Open (creating it, mode 0600, read and write, not truncated) a lock
+/// file, never through a symbolic link: one at `path` is an error
+/// (`ELOOP`), its target left alone.
+pub fn open_lock_file(path: &std::path::Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .mode(0o600)
+        .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
+        .open(path)
+}
+
 /// Claim `role` under `prefix` in the namespace [`NAMESPACE_ENV`] names
 /// (see [`claim_role_in`]).
 pub fn claim_role(prefix: &str, role: &str) -> Result<RoleClaim, IpcError> {
@@ -253,7 +268,6 @@ pub fn claim_role(prefix: &str, role: &str) -> Result<RoleClaim, IpcError> {
 /// holds it.
 pub fn claim_role_in(ns: &Namespace, prefix: &str, role: &str) -> Result<RoleClaim, IpcError> {
     use std::io::{Read, Seek, Write};
-    use std::os::unix::fs::OpenOptionsExt;
     Services::new(prefix)?;
     owner_only();
     let root = private_root(ns)?;
@@ -269,15 +283,7 @@ pub fn claim_role_in(ns: &Namespace, prefix: &str, role: &str) -> Result<RoleCla
             path.display()
         )
     };
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .read(true)
-        .write(true)
-        .mode(0o600)
-        .custom_flags(rustix::fs::OFlags::NOFOLLOW.bits() as i32)
-        .open(&path)
-        .map_err(|e| ipc_err(what(), e))?;
+    let mut file = open_lock_file(&path).map_err(|e| ipc_err(what(), e))?;
     if rustix::fs::flock(&file, rustix::fs::FlockOperation::NonBlockingLockExclusive).is_err() {
         let mut holder = String::new();
         let _ = file.read_to_string(&mut holder);
