@@ -186,6 +186,26 @@ unsafe impl<A: GlobalAlloc> GlobalAlloc for TickAlloc<A> {
     }
 }
 
+/// Bound what the system allocator keeps of freed memory, so a long run's
+/// resident memory stays flat: glibc gives each thread that allocates an
+/// arena of its own (up to 8 per core) and keeps what is freed in each, up
+/// to a threshold that grows with the largest block freed. A soak's
+/// patrols, each with its own worker and recorder threads, grew the
+/// process from 39 to 85 MiB that way, with nothing leaking. Two arenas,
+/// and freed memory above 128 KiB at the top of the heap given back, keep
+/// it within half a MiB of the first patrol's (`lhvp soak`). Call once,
+/// at the start, before any thread is spawned. Elsewhere than glibc, it
+/// does nothing.
+pub fn bound_allocator_retention() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `mallopt` only sets glibc's tunables; called before any
+    // other thread exists, it races with no allocation.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 2);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 128 * 1024);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -149,6 +149,8 @@ fn negative_numbers_are_values(cmd: clap::Command) -> clap::Command {
 }
 
 fn main() -> Result<()> {
+    // Resident memory flat over a long run (see the function).
+    lhvp_exec::tick_alloc::bound_allocator_retention();
     // Run folders, recordings and iceoryx2's files: the user's own.
     lhvp_msgs::bus::owner_only();
     let matches =
