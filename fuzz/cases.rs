@@ -69,14 +69,20 @@ pub fn scene_toml(data: &[u8]) {
 const LIMITS: &str = include_str!("../hw/spot/limits.toml");
 const CAMERA: &str = include_str!("../hw/spot/camera.toml");
 
+/// The bytes before the first NUL and those after it (all, and none, when
+/// there is no NUL).
+fn split_at_nul(data: &[u8]) -> (&[u8], &[u8]) {
+    match data.iter().position(|b| *b == 0) {
+        Some(i) => (&data[..i], &data[i + 1..]),
+        None => (data, &[]),
+    }
+}
+
 /// Bytes as a robot: up to the first NUL its robot.toml, after it the URDF
 /// it names (the built-in Spot's limits and camera files beside them).
 pub fn robot(data: &[u8]) {
     let dir = scratch("robot");
-    let (toml, urdf) = match data.iter().position(|b| *b == 0) {
-        Some(i) => (&data[..i], &data[i + 1..]),
-        None => (data, &[][..]),
-    };
+    let (toml, urdf) = split_at_nul(data);
     let ok = std::fs::write(dir.join("robot.toml"), toml).is_ok()
         && std::fs::write(dir.join("robot.urdf"), urdf).is_ok()
         && std::fs::write(dir.join("limits.toml"), LIMITS).is_ok()
@@ -114,10 +120,7 @@ pub fn recording(data: &[u8]) {
 /// huge meshes: an error or a scene, within the fuzzer's memory limit.
 pub fn scene_mesh(data: &[u8]) {
     let dir = scratch("scene-mesh");
-    let (toml, mesh) = match data.iter().position(|b| *b == 0) {
-        Some(i) => (&data[..i], &data[i + 1..]),
-        None => (data, &[][..]),
-    };
+    let (toml, mesh) = split_at_nul(data);
     let ok = std::fs::write(dir.join("scene.toml"), toml).is_ok()
         && std::fs::write(dir.join("mesh.obj"), mesh).is_ok()
         && std::fs::write(dir.join("mesh.stl"), mesh).is_ok();
@@ -146,4 +149,15 @@ pub fn recording_crashed(data: &[u8]) {
     }
     file.truncate(cut);
     recording(&file);
+}
+
+/// For the recording targets: `read_recording` catches a panic of the MCAP
+/// reader (third-party code that indexes by lengths from the file) and
+/// returns an error, as `lhvp replay` then says. libFuzzer's panic hook
+/// aborts on any panic, caught or not, so it is replaced by a silent one: a
+/// panic that escapes (this project's own decoding or replay) still reaches
+/// libFuzzer's wrapper, which aborts and reports it.
+pub fn quiet_panics() {
+    static QUIET: std::sync::Once = std::sync::Once::new();
+    QUIET.call_once(|| std::panic::set_hook(Box::new(|_| {})));
 }
