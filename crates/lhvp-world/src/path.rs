@@ -353,6 +353,34 @@ mod tests {
         }
     }
 
+    /// A path of two points is one segment, one of one point its start;
+    /// and a pose that falls exactly on a vertex heads along the segment
+    /// that ends there, however it is found.
+    #[test]
+    fn short_paths_and_poses_on_vertices() {
+        let two = BasePath {
+            name: "two".into(),
+            points_m: vec![[0.0, 0.0], [2.0, 0.0]],
+        };
+        for p in [two.pose_at(1.0), PathIndex::new(&two).pose_at(1.0)] {
+            assert_eq!((p.x_m, p.y_m), (1.0, 0.0));
+        }
+        let one = BasePath {
+            name: "one".into(),
+            points_m: vec![[3.0, 4.0]],
+        };
+        for p in [one.pose_at(1.0), PathIndex::new(&one).pose_at(1.0)] {
+            assert_eq!((p.x_m, p.y_m, p.yaw_rad), (3.0, 4.0, 0.0));
+        }
+        // l_path's corner at 2 m is pose 4 at 0.5 m spacing: heading +x.
+        let poses = l_path().discretize(0.5);
+        assert_eq!(poses[4], l_path().pose_at(2.0));
+        assert_eq!(
+            (poses[4].x_m, poses[4].y_m, poses[4].yaw_rad),
+            (2.0, 0.0, 0.0)
+        );
+    }
+
     fn l_path() -> BasePath {
         BasePath {
             name: "l".into(),
