@@ -137,7 +137,7 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
         .collect();
     let mut checked = 0;
     for p in &run.recorded.plans {
-        let Some(v) = p.window.views.first() else {
+        let Some(v) = &p.view else {
             continue;
         };
         if !on_time.contains(&v.step) {
@@ -553,7 +553,7 @@ fn nearest_through_the_executor_aims_at_the_nearest_target() {
         r.recorded
             .plans
             .iter()
-            .filter_map(|p| p.window.views.first())
+            .filter_map(|p| p.view.as_ref())
             .map(|v| {
                 let c = nearest_centre(v.base.x_m, v.base.y_m);
                 let t = v.camera.translation.vector;
@@ -652,7 +652,7 @@ fn reach_ratios(
     run.recorded
         .plans
         .iter()
-        .filter_map(|p| p.window.views.first().map(|v| (p, v)))
+        .filter_map(|p| p.view.as_ref().map(|v| (p, v)))
         .map(|(p, v)| {
             (0..lims.len())
                 .map(|i| {
@@ -757,7 +757,7 @@ fn lookahead_in_the_executor_searches_the_window_and_commits_other_views() {
         r.recorded
             .plans
             .iter()
-            .filter_map(|p| p.window.views.first())
+            .filter_map(|p| p.view.as_ref())
             .map(|v| v.q.as_slice().iter().map(|x| x.to_bits()).collect())
             .collect()
     };
@@ -766,19 +766,13 @@ fn lookahead_in_the_executor_searches_the_window_and_commits_other_views() {
         "lookahead committed greedy's views"
     );
     let w = patrol.params.window;
-    assert!(
-        greedy
-            .recorded
-            .plans
-            .iter()
-            .all(|p| p.window.views.len() <= 1)
-    );
+    assert!(greedy.recorded.plans.iter().all(|p| p.window_len <= 1));
     // Windows that reach W poses before the path ends hold W views.
     let full = look
         .recorded
         .plans
         .iter()
-        .filter(|p| p.window.views.len() == w)
+        .filter(|p| p.window_len == w)
         .count();
     assert!(full * 2 > look.recorded.plans.len(), "{full} full windows");
     assert_eq!(s_l.method, "lhvp-lookahead");

@@ -100,52 +100,28 @@ pub struct CameraFrame {
 }
 
 /// The header `camera_poses.csv` starts with.
-pub const CAMERA_POSES_HEADER: &str = "t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint";
+pub use lhvp_exec::record::CAMERA_POSES_HEADER;
 
-/// Read `camera_poses.csv` (`t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint`).
+/// Read `camera_poses.csv` (`t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint`), with
+/// the recorder's own reader ([`lhvp_exec::record::read_camera_poses`]).
 pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CoverageError> {
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == CAMERA_POSES_HEADER => {}
-        other => {
-            return Err(CoverageError::Csv {
-                line: 1,
-                why: format!(
-                    "header {:?}, expected `{CAMERA_POSES_HEADER}`",
-                    other.map(|(_, h)| h).unwrap_or("")
-                ),
-            });
-        }
-    }
-    let mut out = Vec::new();
-    for (i, l) in lines {
-        if l.trim().is_empty() {
-            continue;
-        }
-        let bad = |why: String| CoverageError::Csv { line: i + 1, why };
-        let v: Vec<f64> = l
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| bad(format!("{e}")))?;
-        if v.len() != 9 {
-            return Err(bad(format!("{} fields, expected 9", v.len())));
-        }
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(bad("a value is not finite".into()));
-        }
-        let q = Quat::from_xyzw(v[5] as f32, v[6] as f32, v[7] as f32, v[4] as f32);
-        if (q.length() - 1.0).abs() > 1e-3 {
-            return Err(bad(format!("quaternion of norm {}", q.length())));
-        }
-        out.push(CameraFrame {
-            t_s: v[0],
-            position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
-            rotation: q.normalize(),
-            viewpoint: v[8] != 0.0,
-        });
-    }
-    Ok(out)
+    let frames = lhvp_exec::record::read_camera_poses(text).map_err(|e| CoverageError::Csv {
+        line: e.line,
+        why: e.why,
+    })?;
+    Ok(frames
+        .iter()
+        .map(|f| {
+            let (p, r) = (f.pose.translation.vector, f.pose.rotation);
+            CameraFrame {
+                t_s: f.t_s,
+                position: Vec3::new(p.x as f32, p.y as f32, p.z as f32),
+                rotation: Quat::from_xyzw(r.i as f32, r.j as f32, r.k as f32, r.w as f32)
+                    .normalize(),
+                viewpoint: f.viewpoint,
+            }
+        })
+        .collect())
 }
 
 /// Which images count.

@@ -26,7 +26,6 @@ use lhvp_msgs::{
     monotonic_ns,
 };
 use lhvp_plan::Method;
-use rtrb::RingBuffer;
 use serde::Serialize;
 
 use crate::executor::{Executor, Trigger};
@@ -403,6 +402,12 @@ pub struct RunLatency {
     pub fault_to_rest_ms: Option<f64>,
     /// Setpoints published once the fault brake had reached rest (must be 0).
     pub published_after_rest: u64,
+    /// The executor's resident memory at the patrol's start, KiB (sampled
+    /// off the tick, once a second, by the liveness watch).
+    pub rss_at_start_kib: u64,
+    /// The most it reached after that, KiB: flat when within a MiB of
+    /// `rss_at_start_kib`.
+    pub rss_max_kib: u64,
     /// Tick records the recorder could not take (ring full).
     pub recording_dropped: u64,
     /// iceoryx2's raw publish→receive latency between the mock arm and the
@@ -498,7 +503,7 @@ pub fn run_executor(
     // records: they reach setpoints.csv through this ring (10 s of them;
     // the brake takes about one).
     let (mut late_tx, late_rx) =
-        RingBuffer::<SetpointRow>::new((10.0 * exec_cfg.tick_hz).ceil() as usize);
+        crate::tick_alloc::resident_ring::<SetpointRow>((10.0 * exec_cfg.tick_hz).ceil() as usize);
     let setpoint_rows = AtomicU64::new(0);
     let rjob = RecorderJob {
         mcap: create("recording.mcap")?,
@@ -509,9 +514,10 @@ pub fn run_executor(
         robot: &patrol.robot.robot,
         init,
         metadata,
+        expected_plans: 2 * poses.len() + 8,
     };
     let (mut tick_side, worker_side) = handoff(3, 1.0 / exec_cfg.tick_hz, max_traj_s);
-    let (mut rec_tx, rec_rx) = RingBuffer::<TickRecord>::new(16_384);
+    let (mut rec_tx, rec_rx) = crate::tick_alloc::resident_ring::<TickRecord>(16_384);
     let (log_tx, log_rx) = std::sync::mpsc::channel();
     let stop_worker = AtomicBool::new(false);
     let stop_recorder = AtomicBool::new(false);
@@ -519,6 +525,8 @@ pub fn run_executor(
     let arm_dead = AtomicBool::new(false);
     let base_dead = AtomicBool::new(false);
     let arm_dead_at = AtomicU64::new(0);
+    let rss_at_start = AtomicU64::new(0);
+    let rss_max = AtomicU64::new(0);
     let mut telemetry = Telemetry::default();
     let mut e2e_odom = Latency::new();
     let mut e2e_joints = Latency::new();
@@ -527,10 +535,11 @@ pub fn run_executor(
         tick_hz: exec_cfg.tick_hz,
         ..RunLatency::default()
     };
-    // Reserved before the start: the tick pushes into these without
-    // allocating (at most a settled and a new view per base pose).
-    let mut views = Vec::with_capacity(2 * poses.len() + 8);
-    let mut executed = Vec::with_capacity(2 * poses.len() + 8);
+    // Reserved and resident before the start: the tick pushes into these
+    // without allocating or a page fault (at most a settled and a new view
+    // per base pose).
+    let mut views = crate::tick_alloc::resident_vec(2 * poses.len() + 8);
+    let mut executed = crate::tick_alloc::resident_vec(2 * poses.len() + 8);
     let job = WorkerJob {
         planner: &planner,
         method: cfg.method,
@@ -605,7 +614,18 @@ pub fn run_executor(
             let mut driver: Option<(u128, i32)> = None;
             let odometry = watch.services().odometry();
             let mut base: Option<(u128, i32)> = None;
+            let mut next_rss = t0;
             while !stop_watch.load(Ordering::Acquire) {
+                // Resident memory once a second from the patrol's start.
+                let now = monotonic_ns();
+                if now >= next_rss {
+                    let kib = crate::soak::rss_kib();
+                    if next_rss == t0 {
+                        rss_at_start.store(kib, Ordering::Relaxed);
+                    }
+                    rss_max.fetch_max(kib, Ordering::Relaxed);
+                    next_rss = now + 1_000_000_000;
+                }
                 if watch_inject.load(Ordering::Acquire) {
                     panic!("injected panic (--inject-panic watch)");
                 }
@@ -946,6 +966,8 @@ pub fn run_executor(
     // setpoints.csv holds every setpoint sent, or its last line says where
     // and why it ends.
     lat.setpoints_sent = seq;
+    lat.rss_at_start_kib = rss_at_start.load(Ordering::Relaxed);
+    lat.rss_max_kib = rss_max.load(Ordering::Relaxed);
     lat.setpoints_in_file = setpoint_rows.load(Ordering::Acquire);
     if lat.setpoints_in_file < seq {
         let why = match &recorded {

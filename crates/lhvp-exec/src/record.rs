@@ -21,10 +21,11 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::Duration;
 
 use lhvp_kin::{Iso3, JointVec, Robot};
+use lhvp_plan::PlannedView;
 use lhvp_plan::candidates::base_iso;
 use rtrb::Consumer;
 
-use crate::executor::{ExecOutput, Trigger};
+use crate::executor::{ExecOutput, PlanRequest, Trigger};
 use crate::tick::TickInput;
 use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
 use crate::worker::PlanLog;
@@ -148,6 +149,27 @@ pub struct RecorderJob<'a, W: Write + Seek> {
     /// Run metadata (scene, path, method, seed, …), as an MCAP metadata
     /// record named `lhvp`.
     pub metadata: BTreeMap<String, String>,
+    /// Plans to reserve room for, resident before the start (more are
+    /// taken, with an allocation each).
+    pub expected_plans: usize,
+}
+
+/// What the run's files need of a plan once it is recorded: its times and
+/// the view it committed. The rest goes into the recording only, so the
+/// recorder's memory does not grow with the plans' windows and
+/// trajectories.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanDone {
+    /// The request.
+    pub request: PlanRequest,
+    /// Time spent planning views, ns.
+    pub plan_ns: u64,
+    /// Time spent computing the motion, ns.
+    pub motion_ns: u64,
+    /// The committed view (the window's first), if any.
+    pub view: Option<PlannedView>,
+    /// Views in the window planned.
+    pub window_len: usize,
 }
 
 /// What the recorder saw.
@@ -157,9 +179,7 @@ pub struct Recorded<W> {
     /// Ticks written.
     pub ticks: u64,
     /// Every plan the worker logged, in request order.
-    pub plans: Vec<PlanLog>,
-    /// Camera frames of the executed trajectory.
-    pub frames: Vec<CameraFrame>,
+    pub plans: Vec<PlanDone>,
 }
 
 struct Sink<'a> {
@@ -231,6 +251,66 @@ pub fn setpoints_header(dof: usize) -> String {
 /// The header of `camera_poses.csv`.
 pub const CAMERA_POSES_HEADER: &str = "t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint";
 
+/// A line of `camera_poses.csv` that is not a camera pose.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("camera_poses.csv line {line}: {why}")]
+pub struct CameraPosesError {
+    /// Line number, from 1.
+    pub line: usize,
+    /// What is wrong.
+    pub why: String,
+}
+
+/// Read `camera_poses.csv` back (`t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint`,
+/// as [`run_recorder`] writes it: every value exact): nine finite fields a
+/// line, a unit quaternion.
+pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CameraPosesError> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == CAMERA_POSES_HEADER => {}
+        other => {
+            return Err(CameraPosesError {
+                line: 1,
+                why: format!(
+                    "header {:?}, expected `{CAMERA_POSES_HEADER}`",
+                    other.map(|(_, h)| h).unwrap_or("")
+                ),
+            });
+        }
+    }
+    let mut out = Vec::new();
+    for (i, l) in lines {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let bad = |why: String| CameraPosesError { line: i + 1, why };
+        let v: Vec<f64> = l
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(format!("{e}")))?;
+        if v.len() != 9 {
+            return Err(bad(format!("{} fields, expected 9", v.len())));
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(bad("a value is not finite".into()));
+        }
+        let q = nalgebra::Quaternion::new(v[4], v[5], v[6], v[7]);
+        if (q.norm() - 1.0).abs() > 1e-3 {
+            return Err(bad(format!("quaternion of norm {}", q.norm())));
+        }
+        out.push(CameraFrame {
+            t_s: v[0],
+            pose: Iso3::from_parts(
+                nalgebra::Translation3::new(v[1], v[2], v[3]),
+                nalgebra::UnitQuaternion::from_quaternion(q),
+            ),
+            viewpoint: v[8] != 0.0,
+        });
+    }
+    Ok(out)
+}
+
 /// Run the recorder until `stop` is set and the ring is empty. Every write
 /// is flushed at the end, also when a write fails midway: what was written
 /// up to the fault stays readable.
@@ -284,9 +364,11 @@ pub fn run_recorder<W: Write + Seek>(
     setpoints.line(&setpoints_header(dof))?;
     cameras.line(CAMERA_POSES_HEADER)?;
 
+    // Plans logged and not yet written; of every plan, what the run's files
+    // need; the last plan written (they are handed over in request order).
     let mut logs: BTreeMap<u64, PlanLog> = BTreeMap::new();
-    let mut written_plans = std::collections::BTreeSet::new();
-    let mut frames = Vec::new();
+    let mut done: Vec<PlanDone> = crate::tick_alloc::resident_vec(job.expected_plans);
+    let mut last_written: Option<u64> = None;
     let mut last_q: Option<JointVec> = None;
     let (mut n_ticks, mut n_plans) = (0u64, 0u32);
     let mut line = String::with_capacity(512);
@@ -304,13 +386,14 @@ pub fn run_recorder<W: Write + Seek>(
         };
         let t = rec.input.now.0;
         if let Some(id) = rec.delivered
-            && !written_plans.contains(&id)
+            && last_written.is_none_or(|w| id > w)
         {
             // The worker logs a plan before handing it over, so it is here
             // or on its way.
             while !logs.contains_key(&id) {
                 match plans.recv_timeout(Duration::from_secs(10)) {
                     Ok(l) => {
+                        done.push(plan_done(&l));
                         logs.insert(l.request.id, l);
                     }
                     Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
@@ -322,10 +405,11 @@ pub fn run_recorder<W: Write + Seek>(
                     }
                 }
             }
-            if let Some(l) = logs.get_mut(&id) {
-                // The trajectory goes into the recording and nowhere else:
-                // kept here, it grew the process by ~200 kB a plan (60 MB
-                // over a 10-minute real-clock soak).
+            if let Some(mut l) = logs.remove(&id) {
+                // The plan goes into the recording and nowhere else: kept
+                // here, its trajectory grew the process by ~200 kB a plan
+                // (60 MB over a 10-minute real-clock soak), and its window
+                // by ~1 kB.
                 let samples = std::mem::take(&mut l.samples);
                 let p = PlanRecord {
                     request: id,
@@ -348,7 +432,9 @@ pub fn run_recorder<W: Write + Seek>(
                     break;
                 }
                 n_plans += 1;
-                written_plans.insert(id);
+                last_written = Some(id);
+                // Those logged before it were never handed to the tick.
+                logs.retain(|&k, _| k > id);
             }
         }
         buf.clear();
@@ -381,11 +467,6 @@ pub fn run_recorder<W: Write + Seek>(
         {
             let pose = base_iso(&o.pose) * job.robot.chain.fk(&q);
             let viewpoint = rec.output.trigger == Trigger::View;
-            frames.push(CameraFrame {
-                t_s,
-                pose,
-                viewpoint,
-            });
             let (p, r) = (pose.translation.vector, pose.rotation);
             let row = format!(
                 "{t_s:.6},{},{},{},{},{},{},{},{}",
@@ -413,8 +494,9 @@ pub fn run_recorder<W: Write + Seek>(
     }
     // Whatever happened, close the files so they hold everything so far.
     while let Ok(l) = plans.try_recv() {
-        logs.insert(l.request.id, l);
+        done.push(plan_done(&l));
     }
+    done.sort_by_key(|p| p.request.id);
     let f1 = setpoints.flush();
     let f2 = cameras.flush();
     let fin = mcap.finish().map_err(mcap_err);
@@ -425,9 +507,18 @@ pub fn run_recorder<W: Write + Seek>(
     Ok(Recorded {
         mcap: mcap.into_inner(),
         ticks: n_ticks,
-        plans: logs.into_values().collect(),
-        frames,
+        plans: done,
     })
+}
+
+fn plan_done(l: &PlanLog) -> PlanDone {
+    PlanDone {
+        request: l.request,
+        plan_ns: l.plan_ns,
+        motion_ns: l.motion_ns,
+        view: l.window.views.first().cloned(),
+        window_len: l.window.views.len(),
+    }
 }
 
 /// A recording read back.

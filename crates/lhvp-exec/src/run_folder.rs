@@ -526,7 +526,7 @@ pub fn write_rest<W>(
         .recorded
         .plans
         .iter()
-        .filter_map(|p| p.window.views.first().cloned())
+        .filter_map(|p| p.view)
         .collect();
     let plan = ViewPlan {
         method,
@@ -543,16 +543,21 @@ pub fn write_rest<W>(
     if let Some(pi) = scene.paths.iter().position(|p| p.name == patrol.path.name) {
         overlay.paths.push((pi, run.poses.clone()));
     }
-    let track: Vec<[f64; 2]> = run
-        .recorded
-        .frames
+    // The executed camera path, read back from the run's own file (not kept
+    // in memory through the run, so a long run's memory stays flat).
+    let poses_file = dir.join("camera_poses.csv");
+    let frames = std::fs::read_to_string(&poses_file)
+        .map_err(|e| e.to_string())
+        .and_then(|t| crate::record::read_camera_poses(&t).map_err(|e| e.to_string()))
+        .map_err(|e| SimError::Invalid(format!("{}: {e}", poses_file.display())))?;
+    let track: Vec<[f64; 2]> = frames
         .iter()
         .map(|f| [f.pose.translation.vector.x, f.pose.translation.vector.y])
         .collect();
     if track.len() > 1 {
         overlay.polylines.push((track, (0, 110, 220)));
     }
-    for f in run.recorded.frames.iter().filter(|f| f.viewpoint) {
+    for f in frames.iter().filter(|f| f.viewpoint) {
         let t = f.pose.translation.vector;
         let g = f.pose.rotation * lhvp_kin::Vec3::z();
         overlay.points.push(([t.x, t.y], (20, 20, 20)));

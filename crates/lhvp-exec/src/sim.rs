@@ -23,7 +23,6 @@ use lhvp_kin::JointVec;
 use lhvp_motion::Violation;
 use lhvp_plan::{Method, PlanError, Planner, PlannerParams, RayBundle, SceneCollider};
 use lhvp_world::{BasePath, Camera, Pose2, VoxelGrid};
-use rtrb::RingBuffer;
 
 use crate::executor::{ExecCounters, ExecutedView, Executor, ViewEvent};
 use crate::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
@@ -391,7 +390,7 @@ pub fn run_sim<W: Write + Seek + Send>(
     }
 
     let (mut tick_side, worker_side) = handoff(3, dt, max_traj_s);
-    let (mut rec_tx, rec_rx) = RingBuffer::<TickRecord>::new(8192);
+    let (mut rec_tx, rec_rx) = crate::tick_alloc::resident_ring::<TickRecord>(8192);
     let (log_tx, log_rx) = std::sync::mpsc::channel();
     let stop_worker = AtomicBool::new(false);
     let stop_recorder = AtomicBool::new(false);
@@ -429,6 +428,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         robot: &patrol.robot.robot,
         init,
         metadata: sinks.metadata,
+        expected_plans: 2 * poses.len() + 8,
     };
 
     let (ticks, recorded, thread_err) = std::thread::scope(|s| {
@@ -576,7 +576,7 @@ pub(crate) fn account<W>(
     let total_vox = patrol.grid.surface_count().max(1) as f64;
     let mut seen = planner.empty_seen();
     for p in &recorded.plans {
-        if let Some(v) = p.window.views.first() {
+        if let Some(v) = &p.view {
             planner.observe(&v.base, &v.q, &mut seen);
         }
     }

@@ -60,13 +60,14 @@ pub struct SoakReport {
     pub rss_start_kib: u64,
     /// See `rss_start_kib`.
     pub rss_end_kib: u64,
-    /// Resident memory after the first quarter of the patrols (the
-    /// allocator's arenas for the per-patrol threads are then in place),
-    /// and the most it reached after that, KiB: flat when the second is
-    /// not above the first by more than a patrol's recording.
-    pub rss_warm_kib: u64,
-    /// See `rss_warm_kib`.
-    pub rss_max_after_warm_kib: u64,
+    /// Resident memory after the first patrol that ran to its end (one
+    /// that latched early has not yet used all a patrol uses), KiB.
+    pub rss_baseline_kib: u64,
+    /// The most it reached after that, KiB.
+    pub rss_max_after_baseline_kib: u64,
+    /// `rss_max_after_baseline_kib - rss_baseline_kib`: flat when at most
+    /// [`FLAT_WITHIN_KIB`].
+    pub rss_growth_kib: u64,
     /// Tick compute over every patrol.
     pub tick_compute: Option<Percentiles>,
     /// Wall time, s.
@@ -74,6 +75,10 @@ pub struct SoakReport {
     /// The seed.
     pub seed: u64,
 }
+
+/// How far resident memory may rise after the first patrol, KiB: a long
+/// run is flat when within it (a soak fails otherwise).
+pub const FLAT_WITHIN_KIB: u64 = 1024;
 
 /// Resident memory of this process, KiB (0 where /proc is not there).
 pub fn rss_kib() -> u64 {
@@ -153,15 +158,17 @@ pub fn soak_sim(
         violations: 0,
         rss_start_kib: 0,
         rss_end_kib: 0,
-        rss_warm_kib: 0,
-        rss_max_after_warm_kib: 0,
+        rss_baseline_kib: 0,
+        rss_max_after_baseline_kib: 0,
+        rss_growth_kib: 0,
         tick_compute: None,
         wall_s: 0.0,
         seed,
     };
     let mut compute = Latency::new();
     let mut index = 0u64;
-    let mut rss = Vec::new();
+    // Resident memory after each patrol, from the first that ran to its end.
+    let mut rss: Vec<u64> = Vec::new();
     while report.ticks < ticks {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let mut cfg = SimConfig {
@@ -211,16 +218,30 @@ pub fn soak_sim(
             report.rss_start_kib = p.rss_kib;
         }
         report.rss_end_kib = p.rss_kib;
-        rss.push(p.rss_kib);
+        if !rss.is_empty() || (ok && !dies) {
+            rss.push(p.rss_kib);
+        }
         each(&p);
         index += 1;
     }
-    let warm = rss.len() / 4;
-    report.rss_warm_kib = rss.get(warm).copied().unwrap_or(0);
-    report.rss_max_after_warm_kib = rss[warm..].iter().copied().max().unwrap_or(0);
+    (
+        report.rss_baseline_kib,
+        report.rss_max_after_baseline_kib,
+        report.rss_growth_kib,
+    ) = growth(&rss);
     report.tick_compute = compute.percentiles();
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// Of resident-memory samples in time order, the first (the baseline), the
+/// most after it, and how far that is above the first (0 when below), KiB.
+pub fn growth(samples: &[u64]) -> (u64, u64, u64) {
+    let Some(&first) = samples.first() else {
+        return (0, 0, 0);
+    };
+    let max = samples.iter().copied().max().unwrap_or(first);
+    (first, max, max.saturating_sub(first))
 }
 
 /// A fault done to a HIL process in the real-clock soak.

@@ -206,6 +206,50 @@ pub fn bound_allocator_retention() {
     }
 }
 
+/// A ring buffer of `capacity` slots whose memory is resident before the
+/// tick first writes it. The system allocator maps a large block lazily:
+/// each page is faulted in when first written, so a ring of 16 384 tick
+/// records (16 MB) took a page fault on the tick every few ticks through
+/// its first lap, and the process's resident memory climbed by the ring's
+/// size over the first 33 s of a patrol (`hil`), then stayed flat. Every
+/// page of its slots is written once here (not committed: the ring is
+/// empty when it is returned).
+pub fn resident_ring<T>(capacity: usize) -> (rtrb::Producer<T>, rtrb::Consumer<T>) {
+    let (mut tx, rx) = rtrb::RingBuffer::new(capacity);
+    if let Ok(mut chunk) = tx.write_chunk_uninit(capacity) {
+        let (a, b) = chunk.as_mut_slices();
+        touch_pages(a);
+        touch_pages(b);
+        // Dropped without `commit`: no slot holds an item.
+    }
+    (tx, rx)
+}
+
+/// Write a byte into every page of `slots`, so each is resident. Volatile:
+/// a plain zeroing of fresh memory is folded by the compiler into
+/// `calloc`, which writes nothing to freshly mapped pages.
+fn touch_pages<T>(slots: &mut [std::mem::MaybeUninit<T>]) {
+    let bytes = std::mem::size_of_val(slots);
+    let base = slots.as_mut_ptr().cast::<u8>();
+    let page = rustix::param::page_size();
+    // A byte a page from the first, and the last (the slice need not start
+    // on a page).
+    for off in (0..bytes).step_by(page).chain(bytes.checked_sub(1)) {
+        // SAFETY: `off < bytes`, inside the slice; a byte written into
+        // uninitialised memory that no one reads as a `T`.
+        unsafe { base.add(off).write_volatile(0) };
+    }
+}
+
+/// An empty vector with room for `capacity` items, resident now (see
+/// [`resident_ring`]): pushing up to `capacity` items later takes no page
+/// fault and no allocation, and resident memory does not climb as it fills.
+pub fn resident_vec<T>(capacity: usize) -> Vec<T> {
+    let mut v = Vec::with_capacity(capacity);
+    touch_pages(v.spare_capacity_mut());
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,5 +299,63 @@ mod tests {
             assert!(POOL.index_of(c).is_none());
             POOL.dealloc(c, small);
         }
+    }
+
+    /// Pages of `len` bytes at `ptr` that are resident (mincore), of all.
+    fn resident_pages(ptr: *const u8, len: usize) -> (usize, usize) {
+        let page = rustix::param::page_size();
+        let start = (ptr as usize) & !(page - 1);
+        let end = (ptr as usize + len).div_ceil(page) * page;
+        let mut vec = vec![0u8; (end - start) / page];
+        // SAFETY: the range covers memory this process has mapped (the
+        // buffer, rounded out to its pages); `vec` has a byte per page.
+        let r = unsafe { libc::mincore(start as *mut libc::c_void, end - start, vec.as_mut_ptr()) };
+        assert_eq!(r, 0, "mincore: {}", std::io::Error::last_os_error());
+        (vec.iter().filter(|b| **b & 1 == 1).count(), vec.len())
+    }
+
+    /// Of a ring's slots, where they start and how many bytes.
+    fn ring_memory(tx: &mut rtrb::Producer<[u8; 1000]>, cap: usize) -> (*const u8, usize) {
+        let mut chunk = tx.write_chunk_uninit(cap).unwrap_or_else(|e| panic!("{e}"));
+        let (a, _) = chunk.as_mut_slices();
+        (a.as_ptr().cast(), std::mem::size_of_val(a))
+    }
+
+    /// The rings and vectors the tick writes into are resident before the
+    /// start: a page fault on the tick every few ticks for the first 33 s,
+    /// and resident memory that climbed by 16 MB over a patrol's first lap,
+    /// were what a plain ring of tick records gave (`hil --laps 3`: 32.5 to
+    /// 50 MB). The plain ones are the control: lazily mapped, mostly not
+    /// resident.
+    #[test]
+    fn the_tick_rings_and_buffers_are_resident_before_they_are_written() {
+        let cap = 16_384;
+        let (mut tx, _rx) = resident_ring::<[u8; 1000]>(cap);
+        let (ptr, len) = ring_memory(&mut tx, cap);
+        let (resident, pages) = resident_pages(ptr, len);
+        assert_eq!(
+            resident, pages,
+            "resident_ring: {resident} of {pages} pages"
+        );
+        let (mut plain, _prx) = rtrb::RingBuffer::<[u8; 1000]>::new(cap);
+        let (ptr, len) = ring_memory(&mut plain, cap);
+        let (resident, pages) = resident_pages(ptr, len);
+        assert!(
+            resident * 2 < pages,
+            "a plain ring: {resident} of {pages} pages"
+        );
+
+        let v: Vec<[u8; 1000]> = resident_vec(cap);
+        assert!(v.is_empty() && v.capacity() >= cap);
+        let (resident, pages) = resident_pages(v.as_ptr().cast(), cap * 1000);
+        assert_eq!(resident, pages, "resident_vec: {resident} of {pages} pages");
+        let plain: Vec<[u8; 1000]> = Vec::with_capacity(cap);
+        let (resident, pages) = resident_pages(plain.as_ptr().cast(), cap * 1000);
+        assert!(
+            resident * 2 < pages,
+            "a plain vector: {resident} of {pages} pages"
+        );
+        // Nothing was committed: the ring is empty.
+        assert_eq!(tx.slots(), cap);
     }
 }

@@ -93,7 +93,7 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
     let json = serde_json::to_string_pretty(&report).context("the report")?;
     std::fs::write(&out, json + "\n").with_context(|| out.display().to_string())?;
     println!(
-        "{} patrols, {} ticks in {:.0} s; {} faults: {} patrols recovered, {} latched, {} not as specified; {} setpoints beyond a limit; RSS {} KiB after the first patrol, {} KiB after a quarter of them, at most {} KiB after that, {} KiB after the last",
+        "{} patrols, {} ticks in {:.0} s; {} faults: {} patrols recovered, {} latched, {} not as specified; {} setpoints beyond a limit; RSS {} KiB after the first patrol, {} KiB after the first that ran to its end, at most {} KiB after that (+{} KiB; flat within {} KiB), {} KiB after the last",
         report.patrols,
         report.ticks,
         report.wall_s,
@@ -103,15 +103,26 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
         report.unexpected,
         report.violations,
         report.rss_start_kib,
-        report.rss_warm_kib,
-        report.rss_max_after_warm_kib,
+        report.rss_baseline_kib,
+        report.rss_max_after_baseline_kib,
+        report.rss_growth_kib,
+        lhvp_exec::soak::FLAT_WITHIN_KIB,
         report.rss_end_kib
     );
     if let Some(p) = report.tick_compute {
         println!("tick compute: {p}");
     }
     println!("report {}", out.display());
-    if report.unexpected > 0 || report.violations > 0 {
+    if report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB {
+        println!(
+            "NOT as specified: resident memory grew {} KiB after the first full patrol",
+            report.rss_growth_kib
+        );
+    }
+    if report.unexpected > 0
+        || report.violations > 0
+        || report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB
+    {
         bail!("the soak failed: see {}", out.display());
     }
     Ok(())

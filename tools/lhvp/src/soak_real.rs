@@ -40,12 +40,18 @@ struct RealSoakReport {
     arm_rejected: u64,
     arm_rejected_why: String,
     /// The executor's resident memory: at the first sample (5 s into the
-    /// patrol), after a quarter of it, the most after that, and at the
-    /// last sample before the driver's death, KiB.
+    /// patrol), after the first lap of the path (the first patrol), the
+    /// most after that and how far above, and at the last sample before
+    /// the driver's death, KiB; flat when the growth is at most
+    /// `FLAT_WITHIN_KIB`.
     rss_start_kib: u64,
-    rss_warm_kib: u64,
-    rss_max_after_warm_kib: u64,
+    first_lap_s: f64,
+    rss_after_first_lap_kib: u64,
+    rss_max_after_first_lap_kib: u64,
+    rss_growth_kib: u64,
     rss_end_kib: u64,
+    /// Every sample, once a second: (s from the patrol's start, KiB).
+    rss_trace: Vec<(f64, u64)>,
     /// The executor's exit status (3: Faulted, as the driver's death must
     /// leave it) and its latency figures (tick jitter and compute
     /// percentiles, deadline misses, inputs rejected, writer restarts).
@@ -136,6 +142,7 @@ pub fn soak_real(
     // One patrol a little longer than asked: laps of the path, cut to the
     // steps that take `real_s` (the driver's death ends it 8 s early).
     let lap = common.patrol()?;
+    let first_lap_s = common.patrol_s(&lap);
     let spacing = lap.params.spacing_m();
     let steps = ((real_s + 10.0) * lap.params.v_base_mps / spacing).ceil() as usize;
     common.laps = ((steps as f64 * spacing) / lap.path.length_m()).ceil() as usize + 1;
@@ -302,7 +309,13 @@ pub fn soak_real(
     let latency = read("latency.json")?;
     let arm = read("arm_report.json")?;
     let violations = arm["violations"].as_array().map_or(0, |v| v.len()) as u64;
-    let warm = rss.len() / 4;
+    let after_lap: Vec<u64> = rss
+        .iter()
+        .filter(|r| r.0 >= first_lap_s)
+        .map(|r| r.1)
+        .collect();
+    let (rss_after_first_lap_kib, rss_max_after_first_lap_kib, rss_growth_kib) =
+        lhvp_exec::soak::growth(&after_lap);
     let ok_latched = judged
         .iter()
         .filter(|j| j.ok && matches!(j.injection.fault, ProcessFault::ArmDies { .. }))
@@ -322,9 +335,12 @@ pub fn soak_real(
         arm_rejected: arm["rejected"].as_u64().unwrap_or(0),
         arm_rejected_why: arm["rejected_why"].as_str().unwrap_or("").into(),
         rss_start_kib: rss.first().map_or(0, |r| r.1),
-        rss_warm_kib: rss.get(warm).map_or(0, |r| r.1),
-        rss_max_after_warm_kib: rss[warm..].iter().map(|r| r.1).max().unwrap_or(0),
+        first_lap_s,
+        rss_after_first_lap_kib,
+        rss_max_after_first_lap_kib,
+        rss_growth_kib,
         rss_end_kib: rss.last().map_or(0, |r| r.1),
+        rss_trace: rss.clone(),
         exit_code,
         latency,
         judged,
@@ -380,12 +396,21 @@ pub fn soak_real(
         report.latency["stop_cause"].as_str().unwrap_or("?")
     );
     println!(
-        "executor RSS {} KiB at 5 s, {} KiB after a quarter, at most {} KiB after that, {} KiB at the end",
+        "executor RSS {} KiB at 5 s, {} KiB after the first lap ({:.0} s), at most {} KiB after that (+{} KiB; flat within {} KiB), {} KiB at the end",
         report.rss_start_kib,
-        report.rss_warm_kib,
-        report.rss_max_after_warm_kib,
+        report.rss_after_first_lap_kib,
+        report.first_lap_s,
+        report.rss_max_after_first_lap_kib,
+        report.rss_growth_kib,
+        lhvp_exec::soak::FLAT_WITHIN_KIB,
         report.rss_end_kib
     );
+    if report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB {
+        println!(
+            "NOT as specified: the executor's resident memory grew {} KiB after the first lap",
+            report.rss_growth_kib
+        );
+    }
     println!("tick jitter: {}", pct("tick_jitter"));
     println!("tick compute: {}", pct("tick_compute"));
     println!(
@@ -396,7 +421,11 @@ pub fn soak_real(
         report.latency["restarts_odometry"]
     );
     println!("report {}, run folder {}", out.display(), dir.display());
-    if report.unexpected > 0 || report.violations > 0 || report.arm_rejected > 0 {
+    if report.unexpected > 0
+        || report.violations > 0
+        || report.arm_rejected > 0
+        || report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB
+    {
         bail!("the soak failed: see {}", out.display());
     }
     Ok(())

@@ -1033,5 +1033,10 @@ fn a_short_soak_recovers_or_latches_every_fault() {
         r["recovered"].as_u64().unwrap_or(0) + r["latched"].as_u64().unwrap_or(0),
         r["patrols"].as_u64().unwrap_or(0)
     );
+    // Memory: the baseline is a patrol that ran to its end, and the soak
+    // would have failed past the bound.
+    let growth = r["rss_growth_kib"].as_u64().unwrap_or(u64::MAX);
+    assert!(growth <= 1024, "{r}");
+    assert!(r["rss_baseline_kib"].as_u64().unwrap_or(0) > 0, "{r}");
     let _ = std::fs::remove_file(&out);
 }
