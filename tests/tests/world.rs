@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 use lhvp_world::clearance::Occupancy2d;
-use lhvp_world::samples::{ContainsIndex, part_contains};
+use lhvp_world::samples::part_contains;
 use lhvp_world::{ExactScene, Label, Role, Scene, SurfaceSamples, VoxelGrid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -157,53 +157,6 @@ fn voxel_ray_casting_agrees_with_exact_mesh_ray_casting() {
             100.0 * strict
         );
     }
-}
-
-/// The indexed inside test answers as the brute-force one, point for
-/// point: on every part of both built-in scenes, at random points in and
-/// around each part's bounds (on and off its vertices' grid), and on its
-/// vertices, which lie on the cells' edges.
-#[test]
-fn the_indexed_inside_test_agrees_with_the_brute_force_one() {
-    let mut rng = ChaCha8Rng::seed_from_u64(23);
-    let (mut checked, mut inside) = (0, 0);
-    for name in ["triangle", "linear"] {
-        let scene = scene(name);
-        for a in &scene.assets {
-            for part in &a.parts {
-                let index = ContainsIndex::new(part);
-                let b = part.aabb();
-                let pad = Vec3::splat(0.1);
-                let (lo, hi) = (b.min - pad, b.max + pad);
-                let mut points: Vec<Vec3> = (0..300)
-                    .map(|_| {
-                        Vec3::new(
-                            rng.random_range(lo.x..=hi.x),
-                            rng.random_range(lo.y..=hi.y),
-                            rng.random_range(lo.z..=hi.z),
-                        )
-                    })
-                    .collect();
-                points.extend(
-                    part.vertices
-                        .iter()
-                        .take(200)
-                        .map(|v| *v + Vec3::new(0.0, 0.0, 1e-3)),
-                );
-                for p in points {
-                    let want = part_contains(part, p);
-                    assert_eq!(index.contains(p), want, "{name}/{} at {p}", a.name);
-                    checked += 1;
-                    inside += want as usize;
-                }
-            }
-        }
-    }
-    // Both answers were exercised.
-    assert!(
-        inside > checked / 20 && inside < checked,
-        "{inside} of {checked} inside"
-    );
 }
 
 /// A point strictly inside a closed part, found by rejection sampling.

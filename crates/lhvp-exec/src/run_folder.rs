@@ -522,12 +522,7 @@ pub fn write_rest<W>(
     dir: &Path,
 ) -> Result<(), SimError> {
     // views.csv: the committed view of every plan.
-    let views: Vec<_> = run
-        .recorded
-        .plans
-        .iter()
-        .filter_map(|p| p.view)
-        .collect();
+    let views: Vec<_> = run.recorded.plans.iter().filter_map(|p| p.view).collect();
     let plan = ViewPlan {
         method,
         views,

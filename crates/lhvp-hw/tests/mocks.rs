@@ -309,3 +309,42 @@ fn a_setpoint_beyond_a_limit_is_refused_and_the_stream_resumes_from_the_arm() {
     assert_eq!(arm.refused(), 1, "{:?}", arm.violations());
     assert_eq!(arm.q(), ramp(22).q);
 }
+
+/// After a gap the next setpoint may be as many periods on as went by by
+/// count (the lost ones, and any refused, delivered in a burst: the clock
+/// hardly moved) or by the clock (the writer stalled, nothing counted
+/// lost), whichever is longer, and no more.
+#[test]
+fn after_a_gap_the_allowance_is_the_longer_of_the_count_and_the_clock() {
+    let fresh = || {
+        let mut arm = MockArm::new(&limits(), jv(&[0.0, 0.0]), MockArmConfig::default());
+        for k in 1..=50u64 {
+            arm.send(TimeNs(k * 2_000_000), &ramp(k));
+        }
+        arm
+    };
+    // By count: ten lost, the 61st comes one period after the 50th.
+    let mut arm = fresh();
+    arm.gap(10);
+    arm.send(TimeNs(51 * 2_000_000), &ramp(61));
+    assert_eq!(arm.refused(), 0, "by count: {:?}", arm.violations());
+    // By the clock: nothing lost, the writer silent for ten periods.
+    let mut arm = fresh();
+    arm.gap(0);
+    arm.send(TimeNs(61 * 2_000_000), &ramp(61));
+    assert_eq!(arm.refused(), 0, "by the clock: {:?}", arm.violations());
+    // By neither: one period on by both, eleven by the ramp.
+    let mut arm = fresh();
+    arm.gap(0);
+    arm.send(TimeNs(51 * 2_000_000), &ramp(61));
+    assert_eq!(arm.refused(), 1, "allowed beyond the count and the clock");
+    // A refused setpoint counts: the next, at the same instant, is two
+    // periods on from the last followed.
+    let mut arm = fresh();
+    let mut jump = ramp(51);
+    jump.q[1] = 0.5;
+    arm.send(TimeNs(51 * 2_000_000), &jump);
+    arm.send(TimeNs(51 * 2_000_000), &ramp(52));
+    assert_eq!(arm.refused(), 1, "{:?}", arm.violations());
+    assert_eq!(arm.q(), ramp(52).q);
+}
