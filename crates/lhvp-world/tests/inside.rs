@@ -63,3 +63,78 @@ fn the_indexed_inside_test_agrees_with_the_brute_force_one() {
         "{inside} of {checked} inside"
     );
 }
+
+/// Both inside tests against geometry whose inside is known: the unit box
+/// and the unit cylinder, scaled and placed at random, at random points at
+/// least 1 cm from every face (the cylinder's 32-gon lies within 3 mm of
+/// its circle at the radii used).
+#[test]
+fn both_inside_tests_know_the_inside_of_a_box_and_a_cylinder() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut counts = [0usize; 2];
+    for (kind, round) in [
+        (ProceduralKind::Box, false),
+        (ProceduralKind::Cylinder, true),
+    ] {
+        for _ in 0..5 {
+            let pose = Pose::from_parts(
+                Vec3::new(
+                    rng.random_range(-5.0..5.0),
+                    rng.random_range(-5.0..5.0),
+                    0.2,
+                ),
+                Quat::from_rotation_z(rng.random_range(0.0..std::f32::consts::TAU))
+                    * Quat::from_rotation_y(rng.random_range(-0.4..0.4)),
+            );
+            let scale = Vec3::new(
+                rng.random_range(0.5..3.0),
+                rng.random_range(0.5..3.0),
+                rng.random_range(0.5..3.0),
+            );
+            let parts: Vec<_> = kind
+                .parts()
+                .iter()
+                .map(|p| p.transformed(scale, &pose))
+                .collect();
+            let part = &parts[0];
+            let index = ContainsIndex::new(part);
+            for _ in 0..400 {
+                // A point in the unit shape's frame, then placed.
+                let l = Vec3::new(
+                    rng.random_range(-0.8..0.8),
+                    rng.random_range(-0.8..0.8),
+                    rng.random_range(-0.3..1.3),
+                );
+                let margin = 0.01 / scale.min_element();
+                let (inside, outside) = if round {
+                    let r = l.truncate().length();
+                    (
+                        r < 0.5 - 0.006 - margin && l.z > margin && l.z < 1.0 - margin,
+                        r > 0.5 + margin || l.z < -margin || l.z > 1.0 + margin,
+                    )
+                } else {
+                    let d = (l - Vec3::new(0.0, 0.0, 0.5)).abs();
+                    (
+                        d.max_element() < 0.5 - margin,
+                        d.max_element() > 0.5 + margin,
+                    )
+                };
+                if !inside && !outside {
+                    continue;
+                }
+                let p = pose.transform_point(l * scale);
+                assert_eq!(part_contains(part, p), inside, "{kind:?} at {l} (local)");
+                assert_eq!(
+                    index.contains(p),
+                    inside,
+                    "{kind:?} at {l} (local), indexed"
+                );
+                counts[inside as usize] += 1;
+            }
+        }
+    }
+    assert!(
+        counts[0] > 500 && counts[1] > 500,
+        "{counts:?} outside, inside"
+    );
+}
