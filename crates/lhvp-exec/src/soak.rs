@@ -167,8 +167,7 @@ pub fn soak_sim(
     };
     let mut compute = Latency::new();
     let mut index = 0u64;
-    // Resident memory after each patrol, from the first that ran to its end.
-    let mut rss: Vec<u64> = Vec::new();
+    let mut rss = AfterFirstFull::default();
     while report.ticks < ticks {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15));
         let mut cfg = SimConfig {
@@ -218,9 +217,7 @@ pub fn soak_sim(
             report.rss_start_kib = p.rss_kib;
         }
         report.rss_end_kib = p.rss_kib;
-        if !rss.is_empty() || (ok && !dies) {
-            rss.push(p.rss_kib);
-        }
+        rss.push(p.rss_kib, ok && !dies);
         each(&p);
         index += 1;
     }
@@ -228,10 +225,23 @@ pub fn soak_sim(
         report.rss_baseline_kib,
         report.rss_max_after_baseline_kib,
         report.rss_growth_kib,
-    ) = growth(&rss);
+    ) = growth(&rss.0);
     report.tick_compute = compute.percentiles();
     report.wall_s = t0.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// Resident memory after each patrol, from the first that ran to its end
+/// (one that latched early has not yet used all a patrol uses).
+#[derive(Debug, Default)]
+struct AfterFirstFull(Vec<u64>);
+
+impl AfterFirstFull {
+    fn push(&mut self, kib: u64, ran_to_end: bool) {
+        if ran_to_end || !self.0.is_empty() {
+            self.0.push(kib);
+        }
+    }
 }
 
 /// Of resident-memory samples in time order, the first (the baseline), the
@@ -418,6 +428,25 @@ mod tests {
             mode: mode as u8,
             fault: fault as u8,
         }
+    }
+
+    #[test]
+    fn growth_is_from_the_first_full_patrol_to_the_most_after_it() {
+        assert_eq!(growth(&[]), (0, 0, 0));
+        assert_eq!(growth(&[500, 300, 400]), (500, 500, 0), "below the first");
+        assert_eq!(growth(&[500, 900, 700]), (500, 900, 400));
+        let mut rss = AfterFirstFull::default();
+        for (kib, full) in [
+            (100, false),
+            (120, false),
+            (200, true),
+            (150, false),
+            (260, false),
+        ] {
+            rss.push(kib, full);
+        }
+        assert_eq!(rss.0, [200, 150, 260]);
+        assert_eq!(growth(&rss.0), (200, 260, 60));
     }
 
     #[test]

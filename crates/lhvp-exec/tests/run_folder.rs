@@ -55,7 +55,7 @@ fn a_lock_that_is_a_symbolic_link_is_refused_and_its_target_left_alone() {
         .unwrap_or_else(|| panic!("a symlinked lock was taken"))
         .to_string();
     assert!(
-        why.contains(".lock") && why.contains("symbolic link"),
+        why.contains(".lock") && why.contains("is a symbolic link: lhvp does not follow it"),
         "{why}"
     );
     assert_eq!(
