@@ -484,6 +484,7 @@ fn the_reach_filter_removes_every_candidate_beyond_the_tvp_bound() {
         assert_eq!(counts.sampled, 600);
         assert_eq!(
             counts.occupied
+                + counts.elevation
                 + counts.ik_failed
                 + counts.reach
                 + counts.limits
@@ -1104,4 +1105,141 @@ fn lhvp_beats_nearest_and_lookahead_is_at_least_greedy_on_every_path() {
             "{name}: the beam found a better patrol than greedy on only {strictly_better} of 6 paths"
         );
     }
+}
+
+/// The joint sampler: every candidate it returns, from any arm state within
+/// the limits at any base pose, is within each joint's reach of where the
+/// arm is and within its limits, keeps the camera and every joint clear of
+/// the exact meshes and the floor, looks within the elevation band, and
+/// its camera pose is the FK of its joints. Checked from outside the
+/// sampler: the bound recomputed, distances to the exact meshes.
+#[test]
+fn every_joint_sampled_candidate_is_reachable_within_limits_clear_and_in_the_band() {
+    use proptest::prelude::*;
+    let w = world("triangle");
+    let exact = ExactScene::new(&w.scene);
+    let p = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        reach_time_s: Some(1.6),
+        ..params(&w, 200)
+    };
+    let pl = planner(&w, p);
+    let reach: Vec<f64> = w
+        .robot
+        .limits
+        .iter()
+        .map(|l| {
+            let d = &l.dynamics;
+            lhvp_kin::jerk_reach_rad(d.max_velocity, d.max_acceleration, d.max_jerk, 1.6)
+        })
+        .collect();
+    let (sin_lo, sin_hi) = (
+        p.min_elevation_deg.to_radians().sin(),
+        p.max_elevation_deg.to_radians().sin(),
+    );
+    let dof = w.robot.dof();
+    let kept = std::cell::Cell::new(0usize);
+    let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
+        cases: 24,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        ..ProptestConfig::default()
+    });
+    let state = (
+        -4.0f64..4.0,
+        -4.0f64..4.0,
+        -3.2f64..3.2,
+        proptest::collection::vec(0.0f64..1.0, dof),
+        any::<u64>(),
+    );
+    let result = runner.run(&state, |(x, y, yaw, u, seed)| {
+        let base = Pose2 {
+            x_m: x,
+            y_m: y,
+            yaw_rad: yaw,
+        };
+        let mut q0 = ready(&w);
+        for (i, l) in w.robot.limits.iter().enumerate() {
+            q0[i] = l.lower + u[i] * (l.upper - l.lower);
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut out = Vec::new();
+        let (c, _) = pl.candidates(&base, &q0, 200, &mut rng, &mut || false, &mut out);
+        prop_assert_eq!(c.sampled, 200);
+        prop_assert_eq!(c.ik_failed + c.reach + c.limits, 0, "{:?}", c);
+        prop_assert_eq!(c.occupied + c.elevation + c.collision + c.kept, c.sampled);
+        prop_assert_eq!(c.kept as usize, out.len());
+        let b = lhvp_plan::candidates::base_iso(&base);
+        let mut frames = [lhvp_kin::Iso3::identity(); lhvp_kin::MAX_DOF];
+        for cand in &out {
+            prop_assert!(w.robot.within_limits(&cand.q));
+            for i in 0..dof {
+                prop_assert!((cand.q[i] - q0[i]).abs() <= reach[i] + 1e-12, "joint {}", i);
+            }
+            let fk = b * w.robot.chain.fk(&cand.q);
+            prop_assert!((fk.translation.vector - cand.camera.translation.vector).norm() < 1e-9);
+            let sin_el = (cand.camera.rotation * lhvp_kin::Vec3::z()).z;
+            prop_assert!(sin_el >= sin_lo - 1e-12 && sin_el <= sin_hi + 1e-12);
+            let clear = |p: Vec3, need: f64| {
+                let d = (0..w.scene.assets.len())
+                    .map(|a| exact.distance_to_asset(a, p))
+                    .fold(f32::INFINITY, f32::min);
+                d as f64 >= need - 1e-3 && p.z as f64 >= need - 1e-3
+            };
+            prop_assert!(clear(cand.position(), 0.04 + w.margin_m), "the camera");
+            w.robot.chain.joint_frames(&cand.q, &mut frames);
+            for f in frames.iter().take(dof).skip(1) {
+                let t = (b * f).translation.vector;
+                let p = Vec3::new(t.x as f32, t.y as f32, t.z as f32);
+                prop_assert!(clear(p, w.margin_m), "a joint at {}", p);
+            }
+        }
+        kept.set(kept.get() + out.len());
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    assert!(kept.get() > 24 * 20, "{} kept over 24 states", kept.get());
+}
+
+/// The two samplers draw differently: the Cartesian one solves IK and loses
+/// most samples to it and to the reach; the joint one needs neither, keeps
+/// more of the same M, and its views differ.
+#[test]
+fn the_joint_sampler_keeps_more_of_the_same_samples_than_the_cartesian_one() {
+    let w = world("triangle");
+    let base = Pose2 {
+        x_m: -1.65,
+        y_m: -1.5,
+        yaw_rad: std::f64::consts::FRAC_PI_2,
+    };
+    let draw = |sampler| {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                sampler,
+                jerk_limited_reach: true,
+                reach_time_s: Some(1.6),
+                ..params(&w, 600)
+            },
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut out = Vec::new();
+        let (c, _) = pl.candidates(&base, &ready(&w), 600, &mut rng, &mut || false, &mut out);
+        (c, out)
+    };
+    let (cart, cart_out) = draw(lhvp_plan::Sampler::Cartesian);
+    let (joint, joint_out) = draw(lhvp_plan::Sampler::Joint);
+    assert!(cart.ik_failed + cart.reach > 0, "{cart:?}");
+    assert_eq!(joint.ik_failed + joint.reach + joint.limits, 0, "{joint:?}");
+    assert!(
+        joint.kept > 2 * cart.kept,
+        "joint {joint:?}, cartesian {cart:?}"
+    );
+    assert!(
+        joint_out
+            .iter()
+            .all(|j| cart_out.iter().all(|c| c.q != j.q))
+    );
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
-use lhvp_plan::{IgWeighting, Method};
+use lhvp_plan::{IgWeighting, Method, Sampler};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -88,6 +88,14 @@ pub struct EvalConfig {
     /// What a newly seen voxel is worth to the planner, in every run.
     #[serde(serialize_with = "weighting_name")]
     pub ig_weighting: IgWeighting,
+    /// How the planner draws its candidates, in every run (`lhvp-nofilter`
+    /// keeps the paper's Cartesian sampler).
+    #[serde(serialize_with = "sampler_name")]
+    pub sampler: Sampler,
+}
+
+fn sampler_name<S: serde::Serializer>(w: &Sampler, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(w.name())
 }
 
 fn weighting_name<S: serde::Serializer>(w: &IgWeighting, s: S) -> Result<S::Ok, S::Error> {
@@ -122,6 +130,7 @@ impl EvalConfig {
             paths: vec!["zigzag".into(), "straight".into(), "loop".into()],
             methods: vec![Method::Lhvp, Method::Nearest, Method::LhvpLookahead],
             ig_weighting: IgWeighting::default(),
+            sampler: Sampler::default(),
         }
     }
 
@@ -337,6 +346,7 @@ pub fn run_one(
     patrol.params.t_step_s = spec.t_step_s;
     patrol.params.v_eef_mps = spec.v_eef_mps;
     patrol.params.ig_weighting = cfg.ig_weighting;
+    patrol.params.sampler = cfg.sampler;
     patrol
         .set_stop_at_poses(spec.stop_s)
         .map_err(|e| e.to_string())?;

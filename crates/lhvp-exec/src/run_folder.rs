@@ -76,6 +76,8 @@ pub struct SummaryParams {
     /// What a newly seen voxel was worth to the planner (`voxels` or
     /// `per-target`).
     pub ig_weighting: String,
+    /// How the planner drew its candidates (`cartesian` or `joint`).
+    pub sampler: String,
     /// Hz.
     pub tick_hz: f64,
     /// Hz.
@@ -277,6 +279,7 @@ pub fn summarize_as(
             budget_s: run.budget_s,
             seed: p.seed,
             ig_weighting: p.ig_weighting.name().into(),
+            sampler: p.sampler.name().into(),
             tick_hz: exec.tick_hz,
             camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,

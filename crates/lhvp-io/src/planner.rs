@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use lhvp_plan::{IgWeighting, PlannerParams};
+use lhvp_plan::{IgWeighting, PlannerParams, Sampler};
 
 use crate::embedded;
 use crate::error::{LoadError, LoadErrorKind, parse_toml};
@@ -27,6 +27,8 @@ struct RawPlanner {
     beam_width: usize,
     #[serde(default)]
     ig_weighting: Option<String>,
+    #[serde(default)]
+    sampler: Option<String>,
     start_pose: String,
 }
 
@@ -62,6 +64,18 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
             )
         })?,
     };
+    let sampler = match r.sampler.as_deref() {
+        None => Sampler::default(),
+        Some(name) => Sampler::parse(name).map_err(|message| {
+            LoadError::new(
+                file.clone(),
+                LoadErrorKind::Invalid {
+                    key: "sampler".into(),
+                    message,
+                },
+            )
+        })?,
+    };
     let params = PlannerParams {
         max_candidates: r.max_candidates,
         window: r.window,
@@ -76,6 +90,7 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         max_elevation_deg: r.max_elevation_deg,
         beam_width: r.beam_width,
         ig_weighting,
+        sampler,
         ..PlannerParams::default()
     };
     params.validate().map_err(|e| {

@@ -15,7 +15,7 @@ pub fn header(dof: usize) -> String {
     for i in 0..dof {
         h.push_str(&format!(",q{i}"));
     }
-    h.push_str(",sampled,occupied,ik_failed,reach,limits,collision,kept");
+    h.push_str(",sampled,occupied,elevation,ik_failed,reach,limits,collision,kept");
     h
 }
 
@@ -63,8 +63,8 @@ pub fn write_views_csv(out: &Path, plan: &ViewPlan, t_step_s: f64) -> Result<(),
         }
         writeln!(
             f,
-            ",{},{},{},{},{},{},{}",
-            c.sampled, c.occupied, c.ik_failed, c.reach, c.limits, c.collision, c.kept
+            ",{},{},{},{},{},{},{},{}",
+            c.sampled, c.occupied, c.elevation, c.ik_failed, c.reach, c.limits, c.collision, c.kept
         )
         .map_err(err)?;
     }

@@ -10,6 +10,7 @@ use nalgebra as na;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::params::Sampler;
 use crate::planner::Planner;
 
 /// What each filter removed from one step's samples.
@@ -19,6 +20,9 @@ pub struct FilterCounts {
     pub sampled: u32,
     /// The camera would be outside the grid or in an occupied voxel.
     pub occupied: u32,
+    /// The camera would look outside the elevation band (joint sampler:
+    /// the Cartesian one draws its directions inside it).
+    pub elevation: u32,
     /// IK found no configuration (beyond reach, or not converged).
     pub ik_failed: u32,
     /// Some joint would move farther than the TVP bound allows in one step.
@@ -36,6 +40,7 @@ impl FilterCounts {
     pub fn add(&mut self, o: &Self) {
         self.sampled += o.sampled;
         self.occupied += o.occupied;
+        self.elevation += o.elevation;
         self.ik_failed += o.ik_failed;
         self.reach += o.reach;
         self.limits += o.limits;
@@ -98,6 +103,110 @@ impl Planner<'_> {
         out_of_time: OutOfTime<'_>,
         out: &mut Vec<Candidate>,
     ) -> (FilterCounts, bool) {
+        match self.params.sampler {
+            Sampler::Cartesian => {
+                self.cartesian_candidates(base_next, q_curr, count, rng, out_of_time, out)
+            }
+            Sampler::Joint => {
+                self.joint_candidates(base_next, q_curr, count, rng, out_of_time, out)
+            }
+        }
+    }
+
+    /// The band of viewing elevations, as sines.
+    fn elevation_band(&self) -> (f64, f64) {
+        let p = &self.params;
+        (
+            p.min_elevation_deg.to_radians().sin(),
+            p.max_elevation_deg.to_radians().sin(),
+        )
+    }
+
+    /// The camera at `pos` (in `map`) is inside the grid, in free space.
+    fn camera_free(&self, pos: Vec3) -> bool {
+        let spec = self.grid.spec();
+        spec.voxel_of(pos)
+            .is_some_and(|c| self.grid.label(spec.index(c)).is_free())
+    }
+
+    /// The arm at `q` on `base` keeps its margin from the scene.
+    fn arm_clear(&self, q: &JointVec, base: &Iso3, frames: &mut [Iso3; MAX_DOF]) -> bool {
+        self.robot.chain.joint_frames(q, frames);
+        !self
+            .collider
+            .arm_collides(self.grid, &self.arm, &self.robot.chain, frames, base)
+    }
+
+    /// The joint sampler ([`Sampler::Joint`]): each joint uniform in the
+    /// part of `q_curr ± reach` within its position limits, then FK.
+    fn joint_candidates(
+        &self,
+        base_next: &Pose2,
+        q_curr: &JointVec,
+        count: usize,
+        rng: &mut ChaCha8Rng,
+        out_of_time: OutOfTime<'_>,
+        out: &mut Vec<Candidate>,
+    ) -> (FilterCounts, bool) {
+        let mut counts = FilterCounts::default();
+        let base = base_iso(base_next);
+        let (sin_lo, sin_hi) = self.elevation_band();
+        let dof = self.robot.dof();
+        // Each joint's interval: its reach about where it is, within its
+        // position limits (a joint outside them is taken back inside).
+        let mut lo = [0.0; MAX_DOF];
+        let mut hi = [0.0; MAX_DOF];
+        for (i, l) in self.robot.limits.iter().enumerate().take(dof) {
+            let q = l.clamp(q_curr[i]);
+            lo[i] = l.clamp(q - self.tvp[i]);
+            hi[i] = l.clamp(q + self.tvp[i]);
+        }
+        let mut frames = [Iso3::identity(); MAX_DOF];
+        for _ in 0..count {
+            if out_of_time() {
+                return (counts, true);
+            }
+            counts.sampled += 1;
+            let mut q = *q_curr;
+            for i in 0..dof {
+                q[i] = if hi[i] > lo[i] {
+                    rng.random_range(lo[i]..=hi[i])
+                } else {
+                    lo[i]
+                };
+            }
+            let camera = base * self.robot.chain.fk(&q);
+            let t = camera.translation.vector;
+            if !self.camera_free(Vec3::new(t.x as f32, t.y as f32, t.z as f32)) {
+                counts.occupied += 1;
+                continue;
+            }
+            // The optical axis (z) against the band of elevations.
+            let sin_el = (camera.rotation * KVec3::z()).z;
+            if !(sin_lo..=sin_hi).contains(&sin_el) {
+                counts.elevation += 1;
+                continue;
+            }
+            if !self.arm_clear(&q, &base, &mut frames) {
+                counts.collision += 1;
+                continue;
+            }
+            counts.kept += 1;
+            out.push(Candidate { q, camera });
+        }
+        (counts, false)
+    }
+
+    /// The paper's sampler ([`Sampler::Cartesian`], Algorithm 1).
+    fn cartesian_candidates(
+        &self,
+        base_next: &Pose2,
+        q_curr: &JointVec,
+        count: usize,
+        rng: &mut ChaCha8Rng,
+        out_of_time: OutOfTime<'_>,
+        out: &mut Vec<Candidate>,
+    ) -> (FilterCounts, bool) {
         let p = &self.params;
         let mut counts = FilterCounts::default();
         let base = base_iso(base_next);
@@ -105,10 +214,7 @@ impl Planner<'_> {
         // v_eef · T_step relative to the base.
         let centre = self.robot.chain.fk(q_curr).translation.vector;
         let radius = p.reach_radius_m();
-        let (sin_lo, sin_hi) = (
-            p.min_elevation_deg.to_radians().sin(),
-            p.max_elevation_deg.to_radians().sin(),
-        );
+        let (sin_lo, sin_hi) = self.elevation_band();
         let mut frames = [Iso3::identity(); MAX_DOF];
         for _ in 0..count {
             if out_of_time() {
@@ -143,12 +249,9 @@ impl Planner<'_> {
             };
             let pos_map = base * na::Point3::from(centre + offset);
             let pos_glam = Vec3::new(pos_map.x as f32, pos_map.y as f32, pos_map.z as f32);
-            match self.grid.spec().voxel_of(pos_glam) {
-                Some(c) if self.grid.label(self.grid.spec().index(c)).is_free() => {}
-                _ => {
-                    counts.occupied += 1;
-                    continue;
-                }
+            if !self.camera_free(pos_glam) {
+                counts.occupied += 1;
+                continue;
             }
             let rot = view_rotation(dir, roll);
             let camera = from_parry_pose(&parry3d::math::Pose::from_parts(pos_glam, rot));
@@ -167,11 +270,7 @@ impl Planner<'_> {
                 counts.limits += 1;
                 continue;
             }
-            self.robot.chain.joint_frames(&sol.q, &mut frames);
-            if self
-                .collider
-                .arm_collides(self.grid, &self.arm, &self.robot.chain, &frames, &base)
-            {
+            if !self.arm_clear(&sol.q, &base, &mut frames) {
                 counts.collision += 1;
                 continue;
             }

@@ -33,5 +33,5 @@ pub use candidates::{Candidate, FilterCounts};
 pub use collider::SceneCollider;
 pub use error::PlanError;
 pub use ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet};
-pub use params::{IgWeighting, PlannerParams};
+pub use params::{IgWeighting, PlannerParams, Sampler};
 pub use planner::{MeasuredState, Method, PlannedView, Planner, ViewPlan, WindowPlan};

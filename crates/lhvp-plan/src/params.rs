@@ -33,13 +33,57 @@ impl IgWeighting {
     /// Parse a name of [`IgWeighting::name`]; the error says what is
     /// allowed.
     pub fn parse(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|w| w.name() == s)
-            .ok_or_else(|| {
-                let names = Self::ALL.map(Self::name);
-                format!("`{s}` is not a weighting; allowed: {}", names.join(", "))
-            })
+        parse_named(s, &Self::ALL, Self::name, "a weighting")
+    }
+}
+
+/// One of `all` by its `name`, or an error saying what `s` is not and what
+/// is allowed.
+fn parse_named<T: Copy>(
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    what: &str,
+) -> Result<T, String> {
+    all.iter().copied().find(|v| name(*v) == s).ok_or_else(|| {
+        let names: Vec<_> = all.iter().map(|v| name(*v)).collect();
+        format!("`{s}` is not {what}; allowed: {}", names.join(", "))
+    })
+}
+
+/// How a step's candidate views are drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampler {
+    /// The paper's Algorithm 1: camera positions uniform in the ball of
+    /// `v_eef · T_step` about the current camera, viewing directions
+    /// uniform over the elevation band, then IK for each. Most samples lie
+    /// where the arm cannot be in one step. `lhvp-nofilter` always uses it
+    /// (it is the paper's ablation of the reach filter).
+    #[default]
+    Cartesian,
+    /// Joint configurations uniform in each joint's reach over the time the
+    /// arm has (and within its position limits), then FK to the camera
+    /// pose: every sample is reachable by construction, and is kept unless
+    /// the camera is in occupied space or outside the grid, looks outside
+    /// the elevation band, or the arm touches the scene.
+    Joint,
+}
+
+impl Sampler {
+    /// Every sampler, by its config name.
+    pub const ALL: [Self; 2] = [Self::Cartesian, Self::Joint];
+
+    /// The name in config files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cartesian => "cartesian",
+            Self::Joint => "joint",
+        }
+    }
+
+    /// Parse a name of [`Sampler::name`]; the error says what is allowed.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        parse_named(s, &Self::ALL, Self::name, "a sampler")
     }
 }
 
@@ -89,6 +133,8 @@ pub struct PlannerParams {
     pub beam_width: usize,
     /// What a newly seen voxel is worth (see [`IgWeighting`]).
     pub ig_weighting: IgWeighting,
+    /// How candidates are drawn (see [`Sampler`]).
+    pub sampler: Sampler,
     /// The base stands still this long at every base pose, s: the arm has
     /// `T_step + stop_s` between poses, so the candidate sphere is
     /// `v_eef · (T_step + stop_s)` and the reach time may be that long.
@@ -120,6 +166,7 @@ impl Default for PlannerParams {
             reach_filter: true,
             beam_width: 4,
             ig_weighting: IgWeighting::default(),
+            sampler: Sampler::default(),
             stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,

@@ -677,6 +677,8 @@ impl<'a> Planner<'a> {
         (method == Method::LhvpNoFilter).then(|| Planner {
             params: PlannerParams {
                 reach_filter: false,
+                // The paper's ablation: its sampler, without the filter.
+                sampler: crate::params::Sampler::Cartesian,
                 ..self.params
             },
             arm: self.arm.clone(),

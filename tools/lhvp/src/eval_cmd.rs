@@ -59,6 +59,11 @@ pub struct EvalArgs {
     /// paper's count).
     #[arg(long, value_parser = lhvp_plan::IgWeighting::parse)]
     ig_weighting: Option<lhvp_plan::IgWeighting>,
+    /// How the planner draws candidates: cartesian (the paper's ball of
+    /// camera positions, then IK) or joint (each joint within its reach,
+    /// then FK); lhvp-nofilter always samples cartesian.
+    #[arg(long, value_parser = lhvp_plan::Sampler::parse)]
+    sampler: Option<lhvp_plan::Sampler>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.
     #[arg(long)]
@@ -134,6 +139,9 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     }
     if let Some(w) = a.ig_weighting {
         c.ig_weighting = w;
+    }
+    if let Some(s) = a.sampler {
+        c.sampler = s;
     }
     // Every run's parameters are checked before any runs.
     let mut p = lhvp_plan::PlannerParams {

@@ -248,9 +248,10 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         .collect();
     println!("per target: {}", per_target.join(", "));
     println!(
-        "filters over the patrol: sampled {}, camera in occupied space {}, IK failed {}, beyond TVP reach {}, joint limits {}, collision {}, kept {}",
+        "filters over the patrol: sampled {}, camera in occupied space {}, looking outside the elevation band {}, IK failed {}, beyond TVP reach {}, joint limits {}, collision {}, kept {}",
         totals.sampled,
         totals.occupied,
+        totals.elevation,
         totals.ik_failed,
         totals.reach,
         totals.limits,

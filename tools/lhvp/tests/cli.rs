@@ -625,7 +625,20 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         "ig_weighting = \"per-target\"",
         "ig_weighting = \"pixels\"",
     );
+    let sampler = shipped_but(
+        "sampler.toml",
+        "sampler = \"cartesian\"",
+        "sampler = \"polar\"",
+    );
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["sim", "--config", &sampler],
+            "sampler`: `polar` is not a sampler; allowed: cartesian, joint",
+        ),
+        (
+            vec!["eval", "--sampler", "polar"],
+            "allowed: cartesian, joint",
+        ),
         (
             vec!["sim", "--config", &weighting],
             "ig_weighting`: `pixels` is not a weighting; allowed: voxels, per-target",
