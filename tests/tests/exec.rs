@@ -31,6 +31,34 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
+/// Committed views with a zero gain, counted from `views.csv`'s `ig`
+/// column (not from the summary).
+fn zero_gain_in_views_csv(dir: &Path) -> u64 {
+    let csv = String::from_utf8(read(&dir.join("views.csv"))).unwrap_or_default();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let ig = header
+        .iter()
+        .position(|h| *h == "ig")
+        .unwrap_or_else(|| panic!("no ig column: {header:?}"));
+    lines.filter(|l| l.split(',').nth(ig) == Some("0")).count() as u64
+}
+
+/// A planner starved of candidates (M = 2) commits views that see nothing
+/// new, and `summary.json` counts them as views.csv shows them.
+#[test]
+fn zero_gain_views_are_counted_in_the_summary() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 2;
+    let dir = out_dir("zero-gain");
+    let (summary, _, _) =
+        sim_to_folder(&patrol, &SimConfig::default(), &dir).unwrap_or_else(|e| panic!("{e}"));
+    let zero = zero_gain_in_views_csv(&dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(zero > 0, "no zero-gain view with M = 2");
+    assert_eq!(summary.views.zero_gain as u64, zero);
+}
+
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -191,6 +219,12 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
         json["timing"]["tick_compute"]["p999_us"]
             .as_f64()
             .is_some_and(|p| p > 0.0)
+    );
+
+    assert_eq!(
+        json["views"]["zero_gain"].as_u64(),
+        Some(zero_gain_in_views_csv(&dir_a)),
+        "{json}"
     );
 
     // The same seed again: the same setpoints and the same recording, byte

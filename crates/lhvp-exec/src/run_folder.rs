@@ -126,6 +126,9 @@ pub struct SummaryViews {
     pub max_q_err_rad: f64,
     /// One line per view that was not on time, saying why.
     pub misses: Vec<String>,
+    /// Committed views whose gain, in the planner's voxel model, was zero:
+    /// steps that looked at nothing new.
+    pub zero_gain: usize,
 }
 
 /// Plans.
@@ -304,6 +307,12 @@ pub fn summarize_as(
             max_late_s,
             max_q_err_rad,
             misses,
+            zero_gain: run
+                .recorded
+                .plans
+                .iter()
+                .filter(|p| p.view.is_some_and(|v| v.ig == 0))
+                .count(),
         },
         plans: SummaryPlans {
             requests: c.requests,
