@@ -52,30 +52,33 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
     };
     let file = src.display();
     let r: RawPlanner = parse_toml(&file, &src.read_text()?)?;
-    let ig_weighting = match r.ig_weighting.as_deref() {
-        None => IgWeighting::default(),
-        Some(name) => IgWeighting::parse(name).map_err(|message| {
-            LoadError::new(
-                file.clone(),
-                LoadErrorKind::Invalid {
-                    key: "ig_weighting".into(),
-                    message,
-                },
-            )
-        })?,
-    };
-    let sampler = match r.sampler.as_deref() {
-        None => Sampler::default(),
-        Some(name) => Sampler::parse(name).map_err(|message| {
-            LoadError::new(
-                file.clone(),
-                LoadErrorKind::Invalid {
-                    key: "sampler".into(),
-                    message,
-                },
-            )
-        })?,
-    };
+    // A named choice: its default when absent, else its parse, the error
+    // naming the file and the key.
+    fn named<T: Default>(
+        file: &str,
+        key: &str,
+        value: Option<&str>,
+        parse: fn(&str) -> Result<T, String>,
+    ) -> Result<T, LoadError> {
+        value.map_or(Ok(T::default()), |name| {
+            parse(name).map_err(|message| {
+                LoadError::new(
+                    file.to_string(),
+                    LoadErrorKind::Invalid {
+                        key: key.into(),
+                        message,
+                    },
+                )
+            })
+        })
+    }
+    let ig_weighting = named(
+        &file,
+        "ig_weighting",
+        r.ig_weighting.as_deref(),
+        IgWeighting::parse,
+    )?;
+    let sampler = named(&file, "sampler", r.sampler.as_deref(), Sampler::parse)?;
     let params = PlannerParams {
         max_candidates: r.max_candidates,
         window: r.window,
