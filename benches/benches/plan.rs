@@ -58,6 +58,8 @@ fn bench(c: &mut Criterion) {
         base: poses[5],
         q: plan.views[5].q,
         progress_m: None,
+        next_step: None,
+        reach_time_s: None,
     };
     let seen = plan
         .views

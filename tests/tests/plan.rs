@@ -769,6 +769,8 @@ fn the_window_recovers_from_a_perturbed_state() {
         base: poses[3],
         q: ready(&w),
         progress_m: None,
+        next_step: None,
+        reach_time_s: None,
     };
     // Perturbed: 0.3 m off the path, 0.4 m late, and the arm 0.25 rad off.
     let mut q = ready(&w);
@@ -784,6 +786,8 @@ fn the_window_recovers_from_a_perturbed_state() {
         base: off,
         q,
         progress_m: None,
+        next_step: None,
+        reach_time_s: None,
     };
     // Greedy plans the one view it commits; the beam search the window.
     for (state, first, method, len) in [
@@ -819,6 +823,8 @@ fn the_window_recovers_from_a_perturbed_state() {
         base: path.pose_at(3.0 * p.spacing_m() + 0.3),
         q: ready(&w),
         progress_m: None,
+        next_step: None,
+        reach_time_s: None,
     };
     let win = pl.plan_window(Method::Lhvp, path, &poses, &early, &seen, &mut || false);
     assert_eq!(win.views[0].step, 4);
@@ -856,6 +862,8 @@ fn the_window_methods_plan_as_their_names_say() {
             base: poses[k],
             q: ready(&w),
             progress_m: None,
+            next_step: None,
+            reach_time_s: None,
         };
         let g = one.plan_window(
             Method::LhvpLookahead,
@@ -922,6 +930,8 @@ fn the_budget_stops_planning_and_says_so() {
         base: poses[0],
         q: ready(&w),
         progress_m: None,
+        next_step: None,
+        reach_time_s: None,
     };
     let win = pl.plan_window(
         Method::Lhvp,
@@ -1242,4 +1252,34 @@ fn the_joint_sampler_keeps_more_of_the_same_samples_than_the_cartesian_one() {
             .iter()
             .all(|j| cart_out.iter().all(|c| c.q != j.q))
     );
+}
+
+/// The gains of a step's candidates are scored on every core; the views
+/// chosen are the same on one thread as on several, for either sampler.
+#[test]
+fn plans_are_bit_identical_for_any_thread_count() {
+    let w = world("triangle");
+    for sampler in lhvp_plan::Sampler::ALL {
+        let p = PlannerParams {
+            sampler,
+            ..params(&w, 160)
+        };
+        let pl = planner(&w, p);
+        let poses = path_poses(&pl, &w, "zigzag");
+        let hashes: Vec<u64> = [1, 2, 3]
+            .into_iter()
+            .map(|n| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n)
+                    .build()
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .install(|| patrol(&pl, &w, &poses[..8], pl.empty_seen()).golden_hash())
+            })
+            .collect();
+        assert!(
+            hashes.iter().all(|h| *h == hashes[0]),
+            "{}: {hashes:x?}",
+            sampler.name()
+        );
+    }
 }

@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use lhvp_exec::Schedule;
 use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_plan::{IgWeighting, Method, Sampler};
@@ -92,6 +93,13 @@ pub struct EvalConfig {
     /// keeps the paper's Cartesian sampler).
     #[serde(serialize_with = "sampler_name")]
     pub sampler: Sampler,
+    /// When the executor plans each view, in every run.
+    #[serde(serialize_with = "schedule_name")]
+    pub schedule: Schedule,
+}
+
+fn schedule_name<S: serde::Serializer>(w: &Schedule, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(w.name())
 }
 
 fn sampler_name<S: serde::Serializer>(w: &Sampler, s: S) -> Result<S::Ok, S::Error> {
@@ -131,6 +139,7 @@ impl EvalConfig {
             methods: vec![Method::Lhvp, Method::Nearest, Method::LhvpLookahead],
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
+            schedule: Schedule::Pipelined,
         }
     }
 
@@ -355,6 +364,7 @@ pub fn run_one(
         method,
         exec: lhvp_exec::ExecConfig {
             camera_rate_hz: patrol.robot.camera_rate_hz,
+            schedule: cfg.schedule,
             ..lhvp_exec::ExecConfig::default()
         },
         ..SimConfig::default()

@@ -22,13 +22,30 @@
 //! - when progress reaches `s_{k+1}`, the view committed for `k + 1` is due:
 //!   on time if the arm has arrived, late if it arrives after, missed if it
 //!   was never adopted or the next boundary comes first.
+//!
+//! Pipelined ([`Schedule::Pipelined`], the default), the next view is
+//! planned while the arm travels to the one before it:
+//! - when a trajectory to view `k` is adopted, the tick requests view
+//!   `k + 1` from the committed configuration of `k`, at rest
+//!   ([`PlanRequest::ahead_of`]); the worker counts view `k` as seen as
+//!   planned;
+//! - at the capture of view `k` (on time or late) that plan is adopted on
+//!   the next tick, so the motion to `k + 1` has the whole step; if it has
+//!   not arrived yet it is adopted the tick it does;
+//! - a capture with the measured arm farther than
+//!   [`ExecConfig::replan_deviation_rad`] from the committed configuration
+//!   drops it and replans at once from the measured capture (counted in
+//!   [`ExecCounters::replans`]), as does a capture with nothing on its way;
+//! - the first view, and any step boundary with nothing planned for the
+//!   next view (after a hold, a late or empty plan), is planned at the
+//!   boundary as above.
 
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointLimits, JointVec};
 use lhvp_motion::{SampledTrajectory, Setpoint};
 use lhvp_world::{BasePath, PathIndex, Pose2};
 
-use crate::tick::{Core, ExecConfig, HoldReason, Mode, TickInput, TickOutput};
+use crate::tick::{Core, ExecConfig, HoldReason, Mode, Schedule, TickInput, TickOutput};
 
 /// How far back and ahead of the tracked progress odometry is projected
 /// onto the path, m. Wide enough for any honest motion in one odometry
@@ -58,6 +75,20 @@ pub struct PlanRequest {
     /// The view executed since the previous request, if any, so the worker
     /// knows what has really been seen.
     pub executed: Option<ExecutedView>,
+    /// Pipelined: the committed view the arm is on its way to. The worker
+    /// plans the view after it (counting this one as seen, as planned),
+    /// with the motion from `start`, the arm at rest there. `None`: plan
+    /// the view after `progress_m` from `start`.
+    pub ahead_of: Option<CommittedView>,
+}
+
+/// A view committed to and not yet taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommittedView {
+    /// Its step.
+    pub step: usize,
+    /// Its joint configuration.
+    pub q: JointVec,
 }
 
 /// A view as executed: where the base and the arm really were when it was
@@ -236,6 +267,11 @@ pub struct ExecCounters {
     /// Step boundaries at which no request could be issued (one was
     /// outstanding, or the executor was faulted).
     pub requests_skipped: u64,
+    /// Pipelined plans adopted at the capture of the view before them.
+    pub pipelined: u64,
+    /// Pipelined plans dropped because the measured capture deviated from
+    /// the committed view beyond the threshold (each replanned at once).
+    pub replans: u64,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -266,6 +302,15 @@ pub struct Executor {
     executed: Option<ExecutedView>,
     last_joints: Option<JointVec>,
     counters: ExecCounters,
+    pipeline: bool,
+    replan_deviation_rad: f64,
+    /// The step an outstanding pipelined request plans.
+    ahead: Option<usize>,
+    /// A pipelined plan received, its trajectory in the core's next slot,
+    /// waiting for the capture of the view before it.
+    staged: Option<Commit>,
+    /// A view captured whose pipelined successor has not arrived yet.
+    waiting: Option<usize>,
 }
 
 impl Executor {
@@ -301,6 +346,11 @@ impl Executor {
             executed: None,
             last_joints: None,
             counters: ExecCounters::default(),
+            pipeline: cfg.schedule == Schedule::Pipelined,
+            replan_deviation_rad: cfg.replan_deviation_rad,
+            ahead: None,
+            staged: None,
+            waiting: None,
         }
     }
 
@@ -450,10 +500,25 @@ impl Executor {
         };
         self.core.set_base_check(base);
         let core = self.core.tick(input);
+        let mut request = None;
         if self.core.counters().adopted > adopted_before
             && let Some((_, c)) = self.prepared.take()
         {
             self.commit = Some(c);
+            // Pipelined: the view after it is planned while the arm travels.
+            if self.pipeline && c.step + 1 < self.pose_s.len() && self.pending.is_none() {
+                let start = Setpoint::at_rest(c.target);
+                request = Some(self.request(
+                    tick,
+                    c.step,
+                    start,
+                    input,
+                    Some(CommittedView {
+                        step: c.step,
+                        q: c.target,
+                    }),
+                ));
+            }
         }
         if self
             .prepared
@@ -473,7 +538,6 @@ impl Executor {
         });
         let mut view = None;
         let mut settled = None;
-        let mut request = None;
 
         // The plan a view that fell due was waiting for came late or empty:
         // nothing will take the arm there (without this, the last view of a
@@ -554,26 +618,84 @@ impl Executor {
                     self.due = Some((k, tick));
                 }
             }
-            if k + 1 < self.pose_s.len() {
-                if self.pending.is_none() && core.mode != Mode::Faulted {
-                    let at_tick = tick + self.budget_ticks;
-                    let r = PlanRequest {
-                        id: self.next_id,
-                        step: k,
-                        at_tick,
-                        start: self.core.setpoint_at(at_tick),
-                        base,
-                        progress_m: self.progress_m,
-                        executed: self.executed.take(),
-                    };
-                    self.next_id += 1;
-                    self.pending = Some((r.id, at_tick));
-                    self.counters.requests += 1;
-                    request = Some(r);
+            // Pipelined, a plan for the next view already on its way
+            // (or adopted) needs no request here.
+            let covered = self.pipeline
+                && (self.ahead == Some(k + 1)
+                    || self.staged.is_some_and(|c| c.step == k + 1)
+                    || self.prepared.is_some_and(|(_, c)| c.step == k + 1)
+                    || self.commit.is_some_and(|c| c.step == k + 1));
+            if self.staged.is_some_and(|c| c.step <= k) {
+                // For a view whose turn has passed.
+                self.staged = None;
+            }
+            if k + 1 < self.pose_s.len() && !covered {
+                if self.pending.is_none() && request.is_none() && core.mode != Mode::Faulted {
+                    request = Some(self.boundary_request(tick, k, input));
                 } else {
                     self.counters.requests_skipped += 1;
                 }
             }
+        }
+
+        // Pipelined: the capture of a view starts the motion to the next.
+        let taken_now = [view, settled]
+            .into_iter()
+            .flatten()
+            .filter(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
+            .map(|v| v.step)
+            .next_back();
+        if self.pipeline
+            && let Some(k) = taken_now
+            && k + 1 < self.pose_s.len()
+            && core.mode != Mode::Faulted
+        {
+            let deviation = match (q_meas, self.commit) {
+                (Some(q), Some(c)) if c.step == k => q.max_abs_diff(&c.target),
+                _ => f64::NAN,
+            };
+            let staged = self.staged.filter(|c| c.step == k + 1);
+            let mut replan = false;
+            // NaN (no measured arm) deviates too.
+            let within = deviation <= self.replan_deviation_rad;
+            if !within {
+                // The plan made from the committed view does not hold.
+                if staged.is_some() || self.ahead == Some(k + 1) {
+                    self.counters.replans += 1;
+                }
+                replan = true;
+            } else if let Some(c) = staged {
+                self.staged = None;
+                self.core.adopt_at(tick + 1);
+                self.prepared = Some((tick + 1, c));
+                self.counters.pipelined += 1;
+            } else if self.ahead == Some(k + 1) {
+                self.waiting = Some(k);
+            } else {
+                replan = true;
+            }
+            if replan {
+                self.staged = None;
+                self.waiting = None;
+                if self.ahead.take().is_some() {
+                    // Its result will be stale.
+                    self.pending = None;
+                }
+                if self.pending.is_none() && request.is_none() {
+                    request = Some(self.boundary_request(tick, k, input));
+                } else {
+                    self.counters.requests_skipped += 1;
+                }
+            }
+        }
+        // Pipelined: the plan a captured view waited for came late or empty.
+        if matches!(delivered, Delivery::Late | Delivery::Empty)
+            && let Some(k) = self.waiting.take()
+            && self.pending.is_none()
+            && request.is_none()
+            && core.mode != Mode::Faulted
+        {
+            request = Some(self.boundary_request(tick, k, input));
         }
 
         let taken = |v: Option<ViewEvent>| {
@@ -598,6 +720,47 @@ impl Executor {
         }
     }
 
+    /// A request issued at `tick`, adopted `budget_ticks` later, for the
+    /// view after `step` (after `ahead_of`'s, when given), with the motion
+    /// from `start`.
+    fn request(
+        &mut self,
+        tick: u64,
+        step: usize,
+        start: Setpoint,
+        input: &TickInput,
+        ahead_of: Option<CommittedView>,
+    ) -> PlanRequest {
+        let at_tick = tick + self.budget_ticks;
+        let r = PlanRequest {
+            id: self.next_id,
+            step,
+            at_tick,
+            start,
+            base: input.odom.map(|o| o.pose).unwrap_or(Pose2 {
+                x_m: f64::NAN,
+                y_m: f64::NAN,
+                yaw_rad: f64::NAN,
+            }),
+            progress_m: self.progress_m,
+            executed: self.executed.take(),
+            ahead_of,
+        };
+        self.next_id += 1;
+        self.pending = Some((r.id, at_tick));
+        self.ahead = ahead_of.map(|c| c.step + 1);
+        self.counters.requests += 1;
+        r
+    }
+
+    /// The request at a step boundary (or a capture that must replan):
+    /// from the setpoint the tick will command at the adoption tick.
+    fn boundary_request(&mut self, tick: u64, step: usize, input: &TickInput) -> PlanRequest {
+        let start = self.core.setpoint_at(tick + self.budget_ticks);
+        self.staged = None;
+        self.request(tick, step, start, input, None)
+    }
+
     fn receive(&mut self, tick: u64, r: &mut PlanResult) -> Delivery {
         let Some((id, at)) = self.pending else {
             return Delivery::Stale;
@@ -606,6 +769,7 @@ impl Executor {
             return Delivery::Stale;
         }
         self.pending = None;
+        let ahead = self.ahead.take();
         if at < tick {
             self.counters.late_plans += 1;
             return Delivery::Late;
@@ -615,15 +779,25 @@ impl Executor {
             return Delivery::Empty;
         }
         std::mem::swap(self.core.next_slot(), &mut r.traj);
-        self.core.adopt_at(at);
-        self.prepared = Some((
-            at,
-            Commit {
-                step: r.step,
-                target: r.target,
-            },
-        ));
+        let c = Commit {
+            step: r.step,
+            target: r.target,
+        };
         self.counters.accepted += 1;
+        if ahead.is_some() {
+            if self.waiting.is_some_and(|k| k + 1 == c.step) {
+                // Its view before is taken and the arm rests there: now.
+                self.waiting = None;
+                self.core.adopt_at(tick);
+                self.prepared = Some((tick, c));
+                self.counters.pipelined += 1;
+            } else {
+                self.staged = Some(c);
+            }
+            return Delivery::Accepted;
+        }
+        self.core.adopt_at(at);
+        self.prepared = Some((at, c));
         Delivery::Accepted
     }
 }

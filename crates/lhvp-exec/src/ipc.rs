@@ -184,8 +184,9 @@ pub struct RunConfig {
     pub method: Method,
     /// Executor settings.
     pub exec: ExecConfig,
-    /// Planning budget as a fraction of T_step.
-    pub budget_fraction: f64,
+    /// Planning budget as a fraction of T_step (`None`: the schedule's
+    /// default).
+    pub budget_fraction: Option<f64>,
     /// The run folder.
     pub out: PathBuf,
     /// Patrol start, monotonic ns (now when `None`).
@@ -458,7 +459,9 @@ pub fn run_executor(
         max_traj_s,
         limits,
         init,
+        boundary_reach_s,
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
+    let pose_s = init.pose_s.clone();
     // One executor per prefix, one writer per service: refused before the
     // run folder is touched.
     // The role first, before any node or service: one per prefix, atomically.
@@ -550,6 +553,8 @@ pub fn run_executor(
             ns: (0.9 * budget_s * 1e9) as u64,
         },
         seen: patrol.carried_seen.as_ref(),
+        boundary_reach_s,
+        pose_s: &pose_s,
     };
     let t0 = cfg
         .start_ns

@@ -37,7 +37,7 @@ pub mod wire;
 pub mod worker;
 
 pub use executor::{
-    Delivery, ExecCounters, ExecOutput, ExecutedView, Executor, PlanRequest, PlanResult,
-    PlanStatus, Trigger, ViewEvent, ViewOutcome,
+    CommittedView, Delivery, ExecCounters, ExecOutput, ExecutedView, Executor, PlanRequest,
+    PlanResult, PlanStatus, Trigger, ViewEvent, ViewOutcome,
 };
-pub use tick::{Core, ExecConfig, FaultReason, HoldReason, Mode, TickInput, TickOutput};
+pub use tick::{Core, ExecConfig, FaultReason, HoldReason, Mode, Schedule, TickInput, TickOutput};

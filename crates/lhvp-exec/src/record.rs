@@ -31,7 +31,7 @@ use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
 use crate::worker::PlanLog;
 
 /// Message encoding of every topic.
-pub const ENCODING: &str = "lhvp-wire-v2";
+pub const ENCODING: &str = "lhvp-wire-v3";
 /// Topic of the executor's settings.
 pub const TOPIC_INIT: &str = "/lhvp/init";
 /// Topic of the plans handed to the tick.

@@ -78,6 +78,10 @@ pub struct SummaryParams {
     pub ig_weighting: String,
     /// How the planner drew its candidates (`cartesian` or `joint`).
     pub sampler: String,
+    /// When each view was planned (`pipelined` or `at-boundary`).
+    pub schedule: String,
+    /// Pipelined: the capture deviation that replans, rad.
+    pub replan_deviation_rad: f64,
     /// Hz.
     pub tick_hz: f64,
     /// Hz.
@@ -151,6 +155,11 @@ pub struct SummaryPlans {
     pub empty: u64,
     /// Boundaries with a request still outstanding.
     pub skipped: u64,
+    /// Pipelined plans adopted at the capture of the view before them.
+    pub pipelined: u64,
+    /// Pipelined plans dropped for a capture that deviated beyond
+    /// `params.replan_deviation_rad`, each replanned at once.
+    pub replans: u64,
 }
 
 /// Safety.
@@ -283,6 +292,8 @@ pub fn summarize_as(
             seed: p.seed,
             ig_weighting: p.ig_weighting.name().into(),
             sampler: p.sampler.name().into(),
+            schedule: exec.schedule.name().into(),
+            replan_deviation_rad: exec.replan_deviation_rad,
             tick_hz: exec.tick_hz,
             camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,
@@ -323,6 +334,8 @@ pub fn summarize_as(
             over_budget: run.over_budget,
             empty: c.empty_plans,
             skipped: c.requests_skipped,
+            pipelined: c.pipelined,
+            replans: c.replans,
         },
         safety: SummarySafety {
             final_mode: format!("{:?}", run.final_mode),

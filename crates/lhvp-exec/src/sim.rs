@@ -27,7 +27,7 @@ use lhvp_world::{BasePath, Camera, Pose2, VoxelGrid};
 use crate::executor::{ExecCounters, ExecutedView, Executor, ViewEvent};
 use crate::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
 use crate::telemetry::Telemetry;
-use crate::tick::{Counters, ExecConfig, FaultReason, Mode, TickInput};
+use crate::tick::{Counters, ExecConfig, FaultReason, Mode, Schedule, TickInput};
 use crate::wire::ExecInit;
 use crate::worker::{Budget, WorkerJob, handoff, run_worker};
 
@@ -186,9 +186,10 @@ pub struct SimConfig {
     pub arm: MockArmConfig,
     /// Planning method.
     pub method: Method,
-    /// The planning budget as a fraction of `T_step` (issue default 0.2):
-    /// a plan is adopted this long after its request.
-    pub budget_fraction: f64,
+    /// The planning budget as a fraction of `T_step`: a plan is due this
+    /// long after its request. `None`: the schedule's
+    /// [`Schedule::default_budget_fraction`].
+    pub budget_fraction: Option<f64>,
     /// Time the run goes on after the base has finished or the executor
     /// faulted, s.
     pub tail_s: f64,
@@ -205,7 +206,7 @@ impl Default for SimConfig {
             base: MockBaseConfig::default(),
             arm: MockArmConfig::default(),
             method: Method::Lhvp,
-            budget_fraction: 0.2,
+            budget_fraction: None,
             tail_s: 0.5,
             base_faults: [None; 4],
             arm_faults: [None; 4],
@@ -289,14 +290,24 @@ pub struct Setup<'a> {
     pub limits: Vec<lhvp_kin::JointLimits>,
     /// The executor's construction, as recorded.
     pub init: ExecInit,
+    /// The arm's time to a view planned at a step boundary, when the
+    /// planner's reach time is longer (pipelined), s.
+    pub boundary_reach_s: Option<f64>,
 }
+
+/// What a pipelined view's motion leaves of the step, s: the tick from the
+/// capture to the adoption, and the odometry period by which the base's
+/// arrival at a pose is seen late (both at most 20 ms at the bounds a run
+/// accepts), with room.
+pub const PIPELINE_MARGIN_S: f64 = 0.05;
 
 /// Derive a runtime's [`Setup`].
 pub fn setup<'a>(
     patrol: &'a Patrol,
     exec: &ExecConfig,
-    budget_fraction: f64,
+    budget_fraction: Option<f64>,
 ) -> Result<Setup<'a>, SimError> {
+    let budget_fraction = budget_fraction.unwrap_or(exec.schedule.default_budget_fraction());
     if !(exec.tick_hz >= 100.0 && exec.tick_hz <= 1000.0) {
         return Err(SimError::Invalid(format!(
             "tick rate {} Hz: allowed 100 ..= 1000 Hz",
@@ -311,8 +322,18 @@ pub fn setup<'a>(
     let mut params = patrol.params;
     let budget_s = params.t_step_s * budget_fraction;
     // From the request at P_k to the base at P_{k+1}: the stop at P_k and
-    // the walk, less the planning budget.
-    params.reach_time_s = Some(params.t_step_s + params.stop_s - budget_s);
+    // the walk, less the planning budget. Pipelined, the motion starts at
+    // the capture at P_k and has all of it; only a plan made at a boundary
+    // (the first, or one after a hold) has the shorter time.
+    let step_s = params.t_step_s + params.stop_s;
+    let boundary_reach_s = step_s - budget_s;
+    params.reach_time_s = Some(if exec.schedule == Schedule::Pipelined {
+        // Less the tick between the capture and the adoption, and the
+        // odometry period by which the base's arrival can be seen late.
+        step_s - PIPELINE_MARGIN_S
+    } else {
+        boundary_reach_s
+    });
     params.jerk_limited_reach = true;
     let planner = patrol.planner(params)?;
     let poses = planner.poses(&patrol.path)?;
@@ -345,6 +366,7 @@ pub fn setup<'a>(
         max_traj_s,
         limits,
         init,
+        boundary_reach_s: (exec.schedule == Schedule::Pipelined).then_some(boundary_reach_s),
     })
 }
 
@@ -363,7 +385,9 @@ pub fn run_sim<W: Write + Seek + Send>(
         max_traj_s,
         limits,
         init,
+        boundary_reach_s,
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
+    let pose_s = init.pose_s.clone();
     let total = patrol.path.length_m();
     let period = exec_cfg.period_ns();
     let dt = 1.0 / exec_cfg.tick_hz;
@@ -416,6 +440,8 @@ pub fn run_sim<W: Write + Seek + Send>(
         limits: &limits,
         budget: Budget::Work,
         seen: patrol.carried_seen.as_ref(),
+        boundary_reach_s,
+        pose_s: &pose_s,
     };
     let rjob = RecorderJob {
         mcap: sinks.mcap,

@@ -4,6 +4,56 @@ use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointLimits, JointVec};
 use lhvp_motion::{Brake, SampledTrajectory, Setpoint, SetpointChecker};
 
+/// When the executor plans each view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Schedule {
+    /// While the arm travels to the view before it, from the committed
+    /// configuration there; the motion starts at that view's capture, so
+    /// the arm has the whole step.
+    Pipelined,
+    /// At each step boundary, from the setpoint a planning budget ahead
+    /// (the paper's executor): the arm has the step less the budget.
+    AtBoundary,
+}
+
+impl Schedule {
+    /// Every schedule.
+    pub const ALL: [Schedule; 2] = [Schedule::Pipelined, Schedule::AtBoundary];
+
+    /// Its name in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Schedule::Pipelined => "pipelined",
+            Schedule::AtBoundary => "at-boundary",
+        }
+    }
+
+    /// The planning budget as a fraction of `T_step` when none is given:
+    /// at a boundary it is taken from the arm's time (0.2, the paper's
+    /// split); pipelined, the plan for a view runs beside the motion to the
+    /// one before it and is needed a step after its request, so half the
+    /// step leaves the other half for a capture that comes late.
+    pub fn default_budget_fraction(self) -> f64 {
+        match self {
+            Schedule::Pipelined => 0.5,
+            Schedule::AtBoundary => 0.2,
+        }
+    }
+
+    /// The schedule of a name, if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Parse a name of [`Schedule::name`]; the error says what is allowed.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::from_name(s).ok_or_else(|| {
+            let names: Vec<_> = Self::ALL.iter().map(|v| v.name()).collect();
+            format!("`{s}` is not a schedule; allowed: {}", names.join(", "))
+        })
+    }
+}
+
 /// Executor settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExecConfig {
@@ -30,6 +80,13 @@ pub struct ExecConfig {
     /// messages (plus 5 cm of noise) is a jump: the message is not taken
     /// and the executor holds ([`HoldReason::BaseJump`]), m/s.
     pub max_base_speed_mps: f64,
+    /// When each view is planned.
+    pub schedule: Schedule,
+    /// Pipelined: a view captured with the measured arm farther than this
+    /// from its committed configuration (largest joint difference) drops
+    /// the plan made from the committed one and replans from the measured
+    /// capture, rad.
+    pub replan_deviation_rad: f64,
 }
 
 impl Default for ExecConfig {
@@ -44,6 +101,8 @@ impl Default for ExecConfig {
             dwell_timeout_ns: 3_000_000_000,
             max_lateral_m: 1.0,
             max_base_speed_mps: 2.0,
+            schedule: Schedule::Pipelined,
+            replan_deviation_rad: 0.05,
         }
     }
 }

@@ -14,9 +14,10 @@ use lhvp_motion::Setpoint;
 use lhvp_world::{BasePath, Pose2};
 
 use crate::executor::{
-    Delivery, ExecOutput, ExecutedView, PlanRequest, PlanStatus, Trigger, ViewEvent, ViewOutcome,
+    CommittedView, Delivery, ExecOutput, ExecutedView, PlanRequest, PlanStatus, Trigger, ViewEvent,
+    ViewOutcome,
 };
-use crate::tick::{ExecConfig, FaultReason, HoldReason, Mode, TickInput, TickOutput};
+use crate::tick::{ExecConfig, FaultReason, HoldReason, Mode, Schedule, TickInput, TickOutput};
 
 /// A payload that does not decode.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -392,6 +393,19 @@ impl Wire for ExecutedView {
     }
 }
 
+impl Wire for CommittedView {
+    fn put(&self, e: &mut Enc<'_>) {
+        e.u64(self.step as u64);
+        self.q.put(e);
+    }
+    fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
+        Ok(CommittedView {
+            step: d.u64("committed step")? as usize,
+            q: JointVec::get(d)?,
+        })
+    }
+}
+
 impl Wire for PlanRequest {
     fn put(&self, e: &mut Enc<'_>) {
         e.u64(self.id);
@@ -401,6 +415,7 @@ impl Wire for PlanRequest {
         self.base.put(e);
         e.f64(self.progress_m);
         self.executed.put(e);
+        self.ahead_of.put(e);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
         Ok(PlanRequest {
@@ -411,6 +426,7 @@ impl Wire for PlanRequest {
             base: Pose2::get(d)?,
             progress_m: d.f64("request progress")?,
             executed: Option::get(d)?,
+            ahead_of: Option::get(d)?,
         })
     }
 }
@@ -484,6 +500,8 @@ impl Wire for ExecConfig {
         e.u64(self.dwell_timeout_ns);
         e.f64(self.max_lateral_m);
         e.f64(self.max_base_speed_mps);
+        e.u64((self.schedule == Schedule::Pipelined) as u64);
+        e.f64(self.replan_deviation_rad);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
         Ok(ExecConfig {
@@ -496,6 +514,12 @@ impl Wire for ExecConfig {
             dwell_timeout_ns: d.u64("dwell_timeout_ns")?,
             max_lateral_m: d.f64("max_lateral_m")?,
             max_base_speed_mps: d.f64("max_base_speed_mps")?,
+            schedule: match d.u64("schedule")? {
+                0 => Schedule::AtBoundary,
+                1 => Schedule::Pipelined,
+                _ => return Err(d.bad("schedule", "not 0 or 1")),
+            },
+            replan_deviation_rad: d.f64("replan_deviation_rad")?,
         })
     }
 }
@@ -557,6 +581,14 @@ impl ExecInit {
         finite_pos("camera_rate_hz", c.camera_rate_hz, c.tick_hz)?;
         finite_pos("max_lateral_m", c.max_lateral_m, 1e6)?;
         finite_pos("max_base_speed_mps", c.max_base_speed_mps, 1e6)?;
+        if !(c.replan_deviation_rad.is_finite()
+            && (0.0..=std::f64::consts::TAU).contains(&c.replan_deviation_rad))
+        {
+            return Err(format!(
+                "replan_deviation_rad {}: allowed 0 ..= 2π",
+                c.replan_deviation_rad
+            ));
+        }
         if !(c.check_tolerance.is_finite() && (0.0..=1.0).contains(&c.check_tolerance)) {
             return Err(format!(
                 "check_tolerance {}: allowed 0 ..= 1",

@@ -174,6 +174,33 @@ pub struct WorkerJob<'a> {
     pub budget: Budget,
     /// What earlier patrols saw (the planner's seen-set starts there).
     pub seen: Option<&'a lhvp_plan::SeenSet>,
+    /// The time the arm has to reach a view planned at a step boundary
+    /// when that is less than the planner's reach time (pipelined runs,
+    /// whose planner is set for the whole step), s.
+    pub boundary_reach_s: Option<f64>,
+    /// Arc lengths of the base poses, m: a pipelined view's motion has
+    /// the base's walk from the pose before (a short last segment gives
+    /// it less than a step).
+    pub pose_s: &'a [f64],
+}
+
+impl WorkerJob<'_> {
+    /// The time the arm has for a pipelined view at base pose `step`: the
+    /// planner's reach time, or less where the base walks less than a
+    /// step to it, s.
+    fn pipelined_reach_s(&self, step: usize) -> Option<f64> {
+        let p = self.planner.params();
+        let full = p.reach_time_s.unwrap_or(p.t_step_s);
+        let walk = match (
+            step.checked_sub(1).map(|i| self.pose_s.get(i)),
+            self.pose_s.get(step),
+        ) {
+            (Some(Some(a)), Some(b)) => (b - a) / p.v_base_mps,
+            _ => return None,
+        };
+        let t = walk + p.stop_s - crate::sim::PIPELINE_MARGIN_S;
+        (t < full).then_some(t.max(0.0))
+    }
 }
 
 /// Run the worker until `stop` is set: take each request, plan the window
@@ -212,17 +239,32 @@ pub fn run_worker(
             Budget::Wall { ns } => Some(t0 + Duration::from_nanos(ns)),
         };
         let mut out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
+        // Pipelined: the view the arm is on its way to counts as seen, as
+        // planned, and the view after it is planned with the whole step.
+        let ahead = req
+            .ahead_of
+            .filter(|c| c.step < job.poses.len() && c.q.is_finite());
+        let ahead_seen = ahead.map(|c| {
+            let mut s = seen.clone();
+            job.planner.observe(&job.poses[c.step], &c.q, &mut s);
+            s
+        });
         let state = MeasuredState {
             base: req.base,
             q: req.start.q,
             progress_m: Some(req.progress_m),
+            next_step: ahead.map(|c| c.step + 1),
+            reach_time_s: match ahead {
+                Some(c) => job.pipelined_reach_s(c.step + 1),
+                None => job.boundary_reach_s,
+            },
         };
         let window = job.planner.plan_window(
             job.method,
             job.path,
             job.poses,
             &state,
-            &seen,
+            ahead_seen.as_ref().unwrap_or(&seen),
             &mut out_of_time,
         );
         let plan_ns = t0.elapsed().as_nanos() as u64;

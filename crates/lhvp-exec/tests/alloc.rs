@@ -134,7 +134,14 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
     let cfg = ExecConfig::default();
     let limits = patrol.robot.robot.limits.clone();
     let budget_ticks = 200;
-    let mut exec = Executor::new(cfg, &limits, 6.0, patrol.path.clone(), pose_s, budget_ticks);
+    let mut exec = Executor::new(
+        cfg,
+        &limits,
+        6.0,
+        patrol.path.clone(),
+        pose_s.clone(),
+        budget_ticks,
+    );
     let mut base = MockBase::new(patrol.path.clone(), MockBaseConfig::default());
     let mut arm = MockArm::new(&limits, patrol.q_start, MockArmConfig::default());
     let (mut tick_side, worker_side) = handoff(3, 1.0 / cfg.tick_hz, 6.0);
@@ -152,6 +159,8 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
             limits: &limits,
             budget: Budget::Work,
             seen: None,
+            boundary_reach_s: Some(1.6),
+            pose_s: &pose_s,
         };
         s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
         for k in 0..6000u64 {

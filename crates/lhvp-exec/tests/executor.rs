@@ -3,7 +3,8 @@
 //! is dropped and counted, a view with no plan is counted as not adopted.
 
 use lhvp_exec::{
-    Delivery, ExecConfig, Executor, Mode, PlanResult, PlanStatus, TickInput, Trigger, ViewOutcome,
+    CommittedView, Delivery, ExecConfig, Executor, Mode, PlanResult, PlanStatus, Schedule,
+    TickInput, Trigger, ViewOutcome,
 };
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointDynamics, JointLimits, JointVec};
@@ -30,29 +31,50 @@ fn jv(v: &[f64]) -> JointVec {
 }
 
 /// A straight 4 m path, poses 1 m apart, walked at 0.5 m/s; the arm holds
-/// wherever it is commanded (ideal tracking).
+/// wherever it is commanded (ideal tracking), its measured state off by
+/// `offset` on joint 0.
 struct Bench {
     exec: Executor,
     period: u64,
     q: JointVec,
+    offset: f64,
 }
 
 impl Bench {
+    /// Planning at the boundaries (the tests before the pipelined ones).
     fn new() -> Self {
         Self::with_poses(vec![0.0, 1.0, 2.0, 3.0, 4.0])
     }
 
     /// Base poses at these arc lengths of the 4 m line.
     fn with_poses(pose_s: Vec<f64>) -> Self {
-        let cfg = ExecConfig::default();
+        Self::with(pose_s, Schedule::AtBoundary, 200)
+    }
+
+    /// Poses 1 m apart, pipelined, plans due `budget_ticks` after their
+    /// request.
+    fn pipelined(budget_ticks: u64) -> Self {
+        Self::with(
+            vec![0.0, 1.0, 2.0, 3.0, 4.0],
+            Schedule::Pipelined,
+            budget_ticks,
+        )
+    }
+
+    fn with(pose_s: Vec<f64>, schedule: Schedule, budget_ticks: u64) -> Self {
+        let cfg = ExecConfig {
+            schedule,
+            ..ExecConfig::default()
+        };
         let path = BasePath {
             name: "line".into(),
             points_m: vec![[0.0, 0.0], [4.0, 0.0]],
         };
         Self {
-            exec: Executor::new(cfg, &limits(), 10.0, path, pose_s, 200),
+            exec: Executor::new(cfg, &limits(), 10.0, path, pose_s, budget_ticks),
             period: cfg.period_ns(),
             q: jv(&[0.0, 0.0]),
+            offset: 0.0,
         }
     }
 
@@ -99,7 +121,7 @@ impl Bench {
             joints: Some(JointState {
                 seq: k + 1,
                 stamp: now,
-                q: self.q,
+                q: jv(&[self.q[0] + self.offset, self.q[1]]),
                 qd: JointVec::zeros(2),
             }),
             driver_dead: false,
@@ -432,6 +454,7 @@ fn a_base_off_the_path_jumping_along_it_or_dead_holds_and_back_on_track_resumes(
     // The bounds come from the config.
     let cfg = ExecConfig {
         max_lateral_m: 2.0,
+        schedule: Schedule::AtBoundary,
         ..ExecConfig::default()
     };
     let path = BasePath {
@@ -442,6 +465,7 @@ fn a_base_off_the_path_jumping_along_it_or_dead_holds_and_back_on_track_resumes(
         exec: Executor::new(cfg, &limits(), 10.0, path, vec![0.0, 1.0, 2.0], 200),
         period: cfg.period_ns(),
         q: jv(&[0.0, 0.0]),
+        offset: 0.0,
     };
     wide.tick_with(None, 0.0, 0.0, false);
     let o = wide.tick_with(None, 0.001, 1.5, false);
@@ -684,4 +708,174 @@ fn a_due_view_whose_plan_comes_late_is_not_adopted_and_the_patrol_finishes() {
     );
     assert_eq!(b.exec.counters().views_not_adopted, 1);
     assert!(b.exec.finished());
+}
+
+/// Pipelined: the first plan (requested at the first boundary) adopted at
+/// its tick; returns the request for the view after it, which the tick
+/// issues at that adoption.
+fn pipelined_start(b: &mut Bench, target: &[f64]) -> lhvp_exec::PlanRequest {
+    let req = b.tick(None).request.unwrap_or_else(|| panic!("request"));
+    assert_eq!(
+        req.ahead_of, None,
+        "the first view is planned at the boundary"
+    );
+    let mut res = b.answer(&req, target);
+    let at = req.at_tick;
+    while b.exec.core().next_tick() < at {
+        assert!(b.tick(None).request.is_none());
+    }
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Accepted);
+    assert_eq!(out.core.mode, Mode::Running);
+    let next = out
+        .request
+        .unwrap_or_else(|| panic!("the view after is requested at the adoption"));
+    assert_eq!(
+        next.ahead_of,
+        Some(CommittedView {
+            step: 1,
+            q: jv(target),
+        })
+    );
+    assert_eq!(next.step, 1);
+    assert_eq!(next.start, lhvp_motion::Setpoint::at_rest(jv(target)));
+    next
+}
+
+/// Tick until a view is taken; its tick and the output.
+fn until_taken(b: &mut Bench, limit: u64) -> (u64, lhvp_exec::ExecOutput) {
+    for _ in 0..limit {
+        let o = b.tick(None);
+        if o.trigger == Trigger::View {
+            return (o.core.tick, o);
+        }
+    }
+    panic!("no view taken in {limit} ticks");
+}
+
+#[test]
+fn a_pipelined_plan_is_adopted_at_the_capture_of_the_view_before_and_the_arm_starts_on_the_next_tick()
+ {
+    let mut b = Bench::pipelined(200);
+    let next = pipelined_start(&mut b, &[0.6, -0.4]);
+    let mut res = b.answer(&next, &[0.2, 0.3]);
+    while b.exec.core().next_tick() < next.at_tick {
+        b.tick(None);
+    }
+    let out = b.tick(Some(&mut res));
+    assert_eq!(out.delivery, Delivery::Accepted);
+    assert_eq!(
+        b.exec.core().counters().adopted,
+        1,
+        "kept until the capture of view 1"
+    );
+    let (t, o) = until_taken(&mut b, 1000);
+    assert!((999..=1001).contains(&t), "view 1 at P_1: tick {t}");
+    assert_eq!(
+        o.view.map(|v| (v.step, v.outcome)),
+        Some((1, ViewOutcome::OnTime))
+    );
+    assert!(o.core.setpoint.q.max_abs_diff(&jv(&[0.6, -0.4])) < 1e-12);
+    // The next tick adopts the motion to view 2; the one after moves.
+    let o1 = b.tick(None);
+    assert_eq!(
+        b.exec.core().counters().adopted,
+        2,
+        "adopted at tick {t} + 1"
+    );
+    assert_eq!(o1.core.mode, Mode::Running);
+    assert_eq!(b.exec.counters().pipelined, 1);
+    let ahead = o1
+        .request
+        .unwrap_or_else(|| panic!("view 3 is requested at the adoption"));
+    assert_eq!(ahead.ahead_of.map(|c| c.step), Some(2));
+    assert_eq!(ahead.executed.map(|e| e.step), Some(1));
+    let o2 = b.tick(None);
+    assert!(o2.core.setpoint.q.max_abs_diff(&jv(&[0.6, -0.4])) > 1e-9);
+    // View 2 has the whole step: the base is at P_2 at tick 2000.
+    let (t2, o) = until_taken(&mut b, 1100);
+    assert!((1999..=2001).contains(&t2), "view 2 at P_2: tick {t2}");
+    assert_eq!(
+        o.view.map(|v| (v.step, v.outcome)),
+        Some((2, ViewOutcome::OnTime))
+    );
+    assert_eq!(b.exec.counters().replans, 0);
+}
+
+#[test]
+fn a_capture_deviating_beyond_the_threshold_replans_from_the_measured_state() {
+    let threshold = ExecConfig::default().replan_deviation_rad;
+    for (offset, replans) in [(0.9 * threshold, 0), (1.1 * threshold, 1)] {
+        let mut b = Bench::pipelined(200);
+        let next = pipelined_start(&mut b, &[0.6, -0.4]);
+        let mut res = b.answer(&next, &[0.2, 0.3]);
+        while b.exec.core().next_tick() < next.at_tick {
+            b.tick(None);
+        }
+        b.tick(Some(&mut res));
+        // The measured arm is off its commanded state by `offset`.
+        b.offset = offset;
+        let (t, o) = until_taken(&mut b, 1000);
+        assert_eq!(b.exec.counters().replans, replans, "offset {offset}");
+        if replans == 0 {
+            assert!(o.request.is_none());
+            b.tick(None);
+            assert_eq!(b.exec.core().counters().adopted, 2);
+            continue;
+        }
+        // Replanned at once, from the measured capture.
+        let r = o
+            .request
+            .unwrap_or_else(|| panic!("a replan at the capture"));
+        assert_eq!(r.ahead_of, None);
+        assert_eq!((r.step, r.at_tick), (1, t + 200));
+        let e = r.executed.unwrap_or_else(|| panic!("the measured capture"));
+        assert_eq!(e.step, 1);
+        assert!((e.q[0] - (0.6 + offset)).abs() < 1e-12);
+        assert!(r.start.q.max_abs_diff(&jv(&[0.6, -0.4])) < 1e-12);
+        assert!(r.start.qd.max_abs_diff(&jv(&[0.0, 0.0])) < 1e-12);
+        // The plan made from the committed view is not adopted.
+        b.tick(None);
+        assert_eq!(b.exec.core().counters().adopted, 1);
+        // The replan is, at its tick.
+        let mut res = b.answer(&r, &[0.2, 0.3]);
+        while b.exec.core().next_tick() < r.at_tick {
+            b.tick(None);
+        }
+        assert_eq!(b.tick(Some(&mut res)).delivery, Delivery::Accepted);
+        assert_eq!(b.exec.core().counters().adopted, 2);
+    }
+}
+
+#[test]
+fn a_pipelined_plan_after_its_capture_is_adopted_on_arrival_and_a_late_one_replanned() {
+    for late in [false, true] {
+        // Plans due 600 ticks after their request: the ahead request at the
+        // first adoption (tick 600) is due at 1200, after view 1 (1000).
+        let mut b = Bench::pipelined(600);
+        let next = pipelined_start(&mut b, &[0.05, 0.0]);
+        let mut res = b.answer(&next, &[0.1, 0.1]);
+        let (t, o) = until_taken(&mut b, 1000);
+        assert!(t < next.at_tick);
+        assert!(o.request.is_none(), "its plan is on its way");
+        b.tick(None);
+        assert_eq!(b.exec.core().counters().adopted, 1, "waiting for it");
+        while b.exec.core().next_tick() < next.at_tick + late as u64 {
+            b.tick(None);
+        }
+        let out = b.tick(Some(&mut res));
+        if late {
+            assert_eq!(out.delivery, Delivery::Late);
+            let r = out
+                .request
+                .unwrap_or_else(|| panic!("replanned when its plan came late"));
+            assert_eq!(r.ahead_of, None);
+            assert_eq!(b.exec.counters().pipelined, 0);
+        } else {
+            assert_eq!(out.delivery, Delivery::Accepted);
+            assert_eq!(b.exec.core().counters().adopted, 2, "adopted on arrival");
+            assert_eq!(out.core.mode, Mode::Running);
+            assert_eq!(b.exec.counters().pipelined, 1);
+        }
+    }
 }

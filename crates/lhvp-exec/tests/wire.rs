@@ -5,8 +5,8 @@
 use lhvp_exec::record::TickRecord;
 use lhvp_exec::wire::{ExecInit, PlanRecord, Wire, from_bytes, to_bytes};
 use lhvp_exec::{
-    Delivery, ExecConfig, ExecOutput, ExecutedView, FaultReason, HoldReason, Mode, PlanRequest,
-    PlanStatus, TickInput, TickOutput, Trigger, ViewEvent, ViewOutcome,
+    CommittedView, Delivery, ExecConfig, ExecOutput, ExecutedView, FaultReason, HoldReason, Mode,
+    PlanRequest, PlanStatus, TickInput, TickOutput, Trigger, ViewEvent, ViewOutcome,
 };
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointDynamics, JointLimits, JointVec};
@@ -159,6 +159,10 @@ fn outputs() -> Vec<ExecOutput> {
             base: pose(1.0),
             q: jv(&[0.1; 6]),
         }),
+        ahead_of: Some(CommittedView {
+            step: 4,
+            q: jv(&[0.2; 6]),
+        }),
     };
     let mut v = Vec::new();
     for (k, core) in core_outputs().into_iter().enumerate() {
@@ -173,6 +177,7 @@ fn outputs() -> Vec<ExecOutput> {
             step: k,
             request: (k % 3 == 0).then_some(PlanRequest {
                 executed: (k % 2 == 0).then_some(request.executed).flatten(),
+                ahead_of: (k % 4 == 0).then_some(request.ahead_of).flatten(),
                 ..request
             }),
             delivery: deliveries[k % 5],

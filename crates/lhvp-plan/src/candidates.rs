@@ -103,12 +103,29 @@ impl Planner<'_> {
         out_of_time: OutOfTime<'_>,
         out: &mut Vec<Candidate>,
     ) -> (FilterCounts, bool) {
+        self.candidates_within(base_next, q_curr, &self.tvp, count, rng, out_of_time, out)
+    }
+
+    /// [`Planner::candidates`] with each joint's reach given: over the
+    /// time the arm has for this view, where that is not the planner's
+    /// [`Planner::tvp_bound`].
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn candidates_within(
+        &self,
+        base_next: &Pose2,
+        q_curr: &JointVec,
+        reach: &[f64; MAX_DOF],
+        count: usize,
+        rng: &mut ChaCha8Rng,
+        out_of_time: OutOfTime<'_>,
+        out: &mut Vec<Candidate>,
+    ) -> (FilterCounts, bool) {
         match self.params.sampler {
             Sampler::Cartesian => {
-                self.cartesian_candidates(base_next, q_curr, count, rng, out_of_time, out)
+                self.cartesian_candidates(base_next, q_curr, reach, count, rng, out_of_time, out)
             }
             Sampler::Joint => {
-                self.joint_candidates(base_next, q_curr, count, rng, out_of_time, out)
+                self.joint_candidates(base_next, q_curr, reach, count, rng, out_of_time, out)
             }
         }
     }
@@ -139,10 +156,12 @@ impl Planner<'_> {
 
     /// The joint sampler ([`Sampler::Joint`]): each joint uniform in the
     /// part of `q_curr ± reach` within its position limits, then FK.
+    #[allow(clippy::too_many_arguments)]
     fn joint_candidates(
         &self,
         base_next: &Pose2,
         q_curr: &JointVec,
+        reach: &[f64; MAX_DOF],
         count: usize,
         rng: &mut ChaCha8Rng,
         out_of_time: OutOfTime<'_>,
@@ -158,8 +177,8 @@ impl Planner<'_> {
         let mut hi = [0.0; MAX_DOF];
         for (i, l) in self.robot.limits.iter().enumerate().take(dof) {
             let q = l.clamp(q_curr[i]);
-            lo[i] = l.clamp(q - self.tvp[i]);
-            hi[i] = l.clamp(q + self.tvp[i]);
+            lo[i] = l.clamp(q - reach[i]);
+            hi[i] = l.clamp(q + reach[i]);
         }
         let mut frames = [Iso3::identity(); MAX_DOF];
         for _ in 0..count {
@@ -198,10 +217,12 @@ impl Planner<'_> {
     }
 
     /// The paper's sampler ([`Sampler::Cartesian`], Algorithm 1).
+    #[allow(clippy::too_many_arguments)]
     fn cartesian_candidates(
         &self,
         base_next: &Pose2,
         q_curr: &JointVec,
+        reach: &[f64; MAX_DOF],
         count: usize,
         rng: &mut ChaCha8Rng,
         out_of_time: OutOfTime<'_>,
@@ -261,7 +282,7 @@ impl Planner<'_> {
                 continue;
             };
             if p.reach_filter
-                && (0..self.robot.dof()).any(|i| (sol.q[i] - q_curr[i]).abs() > self.tvp[i])
+                && (0..self.robot.dof()).any(|i| (sol.q[i] - q_curr[i]).abs() > reach[i])
             {
                 counts.reach += 1;
                 continue;

@@ -8,6 +8,7 @@ use lhvp_world::{BasePath, Pose2, VoxelGrid};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
+use rayon::prelude::*;
 
 use crate::candidates::{Candidate, FilterCounts, OutOfTime, base_iso};
 use crate::collider::SceneCollider;
@@ -141,6 +142,13 @@ pub struct MeasuredState {
     /// base onto the whole path, which is ambiguous where a path crosses
     /// itself.
     pub progress_m: Option<f64>,
+    /// The base pose to plan the first view for; `None` takes the one after
+    /// `progress_m`. A caller that plans ahead of the base (the executor's
+    /// pipelined plans) names it.
+    pub next_step: Option<usize>,
+    /// The time the arm has to reach the first view, s; `None` takes the
+    /// parameters' `reach_time_s`. Later views of the window get that.
+    pub reach_time_s: Option<f64>,
 }
 
 /// The next views from a measured state.
@@ -169,6 +177,22 @@ pub struct Planner<'a> {
     pub(crate) weights: IgWeights,
 }
 
+/// Each joint's reach bound over `t_s` seconds under `params` (TVP, or
+/// jerk-limited), rad.
+fn reach_over(robot: &Robot, params: &PlannerParams, t_s: f64) -> [f64; MAX_DOF] {
+    let mut tvp = [0.0; MAX_DOF];
+    for (i, l) in robot.limits.iter().enumerate().take(MAX_DOF) {
+        let w = params.omega_max_rps.unwrap_or(l.dynamics.max_velocity);
+        let a = params.alpha_max_rps2.unwrap_or(l.dynamics.max_acceleration);
+        tvp[i] = if params.jerk_limited_reach {
+            jerk_reach_rad(w, a, l.dynamics.max_jerk, t_s)
+        } else {
+            tvp_reach_rad(w, a, t_s)
+        };
+    }
+    tvp
+}
+
 /// Mixed into the seed of the beam members other than greedy's.
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
 
@@ -193,17 +217,11 @@ impl<'a> Planner<'a> {
         if grid.surface_count() == 0 {
             return Err(PlanError::NoTargets);
         }
-        let mut tvp = [0.0; MAX_DOF];
-        for (i, l) in robot.limits.iter().enumerate() {
-            let w = params.omega_max_rps.unwrap_or(l.dynamics.max_velocity);
-            let a = params.alpha_max_rps2.unwrap_or(l.dynamics.max_acceleration);
-            let t = params.reach_time_s.unwrap_or(params.t_step_s);
-            tvp[i] = if params.jerk_limited_reach {
-                jerk_reach_rad(w, a, l.dynamics.max_jerk, t)
-            } else {
-                tvp_reach_rad(w, a, t)
-            };
-        }
+        let tvp = reach_over(
+            robot,
+            &params,
+            params.reach_time_s.unwrap_or(params.t_step_s),
+        );
         Ok(Self {
             robot,
             grid,
@@ -390,17 +408,41 @@ impl<'a> Planner<'a> {
         order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut best_ig = 0u64;
         let mut ties: Vec<usize> = Vec::new();
-        for &(ub, k) in &order {
-            if !ties.is_empty() && ub < best_ig {
+        // Scored a chunk at a time on every core (each score is exact and
+        // independent of the others), then taken in order as one scan
+        // would: the choice does not depend on the thread count.
+        let threads = rayon::current_num_threads();
+        let chunk = if threads > 1 { 8 * threads } else { 1 };
+        let mut scores = Vec::with_capacity(chunk);
+        'scan: for part in order.chunks(chunk) {
+            if !ties.is_empty() && part[0].0 < best_ig {
                 break;
             }
-            let ig = self.score_of(&cands[k], seen, scratch);
-            if ties.is_empty() || ig > best_ig {
-                best_ig = ig;
-                ties.clear();
-                ties.push(k);
-            } else if ig == best_ig {
-                ties.push(k);
+            scores.clear();
+            if threads > 1 {
+                part.par_iter()
+                    .map_init(
+                        || IgScratch::new(self.grid),
+                        |s, &(_, k)| self.score_of(&cands[k], seen, s),
+                    )
+                    .collect_into_vec(&mut scores);
+            } else {
+                scores.extend(
+                    part.iter()
+                        .map(|&(_, k)| self.score_of(&cands[k], seen, scratch)),
+                );
+            }
+            for (&(ub, k), &ig) in part.iter().zip(&scores) {
+                if !ties.is_empty() && ub < best_ig {
+                    break 'scan;
+                }
+                if ties.is_empty() || ig > best_ig {
+                    best_ig = ig;
+                    ties.clear();
+                    ties.push(k);
+                } else if ig == best_ig {
+                    ties.push(k);
+                }
             }
         }
         ties.sort_unstable();
@@ -421,15 +463,17 @@ impl<'a> Planner<'a> {
         step: usize,
         base_next: &Pose2,
         q_curr: &JointVec,
+        reach: &[f64; MAX_DOF],
         seen: &mut SeenSet,
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
         out_of_time: OutOfTime<'_>,
     ) -> PlannedView {
         let mut cands = Vec::with_capacity(self.params.max_candidates);
-        let (counts, stopped) = self.candidates(
+        let (counts, stopped) = self.candidates_within(
             base_next,
             q_curr,
+            reach,
             self.params.max_candidates,
             rng,
             out_of_time,
@@ -486,6 +530,7 @@ impl<'a> Planner<'a> {
                 i,
                 base,
                 &q_curr,
+                &p.tvp,
                 &mut seen,
                 &mut rng,
                 &mut scratch,
@@ -532,7 +577,14 @@ impl<'a> Planner<'a> {
         };
         let steps: Vec<(usize, Pose2)> = poses.iter().copied().enumerate().skip(1).collect();
         let beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ BEAM_STREAM);
-        let b = self.beam_search(begin, &steps, [greedy_rng, beam_rng], out_of_time, on_view);
+        let b = self.beam_search(
+            begin,
+            &steps,
+            &self.tvp,
+            [greedy_rng, beam_rng],
+            out_of_time,
+            on_view,
+        );
         ViewPlan {
             method: Method::LhvpLookahead,
             views: b.views,
@@ -549,12 +601,14 @@ impl<'a> Planner<'a> {
         &self,
         begin: Beam,
         steps: &[(usize, Pose2)],
+        first_reach: &[f64; MAX_DOF],
         [mut greedy_rng, mut beam_rng]: [ChaCha8Rng; 2],
         out_of_time: OutOfTime<'_>,
         on_view: &mut dyn FnMut(&PlannedView),
     ) -> Beam {
         let width = self.params.beam_width;
         let m = self.params.max_candidates;
+        let first = steps.first().map_or(usize::MAX, |s| s.0);
         let mut scratch = IgScratch::new(self.grid);
         let mut beams = vec![begin];
         let mut cands = Vec::with_capacity(m);
@@ -575,8 +629,9 @@ impl<'a> Planner<'a> {
                 } else {
                     &mut beam_rng
                 };
+                let reach = if i == first { first_reach } else { &self.tvp };
                 let (counts, stopped) =
-                    self.candidates(base, &beam.q, m, rng, out_of_time, &mut cands);
+                    self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, &mut cands);
                 let before = beam.score;
                 let igs: Vec<u64> = cands
                     .iter()
@@ -728,7 +783,14 @@ impl<'a> Planner<'a> {
             None => path.project(state.base.x_m, state.base.y_m),
         };
         let spacing = self.params.spacing_m();
-        let next = ((progress_m / spacing + 1e-9).floor() as usize + 1).min(poses.len());
+        let next = state
+            .next_step
+            .unwrap_or((progress_m / spacing + 1e-9).floor() as usize + 1)
+            .min(poses.len());
+        let first_reach = match state.reach_time_s {
+            Some(t) => reach_over(self.robot, &self.params, t),
+            None => self.tvp,
+        };
         let window_seed = self.params.seed ^ (next as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
         let mut rng = ChaCha8Rng::seed_from_u64(window_seed);
         let width = if method == Method::LhvpLookahead {
@@ -746,7 +808,7 @@ impl<'a> Planner<'a> {
                 views: Vec::with_capacity(width),
             };
             let rngs = [rng, ChaCha8Rng::seed_from_u64(window_seed ^ BEAM_STREAM)];
-            let b = self.beam_search(begin, &steps, rngs, out_of_time, &mut |_| {});
+            let b = self.beam_search(begin, &steps, &first_reach, rngs, out_of_time, &mut |_| {});
             let stopped = b.views.iter().any(|v| v.out_of_time);
             return WindowPlan {
                 views: b.views,
@@ -771,6 +833,7 @@ impl<'a> Planner<'a> {
                 i,
                 base,
                 &q,
+                if i == next { &first_reach } else { &p.tvp },
                 &mut seen,
                 &mut rng,
                 &mut scratch,

@@ -64,6 +64,11 @@ pub struct EvalArgs {
     /// then FK); lhvp-nofilter always samples cartesian.
     #[arg(long, value_parser = lhvp_plan::Sampler::parse)]
     sampler: Option<lhvp_plan::Sampler>,
+    /// When the executor plans each view: pipelined (while the arm travels
+    /// to the view before; the arm has the whole step) or at-boundary (the
+    /// paper's: the arm has the step less the planning budget).
+    #[arg(long, value_parser = lhvp_exec::Schedule::parse)]
+    schedule: Option<lhvp_exec::Schedule>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.
     #[arg(long)]
@@ -142,6 +147,9 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     }
     if let Some(s) = a.sampler {
         c.sampler = s;
+    }
+    if let Some(s) = a.schedule {
+        c.schedule = s;
     }
     // Every run's parameters are checked before any runs.
     let mut p = lhvp_plan::PlannerParams {

@@ -203,6 +203,8 @@ pub struct RunArgs {
     /// (sleep to 200 µs before it, then busy poll).
     #[arg(long, default_value = "sleep")]
     wakeup: String,
+    #[command(flatten)]
+    schedule: ScheduleArgs,
     /// Busy-poll `<prefix>/bench/ping` and measure iceoryx2's raw latency.
     #[arg(long)]
     ping: bool,
@@ -266,6 +268,8 @@ struct RunFile {
     planner: Option<PathBuf>,
     tick_hz: Option<f64>,
     stop_at_poses_s: Option<f64>,
+    schedule: Option<String>,
+    replan_deviation_rad: Option<f64>,
     wakeup: Option<String>,
     out: Option<PathBuf>,
     realtime: Option<RealTimeFile>,
@@ -325,6 +329,36 @@ impl Supervision {
     }
 }
 
+/// When the executor plans each view (`lhvp run`, `hil` and `sim`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct ScheduleArgs {
+    /// When each view is planned: pipelined (while the arm travels to the
+    /// view before; the arm has the whole step) or at-boundary (when the
+    /// base reaches a pose; the arm has the step less the planning budget).
+    #[arg(long, default_value = "pipelined", value_parser = lhvp_exec::Schedule::parse)]
+    pub schedule: lhvp_exec::Schedule,
+    /// Pipelined: a view captured with the measured arm farther than this
+    /// from its committed configuration (largest joint difference) is
+    /// replanned from the measured state, rad.
+    #[arg(long, default_value_t = lhvp_exec::ExecConfig::default().replan_deviation_rad)]
+    pub replan_deviation_rad: f64,
+}
+
+impl ScheduleArgs {
+    /// Set `exec`'s schedule, or say which value is out of range.
+    pub fn apply(&self, exec: &mut lhvp_exec::ExecConfig) -> Result<()> {
+        let d = self.replan_deviation_rad;
+        if !(d.is_finite() && (0.0..=std::f64::consts::PI).contains(&d)) {
+            bail!(
+                "--replan-deviation-rad {d} (run file: replan_deviation_rad): allowed 0 ..= π rad"
+            );
+        }
+        exec.schedule = self.schedule;
+        exec.replan_deviation_rad = d;
+        Ok(())
+    }
+}
+
 /// `v` of `[supervision] key`, or an error naming the file, the key and
 /// the range allowed, (0, max].
 fn bounded(file: &Path, key: &str, v: f64, max: f64) -> Result<f64> {
@@ -359,6 +393,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         cpu: a.cpu,
         fifo_priority: a.fifo_priority,
         wakeup: a.wakeup.clone(),
+        schedule: a.schedule.clone(),
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
         max_s: a.max_s,
@@ -441,6 +476,17 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     {
         r.wakeup = v;
     }
+    if let Some(v) = f.schedule
+        && from_file("schedule")
+    {
+        r.schedule.schedule = lhvp_exec::Schedule::parse(&v)
+            .map_err(|e| anyhow::anyhow!("{}: schedule = \"{v}\": {e}", file.display()))?;
+    }
+    if let Some(v) = f.replan_deviation_rad
+        && from_file("replan_deviation_rad")
+    {
+        r.schedule.replan_deviation_rad = v;
+    }
     if let Some(v) = f.out
         && from_file("out")
     {
@@ -474,6 +520,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         camera_rate_hz: patrol.robot.camera_rate_hz,
         ..lhvp_exec::ExecConfig::default()
     };
+    a.schedule.apply(&mut exec)?;
     if let Some((file, sv)) = &a.supervision {
         sv.apply(file, &mut exec)?;
         // A gap of a tick or two is jitter, not a stall.
@@ -493,7 +540,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         prefix: a.common.prefix.clone(),
         method,
         exec,
-        budget_fraction: 0.2,
+        budget_fraction: None,
         out: a.out.clone(),
         start_ns: a.common.start_ns,
         max_s: a.max_s.unwrap_or(a.common.patrol_s(&patrol) + 60.0),
@@ -674,6 +721,8 @@ pub struct HilArgs {
     /// How the executor's tick waits: sleep or spin.
     #[arg(long, default_value = "sleep")]
     wakeup: String,
+    #[command(flatten)]
+    schedule: ScheduleArgs,
     /// Measure iceoryx2's raw latency too: the mock arm publishes pings at
     /// this rate, the executor busy-polls them.
     #[arg(long)]
@@ -772,6 +821,7 @@ pub fn hil(a: &HilArgs) -> Result<()> {
 fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     let method = method(&a.method)?;
     wakeup(&a.wakeup)?;
+    a.schedule.apply(&mut lhvp_exec::ExecConfig::default())?;
     let patrol = a.common.patrol()?;
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
@@ -822,6 +872,10 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         dir.display().to_string(),
         "--wakeup".into(),
         a.wakeup.clone(),
+        "--schedule".into(),
+        a.schedule.schedule.name().into(),
+        "--replan-deviation-rad".into(),
+        a.schedule.replan_deviation_rad.to_string(),
         // Measured here, once the run folder is complete.
         "--no-coverage".into(),
     ]);
@@ -1023,6 +1077,10 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         inject_panic: None,
         inject_panic_after_s: 1.0,
         wakeup: a.wakeup.clone(),
+        schedule: ScheduleArgs {
+            schedule: lhvp_exec::Schedule::Pipelined,
+            replan_deviation_rad: lhvp_exec::ExecConfig::default().replan_deviation_rad,
+        },
         ping_hz: Some(1000.0),
         rt: !a.no_rt,
         coverage: crate::sim_cmd::CoverageArgs {

@@ -44,6 +44,8 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     stop_at_poses: f64,
     #[command(flatten)]
+    schedule: crate::hil_cmd::ScheduleArgs,
+    #[command(flatten)]
     coverage: CoverageArgs,
 }
 
@@ -157,6 +159,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     };
     cfg.exec.tick_hz = a.tick_hz;
     cfg.exec.camera_rate_hz = patrol.robot.camera_rate_hz;
+    a.schedule.apply(&mut cfg.exec)?;
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
             "runs/sim-{}-{}-{}",
@@ -166,7 +169,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         ))
     });
     println!(
-        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}",
+        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} schedule",
         method.name(),
         patrol.scene.scene.name,
         patrol.path.name,
@@ -174,7 +177,9 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         patrol.params.max_candidates,
         patrol.params.window,
         patrol.params.t_step_s,
-        patrol.params.seed
+        patrol.params.seed,
+        patrol.params.sampler.name(),
+        cfg.exec.schedule.name()
     );
     let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
     print_summary(&summary);
@@ -217,15 +222,17 @@ pub fn print_summary(s: &Summary) {
         println!("  {m}");
     }
     println!(
-        "plans: {} requested, {} adopted, {} refused, {} late, {} over the {:.0} ms budget (wall clock), {} empty, {} skipped",
+        "plans: {} requested, {} adopted ({} pipelined), {} refused, {} late, {} over the {:.0} ms budget (wall clock), {} empty, {} skipped, {} replanned for a deviation",
         p.requests,
         p.adopted,
+        p.pipelined,
         p.refused,
         p.late,
         p.over_budget,
         s.params.budget_s * 1e3,
         p.empty,
-        p.skipped
+        p.skipped,
+        p.replans
     );
     let arm = if s.runtime == "sim" {
         format!(

@@ -246,7 +246,7 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
             camera_rate_hz: patrol.robot.camera_rate_hz,
             ..lhvp_exec::ExecConfig::default()
         },
-        budget_fraction: 0.2,
+        budget_fraction: None,
         out: out.clone(),
         start_ns: Some(start_ns),
         max_s: 60.0,
