@@ -54,3 +54,10 @@ pub fn killed_inside_last_chunk(mcap: &[u8]) -> Vec<u8> {
     out.truncate(c.records_at + c.records_len / 3);
     out
 }
+
+/// `mcap` as a writer killed between two chunks leaves it: every record up
+/// to the start of its last chunk, whole, and no footer.
+pub fn killed_between_chunks(mcap: &[u8]) -> Vec<u8> {
+    let c = *chunks(mcap).last().unwrap_or_else(|| panic!("no chunk"));
+    mcap[..c.at].to_vec()
+}

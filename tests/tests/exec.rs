@@ -500,21 +500,31 @@ fn account_views(
     for k in 1..pose_s.len() {
         let Some(due) = reach[k] else { continue };
         let next = reach.get(k + 1).copied().flatten().unwrap_or(u64::MAX);
-        let plan = rec.plans.values().find(|p| {
-            p.step == k
-                && p.status == lhvp_exec::PlanStatus::Planned
-                && at(p.at_tick + 1).is_some_and(|r| {
-                    p.samples
-                        .iter()
-                        .take(3)
-                        .any(|sp| sp.q.max_abs_diff(&r.output.core.setpoint.q) < 1e-12)
-                })
+        // A plan was adopted where the commanded setpoints run through its
+        // first samples (up to 3; a plan already at its view has one) on
+        // consecutive ticks, from its due tick on (at it, planned at a
+        // boundary; at the capture before it, pipelined).
+        let adopted_at = |p: &lhvp_exec::wire::PlanRecord| {
+            let n = p.samples.len().min(3);
+            rec.ticks.windows(n.max(1)).find_map(|w| {
+                let t = w[0].0.output.core.tick;
+                let follows = w
+                    .iter()
+                    .zip(&p.samples)
+                    .all(|((r, _), sp)| sp.q.max_abs_diff(&r.output.core.setpoint.q) < 1e-12);
+                (t + 1 >= p.at_tick && n > 0 && follows).then_some(t)
+            })
+        };
+        let plan = rec.plans.values().find_map(|p| {
+            (p.step == k && p.status == lhvp_exec::PlanStatus::Planned)
+                .then(|| adopted_at(p).map(|t| (p, t)))
+                .flatten()
         });
         let outcome = match plan {
             None => ViewOutcome::NotAdopted,
-            Some(p) => {
+            Some((p, from)) => {
                 let arrived = rec.ticks.iter().map(|(r, _)| &r.output.core).find(|c| {
-                    c.tick >= p.at_tick
+                    c.tick >= from
                         && c.setpoint.q.max_abs_diff(&p.target) < 1e-6
                         && c.setpoint.qd.as_slice().iter().all(|v| v.abs() < 1e-9)
                 });
@@ -711,10 +721,22 @@ fn sim_run(
     lhvp_exec::run_folder::Summary,
     lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
 ) {
-    let cfg = SimConfig {
-        method,
-        ..SimConfig::default()
-    };
+    sim_run_with(
+        patrol,
+        SimConfig {
+            method,
+            ..SimConfig::default()
+        },
+    )
+}
+
+fn sim_run_with(
+    patrol: &Patrol,
+    cfg: SimConfig,
+) -> (
+    lhvp_exec::run_folder::Summary,
+    lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+) {
     let run = lhvp_exec::sim::run_sim(
         patrol,
         &cfg,
@@ -750,7 +772,9 @@ fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more
         count(|o| *o == ViewOutcome::Overtaken),
     );
     eprintln!("nofilter outcomes: {outcomes:?}");
-    assert!(late >= 1 && overtaken >= 2, "{outcomes:?}");
+    // Pipelined, a late view's successor waits for its capture, so late
+    // views outnumber overtaken ones.
+    assert!(late + overtaken >= 3, "{outcomes:?}");
     let reach_s = s_f.params.reach_time_s;
     let rf = reach_ratios(&with, &patrol, reach_s);
     let rn = reach_ratios(&without, &patrol, reach_s);
@@ -888,4 +912,64 @@ fn a_base_fault_across_the_end_of_the_patrol_still_ends_it() {
         );
         assert!(run.violations.is_empty());
     }
+}
+
+/// The two schedules do what they say: pipelined, every view after the
+/// first is adopted at the capture of the one before it and its motion
+/// has the whole step (the reach time is the step, and the views are
+/// planned for it); at the boundary none is, and the arm has the step less
+/// the budget. Every pipelined view is on time (the last, after a short
+/// last segment, too), and the plans differ.
+#[test]
+fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step() {
+    let mut patrol = patrol();
+    patrol.params.max_candidates = 200;
+    let at = |schedule| {
+        let mut cfg = SimConfig::default();
+        cfg.exec.schedule = schedule;
+        sim_run_with(&patrol, cfg)
+    };
+    let (s_p, p) = at(lhvp_exec::Schedule::Pipelined);
+    let (s_b, b) = at(lhvp_exec::Schedule::AtBoundary);
+    let views = s_p.views.due as u64;
+    assert_eq!(s_p.views.on_time, views, "{:?}", s_p.views);
+    // The first is planned at the boundary; each after it at a capture.
+    assert_eq!(s_p.plans.pipelined, views - 1);
+    assert_eq!(s_b.plans.pipelined, 0);
+    assert_eq!(s_p.plans.replans, 0);
+    let t = patrol.params.t_step_s;
+    assert!((s_p.params.reach_time_s - (t - lhvp_exec::sim::PIPELINE_MARGIN_S)).abs() < 1e-9);
+    assert!((s_b.params.reach_time_s - t * (1.0 - 0.2)).abs() < 1e-9);
+    assert_eq!(
+        (s_p.params.schedule.as_str(), s_b.params.schedule.as_str()),
+        ("pipelined", "at-boundary")
+    );
+    // Each pipelined request names the view it is planned ahead of, and
+    // that view is the one the plan before committed.
+    let requests: Vec<_> = p.recorded.plans.iter().map(|d| d.request).collect();
+    assert!(requests[0].ahead_of.is_none());
+    for w in p.recorded.plans.windows(2) {
+        let (prev, next) = (&w[0], &w[1]);
+        let ahead = next
+            .request
+            .ahead_of
+            .unwrap_or_else(|| panic!("{:?}", next.request));
+        let v = prev.view.unwrap_or_else(|| panic!("no view"));
+        assert_eq!((ahead.step, ahead.q), (v.step, v.q));
+        assert_eq!(next.view.map(|n| n.step), Some(v.step + 1));
+    }
+    assert!(
+        b.recorded
+            .plans
+            .iter()
+            .all(|d| d.request.ahead_of.is_none())
+    );
+    let qs = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<_> {
+        r.recorded
+            .plans
+            .iter()
+            .filter_map(|d| d.view.map(|v| v.q))
+            .collect()
+    };
+    assert_ne!(qs(&p), qs(&b), "the schedules plan the same views");
 }

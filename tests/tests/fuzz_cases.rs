@@ -59,7 +59,15 @@ fn every_recording_the_fuzzer_broke_the_reader_with_is_refused_by_name() {
         .unwrap_or_else(|e| panic!("{e}"))
         .flatten()
     {
-        let bytes = std::fs::read(e.path()).unwrap_or_else(|e| panic!("{e}"));
+        let mut bytes = std::fs::read(e.path()).unwrap_or_else(|e| panic!("{e}"));
+        // Written by an earlier wire encoding: renamed to today's (same
+        // length), so that the reader gets past the channel's encoding to
+        // what it was broken with.
+        for at in 0..bytes.len().saturating_sub(12) {
+            if &bytes[at..at + 12] == b"lhvp-wire-v2" {
+                bytes[at..at + 12].copy_from_slice(lhvp_exec::record::ENCODING.as_bytes());
+            }
+        }
         let err = lhvp_exec::record::read_recording(&bytes)
             .err()
             .unwrap_or_else(|| panic!("{} was read", e.path().display()))

@@ -367,6 +367,8 @@ pub fn run_one(
             schedule: cfg.schedule,
             ..lhvp_exec::ExecConfig::default()
         },
+        // The runs go side by side on the cores.
+        planner_threads: 1,
         ..SimConfig::default()
     };
     let n = evaluator.sample_count();

@@ -555,6 +555,8 @@ pub fn run_executor(
         seen: patrol.carried_seen.as_ref(),
         boundary_reach_s,
         pose_s: &pose_s,
+        // All cores but the tick's.
+        threads: crate::worker::planner_threads(true),
     };
     let t0 = cfg
         .start_ns

@@ -855,7 +855,13 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
     .map_err(|_| {
         RecordError::Mcap("the MCAP reader failed on this file: it is malformed".into())
     })?;
-    let (messages, truncated, metadata) = read?;
+    let (messages, mut truncated, metadata) = read?;
+    // A writer killed between two chunks leaves whole records and no
+    // footer: the reader stops there without an error, but the run is not
+    // all there.
+    if truncated.is_none() && !bytes.ends_with(mcap::MAGIC) {
+        truncated = Some("the file ends without its footer (the writer stopped)".into());
+    }
     let mut init = None;
     let mut plans = BTreeMap::new();
     let mut ticks = Vec::new();

@@ -190,6 +190,9 @@ pub struct SimConfig {
     /// long after its request. `None`: the schedule's
     /// [`Schedule::default_budget_fraction`].
     pub budget_fraction: Option<f64>,
+    /// Threads that score the planner's candidates (the plans do not
+    /// depend on it): every core by default; 1 where runs go side by side.
+    pub planner_threads: usize,
     /// Time the run goes on after the base has finished or the executor
     /// faulted, s.
     pub tail_s: f64,
@@ -207,6 +210,7 @@ impl Default for SimConfig {
             arm: MockArmConfig::default(),
             method: Method::Lhvp,
             budget_fraction: None,
+            planner_threads: crate::worker::planner_threads(false),
             tail_s: 0.5,
             base_faults: [None; 4],
             arm_faults: [None; 4],
@@ -442,6 +446,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         seen: patrol.carried_seen.as_ref(),
         boundary_reach_s,
         pose_s: &pose_s,
+        threads: cfg.planner_threads,
     };
     let rjob = RecorderJob {
         mcap: sinks.mcap,

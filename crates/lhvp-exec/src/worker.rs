@@ -182,6 +182,20 @@ pub struct WorkerJob<'a> {
     /// the base's walk from the pose before (a short last segment gives
     /// it less than a step).
     pub pose_s: &'a [f64],
+    /// Threads that score a step's candidates: a pool of the worker's own
+    /// (1: the worker thread alone). The plans do not depend on it.
+    pub threads: usize,
+}
+
+/// The planner's threads for a runtime: every core when the planner may
+/// have them all (`spare_one`: all but one, left to the tick).
+pub fn planner_threads(spare_one: bool) -> usize {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if spare_one {
+        n.saturating_sub(1).max(1)
+    } else {
+        n
+    }
 }
 
 impl WorkerJob<'_> {
@@ -208,12 +222,24 @@ impl WorkerJob<'_> {
 /// request's start setpoint, hand the result to the tick and the log to
 /// `log`. The seen-set is what the executed views (reported with the
 /// requests) have seen.
-pub fn run_worker(
-    job: WorkerJob<'_>,
-    mut side: WorkerSide,
-    log: Sender<PlanLog>,
-    stop: &AtomicBool,
-) {
+pub fn run_worker(job: WorkerJob<'_>, side: WorkerSide, log: Sender<PlanLog>, stop: &AtomicBool) {
+    let pool = (job.threads > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(job.threads)
+                .thread_name(|i| format!("lhvp-plan-{i}"))
+                .build()
+                .ok()
+        })
+        .flatten();
+    match pool {
+        Some(pool) => pool.install(|| serve(job, side, log, stop)),
+        // No pool (one thread, or none could be made): the worker alone.
+        None => serve(job, side, log, stop),
+    }
+}
+
+fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &AtomicBool) {
     let mut motion = MotionGenerator::new(job.limits);
     let mut seen = job
         .seen

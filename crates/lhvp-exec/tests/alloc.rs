@@ -161,6 +161,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
             seen: None,
             boundary_reach_s: Some(1.6),
             pose_s: &pose_s,
+            threads: 1,
         };
         s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
         for k in 0..6000u64 {

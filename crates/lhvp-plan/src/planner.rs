@@ -408,10 +408,16 @@ impl<'a> Planner<'a> {
         order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut best_ig = 0u64;
         let mut ties: Vec<usize> = Vec::new();
-        // Scored a chunk at a time on every core (each score is exact and
-        // independent of the others), then taken in order as one scan
-        // would: the choice does not depend on the thread count.
-        let threads = rayon::current_num_threads();
+        // Called on a rayon pool's thread, scored a chunk at a time on the
+        // pool (each score is exact and independent of the others), then
+        // taken in order as one scan would: the choice does not depend on
+        // the thread count. Elsewhere, on the calling thread only: a caller
+        // picks its pool (the global one may be busy with work that waits
+        // for this plan).
+        let threads = match rayon::current_thread_index() {
+            Some(_) => rayon::current_num_threads(),
+            None => 1,
+        };
         let chunk = if threads > 1 { 8 * threads } else { 1 };
         let mut scores = Vec::with_capacity(chunk);
         'scan: for part in order.chunks(chunk) {

@@ -298,6 +298,21 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
     let t = text(&o);
     assert!(o.status.success() && t.contains("ends early"), "{t}");
 
+    // A writer killed between two chunks leaves whole records and no
+    // footer: the run is not all there either.
+    let between = dir.join("between.mcap");
+    std::fs::write(&between, mcap_chunks::killed_between_chunks(&bytes))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let o = lhvp(&["replay", &between.to_string_lossy()]);
+    let t = text(&o);
+    assert!(!o.status.success() && t.contains("ends early"), "{t}");
+    let o = lhvp(&["replay", "--partial", &between.to_string_lossy()]);
+    let t = text(&o);
+    assert!(
+        o.status.success() && t.contains("ends early") && t.contains("bit-identical"),
+        "{t}"
+    );
+
     // A writer that died inside a chunk (killed, or its disk full) leaves
     // the chunk's header as the MCAP writer first wrote it: length, sizes
     // and CRC all ones, and its records up to where the writing stopped.
@@ -412,6 +427,22 @@ fn sim_rejects_bad_arguments_with_a_message() {
         (vec!["sim", "--path", "nowhere"], "has no path `nowhere`"),
         (vec!["sim", "--tick-hz", "5000"], "allowed 100 ..= 1000"),
         (
+            vec!["sim", "--schedule", "eventually"],
+            "`eventually` is not a schedule; allowed: pipelined, at-boundary",
+        ),
+        (
+            vec!["sim", "--replan-deviation-rad", "4"],
+            "--replan-deviation-rad 4 (run file: replan_deviation_rad): allowed 0 ..= π rad",
+        ),
+        (
+            vec!["hil", "--replan-deviation-rad", "-1"],
+            "allowed 0 ..= π rad",
+        ),
+        (
+            vec!["eval", "--schedule", "later"],
+            "`later` is not a schedule",
+        ),
+        (
             vec!["soak", "--real-s", "5"],
             "--real-s 5: allowed 30 ..= 86400",
         ),
@@ -483,6 +514,14 @@ fn run_config_errors_name_the_file_and_the_key() {
             "[supervision] max_tick_gap_ms = 3: allowed at least two tick periods (4 ms at 500 Hz)",
         ),
         ("laps = 0\n", "--laps 0: allowed 1 ..= 10000"),
+        (
+            "schedule = \"soon\"\n",
+            "schedule = \"soon\": `soon` is not a schedule; allowed: pipelined, at-boundary",
+        ),
+        (
+            "replan_deviation_rad = 7.0\n",
+            "(run file: replan_deviation_rad): allowed 0 ..= π rad",
+        ),
     ] {
         let f = dir.join("run.toml");
         std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
