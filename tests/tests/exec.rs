@@ -490,12 +490,6 @@ fn account_views(
             }
         }
     }
-    let at = |tick: u64| {
-        rec.ticks
-            .iter()
-            .find(|(r, _)| r.output.core.tick == tick)
-            .map(|(r, _)| r)
-    };
     let mut out = Vec::new();
     for k in 1..pose_s.len() {
         let Some(due) = reach[k] else { continue };
