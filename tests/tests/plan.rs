@@ -44,10 +44,15 @@ fn world(name: &str) -> World {
     }
 }
 
+/// The planner's defaults with M candidates, drawn by the paper's
+/// Cartesian sampler, which these tests were written on (the filter counts
+/// and holds they check are its); the joint sampler, the default, has
+/// tests of its own, and the golden hashes pin both.
 fn params(w: &World, m: usize) -> PlannerParams {
     PlannerParams {
         max_candidates: m,
         collision_margin_m: w.margin_m,
+        sampler: lhvp_plan::Sampler::Cartesian,
         ..PlannerParams::default()
     }
 }
@@ -746,6 +751,17 @@ fn plans_are_bit_identical_for_the_same_seed() {
         let h = plan(&w, p, "zigzag", Method::Lhvp).golden_hash();
         assert_eq!(h, golden, "{}: golden hash {h:016x}", weighting.name());
     }
+    // And under the default sampler.
+    assert_eq!(PlannerParams::default().sampler, lhvp_plan::Sampler::Joint);
+    let p = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        ..params(&w, 120)
+    };
+    let h = plan(&w, p, "zigzag", Method::Lhvp).golden_hash();
+    assert_eq!(
+        h, GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT,
+        "joint: golden hash {h:016x}"
+    );
 }
 
 // Set when the triangle layout was revised (every target in range of every
@@ -755,6 +771,8 @@ fn plans_are_bit_identical_for_the_same_seed() {
 // segment's length in turn: the same poses to within a few ulps).
 const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x2f45_9de9_6e83_3613;
 const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
+// Per-target, joint sampler: set when it became the default.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x5452_876d_abdb_a063;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -837,7 +855,12 @@ fn the_window_recovers_from_a_perturbed_state() {
 fn the_window_methods_plan_as_their_names_say() {
     let w = world("triangle");
     let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
-    let base = params(&w, 150);
+    // Counting voxels, the gain summed below is the objective both plan
+    // for (under per-target weights it is not).
+    let base = PlannerParams {
+        ig_weighting: lhvp_plan::IgWeighting::Voxels,
+        ..params(&w, 150)
+    };
     let gain = |win: &lhvp_plan::WindowPlan| -> u32 { win.views.iter().map(|v| v.ig).sum() };
     let (mut better, mut states) = (0, 0);
     let mut removed = 0;

@@ -59,13 +59,14 @@ pub enum Sampler {
     /// uniform over the elevation band, then IK for each. Most samples lie
     /// where the arm cannot be in one step. `lhvp-nofilter` always uses it
     /// (it is the paper's ablation of the reach filter).
-    #[default]
     Cartesian,
     /// Joint configurations uniform in each joint's reach over the time the
     /// arm has (and within its position limits), then FK to the camera
     /// pose: every sample is reachable by construction, and is kept unless
     /// the camera is in occupied space or outside the grid, looks outside
-    /// the elevation band, or the arm touches the scene.
+    /// the elevation band, or the arm touches the scene. The default: see
+    /// ARCHITECTURE.md for the measurements behind it.
+    #[default]
     Joint,
 }
 

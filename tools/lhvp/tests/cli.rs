@@ -666,7 +666,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     );
     let sampler = shipped_but(
         "sampler.toml",
-        "sampler = \"cartesian\"",
+        "sampler = \"joint\"",
         "sampler = \"polar\"",
     );
     let cases: Vec<(Vec<&str>, &str)> = vec![
