@@ -96,6 +96,51 @@ pub struct EvalConfig {
     /// When the executor plans each view, in every run.
     #[serde(serialize_with = "schedule_name")]
     pub schedule: Schedule,
+    /// The robot's config (robot.toml); the built-in Spot when `None`.
+    pub robot: Option<PathBuf>,
+}
+
+/// A layout as a short name for file names and legends: a scene file's
+/// stem, or the built-in name as it is.
+pub fn layout_label(layout: &str) -> String {
+    let p = Path::new(layout);
+    if layout.contains('/') || layout.ends_with(".toml") {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| layout.replace('/', "_"))
+    } else {
+        layout.to_string()
+    }
+}
+
+impl EvalConfig {
+    /// The path the one-path experiments (ablation, sweeps, patrols) run
+    /// on: the zig-zag, the paper's, when it is among the paths; else the
+    /// first path.
+    pub fn main_path(&self) -> &str {
+        self.paths
+            .iter()
+            .find(|p| *p == "zigzag")
+            .or(self.paths.first())
+            .map_or("zigzag", |p| p.as_str())
+    }
+
+    /// Load every layout with every path and the robot once, so that a bad
+    /// name or file is refused before any run; the error names it.
+    pub fn check_inputs(&self) -> Result<(), String> {
+        for layout in &self.layouts {
+            for path in &self.paths {
+                Patrol::load(&PatrolSpec {
+                    scene: layout.clone(),
+                    path: path.clone(),
+                    robot: self.robot.clone(),
+                    planner: None,
+                })
+                .map_err(|e| format!("scene {layout}, path {path}: {e}"))?;
+            }
+        }
+        Ok(())
+    }
 }
 
 fn schedule_name<S: serde::Serializer>(w: &Schedule, s: S) -> Result<S::Ok, S::Error> {
@@ -140,6 +185,7 @@ impl EvalConfig {
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
             schedule: Schedule::Pipelined,
+            robot: None,
         }
     }
 
@@ -248,6 +294,7 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
         stop_s: 0.0,
         patrols: 1,
     };
+    let main = cfg.main_path();
     let want = |e| cfg.only.contains(&e);
     for &seed in &cfg.seeds {
         for layout in &cfg.layouts {
@@ -263,26 +310,26 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
             }
             if want(Experiment::Ablation) {
                 for m in [Method::Lhvp, Method::LhvpNoFilter] {
-                    out.push(base(Experiment::Ablation, layout, "zigzag", m, seed));
+                    out.push(base(Experiment::Ablation, layout, main, m, seed));
                 }
             }
             if want(Experiment::Params) {
                 for &v in &cfg.v_base_sweep {
                     out.push(RunSpec {
                         v_base_mps: v,
-                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                        ..base(Experiment::Params, layout, main, Method::Lhvp, seed)
                     });
                 }
                 for &t in &cfg.t_step_sweep {
                     out.push(RunSpec {
                         t_step_s: t,
-                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                        ..base(Experiment::Params, layout, main, Method::Lhvp, seed)
                     });
                 }
                 for &v in &cfg.v_eef_sweep {
                     out.push(RunSpec {
                         v_eef_mps: v,
-                        ..base(Experiment::Params, layout, "zigzag", Method::Lhvp, seed)
+                        ..base(Experiment::Params, layout, main, Method::Lhvp, seed)
                     });
                 }
             }
@@ -299,7 +346,7 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
             if want(Experiment::Patrols) {
                 out.push(RunSpec {
                     patrols: cfg.patrols,
-                    ..base(Experiment::Patrols, layout, "zigzag", Method::Lhvp, seed)
+                    ..base(Experiment::Patrols, layout, main, Method::Lhvp, seed)
                 });
             }
         }
@@ -346,6 +393,7 @@ pub fn run_one(
     let mut patrol = Patrol::load(&PatrolSpec {
         scene: spec.layout.clone(),
         path: spec.path.clone(),
+        robot: cfg.robot.clone(),
         ..PatrolSpec::default()
     })
     .map_err(|e| e.to_string())?;
@@ -473,7 +521,7 @@ pub fn run_one(
 /// The evaluators of every layout (surface samples and the ray engine of
 /// each, built once).
 pub fn evaluators(cfg: &EvalConfig) -> Result<BTreeMap<String, Evaluator>, String> {
-    let robot = lhvp_io::load_robot(None).map_err(|e| e.to_string())?;
+    let robot = lhvp_io::load_robot(cfg.robot.as_deref()).map_err(|e| e.to_string())?;
     let mut out = BTreeMap::new();
     for layout in &cfg.layouts {
         let scene = lhvp_io::load_scene(layout).map_err(|e| e.to_string())?;

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use crate::experiments::{EvalConfig, Experiment, RunResult};
+use crate::experiments::{EvalConfig, Experiment, RunResult, layout_label};
 
 /// A cell over its seeds: the mean of the per-seed values and their range.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -539,7 +539,7 @@ pub fn plots(
                 .layouts
                 .iter()
                 .map(|layout| Series {
-                    name: format!("{layout}/zigzag"),
+                    name: format!("{}/{}", layout_label(layout), cfg.main_path()),
                     points: param
                         .cells(cfg, results, layout)
                         .into_iter()
@@ -560,7 +560,7 @@ pub fn plots(
             .layouts
             .iter()
             .map(|layout| Series {
-                name: format!("{layout}/zigzag"),
+                name: format!("{}/{}", layout_label(layout), cfg.main_path()),
                 points: (0..cfg.patrols)
                     .filter_map(|k| {
                         let sel: Vec<f64> = results
@@ -638,7 +638,7 @@ pub fn study_plots(
                 })
                 .collect();
             out.extend(line_chart(
-                &dir.join(format!("coverage_over_time_{layout}_{path}")),
+                &dir.join(format!("coverage_over_time_{}_{path}", layout_label(layout))),
                 &format!("Coverage over the patrol, {layout}/{path} (seed {seed})"),
                 "time (s)",
                 &series,
@@ -661,7 +661,7 @@ pub fn study_plots(
                 }
             }
             for ext in ["png", "svg"] {
-                let f = dir.join(format!("gazes_{layout}_{path}.{ext}"));
+                let f = dir.join(format!("gazes_{}_{path}.{ext}", layout_label(layout)));
                 lhvp_io::render_top_down(&scene, &overlay, &f).map_err(|e| e.to_string())?;
                 out.push(f);
             }

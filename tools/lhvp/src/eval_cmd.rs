@@ -30,6 +30,19 @@ pub struct EvalArgs {
     /// Seeds per cell (0, 1, …, N-1).
     #[arg(long)]
     seeds: Option<u64>,
+    /// Evaluate on these scenes (a scene file, or a built-in name) instead
+    /// of the two built-in layouts; repeat or separate by commas.
+    #[arg(long, value_delimiter = ',')]
+    scene: Vec<String>,
+    /// Walk these paths of every scene instead of zigzag, straight and
+    /// loop; the one-path experiments take zigzag if it is among them,
+    /// else the first. Repeat or separate by commas.
+    #[arg(long, value_delimiter = ',')]
+    path: Vec<String>,
+    /// The robot (robot.toml) for every run and for the exact coverage's
+    /// camera; the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
     /// Candidates per step (M).
     #[arg(long)]
     candidates: Option<usize>,
@@ -151,6 +164,14 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(s) = a.schedule {
         c.schedule = s;
     }
+    if !a.scene.is_empty() {
+        c.layouts = a.scene.clone();
+    }
+    if !a.path.is_empty() {
+        c.paths = a.path.clone();
+    }
+    c.robot = a.robot.clone();
+    c.check_inputs().map_err(|e| anyhow::anyhow!("{e}"))?;
     // Every run's parameters are checked before any runs.
     let mut p = lhvp_plan::PlannerParams {
         max_candidates: c.max_candidates,

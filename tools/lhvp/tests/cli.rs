@@ -664,11 +664,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         "ig_weighting = \"per-target\"",
         "ig_weighting = \"pixels\"",
     );
-    let sampler = shipped_but(
-        "sampler.toml",
-        "sampler = \"joint\"",
-        "sampler = \"polar\"",
-    );
+    let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["sim", "--config", &sampler],
@@ -1091,4 +1087,64 @@ fn a_short_soak_recovers_or_latches_every_fault() {
     assert!(growth <= 1024, "{r}");
     assert!(r["rss_baseline_kib"].as_u64().unwrap_or(0) > 0, "{r}");
     let _ = std::fs::remove_file(&out);
+}
+
+/// `lhvp eval --scene FILE --path NAME` runs the study on a user's own
+/// scene and path (and the one-path experiments on that path), and a path
+/// the scene does not have is refused before any run, by name.
+#[test]
+fn eval_runs_on_a_scene_and_path_of_ones_own() {
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/eval/scenes/yard.toml"
+    );
+    let out = std::env::temp_dir().join(format!("lhvp-cli-eval-own-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = lhvp(&[
+        "eval",
+        "--quick",
+        "--only",
+        "coverage,ablation",
+        "--seeds",
+        "1",
+        "--methods",
+        "lhvp",
+        "--scene",
+        scene,
+        "--path",
+        "aisle",
+        "--out",
+        &out.to_string_lossy(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let r: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("results.json")).unwrap_or_else(|e| panic!("{e}")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let runs = r["runs"].as_array().cloned().unwrap_or_default();
+    // The coverage study's lhvp run (the ablation's is the same one) and
+    // the ablation's lhvp-nofilter, both on the aisle of the yard.
+    assert_eq!(runs.len(), 3, "{r}");
+    for run in &runs {
+        assert_eq!(run["spec"]["layout"], scene);
+        assert_eq!(run["spec"]["path"], "aisle");
+        assert!(run["all_images"]["mean"].as_f64().unwrap_or(0.0) > 0.0);
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap_or_else(|e| panic!("{e}"));
+    assert!(report.contains("aisle"), "{report}");
+    let o = lhvp(&[
+        "eval",
+        "--quick",
+        "--scene",
+        scene,
+        "--path",
+        "zigzag",
+        "--out",
+        &out.to_string_lossy(),
+    ]);
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(t.contains("path zigzag") && t.contains("yard.toml"), "{t}");
+    let _ = std::fs::remove_dir_all(&out);
 }
