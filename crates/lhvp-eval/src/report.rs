@@ -263,7 +263,8 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     if cfg.only.contains(&Experiment::Ablation) {
         let _ = writeln!(
             md,
-            "## 2. Ablation of the joint reach filter (zig-zag, executed)\n\n| layout | method | coverage, all images | coverage, viewpoint images | views on time / late / overtaken / not adopted (mean) | paper |\n|---|---|---|---|---|---|"
+            "## 2. Ablation of the joint reach filter ({}, executed)\n\n| layout | method | coverage, all images | coverage, viewpoint images | views on time / late / overtaken / not adopted (mean) | paper |\n|---|---|---|---|---|---|",
+            cfg.main_path()
         );
         let paper = |layout: &str, m: &str| match (layout, m) {
             ("triangle", "lhvp") => "78.25%",
@@ -334,7 +335,8 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     if cfg.only.contains(&Experiment::Params) {
         let _ = writeln!(
             md,
-            "## 3. Effect of v_base, T_step and v_eef (zig-zag, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|"
+            "## 3. Effect of v_base, T_step and v_eef ({}, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|",
+            cfg.main_path()
         );
         for layout in &cfg.layouts {
             for param in Param::ALL {
@@ -487,7 +489,8 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     if cfg.only.contains(&Experiment::Patrols) {
         let _ = writeln!(
             md,
-            "## 6. Multiple patrols, the seen state carried over (zig-zag, lhvp)\n\n| layout | {} |\n|---|{}",
+            "## 6. Multiple patrols, the seen state carried over ({}, lhvp)\n\n| layout | {} |\n|---|{}",
+            cfg.main_path(),
             (1..=cfg.patrols)
                 .map(|k| format!("after patrol {k}"))
                 .collect::<Vec<_>>()
@@ -638,7 +641,10 @@ pub fn study_plots(
                 })
                 .collect();
             out.extend(line_chart(
-                &dir.join(format!("coverage_over_time_{}_{path}", layout_label(layout))),
+                &dir.join(format!(
+                    "coverage_over_time_{}_{path}",
+                    layout_label(layout)
+                )),
                 &format!("Coverage over the patrol, {layout}/{path} (seed {seed})"),
                 "time (s)",
                 &series,
