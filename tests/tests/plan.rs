@@ -969,6 +969,54 @@ fn the_budget_stops_planning_and_says_so() {
     assert_eq!(win.views[0].counts.sampled, 100);
 }
 
+/// A budget that runs out while the candidates are scored stops the scan
+/// there, with the best scored so far: all M sampled, fewer scored, the
+/// view no better than the full scan's, and the window says it ran out.
+#[test]
+fn the_budget_stops_the_scoring_too_with_the_best_so_far() {
+    let w = world("triangle");
+    // Counting voxels, so that a view's `ig` is what the scan maximises.
+    let p = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        ig_weighting: lhvp_plan::IgWeighting::Voxels,
+        ..params(&w, 300)
+    };
+    let pl = planner(&w, p);
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let state = MeasuredState {
+        base: poses[0],
+        q: ready(&w),
+        progress_m: None,
+        next_step: None,
+        reach_time_s: None,
+    };
+    let window = |limit: usize| {
+        let mut calls = 0;
+        let mut out_of_time = || {
+            calls += 1;
+            calls > limit
+        };
+        pl.plan_window(
+            Method::Lhvp,
+            path,
+            &poses,
+            &state,
+            &pl.empty_seen(),
+            &mut out_of_time,
+        )
+    };
+    let full = window(usize::MAX);
+    assert!(!full.out_of_time);
+    // Every sample drawn (one call each), then the first check of the scan.
+    let cut = window(300);
+    assert!(cut.out_of_time);
+    assert_eq!(cut.views[0].counts.sampled, 300);
+    assert!(cut.views[0].counts.kept > 100);
+    assert!(cut.views[0].ig <= full.views[0].ig);
+    assert!(!cut.views[0].held, "the best scored so far is taken");
+}
+
 #[test]
 fn no_feasible_view_holds_the_previous_configuration() {
     let w = world("triangle");

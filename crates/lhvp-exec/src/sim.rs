@@ -330,7 +330,16 @@ pub fn setup<'a>(
     // the capture at P_k and has all of it; only a plan made at a boundary
     // (the first, or one after a hold) has the shorter time.
     let step_s = params.t_step_s + params.stop_s;
-    let boundary_reach_s = step_s - budget_s;
+    // Pipelined, a view planned at a boundary (the first, or after a hold)
+    // keeps the margin too: on the real clock the base's arrival at a pose
+    // is seen up to an odometry period late, and the view would be.
+    let boundary_reach_s = step_s
+        - budget_s
+        - if exec.schedule == Schedule::Pipelined {
+            PIPELINE_MARGIN_S
+        } else {
+            0.0
+        };
     params.reach_time_s = Some(if exec.schedule == Schedule::Pipelined {
         // Less the tick between the capture and the adoption, and the
         // odometry period by which the base's arrival can be seen late.

@@ -354,6 +354,10 @@ impl<'a> Planner<'a> {
 
     /// Pick among candidates: the largest marginal score (ties by the RNG),
     /// or for `Nearest` the gaze closest to the nearest target's centre.
+    /// `out_of_time`, asked between chunks of the scan once a candidate is
+    /// scored, stops it there with the best so far (the scan goes best
+    /// bound first); the second value says it did.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn choose(
         &self,
         method: Method,
@@ -362,9 +366,10 @@ impl<'a> Planner<'a> {
         seen: &SeenSet,
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
-    ) -> Option<usize> {
+        out_of_time: OutOfTime<'_>,
+    ) -> (Option<usize>, bool) {
         if cands.is_empty() {
-            return None;
+            return (None, false);
         }
         if method == Method::Nearest {
             let n = self.collider.target_boxes.len();
@@ -389,7 +394,7 @@ impl<'a> Planner<'a> {
                     best = (score, k);
                 }
             }
-            return Some(best.1);
+            return (Some(best.1), false);
         }
         // Best bound first: once the bound of the next candidate is below the
         // best gain found, no later one can beat or tie it. Ties are then
@@ -420,8 +425,13 @@ impl<'a> Planner<'a> {
         };
         let chunk = if threads > 1 { 8 * threads } else { 1 };
         let mut scores = Vec::with_capacity(chunk);
+        let mut stopped = false;
         'scan: for part in order.chunks(chunk) {
             if !ties.is_empty() && part[0].0 < best_ig {
+                break;
+            }
+            if !ties.is_empty() && out_of_time() {
+                stopped = true;
                 break;
             }
             scores.clear();
@@ -452,11 +462,12 @@ impl<'a> Planner<'a> {
             }
         }
         ties.sort_unstable();
-        Some(if ties.len() > 1 {
+        let pick = if ties.len() > 1 {
             ties[rng.random_range(0..ties.len())]
         } else {
             ties[0]
-        })
+        };
+        (Some(pick), stopped)
     }
 
     /// One greedy step (Algorithm 2, lines 3–13): from `q_curr` to a view at
@@ -485,7 +496,7 @@ impl<'a> Planner<'a> {
             out_of_time,
             &mut cands,
         );
-        let pick = self.choose(method, base_next, &cands, seen, rng, scratch);
+        let (pick, cut) = self.choose(method, base_next, &cands, seen, rng, scratch, out_of_time);
         let (q, held) = match pick {
             Some(k) => (cands[k].q, false),
             None => (*q_curr, true),
@@ -493,7 +504,7 @@ impl<'a> Planner<'a> {
         let mut v = self.view_at(step, base_next, &q, seen, scratch);
         v.counts = counts;
         v.held = held;
-        v.out_of_time = stopped;
+        v.out_of_time = stopped || cut;
         v
     }
 
