@@ -929,6 +929,9 @@ fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step()
     assert_eq!(s_p.views.on_time, views, "{:?}", s_p.views);
     // The first is planned at the boundary; each after it at a capture.
     assert_eq!(s_p.plans.pipelined, views - 1);
+    // One request per view: none after the last pose's.
+    assert_eq!(s_p.plans.requests, views);
+    assert_eq!(s_p.plans.empty, 0);
     assert_eq!(s_b.plans.pipelined, 0);
     assert_eq!(s_p.plans.replans, 0);
     let t = patrol.params.t_step_s;
