@@ -274,6 +274,15 @@ pub struct ExecCounters {
     pub replans: u64,
 }
 
+/// The base pose of this tick's odometry (NaN without one).
+fn measured_base(input: &TickInput) -> Pose2 {
+    input.odom.map(|o| o.pose).unwrap_or(Pose2 {
+        x_m: f64::NAN,
+        y_m: f64::NAN,
+        yaw_rad: f64::NAN,
+    })
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Commit {
     step: usize,
@@ -531,11 +540,7 @@ impl Executor {
             self.last_joints = Some(j.q);
         }
         let q_meas = self.measured_q(&input.joints);
-        let base = input.odom.map(|o| o.pose).unwrap_or(Pose2 {
-            x_m: f64::NAN,
-            y_m: f64::NAN,
-            yaw_rad: f64::NAN,
-        });
+        let base = measured_base(input);
         let mut view = None;
         let mut settled = None;
 
@@ -737,11 +742,7 @@ impl Executor {
             step,
             at_tick,
             start,
-            base: input.odom.map(|o| o.pose).unwrap_or(Pose2 {
-                x_m: f64::NAN,
-                y_m: f64::NAN,
-                yaw_rad: f64::NAN,
-            }),
+            base: measured_base(input),
             progress_m: self.progress_m,
             executed: self.executed.take(),
             ahead_of,
