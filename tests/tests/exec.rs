@@ -31,8 +31,9 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-/// Committed views with a zero gain, counted from `views.csv`'s `ig`
-/// column (not from the summary).
+/// Committed views with a zero gain, their move's frames included,
+/// counted from `views.csv`'s `ig` and `transit_ig` columns (not from the
+/// summary).
 fn zero_gain_in_views_csv(dir: &Path) -> u64 {
     let csv = String::from_utf8(read(&dir.join("views.csv"))).unwrap_or_default();
     let mut lines = csv.lines();
@@ -41,7 +42,13 @@ fn zero_gain_in_views_csv(dir: &Path) -> u64 {
         .iter()
         .position(|h| *h == "ig")
         .unwrap_or_else(|| panic!("no ig column: {header:?}"));
-    lines.filter(|l| l.split(',').nth(ig) == Some("0")).count() as u64
+    assert_eq!(header.get(ig + 1), Some(&"transit_ig"), "{header:?}");
+    lines
+        .filter(|l| {
+            let cols: Vec<&str> = l.split(',').collect();
+            cols.get(ig) == Some(&"0") && cols.get(ig + 1) == Some(&"0")
+        })
+        .count() as u64
 }
 
 /// A planner starved of candidates (M = 2) commits views that see nothing

@@ -45,14 +45,18 @@ fn world(name: &str) -> World {
 }
 
 /// The planner's defaults with M candidates, drawn by the paper's
-/// Cartesian sampler, which these tests were written on (the filter counts
-/// and holds they check are its); the joint sampler, the default, has
-/// tests of its own, and the golden hashes pin both.
+/// Cartesian sampler, scored by the view alone (the paper's gain) and
+/// ties broken at random when nothing is new, which these tests were
+/// written on (the filter counts and holds they
+/// check are its); the joint sampler and the transit frames, the
+/// defaults, have tests of their own, and the golden hashes pin them.
 fn params(w: &World, m: usize) -> PlannerParams {
     PlannerParams {
         max_candidates: m,
         collision_margin_m: w.margin_m,
         sampler: lhvp_plan::Sampler::Cartesian,
+        transit_frames: 0,
+        seek_unseen: false,
         ..PlannerParams::default()
     }
 }
@@ -152,6 +156,20 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
     }
     assert_eq!(seen.len(), total);
     assert!(total > 2000, "{total}");
+    // Several cameras together (a move's frames): the union of what each
+    // sees on its own, every voxel once.
+    let half = SeenSet::new(w.grid.surface_count());
+    for group in views.chunks(5) {
+        let n = lhvp_plan::ig::marginal_ig_of_all(&w.grid, &w.bundle, group, &half, &mut scratch);
+        let union: BTreeSet<u32> = group
+            .iter()
+            .flat_map(|(eye, rot)| checked_reference(&w, *eye, *rot, &half))
+            .collect();
+        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+        assert_eq!(ids.len(), scratch.new_ids.len(), "a voxel listed twice");
+        assert_eq!(n as usize, union.len());
+        assert_eq!(ids, union);
+    }
 }
 
 /// The information gain of a view from first principles: each ray walked
@@ -762,6 +780,18 @@ fn plans_are_bit_identical_for_the_same_seed() {
         h, GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT,
         "joint: golden hash {h:016x}"
     );
+    // And under every default (the joint sampler, the transit frames).
+    let p = PlannerParams {
+        max_candidates: 120,
+        collision_margin_m: w.margin_m,
+        ..PlannerParams::default()
+    };
+    assert!(p.transit_frames > 0);
+    let h = plan(&w, p, "zigzag", Method::Lhvp).golden_hash();
+    assert_eq!(
+        h, GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS,
+        "defaults: golden hash {h:016x}"
+    );
 }
 
 // Set when the triangle layout was revised (every target in range of every
@@ -773,6 +803,8 @@ const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x2f45_9de9_6e83_3613;
 const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
 // Per-target, joint sampler: set when it became the default.
 const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x5452_876d_abdb_a063;
+// Every default, the transit frames among them: set when they became it.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0xb41e_5b19_df73_1ea0;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -1330,9 +1362,13 @@ fn the_joint_sampler_keeps_more_of_the_same_samples_than_the_cartesian_one() {
 #[test]
 fn plans_are_bit_identical_for_any_thread_count() {
     let w = world("triangle");
-    for sampler in lhvp_plan::Sampler::ALL {
+    for (sampler, transit_frames) in lhvp_plan::Sampler::ALL
+        .into_iter()
+        .flat_map(|s| [(s, 0), (s, 4)])
+    {
         let p = PlannerParams {
             sampler,
+            transit_frames,
             ..params(&w, 160)
         };
         let pl = planner(&w, p);
@@ -1349,8 +1385,269 @@ fn plans_are_bit_identical_for_any_thread_count() {
             .collect();
         assert!(
             hashes.iter().all(|h| *h == hashes[0]),
-            "{}: {hashes:x?}",
+            "{} with {transit_frames} transit frames: {hashes:x?}",
             sampler.name()
         );
     }
+}
+
+/// The transit frames: a view is scored with the frames of its move, which
+/// changes the choice; every view's move is counted into the seen-set as
+/// `observe_move` counts it (the executor's way in), so the plan's
+/// seen-set is rebuilt from its views through the public API alone; and
+/// with none the views are the paper's.
+#[test]
+fn transit_frames_change_the_choice_and_count_each_moves_frames() {
+    let w = world("triangle");
+    let base = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        ..params(&w, 150)
+    };
+    let run = |transit_frames| {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                transit_frames,
+                ..base
+            },
+        );
+        let poses = path_poses(&pl, &w, "zigzag");
+        let plan = patrol(&pl, &w, &poses[..8], pl.empty_seen());
+        // Rebuilt: each move, then its view.
+        let mut seen = pl.empty_seen();
+        let mut moves = 0;
+        for (i, v) in plan.views.iter().enumerate() {
+            if i > 0 {
+                let b = &plan.views[i - 1];
+                let n = pl.observe_move(&b.base, &b.q, &v.base, &v.q, &mut seen);
+                assert_eq!(n, v.transit_ig, "view {i}: its move");
+                moves += n;
+            } else {
+                assert_eq!(v.transit_ig, 0);
+            }
+            assert_eq!(pl.observe(&v.base, &v.q, &mut seen), v.ig, "view {i}");
+        }
+        assert_eq!(
+            seen, plan.seen,
+            "{transit_frames} frames: the seen-set rebuilt"
+        );
+        (plan, moves)
+    };
+    let (alone, alone_moves) = run(0);
+    let (with, with_moves) = run(4);
+    assert_eq!(alone_moves, 0, "no frames, nothing seen in transit");
+    assert!(with_moves > 0, "the moves see something");
+    assert_ne!(
+        alone.golden_hash(),
+        with.golden_hash(),
+        "the frames of the moves change the views chosen"
+    );
+    // More frames predicted along the same views see more.
+    let pl = planner(
+        &w,
+        PlannerParams {
+            transit_frames: 12,
+            ..base
+        },
+    );
+    let mut few = pl.empty_seen();
+    let mut many = pl.empty_seen();
+    let pl4 = planner(
+        &w,
+        PlannerParams {
+            transit_frames: 4,
+            ..base
+        },
+    );
+    for pair in with.views.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        pl4.observe_move(&a.base, &a.q, &b.base, &b.q, &mut few);
+        pl.observe_move(&a.base, &a.q, &b.base, &b.q, &mut many);
+    }
+    assert!(many.len() > few.len(), "{} <= {}", many.len(), few.len());
+}
+
+/// A beam one wide is greedy's member alone: with transit frames too the
+/// lookahead plans exactly greedy's views (it scores and draws as greedy
+/// does), and a wider beam plans at least greedy's objective.
+#[test]
+fn the_lookahead_scores_transit_as_greedy_does() {
+    let w = world("triangle");
+    let p = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        transit_frames: 4,
+        ..params(&w, 100)
+    };
+    let pl = planner(&w, p);
+    let poses = path_poses(&pl, &w, "zigzag");
+    let go = |pl: &Planner<'_>, m| {
+        pl.plan_path(
+            m,
+            &poses[..7],
+            &ready(&w),
+            pl.empty_seen(),
+            &mut || false,
+            &mut |_| {},
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let greedy = go(&pl, Method::Lhvp);
+    let one = go(
+        &planner(&w, PlannerParams { beam_width: 1, ..p }),
+        Method::LhvpLookahead,
+    );
+    assert_eq!(greedy.golden_hash(), one.golden_hash());
+    assert_eq!(greedy.seen, one.seen);
+    let wide = go(
+        &planner(&w, PlannerParams { beam_width: 3, ..p }),
+        Method::LhvpLookahead,
+    );
+    let value = |s: &SeenSet| planner_objective(&w, p.ig_weighting, s);
+    assert!(value(&wide.seen) >= value(&greedy.seen));
+}
+
+/// The transit model's arm time is the time the executor's Ruckig motion
+/// takes (both are the slowest joint's time-optimal jerk-limited move):
+/// checked against the motion generator on random moves.
+#[test]
+fn the_transit_models_move_time_is_the_motions() {
+    let w = world("triangle");
+    let p = PlannerParams {
+        jerk_limited_reach: true,
+        ..params(&w, 10)
+    };
+    let pl = planner(&w, p);
+    let mut motion = lhvp_motion::MotionGenerator::new(&w.robot.limits);
+    let mut traj = lhvp_motion::SampledTrajectory::with_capacity(0.002, 10.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let dof = w.robot.dof();
+    let mut checked = 0;
+    for _ in 0..200 {
+        let mut a = JointVec::zeros(dof);
+        let mut b = JointVec::zeros(dof);
+        for i in 0..dof {
+            let l = &w.robot.limits[i];
+            let mid = 0.5 * (l.lower + l.upper);
+            let half = (0.5 * (l.upper - l.lower)).min(1.0);
+            a[i] = mid + rng.random_range(-half..half);
+            b[i] = a[i] + rng.random_range(-0.8..0.8f64);
+            b[i] = b[i].clamp(l.lower + 1e-3, l.upper - 1e-3);
+        }
+        let model = pl.move_time_s(&a, &b);
+        motion
+            .plan_into(&lhvp_motion::Setpoint::at_rest(a), &b, &mut traj)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ruckig = traj.duration_s();
+        if ruckig >= p.t_step_s {
+            // The model stops at the step.
+            assert!((model - p.t_step_s).abs() < 1e-9);
+            continue;
+        }
+        assert!(
+            (model - ruckig).abs() < 1e-3 * ruckig.max(0.1),
+            "model {model} s, Ruckig {ruckig} s"
+        );
+        checked += 1;
+    }
+    assert!(checked > 150, "{checked}");
+}
+
+/// No wasted views: when no candidate sees anything new (everything in
+/// range is seen), `seek_unseen` turns the camera toward the nearest unseen
+/// target surface, which the test finds on its own from the grid; without
+/// it the tie is broken at random. Greedy and the lookahead agree.
+#[test]
+fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
+    let w = world("triangle");
+    let base = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        ..params(&w, 300)
+    };
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let pl = planner(&w, base);
+    let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let at = poses[2];
+    // Everything is seen but the target farthest from the base pose.
+    let far = (0..w.grid.target_count())
+        .max_by(|&a, &b| {
+            let d = |t: usize| {
+                w.collider
+                    .target_centre(t)
+                    .truncate()
+                    .distance(glam::Vec2::new(at.x_m as f32, at.y_m as f32))
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or_else(|| panic!("no targets"));
+    let mut seen = pl.empty_seen();
+    for t in 0..w.grid.target_count() {
+        if t != far {
+            for id in w.grid.target_surface(t as u16) {
+                seen.insert(id);
+            }
+        }
+    }
+    let unseen: Vec<Vec3> = w
+        .grid
+        .target_surface(far as u16)
+        .map(|id| {
+            w.grid
+                .spec()
+                .center(w.grid.surface_voxels()[id as usize] as usize)
+        })
+        .collect();
+    let state = MeasuredState {
+        base: poses[1],
+        q: ready(&w),
+        progress_m: None,
+        next_step: Some(2),
+        reach_time_s: None,
+    };
+    // The angle between a view's optical axis and the nearest unseen voxel.
+    let off_axis = |v: &lhvp_plan::PlannedView| {
+        let eye = Vec3::new(
+            v.camera.translation.x as f32,
+            v.camera.translation.y as f32,
+            v.camera.translation.z as f32,
+        );
+        let r = v.camera.rotation;
+        let z = r * lhvp_kin::Vec3::z();
+        let gaze = Vec3::new(z.x as f32, z.y as f32, z.z as f32);
+        let goal = unseen
+            .iter()
+            .copied()
+            .min_by(|a, b| a.distance(eye).total_cmp(&b.distance(eye)))
+            .unwrap_or_else(|| panic!("no unseen voxel"));
+        gaze.dot((goal - eye).normalize())
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    };
+    let mut angles = Vec::new();
+    for (seek, method) in [
+        (true, Method::Lhvp),
+        (false, Method::Lhvp),
+        (true, Method::LhvpLookahead),
+    ] {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                seek_unseen: seek,
+                beam_width: 1,
+                ..base
+            },
+        );
+        let win = pl.plan_window(method, path, &poses, &state, &seen, &mut || false);
+        let v = &win.views[0];
+        assert_eq!(v.step, 2);
+        assert_eq!(v.ig + v.transit_ig, 0, "nothing new is in sight");
+        angles.push(off_axis(v));
+    }
+    eprintln!("off-axis angles {angles:?}");
+    assert!(angles[0] < 20.0, "seeking: {} degrees", angles[0]);
+    assert!(angles[0] < angles[1], "{angles:?}");
+    assert_eq!(angles[0], angles[2], "the lookahead's greedy member agrees");
 }

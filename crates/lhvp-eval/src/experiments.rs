@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use lhvp_exec::Schedule;
 use lhvp_exec::run_folder::sim_to_folder;
 use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
-use lhvp_plan::{IgWeighting, Method, Sampler};
+use lhvp_plan::{IgWeighting, Method, PlannerParams, Sampler};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -93,6 +93,11 @@ pub struct EvalConfig {
     /// keeps the paper's Cartesian sampler).
     #[serde(serialize_with = "sampler_name")]
     pub sampler: Sampler,
+    /// Frames the planner predicts along each move and scores with its
+    /// view, in every run (0: the view alone; `lhvp-nofilter` keeps 0).
+    pub transit_frames: usize,
+    /// Candidates whose moves are scored, with `transit_frames`.
+    pub transit_top_k: usize,
     /// When the executor plans each view, in every run.
     #[serde(serialize_with = "schedule_name")]
     pub schedule: Schedule,
@@ -184,6 +189,8 @@ impl EvalConfig {
             methods: vec![Method::Lhvp, Method::Nearest, Method::LhvpLookahead],
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
+            transit_frames: PlannerParams::default().transit_frames,
+            transit_top_k: PlannerParams::default().transit_top_k,
             schedule: Schedule::Pipelined,
             robot: None,
         }
@@ -404,6 +411,8 @@ pub fn run_one(
     patrol.params.v_eef_mps = spec.v_eef_mps;
     patrol.params.ig_weighting = cfg.ig_weighting;
     patrol.params.sampler = cfg.sampler;
+    patrol.params.transit_frames = cfg.transit_frames;
+    patrol.params.transit_top_k = cfg.transit_top_k;
     patrol
         .set_stop_at_poses(spec.stop_s)
         .map_err(|e| e.to_string())?;

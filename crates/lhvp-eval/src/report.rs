@@ -161,7 +161,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     let mut claims = Vec::new();
     let _ = writeln!(
         md,
-        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, each view planned `{}`. {} runs in {:.0} s.\n",
+        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`. {} runs in {:.0} s.\n",
         100.0 * cfg.coverage.registration_m,
         cfg.coverage.density_per_m2,
         cfg.coverage.pixel_stride,
@@ -174,6 +174,14 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
         cfg.v_eef_mps,
         cfg.ig_weighting.name(),
         cfg.sampler.name(),
+        if cfg.transit_frames == 0 {
+            "each scored by its view alone".to_string()
+        } else {
+            format!(
+                "the best {} by their view scored again with {} predicted frames along their moves",
+                cfg.transit_top_k, cfg.transit_frames
+            )
+        },
         cfg.schedule.name(),
         results.len(),
         wall_s

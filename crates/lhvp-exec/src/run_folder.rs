@@ -76,8 +76,14 @@ pub struct SummaryParams {
     /// What a newly seen voxel was worth to the planner (`voxels` or
     /// `per-target`).
     pub ig_weighting: String,
-    /// How the planner drew its candidates (`cartesian` or `joint`).
+    /// How the planner drew its candidates (`cartesian` or `joint`;
+    /// `lhvp-nofilter` always the first).
     pub sampler: String,
+    /// Frames predicted along each move and scored with its view (0: the
+    /// view alone, as `lhvp-nofilter` always scores).
+    pub transit_frames: usize,
+    /// The best views by their own score whose moves were scored.
+    pub transit_top_k: usize,
     /// When each view was planned (`pipelined` or `at-boundary`).
     pub schedule: String,
     /// Pipelined: the capture deviation that replans, rad.
@@ -130,8 +136,9 @@ pub struct SummaryViews {
     pub max_q_err_rad: f64,
     /// One line per view that was not on time, saying why.
     pub misses: Vec<String>,
-    /// Committed views whose gain, in the planner's voxel model, was zero:
-    /// steps that looked at nothing new.
+    /// Committed views whose gain, in the planner's voxel model, was zero
+    /// with the predicted frames of the move to them: steps that looked at
+    /// nothing new.
     pub zero_gain: usize,
 }
 
@@ -275,6 +282,8 @@ pub fn summarize_as(
     }
     let cam = &patrol.robot.camera;
     let p = &run.params;
+    // The paper's ablation runs on its own sampler and gain.
+    let nofilter = method == lhvp_plan::Method::LhvpNoFilter;
     Summary {
         runtime: runtime.into(),
         scene: patrol.scene.scene.name.clone(),
@@ -291,7 +300,13 @@ pub fn summarize_as(
             budget_s: run.budget_s,
             seed: p.seed,
             ig_weighting: p.ig_weighting.name().into(),
-            sampler: p.sampler.name().into(),
+            sampler: if nofilter {
+                lhvp_plan::Sampler::Cartesian.name().into()
+            } else {
+                p.sampler.name().into()
+            },
+            transit_frames: if nofilter { 0 } else { p.transit_frames },
+            transit_top_k: p.transit_top_k,
             schedule: exec.schedule.name().into(),
             replan_deviation_rad: exec.replan_deviation_rad,
             tick_hz: exec.tick_hz,
@@ -322,7 +337,7 @@ pub fn summarize_as(
                 .recorded
                 .plans
                 .iter()
-                .filter(|p| p.view.is_some_and(|v| v.ig == 0))
+                .filter(|p| p.view.is_some_and(|v| v.ig + v.transit_ig == 0))
                 .count(),
         },
         plans: SummaryPlans {

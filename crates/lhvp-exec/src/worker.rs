@@ -245,6 +245,9 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
         .seen
         .cloned()
         .unwrap_or_else(|| job.planner.empty_seen());
+    // The last executed view: the move from it to the next one streamed
+    // frames too (counted as the planner predicts them).
+    let mut last_view: Option<(Pose2, lhvp_kin::JointVec)> = None;
     while !stop.load(Ordering::Acquire) {
         let Ok(req) = side.requests.pop() else {
             std::thread::sleep(Duration::from_micros(100));
@@ -258,7 +261,11 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             && e.base.y_m.is_finite()
             && e.base.yaw_rad.is_finite()
         {
-            observed = job.planner.observe(&e.base, &e.q, &mut seen);
+            if let Some((b, q)) = last_view {
+                observed += job.planner.observe_move(&b, &q, &e.base, &e.q, &mut seen);
+            }
+            observed += job.planner.observe(&e.base, &e.q, &mut seen);
+            last_view = Some((e.base, e.q));
         }
         let deadline = match job.budget {
             Budget::Work => None,
@@ -272,7 +279,11 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             .filter(|c| c.step < job.poses.len() && c.q.is_finite());
         let ahead_seen = ahead.map(|c| {
             let mut s = seen.clone();
-            job.planner.observe(&job.poses[c.step], &c.q, &mut s);
+            let to = &job.poses[c.step];
+            if let Some((b, q)) = last_view {
+                job.planner.observe_move(&b, &q, to, &c.q, &mut s);
+            }
+            job.planner.observe(to, &c.q, &mut s);
             s
         });
         let state = MeasuredState {

@@ -29,6 +29,12 @@ struct RawPlanner {
     ig_weighting: Option<String>,
     #[serde(default)]
     sampler: Option<String>,
+    #[serde(default)]
+    transit_frames: Option<usize>,
+    #[serde(default)]
+    transit_top_k: Option<usize>,
+    #[serde(default)]
+    seek_unseen: Option<bool>,
     start_pose: String,
 }
 
@@ -94,6 +100,15 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         beam_width: r.beam_width,
         ig_weighting,
         sampler,
+        transit_frames: r
+            .transit_frames
+            .unwrap_or(PlannerParams::default().transit_frames),
+        transit_top_k: r
+            .transit_top_k
+            .unwrap_or(PlannerParams::default().transit_top_k),
+        seek_unseen: r
+            .seek_unseen
+            .unwrap_or(PlannerParams::default().seek_unseen),
         ..PlannerParams::default()
     };
     params.validate().map_err(|e| {

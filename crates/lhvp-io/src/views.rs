@@ -10,7 +10,7 @@ use crate::error::{LoadError, LoadErrorKind};
 /// The header of `views.csv` for a robot with `dof` joints.
 pub fn header(dof: usize) -> String {
     let mut h = String::from(
-        "step,t_s,base_x_m,base_y_m,base_yaw_rad,cam_x_m,cam_y_m,cam_z_m,qw,qx,qy,qz,ig,seen_total,coverage,held,out_of_time",
+        "step,t_s,base_x_m,base_y_m,base_yaw_rad,cam_x_m,cam_y_m,cam_z_m,qw,qx,qy,qz,ig,transit_ig,seen_total,coverage,held,out_of_time",
     );
     for i in 0..dof {
         h.push_str(&format!(",q{i}"));
@@ -38,7 +38,7 @@ pub fn write_views_csv(out: &Path, plan: &ViewPlan, t_step_s: f64) -> Result<(),
         };
         write!(
             f,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.6},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.6},{},{}",
             v.step,
             v.step as f64 * t_step_s,
             v.base.x_m,
@@ -52,6 +52,7 @@ pub fn write_views_csv(out: &Path, plan: &ViewPlan, t_step_s: f64) -> Result<(),
             r.j,
             r.k,
             v.ig,
+            v.transit_ig,
             v.seen_total,
             cov,
             v.held as u8,

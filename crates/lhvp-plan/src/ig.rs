@@ -185,6 +185,19 @@ pub fn marginal_ig(
     seen: &SeenSet,
     scratch: &mut IgScratch,
 ) -> u32 {
+    marginal_ig_of_all(grid, bundle, &[(position, rotation)], seen, scratch)
+}
+
+/// Like [`marginal_ig`], for several cameras together: the distinct
+/// target voxels any of them sees that are not in `seen` (a voxel seen by
+/// two counts once), left in `scratch.new_ids`.
+pub fn marginal_ig_of_all(
+    grid: &VoxelGrid,
+    bundle: &RayBundle,
+    cameras: &[(Vec3, Quat)],
+    seen: &SeenSet,
+    scratch: &mut IgScratch,
+) -> u32 {
     scratch.generation = scratch.generation.wrapping_add(1);
     if scratch.generation == 0 {
         scratch.stamp.iter_mut().for_each(|s| *s = 0);
@@ -192,17 +205,19 @@ pub fn marginal_ig(
     }
     let generation = scratch.generation;
     scratch.new_ids.clear();
-    for d in &bundle.dirs {
-        let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d) else {
-            continue;
-        };
-        if seen.contains(id) {
-            continue;
-        }
-        let s = &mut scratch.stamp[id as usize];
-        if *s != generation {
-            *s = generation;
-            scratch.new_ids.push(id);
+    for &(position, rotation) in cameras {
+        for d in &bundle.dirs {
+            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d) else {
+                continue;
+            };
+            if seen.contains(id) {
+                continue;
+            }
+            let s = &mut scratch.stamp[id as usize];
+            if *s != generation {
+                *s = generation;
+                scratch.new_ids.push(id);
+            }
         }
     }
     scratch.new_ids.len() as u32

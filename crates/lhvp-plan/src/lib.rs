@@ -28,6 +28,7 @@ pub mod error;
 pub mod ig;
 pub mod params;
 pub mod planner;
+mod transit;
 
 pub use candidates::{Candidate, FilterCounts};
 pub use collider::SceneCollider;

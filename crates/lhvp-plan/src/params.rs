@@ -136,6 +136,21 @@ pub struct PlannerParams {
     pub ig_weighting: IgWeighting,
     /// How candidates are drawn (see [`Sampler`]).
     pub sampler: Sampler,
+    /// Frames the planner predicts along each move to a view (the camera
+    /// keeps streaming while the arm moves and the base walks), evenly
+    /// spaced over the step: they count toward a candidate's score and,
+    /// once it is chosen, into the seen-set. 0 scores the view alone (the
+    /// paper's gain).
+    pub transit_frames: usize,
+    /// With `transit_frames`, the candidates with the best view scores
+    /// whose moves are scored too: the choice is the best view and
+    /// transit together among them.
+    pub transit_top_k: usize,
+    /// When no candidate sees anything new, take the one that looks most
+    /// directly at the nearest unseen target surface (the step then turns
+    /// the camera toward where gain is) instead of a random one. `false`
+    /// is the paper's tie break.
+    pub seek_unseen: bool,
     /// The base stands still this long at every base pose, s: the arm has
     /// `T_step + stop_s` between poses, so the candidate sphere is
     /// `v_eef · (T_step + stop_s)` and the reach time may be that long.
@@ -168,6 +183,9 @@ impl Default for PlannerParams {
             beam_width: 4,
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
+            transit_frames: 4,
+            transit_top_k: 8,
+            seek_unseen: true,
             stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,
@@ -287,6 +305,18 @@ impl PlannerParams {
             self.beam_width as f64,
             (1..=64).contains(&self.beam_width),
             "1 ..= 64",
+        )?;
+        check(
+            "transit_frames",
+            self.transit_frames as f64,
+            self.transit_frames <= 100,
+            "0 ..= 100",
+        )?;
+        check(
+            "transit_top_k",
+            self.transit_top_k as f64,
+            (1..=10_000).contains(&self.transit_top_k),
+            "1 ..= 10000",
         )?;
         Ok(())
     }

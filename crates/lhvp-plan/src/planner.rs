@@ -15,6 +15,7 @@ use crate::collider::SceneCollider;
 use crate::error::PlanError;
 use crate::ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet, marginal_ig};
 use crate::params::PlannerParams;
+use crate::transit::MoveFrom;
 
 /// Which planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -66,6 +67,9 @@ pub struct PlannedView {
     pub camera: Iso3,
     /// Marginal information gain: target surface voxels first seen here.
     pub ig: u32,
+    /// Target surface voxels first seen by the predicted frames of the
+    /// move to this view (0 unless `transit_frames`), before it.
+    pub transit_ig: u32,
     /// Target surface voxels seen by this and every earlier view.
     pub seen_total: u32,
     /// What the filters removed at this step.
@@ -345,6 +349,7 @@ impl<'a> Planner<'a> {
             q: *q,
             camera,
             ig,
+            transit_ig: 0,
             seen_total: seen.len() as u32,
             counts: FilterCounts::default(),
             held: false,
@@ -354,6 +359,9 @@ impl<'a> Planner<'a> {
 
     /// Pick among candidates: the largest marginal score (ties by the RNG),
     /// or for `Nearest` the gaze closest to the nearest target's centre.
+    /// With `transit_frames` and the move's start `from`, the
+    /// `transit_top_k` best by their view's score are scored again with the
+    /// frames of their moves, and the best of that wins.
     /// `out_of_time`, asked between chunks of the scan once a candidate is
     /// scored, stops it there with the best so far (the scan goes best
     /// bound first); the second value says it did.
@@ -361,6 +369,7 @@ impl<'a> Planner<'a> {
     pub(crate) fn choose(
         &self,
         method: Method,
+        from: Option<&MoveFrom>,
         base_next: &Pose2,
         cands: &[Candidate],
         seen: &SeenSet,
@@ -413,6 +422,28 @@ impl<'a> Planner<'a> {
         order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut best_ig = 0u64;
         let mut ties: Vec<usize> = Vec::new();
+        // With transit: the `keep` best by view score, best first, equal
+        // scores by sampling order (what a full scan would keep: no
+        // candidate left unscored can score the last one's score or more).
+        let keep = match from {
+            Some(_) if self.params.transit_frames > 0 => self.params.transit_top_k.max(1),
+            _ => 1,
+        };
+        let mut top: Vec<(u64, usize)> = Vec::with_capacity(keep + 1);
+        let floor = |top: &[(u64, usize)], best_ig: u64| {
+            if keep == 1 {
+                best_ig
+            } else {
+                top.get(keep - 1).map_or(0, |t| t.0)
+            }
+        };
+        let full = |top: &[(u64, usize)], ties: &[usize]| {
+            if keep == 1 {
+                !ties.is_empty()
+            } else {
+                top.len() >= keep
+            }
+        };
         // Called on a rayon pool's thread, scored a chunk at a time on the
         // pool (each score is exact and independent of the others), then
         // taken in order as one scan would: the choice does not depend on
@@ -427,7 +458,7 @@ impl<'a> Planner<'a> {
         let mut scores = Vec::with_capacity(chunk);
         let mut stopped = false;
         'scan: for part in order.chunks(chunk) {
-            if !ties.is_empty() && part[0].0 < best_ig {
+            if full(&top, &ties) && part[0].0 < floor(&top, best_ig) {
                 break;
             }
             if !ties.is_empty() && out_of_time() {
@@ -449,8 +480,15 @@ impl<'a> Planner<'a> {
                 );
             }
             for (&(ub, k), &ig) in part.iter().zip(&scores) {
-                if !ties.is_empty() && ub < best_ig {
+                if full(&top, &ties) && ub < floor(&top, best_ig) {
                     break 'scan;
+                }
+                if keep > 1 {
+                    let at = top.partition_point(|t| t.0 > ig || (t.0 == ig && t.1 < k));
+                    if at < keep {
+                        top.insert(at, (ig, k));
+                        top.truncate(keep);
+                    }
                 }
                 if ties.is_empty() || ig > best_ig {
                     best_ig = ig;
@@ -461,6 +499,21 @@ impl<'a> Planner<'a> {
                 }
             }
         }
+        if let Some(from) = from.filter(|_| keep > 1) {
+            let (pick, total) =
+                self.pick_with_transit(from, base_next, cands, &top, seen, rng, scratch);
+            if total == 0
+                && let Some(k) = self.toward_unseen(cands, seen)
+            {
+                return (Some(k), stopped);
+            }
+            return (Some(pick), stopped);
+        }
+        if best_ig == 0
+            && let Some(k) = self.toward_unseen(cands, seen)
+        {
+            return (Some(k), stopped);
+        }
         ties.sort_unstable();
         let pick = if ties.len() > 1 {
             ties[rng.random_range(0..ties.len())]
@@ -470,14 +523,97 @@ impl<'a> Planner<'a> {
         (Some(pick), stopped)
     }
 
-    /// One greedy step (Algorithm 2, lines 3–13): from `q_curr` to a view at
-    /// `base_next`, counted into `seen`. Holds `q_curr` when nothing is
-    /// feasible.
+    /// With `seek_unseen`, when nothing new is in sight: the candidate whose
+    /// optical axis points most directly at the unseen target surface voxel
+    /// nearest to the candidates (to their mean camera position), the
+    /// first on a tie; `None` when it is off or everything is seen.
+    pub(crate) fn toward_unseen(&self, cands: &[Candidate], seen: &SeenSet) -> Option<usize> {
+        if !self.params.seek_unseen || cands.is_empty() {
+            return None;
+        }
+        let n = cands.len() as f32;
+        let centre = cands.iter().map(|c| c.position()).sum::<glam::Vec3>() / n;
+        let spec = self.grid.spec();
+        let mut nearest: Option<(f32, glam::Vec3)> = None;
+        for (id, &index) in self.grid.surface_voxels().iter().enumerate() {
+            if seen.contains(id as u32) {
+                continue;
+            }
+            let p = spec.center(index as usize);
+            let d = p.distance_squared(centre);
+            if nearest.is_none_or(|(best, _)| d < best) {
+                nearest = Some((d, p));
+            }
+        }
+        let (_, goal) = nearest?;
+        let mut best = (f32::NEG_INFINITY, 0);
+        for (k, c) in cands.iter().enumerate() {
+            let gaze = c.rotation() * glam::Vec3::Z;
+            let score = gaze.dot((goal - c.position()).normalize_or_zero());
+            if score > best.0 {
+                best = (score, k);
+            }
+        }
+        Some(best.1)
+    }
+
+    /// Among `top` (candidate indices, with their view scores), the best
+    /// by the score of the view with the frames of its move, and that
+    /// score; ties by the RNG, in sampling order. Scored on the calling rayon pool's threads
+    /// when there is one (each score is independent of the others).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn pick_with_transit(
+        &self,
+        from: &MoveFrom,
+        base_next: &Pose2,
+        cands: &[Candidate],
+        top: &[(u64, usize)],
+        seen: &SeenSet,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut IgScratch,
+    ) -> (usize, u64) {
+        let score = |s: &mut IgScratch, buf: &mut Vec<_>, k: usize| {
+            self.score_with_transit(from, base_next, &cands[k], seen, s, buf)
+        };
+        let totals: Vec<u64> = if rayon::current_thread_index().is_some() {
+            top.par_iter()
+                .map_init(
+                    || (IgScratch::new(self.grid), Vec::new()),
+                    |(s, buf), &(_, k)| score(s, buf, k),
+                )
+                .collect()
+        } else {
+            let mut buf = Vec::with_capacity(self.params.transit_frames + 1);
+            top.iter()
+                .map(|&(_, k)| score(scratch, &mut buf, k))
+                .collect()
+        };
+        let best = totals.iter().copied().max().unwrap_or(0);
+        let mut ties: Vec<usize> = top
+            .iter()
+            .zip(&totals)
+            .filter(|&(_, &t)| t == best)
+            .map(|(&(_, k), _)| k)
+            .collect();
+        ties.sort_unstable();
+        let pick = if ties.len() > 1 {
+            ties[rng.random_range(0..ties.len())]
+        } else {
+            ties[0]
+        };
+        (pick, best)
+    }
+
+    /// One greedy step (Algorithm 2, lines 3–13): from `q_curr` at
+    /// `base_from` to a view at `base_next`, counted into `seen` (with the
+    /// frames of the move, under `transit_frames`). Holds `q_curr` when
+    /// nothing is feasible.
     #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
         method: Method,
         step: usize,
+        base_from: &Pose2,
         base_next: &Pose2,
         q_curr: &JointVec,
         reach: &[f64; MAX_DOF],
@@ -496,12 +632,27 @@ impl<'a> Planner<'a> {
             out_of_time,
             &mut cands,
         );
-        let (pick, cut) = self.choose(method, base_next, &cands, seen, rng, scratch, out_of_time);
+        let from = MoveFrom {
+            base: *base_from,
+            q: *q_curr,
+        };
+        let (pick, cut) = self.choose(
+            method,
+            Some(&from),
+            base_next,
+            &cands,
+            seen,
+            rng,
+            scratch,
+            out_of_time,
+        );
         let (q, held) = match pick {
             Some(k) => (cands[k].q, false),
             None => (*q_curr, true),
         };
+        let transit_ig = self.observe_transit(&from, base_next, &q, seen, scratch);
         let mut v = self.view_at(step, base_next, &q, seen, scratch);
+        v.transit_ig = transit_ig;
         v.counts = counts;
         v.held = held;
         v.out_of_time = stopped || cut;
@@ -545,6 +696,7 @@ impl<'a> Planner<'a> {
             let v = p.step(
                 choice,
                 i,
+                &poses[i - 1],
                 base,
                 &q_curr,
                 &p.tvp,
@@ -596,6 +748,7 @@ impl<'a> Planner<'a> {
         let beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ BEAM_STREAM);
         let b = self.beam_search(
             begin,
+            &poses[0],
             &steps,
             &self.tvp,
             [greedy_rng, beam_rng],
@@ -613,10 +766,15 @@ impl<'a> Planner<'a> {
     /// The beam search itself, from `begin` over `steps` (step index, base
     /// pose), with two RNGs: member 0 of the beam is greedy with the first,
     /// drawn exactly as greedy draws; the other members draw from the
-    /// second. Returns the best member (greedy's on a tie).
+    /// second. Returns the best member (greedy's on a tie). `begin_base`
+    /// is where the first moves start from. With `transit_frames`, the
+    /// views are scored with the frames of their moves, as greedy scores
+    /// them.
+    #[allow(clippy::too_many_arguments)]
     fn beam_search(
         &self,
         begin: Beam,
+        begin_base: &Pose2,
         steps: &[(usize, Pose2)],
         first_reach: &[f64; MAX_DOF],
         [mut greedy_rng, mut beam_rng]: [ChaCha8Rng; 2],
@@ -636,6 +794,10 @@ impl<'a> Planner<'a> {
             counts: FilterCounts,
             stopped: bool,
         }
+        let transit = self.params.transit_frames > 0;
+        let keep = self.params.transit_top_k.max(1);
+        let mut buf = Vec::new();
+        let mut from_base = *begin_base;
         for &(i, ref base) in steps {
             let mut anchor: Option<Child> = None;
             let mut children: Vec<Child> = Vec::new();
@@ -654,13 +816,74 @@ impl<'a> Planner<'a> {
                     .iter()
                     .map(|c| self.score_of(c, &beam.seen, &mut scratch))
                     .collect();
-                if b == 0 {
+                let from = MoveFrom {
+                    base: from_base,
+                    q: beam.q,
+                };
+                let mut scored: Vec<(u64, usize)> = igs.iter().copied().zip(0..).collect();
+                // Best first; equal gains keep sampling order.
+                scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                if transit && !scored.is_empty() {
+                    // Greedy's choice as `choose` makes it with transit.
+                    if b == 0 {
+                        let top = &scored[..keep.min(scored.len())];
+                        let (mut pick, best) = self.pick_with_transit(
+                            &from,
+                            base,
+                            &cands,
+                            top,
+                            &beam.seen,
+                            &mut greedy_rng,
+                            &mut scratch,
+                        );
+                        if best == 0
+                            && let Some(k) = self.toward_unseen(&cands, &beam.seen)
+                        {
+                            pick = k;
+                        }
+                        let c = &cands[pick];
+                        let total = self.score_with_transit(
+                            &from,
+                            base,
+                            c,
+                            &beam.seen,
+                            &mut scratch,
+                            &mut buf,
+                        );
+                        anchor = Some(Child {
+                            total: before + total,
+                            beam: 0,
+                            cand: Some(*c),
+                            counts,
+                            stopped,
+                        });
+                    }
+                    // The members: the best by view score, ranked again
+                    // with their moves.
+                    scored.truncate(keep.max(width));
+                    for e in scored.iter_mut() {
+                        let c = &cands[e.1];
+                        e.0 = self.score_with_transit(
+                            &from,
+                            base,
+                            c,
+                            &beam.seen,
+                            &mut scratch,
+                            &mut buf,
+                        );
+                    }
+                    scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+                } else if b == 0 {
                     // Greedy's choice, exactly as `choose` makes it: the
                     // first maximum, ties broken by the same RNG draw.
                     let max = igs.iter().copied().max();
                     let ties: Vec<usize> =
                         (0..igs.len()).filter(|&k| Some(igs[k]) == max).collect();
+                    let toward = (max == Some(0))
+                        .then(|| self.toward_unseen(&cands, &beam.seen))
+                        .flatten();
                     let pick = match ties.len() {
+                        _ if toward.is_some() => toward,
                         0 => None,
                         1 => Some(ties[0]),
                         n => Some(ties[greedy_rng.random_range(0..n)]),
@@ -673,9 +896,6 @@ impl<'a> Planner<'a> {
                         stopped,
                     });
                 }
-                let mut scored: Vec<(u64, usize)> = igs.iter().copied().zip(0..).collect();
-                // Best first; equal gains keep sampling order.
-                scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 if scored.is_empty() && b > 0 {
                     children.push(Child {
                         total: before,
@@ -713,8 +933,15 @@ impl<'a> Planner<'a> {
                 let parent = &beams[child.beam];
                 let mut seen = parent.seen.clone();
                 let q = child.cand.map(|c| c.q).unwrap_or(parent.q);
+                let from = MoveFrom {
+                    base: from_base,
+                    q: parent.q,
+                };
+                let transit_ig = self.observe_transit(&from, base, &q, &mut seen, &mut scratch);
+                let transit_score = self.weights.score(&scratch.new_ids);
                 let mut v = self.view_at(i, base, &q, &mut seen, &mut scratch);
-                let score = parent.score + self.weights.score(&scratch.new_ids);
+                v.transit_ig = transit_ig;
+                let score = parent.score + transit_score + self.weights.score(&scratch.new_ids);
                 v.counts = child.counts;
                 v.held = child.cand.is_none();
                 v.out_of_time = child.stopped;
@@ -728,6 +955,7 @@ impl<'a> Planner<'a> {
                 });
             }
             beams = next;
+            from_base = *base;
             if let Some(v) = beams.first().and_then(|b| b.views.last()) {
                 on_view(v);
             }
@@ -751,6 +979,8 @@ impl<'a> Planner<'a> {
                 reach_filter: false,
                 // The paper's ablation: its sampler, without the filter.
                 sampler: crate::params::Sampler::Cartesian,
+                transit_frames: 0,
+                seek_unseen: false,
                 ..self.params
             },
             arm: self.arm.clone(),
@@ -825,7 +1055,19 @@ impl<'a> Planner<'a> {
                 views: Vec::with_capacity(width),
             };
             let rngs = [rng, ChaCha8Rng::seed_from_u64(window_seed ^ BEAM_STREAM)];
-            let b = self.beam_search(begin, &steps, &first_reach, rngs, out_of_time, &mut |_| {});
+            let begin_base = match next.checked_sub(1) {
+                Some(b) if state.next_step.is_some() => poses[b],
+                _ => state.base,
+            };
+            let b = self.beam_search(
+                begin,
+                &begin_base,
+                &steps,
+                &first_reach,
+                rngs,
+                out_of_time,
+                &mut |_| {},
+            );
             let stopped = b.views.iter().any(|v| v.out_of_time);
             return WindowPlan {
                 views: b.views,
@@ -845,9 +1087,16 @@ impl<'a> Planner<'a> {
         let mut views = Vec::with_capacity(width);
         let mut stopped = false;
         for (i, base) in poses.iter().enumerate().take(end).skip(next) {
+            // The move starts from the base pose before (the committed view's,
+            // pipelined), or from the measured base at the first pose.
+            let base_from = match i.checked_sub(1) {
+                Some(b) if i > next || state.next_step.is_some() => poses[b],
+                _ => state.base,
+            };
             let v = p.step(
                 choice,
                 i,
+                &base_from,
                 base,
                 &q,
                 if i == next { &first_reach } else { &p.tvp },

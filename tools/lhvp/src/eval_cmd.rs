@@ -27,9 +27,13 @@ pub struct EvalArgs {
     /// for --quick, lhvp-lookahead); repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
     methods: Vec<String>,
-    /// Seeds per cell (0, 1, …, N-1).
+    /// Seeds per cell (0, 1, …, N-1; from --first-seed).
     #[arg(long)]
     seeds: Option<u64>,
+    /// The first seed (the seeds are FIRST .. FIRST + N): choose settings
+    /// on seeds other than those reported.
+    #[arg(long, default_value_t = 0)]
+    first_seed: u64,
     /// Evaluate on these scenes (a scene file, or a built-in name) instead
     /// of the two built-in layouts; repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
@@ -77,6 +81,14 @@ pub struct EvalArgs {
     /// then FK); lhvp-nofilter always samples cartesian.
     #[arg(long, value_parser = lhvp_plan::Sampler::parse)]
     sampler: Option<lhvp_plan::Sampler>,
+    /// Frames the planner predicts along each move to a view and scores
+    /// with it (0: the view alone, the paper's gain).
+    #[arg(long)]
+    transit_frames: Option<usize>,
+    /// With --transit-frames: how many of the best views have their moves
+    /// scored.
+    #[arg(long)]
+    transit_top_k: Option<usize>,
     /// When the executor plans each view: pipelined (while the arm travels
     /// to the view before; the arm has the whole step) or at-boundary (the
     /// paper's: the arm has the step less the planning budget).
@@ -131,6 +143,16 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
         }
         c.seeds = (0..n).collect();
     }
+    if a.first_seed > 0 {
+        if a.first_seed > u64::MAX / 2 {
+            bail!(
+                "--first-seed {}: allowed 0 ..= {}",
+                a.first_seed,
+                u64::MAX / 2
+            );
+        }
+        c.seeds = c.seeds.iter().map(|s| s + a.first_seed).collect();
+    }
     if let Some(m) = a.candidates {
         c.max_candidates = m;
     }
@@ -164,6 +186,12 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(s) = a.schedule {
         c.schedule = s;
     }
+    if let Some(n) = a.transit_frames {
+        c.transit_frames = n;
+    }
+    if let Some(n) = a.transit_top_k {
+        c.transit_top_k = n;
+    }
     if !a.scene.is_empty() {
         c.layouts = a.scene.clone();
     }
@@ -178,6 +206,8 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
         v_base_mps: c.v_base_mps,
         t_step_s: c.t_step_s,
         v_eef_mps: c.v_eef_mps,
+        transit_frames: c.transit_frames,
+        transit_top_k: c.transit_top_k,
         ..lhvp_plan::PlannerParams::default()
     };
     p.validate().map_err(|e| anyhow::anyhow!("{e}"))?;

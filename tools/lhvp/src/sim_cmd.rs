@@ -169,7 +169,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         ))
     });
     println!(
-        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} schedule",
+        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} transit frames, {} schedule",
         method.name(),
         patrol.scene.scene.name,
         patrol.path.name,
@@ -179,6 +179,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         patrol.params.t_step_s,
         patrol.params.seed,
         patrol.params.sampler.name(),
+        patrol.params.transit_frames,
         cfg.exec.schedule.name()
     );
     let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;

@@ -665,7 +665,20 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         "ig_weighting = \"pixels\"",
     );
     let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
+    let transit = shipped_but("transit.toml", "transit_frames = 4", "transit_frames = 500");
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["sim", "--config", &transit],
+            "`transit_frames` = 500 is out of range; allowed 0 ..= 100",
+        ),
+        (
+            vec!["eval", "--transit-top-k", "0"],
+            "`transit_top_k` = 0 is out of range; allowed 1 ..= 10000",
+        ),
+        (
+            vec!["eval", "--first-seed", "18446744073709551615"],
+            "--first-seed 18446744073709551615: allowed 0 ..=",
+        ),
         (
             vec!["sim", "--config", &sampler],
             "sampler`: `polar` is not a sampler; allowed: cartesian, joint",
