@@ -801,10 +801,12 @@ fn plans_are_bit_identical_for_the_same_seed() {
 // segment's length in turn: the same poses to within a few ulps).
 const GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS: u64 = 0x2f45_9de9_6e83_3613;
 const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
-// Per-target, joint sampler: set when it became the default.
-const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x5452_876d_abdb_a063;
-// Every default, the transit frames among them: set when they became it.
-const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0xb41e_5b19_df73_1ea0;
+// Per-target, joint sampler: set when it became the default, and again
+// when v_eef came to bound its camera travel.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x6426_258e_b8d0_d9df;
+// Every default, the transit frames among them: set when they became it,
+// and again when v_eef came to bound the joint sampler's camera travel.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0x3309_378f_ce3c_edc6;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -1279,12 +1281,19 @@ fn every_joint_sampled_candidate_is_reachable_within_limits_clear_and_in_the_ban
         let mut out = Vec::new();
         let (c, _) = pl.candidates(&base, &q0, 200, &mut rng, &mut || false, &mut out);
         prop_assert_eq!(c.sampled, 200);
-        prop_assert_eq!(c.ik_failed + c.reach + c.limits, 0, "{:?}", c);
-        prop_assert_eq!(c.occupied + c.elevation + c.collision + c.kept, c.sampled);
+        prop_assert_eq!(c.ik_failed + c.limits, 0, "{:?}", c);
+        prop_assert_eq!(
+            c.occupied + c.elevation + c.reach + c.collision + c.kept,
+            c.sampled
+        );
         prop_assert_eq!(c.kept as usize, out.len());
         let b = lhvp_plan::candidates::base_iso(&base);
         let mut frames = [lhvp_kin::Iso3::identity(); lhvp_kin::MAX_DOF];
+        // The camera's travel relative to the base: v_eef · T_step at most.
+        let here = w.robot.chain.fk(&q0).translation.vector;
         for cand in &out {
+            let there = (b.inverse() * cand.camera).translation.vector;
+            prop_assert!((there - here).norm() <= p.reach_radius_m() + 1e-9);
             prop_assert!(w.robot.within_limits(&cand.q));
             for i in 0..dof {
                 prop_assert!((cand.q[i] - q0[i]).abs() <= reach[i] + 1e-12, "joint {}", i);
@@ -1345,7 +1354,7 @@ fn the_joint_sampler_keeps_more_of_the_same_samples_than_the_cartesian_one() {
     let (cart, cart_out) = draw(lhvp_plan::Sampler::Cartesian);
     let (joint, joint_out) = draw(lhvp_plan::Sampler::Joint);
     assert!(cart.ik_failed + cart.reach > 0, "{cart:?}");
-    assert_eq!(joint.ik_failed + joint.reach + joint.limits, 0, "{joint:?}");
+    assert_eq!(joint.ik_failed + joint.limits, 0, "{joint:?}");
     assert!(
         joint.kept > 2 * cart.kept,
         "joint {joint:?}, cartesian {cart:?}"
@@ -1355,6 +1364,42 @@ fn the_joint_sampler_keeps_more_of_the_same_samples_than_the_cartesian_one() {
             .iter()
             .all(|j| cart_out.iter().all(|c| c.q != j.q))
     );
+}
+
+/// v_eef bounds the joint sampler as it bounds the Cartesian ball: the
+/// camera's travel in a step relative to the base. A faster end effector
+/// keeps more of the same samples, a slower one fewer, and the kept
+/// cameras stay within the bound (the property test above checks it).
+#[test]
+fn v_eef_bounds_the_joint_samplers_camera_travel() {
+    let w = world("triangle");
+    let base = Pose2 {
+        x_m: -1.65,
+        y_m: -1.5,
+        yaw_rad: std::f64::consts::FRAC_PI_2,
+    };
+    let kept = |v_eef_mps| {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                sampler: lhvp_plan::Sampler::Joint,
+                jerk_limited_reach: true,
+                v_eef_mps,
+                ..params(&w, 400)
+            },
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut out = Vec::new();
+        let (c, _) = pl.candidates(&base, &ready(&w), 400, &mut rng, &mut || false, &mut out);
+        c
+    };
+    let (slow, mid, fast) = (kept(0.2), kept(0.4), kept(5.0));
+    assert!(
+        slow.reach > mid.reach && mid.reach > fast.reach,
+        "{slow:?} {mid:?} {fast:?}"
+    );
+    assert!(slow.kept < mid.kept && mid.kept < fast.kept);
+    assert_eq!(fast.reach, 0, "no arm moves its camera 10 m in 2 s");
 }
 
 /// The gains of a step's candidates are scored on every core; the views

@@ -25,7 +25,10 @@ pub struct FilterCounts {
     pub elevation: u32,
     /// IK found no configuration (beyond reach, or not converged).
     pub ik_failed: u32,
-    /// Some joint would move farther than the TVP bound allows in one step.
+    /// Some joint would move farther than the TVP bound allows in one step
+    /// (Cartesian sampler), or the camera farther than `v_eef · T_step`
+    /// relative to the base (joint sampler: the end-effector speed bound
+    /// the Cartesian sampler draws its ball with).
     pub reach: u32,
     /// The configuration breaks a joint position limit.
     pub limits: u32,
@@ -155,7 +158,9 @@ impl Planner<'_> {
     }
 
     /// The joint sampler ([`Sampler::Joint`]): each joint uniform in the
-    /// part of `q_curr ± reach` within its position limits, then FK.
+    /// part of `q_curr ± reach` within its position limits, then FK; a
+    /// camera that would move farther than `v_eef · (T_step + stop_s)`
+    /// relative to the base (the Cartesian sampler's ball) is dropped.
     #[allow(clippy::too_many_arguments)]
     fn joint_candidates(
         &self,
@@ -180,6 +185,8 @@ impl Planner<'_> {
             lo[i] = l.clamp(q - reach[i]);
             hi[i] = l.clamp(q + reach[i]);
         }
+        let centre = self.robot.chain.fk(q_curr).translation.vector;
+        let radius = self.params.reach_radius_m();
         let mut frames = [Iso3::identity(); MAX_DOF];
         for _ in 0..count {
             if out_of_time() {
@@ -194,7 +201,12 @@ impl Planner<'_> {
                     lo[i]
                 };
             }
-            let camera = base * self.robot.chain.fk(&q);
+            let local = self.robot.chain.fk(&q);
+            if (local.translation.vector - centre).norm() > radius {
+                counts.reach += 1;
+                continue;
+            }
+            let camera = base * local;
             let t = camera.translation.vector;
             if !self.camera_free(Vec3::new(t.x as f32, t.y as f32, t.z as f32)) {
                 counts.occupied += 1;
