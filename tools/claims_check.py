@@ -6,15 +6,24 @@ exact coverage), never the `claims` that the binary under test computed,
 and decides every claim again with the Python standard library:
 
   see_nearest    lhvp covers more than see-nearest in every layout and path
-                 of the coverage study (mean over seeds, all images)
+                 of the coverage study (mean over seeds, all images), under
+                 the configuration's gain weighting
+  voxels_nearest the same with lhvp under the paper's gain (`voxels`), the
+                 coverage study's row of its own
   filter_all     per layout: the reach filter raises coverage, all images
                  (ablation: lhvp > lhvp-nofilter)
   filter_vp      the same on viewpoint images only
   slower_base    per layout: the slowest v_base of the sweep covers at least
                  as much as the fastest, within one point (the other
                  parameters at their defaults)
+  shorter_step   per layout: the shortest T_step of the sweep covers at
+                 least as much as the longest, within one point
+  faster_eef     per layout: the fastest v_eef of the sweep covers at least
+                 as much as the slowest, within one point
   no_stop_rate   not stopping has the higher coverage rate (coverage per
                  second of patrol) on every layout and path
+  realworld      at the paper's real-world settings, lhvp covers more than
+                 see-nearest on every layout, path and T_step
 
 and one sanity check that is no claim of the paper, since viewpoint frames
 are a subset of all frames: all images >= viewpoint images in every run.
@@ -36,13 +45,18 @@ import sys
 
 # The claim ids, and the words of the binary's claim each one matches
 # (for --compare).
-IDS = ["see_nearest", "filter_all", "filter_vp", "slower_base", "no_stop_rate"]
+IDS = ["see_nearest", "voxels_nearest", "filter_all", "filter_vp", "slower_base",
+       "shorter_step", "faster_eef", "no_stop_rate", "realworld"]
 BINARY_WORDS = {
-    "see_nearest": "see-nearest",
+    "see_nearest": "LHVP covers more than see-nearest on every layout and path",
+    "voxels_nearest": "(the paper's gain",
     "filter_all": "reach filter raises executed coverage (all images)",
     "filter_vp": "reach filter raises executed coverage (viewpoint images)",
     "slower_base": "slower base",
+    "shorter_step": "shorter T_step",
+    "faster_eef": "faster end effector",
     "no_stop_rate": "not stopping",
+    "realworld": "real-world settings",
 }
 
 
@@ -75,23 +89,30 @@ def decide(doc):
     def vp_images(r):
         return r["viewpoint_images"]["mean"]
 
-    # see_nearest: one verdict over every cell that has both methods.
-    cells = []
-    for path in cfg["paths"]:
-        for layout in cfg["layouts"]:
-            a = pick(experiment="coverage", method="lhvp", layout=layout, path=path)
-            b = pick(experiment="coverage", method="nearest", layout=layout, path=path)
-            if a and b:
-                cells.append((layout, path, mean([all_images(r) for r in a]),
-                              mean([all_images(r) for r in b])))
-    if cells:
-        out.append({
-            "id": "see_nearest",
-            "scope": "every layout and path",
-            "holds": all(x > y for _, _, x, y in cells),
-            "detail": "; ".join(f"{l}/{p} {100 * x:.1f} vs {100 * y:.1f}"
-                                for l, p, x, y in cells),
-        })
+    # see_nearest, voxels_nearest: one verdict each over every cell that
+    # has both methods; see-nearest's runs are the configuration's.
+    main_w = cfg["ig_weighting"]
+    for cid, weighting in (("see_nearest", main_w), ("voxels_nearest", "voxels")):
+        if cid == "voxels_nearest" and main_w == "voxels":
+            continue
+        cells = []
+        for path in cfg["paths"]:
+            for layout in cfg["layouts"]:
+                a = pick(experiment="coverage", method="lhvp", layout=layout, path=path,
+                         ig_weighting=weighting)
+                b = pick(experiment="coverage", method="nearest", layout=layout, path=path,
+                         ig_weighting=main_w)
+                if a and b:
+                    cells.append((layout, path, mean([all_images(r) for r in a]),
+                                  mean([all_images(r) for r in b])))
+        if cells:
+            out.append({
+                "id": cid,
+                "scope": "every layout and path",
+                "holds": all(x > y for _, _, x, y in cells),
+                "detail": "; ".join(f"{l}/{p} {100 * x:.1f} vs {100 * y:.1f}"
+                                    for l, p, x, y in cells),
+            })
 
     # filter_all, filter_vp: per layout.
     for layout in cfg["layouts"]:
@@ -108,30 +129,38 @@ def decide(doc):
                 "detail": f"lhvp {100 * x:.1f} vs lhvp-nofilter {100 * y:.1f}",
             })
 
-    # slower_base: per layout, the sweep's slowest and fastest values that
-    # have runs, with T_step and v_eef at their defaults.
-    for layout in cfg["layouts"]:
-        have = []
-        for v in cfg["v_base_sweep"]:
-            sel = [r for r in pick(experiment="params", layout=layout)
-                   if r["spec"]["v_base_mps"] == v
-                   and r["spec"]["t_step_s"] == cfg["t_step_s"]
-                   and r["spec"]["v_eef_mps"] == cfg["v_eef_mps"]]
-            if sel:
-                have.append((v, mean([all_images(r) for r in sel])))
-        if len(have) < 2:
-            continue
-        slow = min(have)
-        fast = max(have)
-        if slow[0] == fast[0]:
-            continue
-        out.append({
-            "id": "slower_base",
-            "scope": layout,
-            "holds": slow[1] >= fast[1] - 0.01,
-            "detail": f"v_base {slow[0]} m/s: {100 * slow[1]:.1f}, "
-                      f"{fast[0]} m/s: {100 * fast[1]:.1f}",
-        })
+    # slower_base, shorter_step, faster_eef: per layout, the sweep's lowest
+    # and highest values that have runs, the other two parameters at their
+    # defaults; the favoured end within one point of the other or above.
+    keys = ("v_base_mps", "t_step_s", "v_eef_mps")
+    sweeps = (
+        ("slower_base", "v_base_mps", "v_base_sweep", "low", "v_base", "m/s"),
+        ("shorter_step", "t_step_s", "t_step_sweep", "low", "T_step", "s"),
+        ("faster_eef", "v_eef_mps", "v_eef_sweep", "high", "v_eef", "m/s"),
+    )
+    for cid, key, sweep, favoured, name, unit in sweeps:
+        for layout in cfg["layouts"]:
+            have = []
+            for v in cfg[sweep]:
+                sel = [r for r in pick(experiment="params", layout=layout)
+                       if r["spec"][key] == v
+                       and all(r["spec"][k] == cfg[k] for k in keys if k != key)]
+                if sel:
+                    have.append((v, mean([all_images(r) for r in sel])))
+            if len(have) < 2:
+                continue
+            lo = min(have)
+            hi = max(have)
+            if lo[0] == hi[0]:
+                continue
+            good, other = (lo, hi) if favoured == "low" else (hi, lo)
+            out.append({
+                "id": cid,
+                "scope": layout,
+                "holds": good[1] >= other[1] - 0.01,
+                "detail": f"{name} {good[0]} {unit}: {100 * good[1]:.1f}, "
+                          f"{other[0]} {unit}: {100 * other[1]:.1f}",
+            })
 
     # no_stop_rate: one verdict over every layout and path with both runs.
     pairs = []
@@ -150,6 +179,30 @@ def decide(doc):
             "scope": "every layout and path",
             "holds": all(x > y for _, _, x, y in pairs),
             "detail": "; ".join(f"{l}/{p} {x:.2f} vs {y:.2f} %/s" for l, p, x, y in pairs),
+        })
+
+    # realworld: one verdict over every layout, path and T_step of the
+    # real-world experiment with both methods.
+    cells = []
+    for layout in cfg["layouts"]:
+        for path in cfg["paths"]:
+            steps = sorted({r["spec"]["t_step_s"]
+                            for r in pick(experiment="realworld", layout=layout, path=path)})
+            for t in steps:
+                a = [r for r in pick(experiment="realworld", method="lhvp", layout=layout,
+                                     path=path) if r["spec"]["t_step_s"] == t]
+                b = [r for r in pick(experiment="realworld", method="nearest", layout=layout,
+                                     path=path) if r["spec"]["t_step_s"] == t]
+                if a and b:
+                    cells.append((layout, path, t, mean([all_images(r) for r in a]),
+                                  mean([all_images(r) for r in b])))
+    if cells:
+        out.append({
+            "id": "realworld",
+            "scope": "every layout, path and T_step",
+            "holds": all(x > y for _, _, _, x, y in cells),
+            "detail": "; ".join(f"{l}/{p} {t} s {100 * x:.1f} vs {100 * y:.1f}"
+                                for l, p, t, x, y in cells),
         })
     return out
 

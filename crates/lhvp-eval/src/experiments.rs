@@ -33,17 +33,22 @@ pub enum Experiment {
     Images,
     /// Coverage after patrols 1, 2, 3.
     Patrols,
+    /// The paper's real-world settings (v_base 0.35 m/s, v_eef 0.65 m/s,
+    /// 4 cm registration) at T_step 1 s and 2 s, lhvp against nearest on
+    /// every path.
+    Realworld,
 }
 
 impl Experiment {
     /// Every experiment with its name.
-    pub const ALL: [(&'static str, Self); 6] = [
+    pub const ALL: [(&'static str, Self); 7] = [
         ("coverage", Self::Coverage),
         ("ablation", Self::Ablation),
         ("params", Self::Params),
         ("stopping", Self::Stopping),
         ("images", Self::Images),
         ("patrols", Self::Patrols),
+        ("realworld", Self::Realworld),
     ];
 
     /// By name.
@@ -198,7 +203,8 @@ impl EvalConfig {
 
     /// The reduced grid of `lhvp eval --quick`: 2 seeds, every 10th pixel
     /// (64 × 48 rays), the sweeps at their ends, 2 patrols, no lookahead
-    /// row. The planner keeps the paper's settings (M = 980 among them), so
+    /// row and no real-world experiment (its 48 runs would double the
+    /// grid). The planner keeps the paper's settings (M = 980 among them), so
     /// the claims are checked on the planner the full run measures; the
     /// coarser image only lowers coverage (ARCHITECTURE.md).
     pub fn quick() -> Self {
@@ -213,6 +219,11 @@ impl EvalConfig {
                 ..CoverageSpec::default()
             },
             methods: vec![Method::Lhvp, Method::Nearest],
+            only: Experiment::ALL
+                .iter()
+                .map(|(_, e)| *e)
+                .filter(|e| *e != Experiment::Realworld)
+                .collect(),
             ..Self::paper()
         }
     }
@@ -241,6 +252,34 @@ pub struct RunSpec {
     pub stop_s: f64,
     /// Patrols of the same path, the seen state carried over.
     pub patrols: usize,
+    /// What a newly seen voxel is worth to the planner, by name (the
+    /// configuration's, or `voxels` for the coverage study's row of the
+    /// paper's gain).
+    pub ig_weighting: &'static str,
+    /// Registration distance of the exact coverage, m.
+    pub registration_m: f32,
+}
+
+/// The paper's real-world settings (its Table of experimental parameters):
+/// v_base, v_eef, the registration distance, and the two T_step.
+pub const REALWORLD: RealWorld = RealWorld {
+    v_base_mps: 0.35,
+    v_eef_mps: 0.65,
+    registration_m: 0.04,
+    t_steps_s: [1.0, 2.0],
+};
+
+/// See [`REALWORLD`].
+#[derive(Clone, Copy, Debug)]
+pub struct RealWorld {
+    /// m/s.
+    pub v_base_mps: f64,
+    /// m/s.
+    pub v_eef_mps: f64,
+    /// m.
+    pub registration_m: f32,
+    /// s.
+    pub t_steps_s: [f64; 2],
 }
 
 /// Mean (max, min) over targets.
@@ -300,6 +339,8 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
         v_eef_mps: cfg.v_eef_mps,
         stop_s: 0.0,
         patrols: 1,
+        ig_weighting: cfg.ig_weighting.name(),
+        registration_m: cfg.coverage.registration_m,
     };
     let main = cfg.main_path();
     let want = |e| cfg.only.contains(&e);
@@ -312,6 +353,16 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
                             continue;
                         }
                         out.push(base(Experiment::Coverage, layout, path, m, seed));
+                    }
+                    // The paper's gain as a row of its own.
+                    if want(Experiment::Coverage)
+                        && cfg.methods.contains(&Method::Lhvp)
+                        && cfg.ig_weighting != IgWeighting::Voxels
+                    {
+                        out.push(RunSpec {
+                            ig_weighting: IgWeighting::Voxels.name(),
+                            ..base(Experiment::Coverage, layout, path, Method::Lhvp, seed)
+                        });
                     }
                 }
             }
@@ -356,6 +407,21 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
                     ..base(Experiment::Patrols, layout, main, Method::Lhvp, seed)
                 });
             }
+            if want(Experiment::Realworld) {
+                for path in &cfg.paths {
+                    for m in [Method::Lhvp, Method::Nearest] {
+                        for t in REALWORLD.t_steps_s {
+                            out.push(RunSpec {
+                                v_base_mps: REALWORLD.v_base_mps,
+                                v_eef_mps: REALWORLD.v_eef_mps,
+                                t_step_s: t,
+                                registration_m: REALWORLD.registration_m,
+                                ..base(Experiment::Realworld, layout, path, m, seed)
+                            });
+                        }
+                    }
+                }
+            }
         }
     }
     out
@@ -364,7 +430,7 @@ pub fn runs(cfg: &EvalConfig) -> Vec<RunSpec> {
 impl RunSpec {
     /// `Experiment layout/path method seed …`, for a person.
     pub fn label(&self) -> String {
-        format!(
+        let mut s = format!(
             "{:?} {}/{} {} seed {} v_base {} T_step {} v_eef {} stop {}",
             self.experiment,
             self.layout,
@@ -375,7 +441,15 @@ impl RunSpec {
             self.t_step_s,
             self.v_eef_mps,
             self.stop_s
-        )
+        );
+        if self.ig_weighting == IgWeighting::Voxels.name() {
+            s.push_str(" weighting voxels");
+        }
+        // The default registration names nothing, as before.
+        if self.registration_m != CoverageSpec::default().registration_m {
+            s.push_str(&format!(" registration {}", self.registration_m));
+        }
+        s
     }
 }
 
@@ -409,7 +483,7 @@ pub fn run_one(
     patrol.params.v_base_mps = spec.v_base_mps;
     patrol.params.t_step_s = spec.t_step_s;
     patrol.params.v_eef_mps = spec.v_eef_mps;
-    patrol.params.ig_weighting = cfg.ig_weighting;
+    patrol.params.ig_weighting = IgWeighting::parse(spec.ig_weighting)?;
     patrol.params.sampler = cfg.sampler;
     patrol.params.transit_frames = cfg.transit_frames;
     patrol.params.transit_top_k = cfg.transit_top_k;
@@ -460,8 +534,14 @@ pub fn run_one(
             .carried_seen
             .clone()
             .unwrap_or_else(|| planner.empty_seen());
+        // Its moves as the worker counted them, then its views.
+        let mut last = None;
         for e in &run.executed {
+            if let Some((b, q)) = last {
+                planner.observe_move(&b, &q, &e.base, &e.q, &mut seen);
+            }
             planner.observe(&e.base, &e.q, &mut seen);
+            last = Some((e.base, e.q));
         }
         patrol.carried_seen = Some(seen);
         if first.is_none() {
@@ -529,16 +609,40 @@ pub fn run_one(
 
 /// The evaluators of every layout (surface samples and the ray engine of
 /// each, built once).
+/// Keyed by [`evaluator_key`]: the layout, for the configuration's
+/// registration distance; and for every other distance a run asks for
+/// (the real-world experiment's), the layout with it.
 pub fn evaluators(cfg: &EvalConfig) -> Result<BTreeMap<String, Evaluator>, String> {
     let robot = lhvp_io::load_robot(cfg.robot.as_deref()).map_err(|e| e.to_string())?;
     let mut out = BTreeMap::new();
+    let mut registrations = vec![cfg.coverage.registration_m];
+    for s in runs(cfg) {
+        if !registrations.contains(&s.registration_m) {
+            registrations.push(s.registration_m);
+        }
+    }
     for layout in &cfg.layouts {
         let scene = lhvp_io::load_scene(layout).map_err(|e| e.to_string())?;
-        let ev =
-            Evaluator::new(&scene.scene, &robot.camera, cfg.coverage).map_err(|e| e.to_string())?;
-        out.insert(layout.clone(), ev);
+        for &registration_m in &registrations {
+            let spec = CoverageSpec {
+                registration_m,
+                ..cfg.coverage
+            };
+            let ev =
+                Evaluator::new(&scene.scene, &robot.camera, spec).map_err(|e| e.to_string())?;
+            out.insert(evaluator_key(cfg, layout, registration_m), ev);
+        }
     }
     Ok(out)
+}
+
+/// The key of [`evaluators`] for a layout and a registration distance.
+pub fn evaluator_key(cfg: &EvalConfig, layout: &str, registration_m: f32) -> String {
+    if registration_m == cfg.coverage.registration_m {
+        layout.to_string()
+    } else {
+        format!("{layout} @ {registration_m} m")
+    }
 }
 
 /// Run every run of `cfg` in parallel; `done` is called as each finishes
@@ -563,9 +667,10 @@ pub fn run_all(
         .par_iter()
         .map(|g| {
             let lead = &specs[g[0]];
+            let key = evaluator_key(cfg, &lead.layout, lead.registration_m);
             let r = evs
-                .get(&lead.layout)
-                .ok_or_else(|| format!("no evaluator for {}", lead.layout))
+                .get(&key)
+                .ok_or_else(|| format!("no evaluator for {key}"))
                 .and_then(|ev| run_one(lead, cfg, ev, out));
             g.iter()
                 .map(|&k| {

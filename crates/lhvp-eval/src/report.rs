@@ -5,7 +5,9 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
-use crate::experiments::{EvalConfig, Experiment, RunResult, layout_label};
+use lhvp_plan::IgWeighting;
+
+use crate::experiments::{EvalConfig, Experiment, REALWORLD, RunResult, layout_label};
 
 /// A cell over its seeds: the mean of the per-seed values and their range.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -187,6 +189,9 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
         wall_s
     );
     let is = |e: Experiment| move |r: &RunResult| r.spec.experiment == e;
+    // The configuration's weighting (the coverage study has a row of the
+    // paper's, `voxels`, beside it).
+    let main_w = |r: &RunResult| r.spec.ig_weighting == cfg.ig_weighting.name();
     let default_params = |r: &RunResult| {
         r.spec.v_base_mps == cfg.v_base_mps
             && r.spec.t_step_s == cfg.t_step_s
@@ -206,6 +211,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 for layout in &cfg.layouts {
                     let sel = |r: &RunResult| {
                         is(Experiment::Coverage)(r)
+                            && main_w(r)
                             && r.spec.method == m.name()
                             && &r.spec.path == path
                             && &r.spec.layout == layout
@@ -231,38 +237,80 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 }
             }
         }
-        // The claim: lhvp above see-nearest in every cell.
-        let mut worst = Vec::new();
-        let mut holds = true;
+        // The paper's gain, a row of its own.
+        let voxels = IgWeighting::Voxels.name();
         for path in &cfg.paths {
             for layout in &cfg.layouts {
-                let c = |name: &str| {
-                    p.cell(
-                        |r| {
-                            is(Experiment::Coverage)(r)
-                                && r.spec.method == name
-                                && &r.spec.path == path
-                                && &r.spec.layout == layout
-                        },
-                        |r| r.all_images.mean,
-                    )
+                let sel = |r: &RunResult| {
+                    is(Experiment::Coverage)(r)
+                        && r.spec.ig_weighting == voxels
+                        && !main_w(r)
+                        && r.spec.method == "lhvp"
+                        && &r.spec.path == path
+                        && &r.spec.layout == layout
                 };
-                if let (Some(a), Some(b)) = (c("lhvp"), c("nearest")) {
-                    holds &= a.mean > b.mean;
-                    worst.push(format!(
-                        "{layout}/{path} {:.1} vs {:.1}",
-                        100.0 * a.mean,
-                        100.0 * b.mean
-                    ));
-                }
+                let (Some(mean), Some(max), Some(min)) = (
+                    p.cell(sel, |r| r.all_images.mean),
+                    p.cell(sel, |r| r.all_images.max),
+                    p.cell(sel, |r| r.all_images.min),
+                ) else {
+                    continue;
+                };
+                let paper = paper_coverage(layout, path, "lhvp")
+                    .map(|v| format!("{:.1}% ({:.1}%, {:.1}%)", v[0], v[1], v[2]))
+                    .unwrap_or_else(|| "—".into());
+                let _ = writeln!(
+                    md,
+                    "| lhvp, `voxels` (the paper's gain) | {path} | {layout} | {} | ({:.1}%, {:.1}%) | {paper} |",
+                    mean.pct(),
+                    100.0 * max.mean,
+                    100.0 * min.mean
+                );
             }
         }
-        if !worst.is_empty() {
-            claims.push(Claim {
-                claim: "LHVP covers more than see-nearest on every layout and path".into(),
-                holds,
-                detail: worst.join("; "),
-            });
+        // The claim: lhvp above see-nearest in every cell, under the
+        // configuration's weighting and under the paper's.
+        let mut weightings = vec![(cfg.ig_weighting.name(), String::new())];
+        if cfg.ig_weighting != IgWeighting::Voxels {
+            weightings.push((voxels, format!(" (the paper's gain, `{voxels}`)")));
+        }
+        for (weighting, words) in weightings {
+            let mut worst = Vec::new();
+            let mut holds = true;
+            for path in &cfg.paths {
+                for layout in &cfg.layouts {
+                    let c = |name: &str, w: &str| {
+                        p.cell(
+                            |r| {
+                                is(Experiment::Coverage)(r)
+                                    && r.spec.ig_weighting == w
+                                    && r.spec.method == name
+                                    && &r.spec.path == path
+                                    && &r.spec.layout == layout
+                            },
+                            |r| r.all_images.mean,
+                        )
+                    };
+                    let nearest = c("nearest", cfg.ig_weighting.name());
+                    if let (Some(a), Some(b)) = (c("lhvp", weighting), nearest) {
+                        holds &= a.mean > b.mean;
+                        worst.push(format!(
+                            "{layout}/{path} {:.1} vs {:.1}",
+                            100.0 * a.mean,
+                            100.0 * b.mean
+                        ));
+                    }
+                }
+            }
+            if !worst.is_empty() {
+                claims.push(Claim {
+                    claim: format!(
+                        "LHVP{words} covers more than see-nearest on every layout and path"
+                    ),
+                    holds,
+                    detail: worst.join("; "),
+                });
+            }
         }
         md.push('\n');
     }
@@ -371,6 +419,45 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                     ),
                 });
             }
+            // The paper's other two trends: a shorter step covers more (more
+            // views), a faster end effector covers more (a larger region).
+            // Each between the ends of its sweep, within one point.
+            let ends = |param: Param| {
+                let cells = param.cells(cfg, results, layout);
+                let lo = cells.iter().min_by(|a, b| a.0.total_cmp(&b.0)).cloned();
+                let hi = cells.iter().max_by(|a, b| a.0.total_cmp(&b.0)).cloned();
+                lo.zip(hi).filter(|(lo, hi)| lo.0 < hi.0)
+            };
+            if let Some((short, long)) = ends(Param::TStep) {
+                claims.push(Claim {
+                    claim: format!(
+                        "{layout}: a shorter T_step covers at least as much (within one point)"
+                    ),
+                    holds: short.1.mean >= long.1.mean - 0.01,
+                    detail: format!(
+                        "T_step {} s: {:.1}%, {} s: {:.1}%",
+                        short.0,
+                        100.0 * short.1.mean,
+                        long.0,
+                        100.0 * long.1.mean
+                    ),
+                });
+            }
+            if let Some((slow, fast)) = ends(Param::VEef) {
+                claims.push(Claim {
+                    claim: format!(
+                        "{layout}: a faster end effector covers at least as much (within one point)"
+                    ),
+                    holds: fast.1.mean >= slow.1.mean - 0.01,
+                    detail: format!(
+                        "v_eef {} m/s: {:.1}%, {} m/s: {:.1}%",
+                        fast.0,
+                        100.0 * fast.1.mean,
+                        slow.0,
+                        100.0 * slow.1.mean
+                    ),
+                });
+            }
         }
         md.push('\n');
     }
@@ -458,6 +545,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             for path in &cfg.paths {
                 let sel = |r: &RunResult| {
                     is(Experiment::Coverage)(r)
+                        && main_w(r)
                         && r.spec.method == "lhvp"
                         && &r.spec.layout == layout
                         && &r.spec.path == path
@@ -512,6 +600,87 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 .map(|c| c.pct())
                 .collect();
             let _ = writeln!(md, "| {layout} | {} |", cols.join(" | "));
+        }
+        md.push('\n');
+    }
+
+    // 7. The paper's real-world settings.
+    if cfg.only.contains(&Experiment::Realworld) {
+        let [t1, t2] = REALWORLD.t_steps_s;
+        let _ = writeln!(
+            md,
+            "## 7. The paper's real-world settings (v_base {} m/s, v_eef {} m/s, {:.0} cm registration)\n\n| layout | path | lhvp, T_step {t1} s | lhvp, T_step {t2} s | nearest, T_step {t1} s | nearest, T_step {t2} s | views on time / due, mean (lhvp, {t1} s; {t2} s) | paper (its lab): lhvp, nearest |\n|---|---|---|---|---|---|---|---|",
+            REALWORLD.v_base_mps,
+            REALWORLD.v_eef_mps,
+            100.0 * REALWORLD.registration_m
+        );
+        let paper = |path: &str| match path {
+            "zigzag" => "57.8 / 50.6 %, 32.4 / 29.9 %",
+            "straight" => "20.48 / 19.32 %, 16.7 / 18.2 %",
+            "loop" => "47.4 / 48.5 %, 30.2 / 31.4 %",
+            _ => "—",
+        };
+        let mut holds = true;
+        let mut details = Vec::new();
+        for layout in &cfg.layouts {
+            for path in &cfg.paths {
+                let sel = |m: &'static str, t: f64| {
+                    move |r: &RunResult| {
+                        is(Experiment::Realworld)(r)
+                            && r.spec.method == m
+                            && &r.spec.layout == layout
+                            && &r.spec.path == path
+                            && r.spec.t_step_s == t
+                    }
+                };
+                let cov = |m, t| p.cell(sel(m, t), |r| r.all_images.mean);
+                let on_time = |t| {
+                    let due = p.cell(sel("lhvp", t), |r| r.views[0] as f64);
+                    let on = p.cell(sel("lhvp", t), |r| r.views[1] as f64);
+                    match (on, due) {
+                        (Some(on), Some(due)) => format!("{:.1} / {:.1}", on.mean, due.mean),
+                        _ => "—".into(),
+                    }
+                };
+                let cells = [
+                    cov("lhvp", t1),
+                    cov("lhvp", t2),
+                    cov("nearest", t1),
+                    cov("nearest", t2),
+                ];
+                if cells.iter().all(|c| c.is_none()) {
+                    continue;
+                }
+                let text: Vec<String> = cells
+                    .iter()
+                    .map(|c| c.as_ref().map_or("—".into(), |c| c.pct()))
+                    .collect();
+                let _ = writeln!(
+                    md,
+                    "| {layout} | {path} | {} | {}; {} | {} |",
+                    text.join(" | "),
+                    on_time(t1),
+                    on_time(t2),
+                    paper(path)
+                );
+                for (k, t) in [t1, t2].into_iter().enumerate() {
+                    if let (Some(a), Some(b)) = (&cells[k], &cells[k + 2]) {
+                        holds &= a.mean > b.mean;
+                        details.push(format!(
+                            "{layout}/{path} {t} s {:.1} vs {:.1}",
+                            100.0 * a.mean,
+                            100.0 * b.mean
+                        ));
+                    }
+                }
+            }
+        }
+        if !details.is_empty() {
+            claims.push(Claim {
+                claim: "real-world settings: LHVP covers more than see-nearest on every layout, path and T_step".into(),
+                holds,
+                detail: details.join("; "),
+            });
         }
         md.push('\n');
     }
@@ -633,6 +802,7 @@ pub fn study_plots(
                 .iter()
                 .filter(|r| {
                     r.spec.experiment == Experiment::Coverage
+                        && r.spec.ig_weighting == cfg.ig_weighting.name()
                         && &r.spec.layout == layout
                         && &r.spec.path == path
                         && r.spec.seed == seed

@@ -12,8 +12,25 @@ fn the_grid_is_every_cell_over_every_seed() {
     let paper = EvalConfig::paper();
     let all = runs(&paper);
     let count = |e: Experiment| all.iter().filter(|r| r.experiment == e).count();
-    // 2 layouts x 3 paths x 3 methods; 2 x 2; 2 x (4 + 4 + 3); 2 x 3 x 2; 2.
-    assert_eq!(count(Experiment::Coverage), 5 * 18);
+    // 2 layouts x 3 paths x (3 methods + lhvp under the paper's gain);
+    // 2 x 2; 2 x (4 + 4 + 3); 2 x 3 x 2; 2; 2 x 3 x 2 methods x 2 T_step.
+    assert_eq!(count(Experiment::Coverage), 5 * 24);
+    assert_eq!(
+        all.iter()
+            .filter(|r| r.experiment == Experiment::Coverage && r.ig_weighting == "voxels")
+            .count(),
+        5 * 6
+    );
+    assert_eq!(count(Experiment::Realworld), 5 * 24);
+    assert!(
+        all.iter()
+            .filter(|r| r.experiment == Experiment::Realworld)
+            .all(|r| r.v_base_mps == 0.35
+                && r.v_eef_mps == 0.65
+                && r.registration_m == 0.04
+                && [1.0, 2.0].contains(&r.t_step_s)
+                && ["lhvp", "nearest"].contains(&r.method))
+    );
     assert_eq!(count(Experiment::Ablation), 5 * 4);
     assert_eq!(count(Experiment::Params), 5 * 22);
     assert_eq!(count(Experiment::Stopping), 5 * 12);
@@ -45,11 +62,11 @@ fn tiny() -> EvalConfig {
 
 #[test]
 fn a_setting_two_experiments_share_runs_once_and_both_get_its_result() {
-    // The quick grid: 88 runs, of which the ablation's lhvp (4), the params
+    // The quick grid: 100 runs, of which the ablation's lhvp (4), the params
     // sweep's defaults (12) and the stopping experiment's no-stop runs (12)
     // are coverage-study runs again.
-    assert_eq!(runs(&EvalConfig::quick()).len(), 88);
-    assert_eq!(distinct_runs(&runs(&EvalConfig::quick())), 60);
+    assert_eq!(runs(&EvalConfig::quick()).len(), 100);
+    assert_eq!(distinct_runs(&runs(&EvalConfig::quick())), 72);
     let cfg = EvalConfig {
         seeds: vec![0],
         paths: vec!["zigzag".into()],
@@ -185,6 +202,7 @@ fn one_cell() -> EvalConfig {
     EvalConfig {
         layouts: vec!["triangle".into()],
         paths: vec!["zigzag".into()],
+        only: Experiment::ALL.iter().map(|(_, e)| *e).collect(),
         ..EvalConfig::quick()
     }
 }
@@ -193,18 +211,19 @@ fn one_cell() -> EvalConfig {
 fn nominal(s: &RunSpec) -> (f64, f64, f64) {
     let all = match (s.experiment, s.method) {
         (Experiment::Coverage, "nearest") => 0.5,
+        (Experiment::Realworld, "nearest") => 0.4,
         (Experiment::Ablation, "lhvp-nofilter") => 0.55,
         (Experiment::Params, _) => 0.7 - 0.1 * s.v_base_mps,
         (Experiment::Stopping, _) if s.stop_s > 0.0 => 0.62,
         _ => 0.6,
     };
-    let vp = if s.method == "lhvp-nofilter" {
+    let vp: f64 = if s.method == "lhvp-nofilter" {
         0.3
     } else {
         0.5
     };
     let t = if s.stop_s > 0.0 { 50.0 } else { 40.0 };
-    (all, vp, t)
+    (all, vp.min(all), t)
 }
 
 /// The binary's verdict on the claim whose text has `words`.
@@ -225,7 +244,7 @@ fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
         md.contains("78.2% (91.5%, 59.3%)"),
         "the paper's number beside"
     );
-    assert_eq!(claims.len(), 5, "{claims:?}");
+    assert_eq!(claims.len(), 9, "{claims:?}");
     assert!(claims.iter().all(|c| c.holds), "{claims:?}");
     // The by-construction check is a sanity line, not a claim.
     assert!(
@@ -233,18 +252,57 @@ fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
             .iter()
             .all(|c| !c.claim.contains("viewpoint images only"))
     );
-    assert!(md.contains("in 28 of 28 runs"), "{md}");
+    assert!(md.contains("in 38 of 38 runs"), "{md}");
 
     // Each rule broken alone: only its own verdict turns.
     type Break = fn(&RunSpec, (f64, f64, f64)) -> (f64, f64, f64);
-    let cases: [(&str, Break); 5] = [
-        ("see-nearest", |s, (a, v, t)| {
-            let a = if s.experiment == Experiment::Coverage && s.method == "lhvp" {
+    let cases: [(&str, Break); 9] = [
+        (
+            "LHVP covers more than see-nearest on every layout and path",
+            |s, (a, v, t)| {
+                let a = if s.experiment == Experiment::Coverage
+                    && s.method == "lhvp"
+                    && s.ig_weighting != "voxels"
+                {
+                    0.45
+                } else {
+                    a
+                };
+                (a, v.min(a), t)
+            },
+        ),
+        ("(the paper's gain", |s, (a, v, t)| {
+            let a = if s.experiment == Experiment::Coverage && s.ig_weighting == "voxels" {
                 0.45
             } else {
                 a
             };
             (a, v.min(a), t)
+        }),
+        ("real-world", |s, (a, v, t)| {
+            let a = match (s.experiment, s.method, s.t_step_s) {
+                (Experiment::Realworld, "lhvp", 1.0) => 0.35,
+                _ => a,
+            };
+            (a, v.min(a), t)
+        }),
+        // The shortest step 1.1 points below the longest.
+        ("shorter T_step", |s, (a, v, t)| {
+            let a = match (s.experiment, s.t_step_s) {
+                (Experiment::Params, 1.0) => 0.639,
+                (Experiment::Params, 2.0) if s.v_base_mps == 0.5 && s.v_eef_mps == 0.4 => 0.65,
+                _ => a,
+            };
+            (a, v, t)
+        }),
+        // The fastest end effector 1.1 points below the slowest.
+        ("faster end effector", |s, (a, v, t)| {
+            let a = match (s.experiment, s.v_eef_mps) {
+                (Experiment::Params, 0.2) => 0.65,
+                (Experiment::Params, 0.4) if s.v_base_mps == 0.5 && s.t_step_s == 2.0 => 0.639,
+                _ => a,
+            };
+            (a, v, t)
         }),
         ("(all images)", |s, (a, v, t)| {
             let a = if s.method == "lhvp-nofilter" { 0.65 } else { a };
@@ -293,7 +351,13 @@ fn every_claim_rule_holds_on_one_grid_and_not_on_another() {
         let (_, v, t) = nominal(s);
         (0.6, v.min(0.6), if s.stop_s > 0.0 { 40.0 } else { t })
     });
-    for words in ["see-nearest", "(all images)", "not stopping"] {
+    for words in [
+        "LHVP covers more than see-nearest on every layout and path",
+        "(the paper's gain",
+        "real-world",
+        "(all images)",
+        "not stopping",
+    ] {
         assert!(!verdict(&cfg, &tie, words), "{words} on a tie");
     }
     let vp_tie = synthetic(&cfg, |s| {
@@ -354,13 +418,17 @@ fn figures(s: &RunSpec) -> Figures {
         "lhvp-nofilter" => 1.0,
         _ => 0.0,
     };
+    // The paper's gain a little above: a table that mixed its runs into
+    // the configuration's would show it.
+    let voxels = if s.ig_weighting == "voxels" { 1.0 } else { 0.0 };
     let all = 0.3
         + 0.01 * layout
         + 0.03 * path
         + 0.1 * method
         + 0.002 * s.seed as f64
         + 0.05 * (s.v_base_mps - 0.5)
-        + 0.04 * s.stop_s;
+        + 0.04 * s.stop_s
+        + 0.007 * voxels;
     let t = 40.0 + 10.0 * s.stop_s + path;
     (all, all - 0.1, t, [all, all + 0.05])
 }
@@ -507,7 +575,24 @@ fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
     for w in &want {
         assert!(md.contains(w.as_str()), "missing `{w}` in:\n{md}");
     }
-    assert!(md.contains("in 88 of 88 runs"), "{md}");
+    assert!(md.contains("in 100 of 100 runs"), "{md}");
+    // The paper's gain, its own row.
+    let mut vox = runs(&cfg).remove(0);
+    vox.ig_weighting = "voxels";
+    let v: Vec<f64> = [0, 1]
+        .map(|seed| {
+            figures(&RunSpec {
+                seed,
+                ..vox.clone()
+            })
+            .0
+        })
+        .to_vec();
+    let row = format!(
+        "| lhvp, `voxels` (the paper's gain) | zigzag | triangle | {} |",
+        pct2(v[0], v[1])
+    );
+    assert!(md.contains(&row), "missing `{row}` in:\n{md}");
     // The stopping claim's numbers are the rates, to the hundredth.
     let (_, claims) = report(&cfg, &rs, 1.0);
     let stop = claims
@@ -561,9 +646,9 @@ fn the_independent_checker_decides_the_claims_and_fails_on_an_edited_results_jso
     let rs = synthetic(&cfg, nominal);
     let (_, claims) = report(&cfg, &rs, 1.0);
     let doc = lhvp_eval::report::results_json(&cfg, &rs, &claims, 1.0);
-    let (code, out) = claims_check(&doc, &["--compare", "--min-claims", "5"]);
+    let (code, out) = claims_check(&doc, &["--compare", "--min-claims", "9"]);
     assert_eq!(code, 0, "{out}");
-    assert_eq!(out.matches(": holds").count(), 5, "{out}");
+    assert_eq!(out.matches(": holds").count(), 9, "{out}");
 
     // One run's figure edited: lhvp's coverage-study runs below
     // see-nearest. The checker decides from the runs, so it fails, even
@@ -583,6 +668,44 @@ fn the_independent_checker_decides_the_claims_and_fails_on_an_edited_results_jso
     assert_eq!(code, 1, "{out}");
     assert!(out.contains("disagreement: see_nearest"), "{out}");
 
+    // The newer claims broken one at a time: the checker fails exactly that
+    // one, and agrees with the binary's verdict on it.
+    type Edit = fn(&RunSpec) -> Option<f64>;
+    let edits: [(&str, Edit); 4] = [
+        ("voxels_nearest", |s| {
+            (s.experiment == Experiment::Coverage && s.ig_weighting == "voxels").then_some(0.45)
+        }),
+        ("shorter_step", |s| match (s.experiment, s.t_step_s) {
+            (Experiment::Params, 1.0) => Some(0.5),
+            _ => None,
+        }),
+        ("faster_eef", |s| match (s.experiment, s.v_eef_mps) {
+            (Experiment::Params, 0.2) => Some(0.8),
+            _ => None,
+        }),
+        ("realworld", |s| {
+            (s.experiment == Experiment::Realworld && s.method == "lhvp" && s.t_step_s == 2.0)
+                .then_some(0.3)
+        }),
+    ];
+    for (id, edit) in edits {
+        let rs = synthetic(&cfg, |s| {
+            let (a, v, t) = nominal(s);
+            let a = edit(s).unwrap_or(a);
+            (a, v.min(a), t)
+        });
+        let (_, claims) = report(&cfg, &rs, 1.0);
+        let doc = lhvp_eval::report::results_json(&cfg, &rs, &claims, 1.0);
+        let (code, out) = claims_check(&doc, &["--compare"]);
+        assert_eq!(code, 1, "{id}: {out}");
+        assert!(
+            out.contains(&format!("claim does not hold: {id} ")),
+            "{id}: {out}"
+        );
+        assert_eq!(out.matches("claim does not hold").count(), 1, "{id}: {out}");
+        assert!(!out.contains("disagreement"), "{id}: {out}");
+    }
+
     // A claim reported as not reproduced is not asserted, but still decided.
     let mut nofilter = doc.clone();
     for r in nofilter["runs"].as_array_mut().into_iter().flatten() {
@@ -599,7 +722,7 @@ fn the_independent_checker_decides_the_claims_and_fails_on_an_edited_results_jso
         "{out}"
     );
     // Fewer claims than asked for fails.
-    let (code, out) = claims_check(&doc, &["--min-claims", "6"]);
+    let (code, out) = claims_check(&doc, &["--min-claims", "10"]);
     assert_eq!(code, 1, "{out}");
 
     // The sanity check: a run whose viewpoint images cover more than all

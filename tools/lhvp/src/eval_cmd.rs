@@ -20,7 +20,8 @@ pub struct EvalArgs {
     #[arg(long)]
     quick: bool,
     /// Run only these experiments (coverage, ablation, params, stopping,
-    /// images, patrols); repeat or separate by commas.
+    /// images, patrols, realworld: the paper's real-world settings; not in
+    /// --quick); repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
     /// The methods of the coverage study (default lhvp, nearest and, but
