@@ -16,6 +16,10 @@
 #                                              end-to-end patrols (tests/tests/exec.rs)
 #   ig         crates/lhvp-plan/src/ig.rs        lhvp-plan's unit tests, and
 #                                              tests/tests/plan.rs
+#   transit    crates/lhvp-plan/src/transit.rs, and the transit choice and
+#              seek_unseen in planner.rs      tests/tests/plan.rs (its tests of
+#                                              transit, the lookahead, the seen
+#                                              set and determinism)
 # Extra arguments go to cargo-mutants (--list to see the mutants only,
 # -j 2 for two jobs, --re REGEX for some of them).
 set -euo pipefail
@@ -48,6 +52,11 @@ executor) args=(--file crates/lhvp-exec/src/executor.rs --test-package lhvp-exec
 ig) args=(--file crates/lhvp-plan/src/ig.rs --test-package lhvp-plan --test-package lhvp-tests
     --cargo-test-arg=--lib --cargo-test-arg=--test=plan)
     baseline=(-p lhvp-plan -p lhvp-tests --lib --test plan) ;;
+transit) args=(--file crates/lhvp-plan/src/transit.rs --file crates/lhvp-plan/src/planner.rs
+    --test-package lhvp-tests --cargo-test-arg=--test=plan
+    --re 'transit\.rs|pick_with_transit|toward_unseen|Planner::choose')
+    baseline=(-p lhvp-tests --test plan)
+    tail=(-- -- transit lookahead seen bit_identical nothing_new greedy_takes) ;;
 *.rs)
     [ -f "$scope" ] || { echo "no file $scope" >&2; exit 2; }
     crate=$(cd "$(dirname "$scope")" && cargo metadata --no-deps --format-version 1 |
@@ -56,7 +65,7 @@ print(max((p for p in m["packages"] if d.startswith(os.path.dirname(p["manifest_
     args=(--file "$scope" --test-package "$crate")
     scope=$(basename "$scope" .rs)
     ;;
-*) echo "unknown scope $scope (motion, validate, coverage, claims, executor, ig, or a .rs file)" >&2; exit 2 ;;
+*) echo "unknown scope $scope (motion, validate, coverage, claims, executor, ig, transit, or a .rs file)" >&2; exit 2 ;;
 esac
 mkdir -p "target/mutants/$scope"
 if [ ${#baseline[@]} -gt 0 ] && [[ " $* " != *" --list "* ]]; then

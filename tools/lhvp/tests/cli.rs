@@ -1136,9 +1136,10 @@ fn eval_runs_on_a_scene_and_path_of_ones_own() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let runs = r["runs"].as_array().cloned().unwrap_or_default();
-    // The coverage study's lhvp run (the ablation's is the same one) and
-    // the ablation's lhvp-nofilter, both on the aisle of the yard.
-    assert_eq!(runs.len(), 3, "{r}");
+    // The coverage study's lhvp run (the ablation's is the same one), its
+    // row under the paper's gain, and the ablation's lhvp-nofilter, all on
+    // the aisle of the yard.
+    assert_eq!(runs.len(), 4, "{r}");
     for run in &runs {
         assert_eq!(run["spec"]["layout"], scene);
         assert_eq!(run["spec"]["path"], "aisle");
