@@ -1651,7 +1651,8 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
         next_step: Some(2),
         reach_time_s: None,
     };
-    // The angle between a view's optical axis and the nearest unseen voxel.
+    // The angles between a view's optical axis and the nearest and the
+    // farthest unseen voxel.
     let off_axis = |v: &lhvp_plan::PlannedView| {
         let eye = Vec3::new(
             v.camera.translation.x as f32,
@@ -1661,15 +1662,14 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
         let r = v.camera.rotation;
         let z = r * lhvp_kin::Vec3::z();
         let gaze = Vec3::new(z.x as f32, z.y as f32, z.z as f32);
-        let goal = unseen
-            .iter()
-            .copied()
-            .min_by(|a, b| a.distance(eye).total_cmp(&b.distance(eye)))
-            .unwrap_or_else(|| panic!("no unseen voxel"));
-        gaze.dot((goal - eye).normalize())
-            .clamp(-1.0, 1.0)
-            .acos()
-            .to_degrees()
+        let by_distance = |a: &Vec3, b: &Vec3| a.distance(eye).total_cmp(&b.distance(eye));
+        let angle = |goal: Vec3| gaze.dot((goal - eye).normalize()).clamp(-1.0, 1.0).acos();
+        let near = unseen.iter().copied().min_by(by_distance);
+        let far = unseen.iter().copied().max_by(by_distance);
+        match (near, far) {
+            (Some(n), Some(f)) => (angle(n).to_degrees(), angle(f).to_degrees()),
+            _ => panic!("no unseen voxel"),
+        }
     };
     let mut angles = Vec::new();
     for (seek, method) in [
@@ -1691,8 +1691,10 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
         assert_eq!(v.ig + v.transit_ig, 0, "nothing new is in sight");
         angles.push(off_axis(v));
     }
-    eprintln!("off-axis angles {angles:?}");
-    assert!(angles[0] < 20.0, "seeking: {} degrees", angles[0]);
-    assert!(angles[0] < angles[1], "{angles:?}");
+    eprintln!("off-axis angles (nearest, farthest) {angles:?}");
+    assert!(angles[0].0 < 20.0, "seeking: {:?} degrees", angles[0]);
+    // Toward the nearest unseen surface, not the farthest.
+    assert!(angles[0].0 < angles[0].1, "{angles:?}");
+    assert!(angles[0].0 < angles[1].0, "{angles:?}");
     assert_eq!(angles[0], angles[2], "the lookahead's greedy member agrees");
 }
