@@ -1698,3 +1698,32 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
     assert!(angles[0].0 < angles[1].0, "{angles:?}");
     assert_eq!(angles[0], angles[2], "the lookahead's greedy member agrees");
 }
+
+/// `lhvp-nofilter` is the paper's ablation whatever the planner is set to:
+/// the Cartesian sampler, the view's gain alone (no transit frames) and
+/// the random tie break, so its plans are the same under every default.
+#[test]
+fn lhvp_nofilter_ignores_the_sampler_transit_and_tie_break_settings() {
+    let w = world("triangle");
+    let papers = PlannerParams {
+        sampler: lhvp_plan::Sampler::Cartesian,
+        transit_frames: 0,
+        seek_unseen: false,
+        ..params(&w, 120)
+    };
+    let defaults = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        transit_frames: 4,
+        seek_unseen: true,
+        ..params(&w, 120)
+    };
+    let a = plan(&w, papers, "zigzag", Method::LhvpNoFilter);
+    let b = plan(&w, defaults, "zigzag", Method::LhvpNoFilter);
+    assert_eq!(a.golden_hash(), b.golden_hash());
+    assert!(b.views.iter().all(|v| v.transit_ig == 0));
+    // While lhvp itself plans differently under them.
+    assert_ne!(
+        plan(&w, papers, "zigzag", Method::Lhvp).golden_hash(),
+        plan(&w, defaults, "zigzag", Method::Lhvp).golden_hash()
+    );
+}
