@@ -57,6 +57,7 @@ fn params(w: &World, m: usize) -> PlannerParams {
         sampler: lhvp_plan::Sampler::Cartesian,
         transit_frames: 0,
         seek_unseen: false,
+        ig_weighting: lhvp_plan::IgWeighting::PerTarget,
         ..PlannerParams::default()
     }
 }
@@ -757,10 +758,10 @@ fn plans_are_bit_identical_for_the_same_seed() {
     // The golden hash of this scenario under each weighting, the default
     // first: a change here means plans changed.
     use lhvp_plan::IgWeighting::{PerTarget, Voxels};
-    assert_eq!(PlannerParams::default().ig_weighting, PerTarget);
+    assert_eq!(PlannerParams::default().ig_weighting, Voxels);
     for (weighting, golden) in [
-        (PerTarget, GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET),
         (Voxels, GOLDEN_TRIANGLE_ZIGZAG_M120_VOXELS),
+        (PerTarget, GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET),
     ] {
         let p = PlannerParams {
             ig_weighting: weighting,
@@ -805,8 +806,9 @@ const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
 // when v_eef came to bound its camera travel.
 const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x6426_258e_b8d0_d9df;
 // Every default, the transit frames among them: set when they became it,
-// and again when v_eef came to bound the joint sampler's camera travel.
-const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0x3309_378f_ce3c_edc6;
+// again when v_eef came to bound the joint sampler's camera travel, and
+// when the paper's gain (`voxels`) became the default weighting.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0x5aa8_9df3_4fbd_e6e2;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {

@@ -312,6 +312,17 @@ pub struct RunResult {
     pub patrol_s: f64,
     /// The planner's own voxel-model coverage of the executed views.
     pub planner_voxel_model: f64,
+    /// The latest view of the first patrol, s after its base pose (0: none late).
+    pub max_late_s: f64,
+    /// Committed views of the first patrol that saw nothing new, their
+    /// moves' frames included (`summary.json`'s `views.zero_gain`).
+    pub zero_gain: usize,
+    /// Candidates kept of those sampled, over the first patrol's plans.
+    pub kept_fraction: f64,
+    /// The planner's time per step in the first patrol, ms: median and
+    /// 99th percentile (wall clock, the runs side by side on the cores; the
+    /// one figure of a run that is not the same again).
+    pub planner_ms: Option<[f64; 2]>,
     /// Its run folder(s).
     pub dirs: Vec<PathBuf>,
     /// Mean coverage (all images) over the first patrol's time, every
@@ -512,6 +523,7 @@ pub fn run_one(
     let mut over_time = Vec::new();
     let mut gazes = Vec::new();
     let mut footprints = Vec::new();
+    let mut kept_fraction = 0.0;
     for k in 0..spec.patrols {
         let dir = out.join(format!("{}-patrol{}", run_name(spec), k + 1));
         let (summary, run, _) = sim_to_folder(&patrol, &sim, &dir).map_err(|e| e.to_string())?;
@@ -545,6 +557,19 @@ pub fn run_one(
         }
         patrol.carried_seen = Some(seen);
         if first.is_none() {
+            let (kept, sampled) = run
+                .recorded
+                .plans
+                .iter()
+                .filter_map(|p| p.view.as_ref())
+                .fold((0u64, 0u64), |(k, s), v| {
+                    (k + v.counts.kept as u64, s + v.counts.sampled as u64)
+                });
+            kept_fraction = if sampled == 0 {
+                0.0
+            } else {
+                kept as f64 / sampled as f64
+            };
             first = Some((summary, run.sim_s - sim.tail_s));
             if spec.experiment == Experiment::Coverage {
                 over_time = measured.over_time;
@@ -600,6 +625,14 @@ pub fn run_one(
         views: [v.due as u64, v.on_time, v.late, v.overtaken, v.not_adopted],
         patrol_s,
         planner_voxel_model: summary.coverage_voxel.executed,
+        max_late_s: v.max_late_s,
+        zero_gain: v.zero_gain,
+        kept_fraction,
+        planner_ms: summary
+            .timing
+            .planner
+            .as_ref()
+            .map(|t| [t.p50_us * 1e-3, t.p99_us * 1e-3]),
         dirs,
         over_time,
         gazes,

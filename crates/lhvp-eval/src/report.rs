@@ -268,6 +268,69 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 );
             }
         }
+        // How each method's runs executed: views on time and late, gainless
+        // views, the candidates the sampler kept, the planner's time.
+        let _ = writeln!(
+            md,
+            "\nHow the runs executed (mean over seeds; the brackets and \"max\" over seeds). The planner's time is the wall clock of each step's plan with the runs side by side on the cores.\n\n| method | path | layout | views on time / due | late (latest, s) | zero-gain views (max) | candidates kept of M | planner per step, ms: p50, p99 (max) |\n|---|---|---|---|---|---|---|---|"
+        );
+        let mut rows: Vec<(String, &str)> = cfg
+            .methods
+            .iter()
+            .map(|m| (m.name().to_string(), cfg.ig_weighting.name()))
+            .collect();
+        if cfg.ig_weighting != IgWeighting::Voxels {
+            rows.push(("lhvp, `voxels`".into(), voxels));
+        }
+        for (label, w) in &rows {
+            let method = label.split(',').next().unwrap_or(label);
+            for path in &cfg.paths {
+                for layout in &cfg.layouts {
+                    let sel = |r: &RunResult| {
+                        is(Experiment::Coverage)(r)
+                            && r.spec.ig_weighting == *w
+                            && r.spec.method == method
+                            && &r.spec.path == path
+                            && &r.spec.layout == layout
+                    };
+                    let (Some(due), Some(on), Some(late), Some(latest), Some(zero), Some(kept)) = (
+                        p.cell(sel, |r| r.views[0] as f64),
+                        p.cell(sel, |r| r.views[1] as f64),
+                        p.cell(sel, |r| r.views[2] as f64),
+                        p.cell(sel, |r| r.max_late_s),
+                        p.cell(sel, |r| r.zero_gain as f64),
+                        p.cell(sel, |r| r.kept_fraction),
+                    ) else {
+                        continue;
+                    };
+                    let p50 = p.cell(
+                        |r| sel(r) && r.planner_ms.is_some(),
+                        |r| r.planner_ms.map_or(0.0, |t| t[0]),
+                    );
+                    let p99 = p.cell(
+                        |r| sel(r) && r.planner_ms.is_some(),
+                        |r| r.planner_ms.map_or(0.0, |t| t[1]),
+                    );
+                    let planner = match (p50, p99) {
+                        (Some(a), Some(b)) => format!("{:.0}, {:.0} ({:.0})", a.mean, b.mean, b.hi),
+                        _ => "—".into(),
+                    };
+                    let _ = writeln!(
+                        md,
+                        "| {label} | {path} | {layout} | {:.1} / {:.1} | {:.1} ({:.2}) | {:.1} ({:.0}) | {:.1}% [{:.1}–{:.1}] | {planner} |",
+                        on.mean,
+                        due.mean,
+                        late.mean,
+                        latest.hi,
+                        zero.mean,
+                        zero.hi,
+                        100.0 * kept.mean,
+                        100.0 * kept.lo,
+                        100.0 * kept.hi,
+                    );
+                }
+            }
+        }
         // The claim: lhvp above see-nearest in every cell, under the
         // configuration's weighting and under the paper's.
         let mut weightings = vec![(cfg.ig_weighting.name(), String::new())];

@@ -6,10 +6,40 @@ use lhvp_eval::experiments::{
     runs,
 };
 use lhvp_eval::report::report;
+use lhvp_plan::IgWeighting;
+
+/// The quick grid under the per-target weighting: the coverage study then
+/// has a row of the paper's gain (`voxels`, the default) beside it, and the
+/// claims of both are decided.
+fn quick() -> EvalConfig {
+    EvalConfig {
+        ig_weighting: IgWeighting::PerTarget,
+        ..EvalConfig::quick()
+    }
+}
+
+/// The paper's grid, as [`quick`].
+fn paper() -> EvalConfig {
+    EvalConfig {
+        ig_weighting: IgWeighting::PerTarget,
+        ..EvalConfig::paper()
+    }
+}
+
+#[test]
+fn under_the_papers_gain_the_coverage_study_has_no_second_row() {
+    // The default weighting is the paper's: its runs are the study's own,
+    // and none is added under another.
+    assert_eq!(EvalConfig::quick().ig_weighting, IgWeighting::Voxels);
+    let all = runs(&EvalConfig::quick());
+    assert!(all.iter().all(|r| r.ig_weighting == "voxels"));
+    // 12 fewer than under per-target: 2 seeds x 2 layouts x 3 paths.
+    assert_eq!(all.len() + 12, runs(&quick()).len());
+}
 
 #[test]
 fn the_grid_is_every_cell_over_every_seed() {
-    let paper = EvalConfig::paper();
+    let paper = paper();
     let all = runs(&paper);
     let count = |e: Experiment| all.iter().filter(|r| r.experiment == e).count();
     // 2 layouts x 3 paths x (3 methods + lhvp under the paper's gain);
@@ -44,7 +74,7 @@ fn the_grid_is_every_cell_over_every_seed() {
     // --only picks experiments; images alone runs the lhvp rows it needs.
     let only = EvalConfig {
         only: vec![Experiment::Images],
-        ..EvalConfig::quick()
+        ..quick()
     };
     let r = runs(&only);
     assert_eq!(r.len(), 2 * 2 * 3);
@@ -52,7 +82,7 @@ fn the_grid_is_every_cell_over_every_seed() {
 }
 
 fn tiny() -> EvalConfig {
-    let mut c = EvalConfig::quick();
+    let mut c = quick();
     c.max_candidates = 60;
     c.coverage.pixel_stride = 16;
     c.coverage.density_per_m2 = 300.0;
@@ -65,8 +95,8 @@ fn a_setting_two_experiments_share_runs_once_and_both_get_its_result() {
     // The quick grid: 100 runs, of which the ablation's lhvp (4), the params
     // sweep's defaults (12) and the stopping experiment's no-stop runs (12)
     // are coverage-study runs again.
-    assert_eq!(runs(&EvalConfig::quick()).len(), 100);
-    assert_eq!(distinct_runs(&runs(&EvalConfig::quick())), 72);
+    assert_eq!(runs(&quick()).len(), 100);
+    assert_eq!(distinct_runs(&runs(&quick())), 72);
     let cfg = EvalConfig {
         seeds: vec![0],
         paths: vec!["zigzag".into()],
@@ -136,10 +166,17 @@ fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
             .unwrap_or_else(|e| panic!("{e}"))
     };
     let (a, b) = (go(1, "a"), go(2, "b"));
+    // Everything but where it was written and how long the planner took
+    // on the wall clock (which it is measured to show).
     let strip = |r: &RunResult| RunResult {
         dirs: vec![],
+        planner_ms: None,
         ..r.clone()
     };
+    assert!(
+        a.planner_ms
+            .is_some_and(|[p50, p99]| 0.0 < p50 && p50 <= p99)
+    );
     assert_eq!(strip(&a), strip(&b));
     // The second patrol starts from what the first saw: coverage grows.
     assert_eq!(a.after_patrol.len(), 2);
@@ -154,7 +191,7 @@ fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
 }
 
 fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
-    let cfg = EvalConfig::quick();
+    let cfg = quick();
     let mut spec = runs(&cfg).remove(0);
     spec.method = method;
     spec.path = path.into();
@@ -175,6 +212,10 @@ fn result(method: &'static str, path: &str, mean: f64) -> RunResult {
         views: [10, 10, 0, 0, 0],
         patrol_s: 40.0,
         planner_voxel_model: 0.3,
+        max_late_s: 0.0,
+        zero_gain: 0,
+        kept_fraction: 0.6,
+        planner_ms: Some([300.0, 500.0]),
         dirs: vec![],
         over_time: vec![(0.0, 0.0), (10.0, mean)],
         gazes: vec![[0.0, 0.0, 1.0, 1.0]],
@@ -203,7 +244,7 @@ fn one_cell() -> EvalConfig {
         layouts: vec!["triangle".into()],
         paths: vec!["zigzag".into()],
         only: Experiment::ALL.iter().map(|(_, e)| *e).collect(),
-        ..EvalConfig::quick()
+        ..quick()
     }
 }
 
@@ -455,7 +496,7 @@ fn seed_figures(
 
 #[test]
 fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
-    let cfg = EvalConfig::quick();
+    let cfg = quick();
     let rs: Vec<RunResult> = runs(&cfg)
         .into_iter()
         .map(|spec| {
@@ -465,11 +506,25 @@ fn the_report_tables_show_every_cell_with_the_papers_numbers_beside() {
             r.patrol_s = t;
             r.after_patrol = after.to_vec();
             r.views = [10, 7, 2, 1, 0];
+            // How it executed, by seed (0 and 1).
+            let k = spec.seed as f64;
+            r.max_late_s = 0.1 * k;
+            r.zero_gain = spec.seed as usize;
+            r.kept_fraction = 0.5 + 0.1 * k;
+            r.planner_ms = Some([100.0 + 10.0 * k, 200.0 + 50.0 * k]);
             r.spec = spec;
             r
         })
         .collect();
     let (md, _) = report(&cfg, &rs, 1.0);
+    // How the runs executed: means over the two seeds, the latest, the
+    // most gainless views, the kept range and the worst p99.
+    for label in ["lhvp", "nearest", "lhvp, `voxels`"] {
+        let row = format!(
+            "| {label} | zigzag | triangle | 7.0 / 10.0 | 2.0 (0.10) | 0.5 (1) | 55.0% [50.0–60.0] | 105, 225 (250) |"
+        );
+        assert!(md.contains(&row), "missing `{row}` in:\n{md}");
+    }
     let at = |layout: &str, path: &str, method: &'static str, f: fn(&Figures) -> f64| {
         let [a, b] = seed_figures(&cfg, layout, path, method, 0.0);
         pct2(f(&a), f(&b))
@@ -743,7 +798,7 @@ fn the_plots_are_written_as_svg_and_png_with_their_labels() {
     let cfg = EvalConfig {
         only: vec![Experiment::Params, Experiment::Patrols],
         layouts: vec!["triangle".into()],
-        ..EvalConfig::quick()
+        ..quick()
     };
     let mut rs = Vec::new();
     for (k, spec) in runs(&cfg).into_iter().enumerate() {

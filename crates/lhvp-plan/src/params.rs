@@ -8,13 +8,14 @@ use crate::error::PlanError;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum IgWeighting {
     /// Every voxel counts one: the paper's gain (the number of new voxels),
-    /// under which one large target outweighs several small ones.
+    /// under which one large target outweighs several small ones. The
+    /// default: see ARCHITECTURE.md.
+    #[default]
     Voxels,
     /// Each target's new voxels as a fraction of that target's surface:
     /// every target counts the same however large it is, so the gain is the
     /// rise in the mean coverage over targets (what the paper reports and
-    /// the evaluation measures). The default: see ARCHITECTURE.md.
-    #[default]
+    /// the evaluation measures).
     PerTarget,
 }
 

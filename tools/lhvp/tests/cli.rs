@@ -661,7 +661,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     let bad = shipped_but("bad.toml", "t_step_s = 2.0", "t_step_s = -2.0");
     let weighting = shipped_but(
         "weighting.toml",
-        "ig_weighting = \"per-target\"",
+        "ig_weighting = \"voxels\"",
         "ig_weighting = \"pixels\"",
     );
     let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
@@ -1136,10 +1136,10 @@ fn eval_runs_on_a_scene_and_path_of_ones_own() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
     let runs = r["runs"].as_array().cloned().unwrap_or_default();
-    // The coverage study's lhvp run (the ablation's is the same one), its
-    // row under the paper's gain, and the ablation's lhvp-nofilter, all on
-    // the aisle of the yard.
-    assert_eq!(runs.len(), 4, "{r}");
+    // The coverage study's lhvp run and the ablation's (the same one), and
+    // the ablation's lhvp-nofilter, all on the aisle of the yard (under the
+    // paper's gain, the default, the study has no second weighting's row).
+    assert_eq!(runs.len(), 3, "{r}");
     for run in &runs {
         assert_eq!(run["spec"]["layout"], scene);
         assert_eq!(run["spec"]["path"], "aisle");
