@@ -1701,6 +1701,107 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
     assert_eq!(angles[0], angles[2], "the lookahead's greedy member agrees");
 }
 
+/// With two targets out of sight, `seek_unseen` turns toward the unseen
+/// surface nearest the camera, not toward the first unseen voxel in the
+/// grid's order (the lower-numbered target's first).
+#[test]
+fn seeking_turns_toward_the_nearest_unseen_surface_not_the_first_listed() {
+    let w = world("triangle");
+    let base = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        beam_width: 1,
+        seek_unseen: true,
+        ..params(&w, 300)
+    };
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let pl = planner(&w, base);
+    let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
+    let at = poses[2];
+    let dist = |t: usize| {
+        w.collider
+            .target_centre(t)
+            .truncate()
+            .distance(glam::Vec2::new(at.x_m as f32, at.y_m as f32))
+    };
+    let mut by_far: Vec<usize> = (0..w.grid.target_count()).collect();
+    by_far.sort_by(|&a, &b| dist(b).total_cmp(&dist(a)));
+    let state = MeasuredState {
+        base: poses[1],
+        q: ready(&w),
+        progress_m: None,
+        next_step: Some(2),
+        reach_time_s: None,
+    };
+    let centre = |id: u32| {
+        w.grid
+            .spec()
+            .center(w.grid.surface_voxels()[id as usize] as usize)
+    };
+    let mut checked = Vec::new();
+    for i in 0..by_far.len().min(4) {
+        for j in i + 1..by_far.len().min(4) {
+            let pair = [by_far[i].min(by_far[j]), by_far[i].max(by_far[j])];
+            let mut seen = pl.empty_seen();
+            for t in 0..w.grid.target_count() {
+                if !pair.contains(&t) {
+                    for id in w.grid.target_surface(t as u16) {
+                        seen.insert(id);
+                    }
+                }
+            }
+            let win = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
+            let v = &win.views[0];
+            if v.ig + v.transit_ig != 0 {
+                // One of them is in sight: not this test's case.
+                continue;
+            }
+            let eye = Vec3::new(
+                v.camera.translation.x as f32,
+                v.camera.translation.y as f32,
+                v.camera.translation.z as f32,
+            );
+            let z = v.camera.rotation * lhvp_kin::Vec3::z();
+            let gaze = Vec3::new(z.x as f32, z.y as f32, z.z as f32);
+            let angle = |goal: Vec3| {
+                gaze.dot((goal - eye).normalize())
+                    .clamp(-1.0, 1.0)
+                    .acos()
+                    .to_degrees()
+            };
+            let nearest = pair
+                .iter()
+                .flat_map(|&t| w.grid.target_surface(t as u16))
+                .map(centre)
+                .min_by(|a, b| a.distance(eye).total_cmp(&b.distance(eye)))
+                .unwrap_or_else(|| panic!("no unseen voxel"));
+            let first = centre(w.grid.target_surface(pair[0] as u16).start);
+            let apart = (nearest - eye)
+                .normalize()
+                .dot((first - eye).normalize())
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees();
+            if apart < 15.0 {
+                // The two goals are not told apart from here.
+                continue;
+            }
+            assert!(
+                angle(nearest) < angle(first),
+                "targets {pair:?} unseen: {:.1} degrees off the nearest unseen voxel, {:.1} off the first listed",
+                angle(nearest),
+                angle(first)
+            );
+            checked.push(pair);
+        }
+    }
+    eprintln!("checked {checked:?}");
+    assert!(
+        !checked.is_empty(),
+        "no pair of targets out of sight at step 2"
+    );
+}
+
 /// `lhvp-nofilter` is the paper's ablation whatever the planner is set to:
 /// the Cartesian sampler, the view's gain alone (no transit frames) and
 /// the random tie break, so its plans are the same under every default.
