@@ -453,8 +453,9 @@ impl RunSpec {
             self.v_eef_mps,
             self.stop_s
         );
-        if self.ig_weighting == IgWeighting::Voxels.name() {
-            s.push_str(" weighting voxels");
+        // The default weighting names nothing; another names itself.
+        if self.ig_weighting != IgWeighting::default().name() {
+            s.push_str(&format!(" weighting {}", self.ig_weighting));
         }
         // The default registration names nothing, as before.
         if self.registration_m != CoverageSpec::default().registration_m {

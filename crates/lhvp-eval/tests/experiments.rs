@@ -35,6 +35,24 @@ fn under_the_papers_gain_the_coverage_study_has_no_second_row() {
     assert!(all.iter().all(|r| r.ig_weighting == "voxels"));
     // 12 fewer than under per-target: 2 seeds x 2 layouts x 3 paths.
     assert_eq!(all.len() + 12, runs(&quick()).len());
+    // A run's label (its folder's name) names a weighting only when it is
+    // not the default, and tells every run of a grid from the others.
+    assert!(all.iter().all(|r| !r.label().contains("weighting")));
+    for grid in [all, runs(&quick())] {
+        let mut specs: Vec<&RunSpec> = Vec::new();
+        for r in &grid {
+            if !specs.contains(&r) {
+                specs.push(r);
+            }
+        }
+        let labels: std::collections::BTreeSet<String> = specs.iter().map(|r| r.label()).collect();
+        assert_eq!(labels.len(), specs.len());
+    }
+    assert!(
+        runs(&quick())
+            .iter()
+            .any(|r| r.label().ends_with("weighting per-target"))
+    );
 }
 
 #[test]
