@@ -1824,6 +1824,12 @@ fn lhvp_nofilter_ignores_the_sampler_transit_and_tie_break_settings() {
     let b = plan(&w, defaults, "zigzag", Method::LhvpNoFilter);
     assert_eq!(a.golden_hash(), b.golden_hash());
     assert!(b.views.iter().all(|v| v.transit_ig == 0));
+    // It has no reach filter (whose rejections lhvp counts from the same
+    // Cartesian samples).
+    assert!(b.views.iter().all(|v| v.counts.reach == 0));
+    assert!(b.views.iter().any(|v| v.counts.kept > 0));
+    let l = plan(&w, papers, "zigzag", Method::Lhvp);
+    assert!(l.views.iter().any(|v| v.counts.reach > 0));
     // While lhvp itself plans differently under them.
     assert_ne!(
         plan(&w, papers, "zigzag", Method::Lhvp).golden_hash(),
