@@ -1566,6 +1566,10 @@ fn the_transit_models_move_time_is_the_motions() {
         ..params(&w, 10)
     };
     let pl = planner(&w, p);
+    // Stopping at the poses, the arm has the stop as well.
+    let stop = PlannerParams { stop_s: 1.0, ..p };
+    let pl_stop = planner(&w, stop);
+    let mut in_stop = 0;
     let mut motion = lhvp_motion::MotionGenerator::new(&w.robot.limits);
     let mut traj = lhvp_motion::SampledTrajectory::with_capacity(0.002, 10.0);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -1587,6 +1591,18 @@ fn the_transit_models_move_time_is_the_motions() {
             .plan_into(&lhvp_motion::Setpoint::at_rest(a), &b, &mut traj)
             .unwrap_or_else(|e| panic!("{e}"));
         let ruckig = traj.duration_s();
+        let with_stop = pl_stop.move_time_s(&a, &b);
+        let cap = stop.t_step_s + stop.stop_s;
+        // Longer than the step less the stop: a wrong cap would cut it.
+        in_stop += usize::from(ruckig > stop.t_step_s - stop.stop_s);
+        if ruckig < cap {
+            assert!(
+                (with_stop - ruckig).abs() < 1e-3 * ruckig.max(0.1),
+                "stopping: model {with_stop} s, Ruckig {ruckig} s"
+            );
+        } else {
+            assert!((with_stop - cap).abs() < 1e-9, "{with_stop}");
+        }
         if ruckig >= p.t_step_s {
             // The model stops at the step.
             assert!((model - p.t_step_s).abs() < 1e-9);
@@ -1599,6 +1615,13 @@ fn the_transit_models_move_time_is_the_motions() {
         checked += 1;
     }
     assert!(checked > 150, "{checked}");
+    // Some moves need more than the step and less than the step and the stop.
+    assert!(
+        in_stop > 0,
+        "no move between {} s and {} s",
+        p.t_step_s,
+        p.t_step_s + 1.0
+    );
 }
 
 /// No wasted views: when no candidate sees anything new (everything in
