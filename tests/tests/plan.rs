@@ -1624,6 +1624,56 @@ fn the_transit_models_move_time_is_the_motions() {
     );
 }
 
+/// The seek tests' setting: targets by their distance from base pose 2,
+/// farthest first, and the state the window to step 2 is planned from.
+fn seek_setting(w: &World, poses: &[Pose2]) -> (Vec<usize>, MeasuredState) {
+    let at = poses[2];
+    let dist = |t: usize| {
+        w.collider
+            .target_centre(t)
+            .truncate()
+            .distance(glam::Vec2::new(at.x_m as f32, at.y_m as f32))
+    };
+    let mut by_far: Vec<usize> = (0..w.grid.target_count()).collect();
+    by_far.sort_by(|&a, &b| dist(b).total_cmp(&dist(a)));
+    let state = MeasuredState {
+        base: poses[1],
+        q: ready(w),
+        progress_m: None,
+        next_step: Some(2),
+        reach_time_s: None,
+    };
+    (by_far, state)
+}
+
+/// Every target's surface seen but `unseen`'s.
+fn seen_but(w: &World, pl: &Planner<'_>, unseen: &[usize]) -> SeenSet {
+    let mut seen = pl.empty_seen();
+    for t in (0..w.grid.target_count()).filter(|t| !unseen.contains(t)) {
+        for id in w.grid.target_surface(t as u16) {
+            seen.insert(id);
+        }
+    }
+    seen
+}
+
+/// A surface voxel's centre.
+fn voxel_centre(w: &World, id: u32) -> Vec3 {
+    w.grid
+        .spec()
+        .center(w.grid.surface_voxels()[id as usize] as usize)
+}
+
+/// A view's camera position and optical axis.
+fn eye_and_gaze(v: &lhvp_plan::PlannedView) -> (Vec3, Vec3) {
+    let t = v.camera.translation;
+    let z = v.camera.rotation * lhvp_kin::Vec3::z();
+    (
+        Vec3::new(t.x as f32, t.y as f32, t.z as f32),
+        Vec3::new(z.x as f32, z.y as f32, z.z as f32),
+    )
+}
+
 /// No wasted views: when no candidate sees anything new (everything in
 /// range is seen), `seek_unseen` turns the camera toward the nearest unseen
 /// target surface, which the test finds on its own from the grid; without
@@ -1639,54 +1689,19 @@ fn a_step_with_nothing_new_in_sight_turns_toward_unseen_surface() {
     let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
     let pl = planner(&w, base);
     let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
-    let at = poses[2];
+    let (by_far, state) = seek_setting(&w, &poses);
     // Everything is seen but the target farthest from the base pose.
-    let far = (0..w.grid.target_count())
-        .max_by(|&a, &b| {
-            let d = |t: usize| {
-                w.collider
-                    .target_centre(t)
-                    .truncate()
-                    .distance(glam::Vec2::new(at.x_m as f32, at.y_m as f32))
-            };
-            d(a).total_cmp(&d(b))
-        })
-        .unwrap_or_else(|| panic!("no targets"));
-    let mut seen = pl.empty_seen();
-    for t in 0..w.grid.target_count() {
-        if t != far {
-            for id in w.grid.target_surface(t as u16) {
-                seen.insert(id);
-            }
-        }
-    }
+    let far = by_far[0];
+    let seen = seen_but(&w, &pl, &[far]);
     let unseen: Vec<Vec3> = w
         .grid
         .target_surface(far as u16)
-        .map(|id| {
-            w.grid
-                .spec()
-                .center(w.grid.surface_voxels()[id as usize] as usize)
-        })
+        .map(|id| voxel_centre(&w, id))
         .collect();
-    let state = MeasuredState {
-        base: poses[1],
-        q: ready(&w),
-        progress_m: None,
-        next_step: Some(2),
-        reach_time_s: None,
-    };
     // The angles between a view's optical axis and the nearest and the
     // farthest unseen voxel.
     let off_axis = |v: &lhvp_plan::PlannedView| {
-        let eye = Vec3::new(
-            v.camera.translation.x as f32,
-            v.camera.translation.y as f32,
-            v.camera.translation.z as f32,
-        );
-        let r = v.camera.rotation;
-        let z = r * lhvp_kin::Vec3::z();
-        let gaze = Vec3::new(z.x as f32, z.y as f32, z.z as f32);
+        let (eye, gaze) = eye_and_gaze(v);
         let by_distance = |a: &Vec3, b: &Vec3| a.distance(eye).total_cmp(&b.distance(eye));
         let angle = |goal: Vec3| gaze.dot((goal - eye).normalize()).clamp(-1.0, 1.0).acos();
         let near = unseen.iter().copied().min_by(by_distance);
@@ -1740,52 +1755,19 @@ fn seeking_turns_toward_the_nearest_unseen_surface_not_the_first_listed() {
     let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
     let pl = planner(&w, base);
     let poses = pl.poses(path).unwrap_or_else(|e| panic!("{e}"));
-    let at = poses[2];
-    let dist = |t: usize| {
-        w.collider
-            .target_centre(t)
-            .truncate()
-            .distance(glam::Vec2::new(at.x_m as f32, at.y_m as f32))
-    };
-    let mut by_far: Vec<usize> = (0..w.grid.target_count()).collect();
-    by_far.sort_by(|&a, &b| dist(b).total_cmp(&dist(a)));
-    let state = MeasuredState {
-        base: poses[1],
-        q: ready(&w),
-        progress_m: None,
-        next_step: Some(2),
-        reach_time_s: None,
-    };
-    let centre = |id: u32| {
-        w.grid
-            .spec()
-            .center(w.grid.surface_voxels()[id as usize] as usize)
-    };
+    let (by_far, state) = seek_setting(&w, &poses);
     let mut checked = Vec::new();
     for i in 0..by_far.len().min(4) {
         for j in i + 1..by_far.len().min(4) {
             let pair = [by_far[i].min(by_far[j]), by_far[i].max(by_far[j])];
-            let mut seen = pl.empty_seen();
-            for t in 0..w.grid.target_count() {
-                if !pair.contains(&t) {
-                    for id in w.grid.target_surface(t as u16) {
-                        seen.insert(id);
-                    }
-                }
-            }
+            let seen = seen_but(&w, &pl, &pair);
             let win = pl.plan_window(Method::Lhvp, path, &poses, &state, &seen, &mut || false);
             let v = &win.views[0];
             if v.ig + v.transit_ig != 0 {
                 // One of them is in sight: not this test's case.
                 continue;
             }
-            let eye = Vec3::new(
-                v.camera.translation.x as f32,
-                v.camera.translation.y as f32,
-                v.camera.translation.z as f32,
-            );
-            let z = v.camera.rotation * lhvp_kin::Vec3::z();
-            let gaze = Vec3::new(z.x as f32, z.y as f32, z.z as f32);
+            let (eye, gaze) = eye_and_gaze(v);
             let angle = |goal: Vec3| {
                 gaze.dot((goal - eye).normalize())
                     .clamp(-1.0, 1.0)
@@ -1795,10 +1777,10 @@ fn seeking_turns_toward_the_nearest_unseen_surface_not_the_first_listed() {
             let nearest = pair
                 .iter()
                 .flat_map(|&t| w.grid.target_surface(t as u16))
-                .map(centre)
+                .map(|id| voxel_centre(&w, id))
                 .min_by(|a, b| a.distance(eye).total_cmp(&b.distance(eye)))
                 .unwrap_or_else(|| panic!("no unseen voxel"));
-            let first = centre(w.grid.target_surface(pair[0] as u16).start);
+            let first = voxel_centre(&w, w.grid.target_surface(pair[0] as u16).start);
             let apart = (nearest - eye)
                 .normalize()
                 .dot((first - eye).normalize())
