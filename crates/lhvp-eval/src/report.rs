@@ -274,22 +274,22 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             md,
             "\nHow the runs executed (mean over seeds; the brackets and \"max\" over seeds). The planner's time is the wall clock of each step's plan with the runs side by side on the cores.\n\n| method | path | layout | views on time / due | late (latest, s) | zero-gain views (max) | candidates kept of M | planner per step, ms: p50, p99 (max) |\n|---|---|---|---|---|---|---|---|"
         );
-        let mut rows: Vec<(String, &str)> = cfg
+        // (label, method, weighting)
+        let mut rows: Vec<(String, &str, &str)> = cfg
             .methods
             .iter()
-            .map(|m| (m.name().to_string(), cfg.ig_weighting.name()))
+            .map(|m| (m.name().to_string(), m.name(), cfg.ig_weighting.name()))
             .collect();
         if cfg.ig_weighting != IgWeighting::Voxels {
-            rows.push(("lhvp, `voxels`".into(), voxels));
+            rows.push(("lhvp, `voxels`".into(), "lhvp", voxels));
         }
-        for (label, w) in &rows {
-            let method = label.split(',').next().unwrap_or(label);
+        for (label, method, w) in &rows {
             for path in &cfg.paths {
                 for layout in &cfg.layouts {
                     let sel = |r: &RunResult| {
                         is(Experiment::Coverage)(r)
                             && r.spec.ig_weighting == *w
-                            && r.spec.method == method
+                            && r.spec.method == *method
                             && &r.spec.path == path
                             && &r.spec.layout == layout
                     };
