@@ -977,3 +977,110 @@ fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step()
     };
     assert_ne!(qs(&p), qs(&b), "the schedules plan the same views");
 }
+
+/// Pass-through views: the arm passes each view still moving and stops
+/// after it. Checked from the recorded stream alone, not the planner's
+/// model: at every view frame of `camera_poses.csv`, the camera's motion
+/// relative to the base, from the FK of the commanded positions of
+/// `setpoints.csv` one tick either side, is under the blur limit; and the
+/// setpoints still pass the independent limit check.
+#[test]
+fn pass_through_views_are_captured_moving_and_never_over_the_blur_limit() {
+    let limit = lhvp_plan::PassThrough {
+        max_speed_mps: 0.2,
+        max_rate_radps: 0.5,
+    };
+    let mut patrol = patrol();
+    patrol.params.pass_through = Some(limit);
+    let dir = out_dir("pass");
+    let (summary, run, _) =
+        sim_to_folder(&patrol, &SimConfig::default(), &dir).unwrap_or_else(|e| panic!("{e}"));
+    let steps = run.poses.len() - 1;
+    assert_eq!(summary.params.pass_max_speed_mps, Some(0.2));
+    assert!(
+        summary.plans.pass_through * 4 >= steps * 3,
+        "most motions pass through their views: {:?}",
+        summary.plans
+    );
+    assert!(
+        summary.views.on_time as usize >= steps - 2 && summary.views.max_late_s <= 0.2,
+        "{:?}",
+        summary.views
+    );
+    let dof = patrol.robot.robot.dof();
+    let rows = setpoint_check::parse_csv(
+        &String::from_utf8_lossy(&read(&dir.join("setpoints.csv"))),
+        dof,
+    );
+    let broken = setpoint_check::check(&rows, &setpoint_check::spot_limits(), 0.01, 1e-9);
+    assert!(broken.is_empty(), "{:?}", &broken[..broken.len().min(5)]);
+    let chain = &patrol.robot.robot.chain;
+    let camera = |r: &setpoint_check::Sample| {
+        chain.fk(&lhvp_kin::JointVec::from_slice(&r.q).unwrap_or_else(|| panic!("dof")))
+    };
+    let cams = String::from_utf8_lossy(&read(&dir.join("camera_poses.csv"))).into_owned();
+    let view_times: Vec<f64> = cams
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            (v[8] == 1.0).then_some(v[0])
+        })
+        .collect();
+    assert_eq!(
+        view_times.len() as u64,
+        summary.views.on_time + summary.views.late
+    );
+    let (mut moving, mut fastest) = (0, (0.0f64, 0.0f64));
+    for t in &view_times {
+        let k = rows
+            .iter()
+            .position(|r| (r.t_s - t).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("no setpoint at the view frame {t} s"));
+        for w in [&rows[k - 1], &rows[k], &rows[k + 1]].windows(2) {
+            let dt = w[1].t_s - w[0].t_s;
+            let (a, b) = (camera(w[0]), camera(w[1]));
+            let speed = (b.translation.vector - a.translation.vector).norm() / dt;
+            let rate = a.rotation.angle_to(&b.rotation) / dt;
+            assert!(
+                speed <= limit.max_speed_mps * 1.01 && rate <= limit.max_rate_radps * 1.01,
+                "the view at {t} s: camera at {speed} m/s, {rate} rad/s relative to the base"
+            );
+            fastest = (fastest.0.max(speed), fastest.1.max(rate));
+        }
+        if rows[k].qd.iter().any(|v| v.abs() > 1e-3) {
+            moving += 1;
+        }
+    }
+    // Captured moving, and near the limit: the limit is what bounds them.
+    assert!(
+        moving * 4 >= view_times.len() * 3,
+        "{moving} of {}",
+        view_times.len()
+    );
+    assert!(
+        fastest.0 > 0.3 * limit.max_speed_mps || fastest.1 > 0.3 * limit.max_rate_radps,
+        "{fastest:?}"
+    );
+    // The recording carries where each motion passes its view: the replay
+    // rebuilds the same ticks.
+    let rec = read_recording(&read(&dir.join("recording.mcap"))).unwrap_or_else(|e| panic!("{e}"));
+    let report = replay(&rec).unwrap_or_else(|e| panic!("{e}"));
+    assert!(report.identical(), "{report:?}");
+    // Without pass-through the same patrol stops at every view.
+    let (stopped, _) = sim_run(&patrol_stopping(), lhvp_plan::Method::Lhvp);
+    assert_eq!(stopped.plans.pass_through, 0);
+    assert_eq!(stopped.params.pass_max_speed_mps, None);
+}
+
+fn patrol_stopping() -> Patrol {
+    let p = patrol();
+    assert_eq!(
+        p.params.pass_through, None,
+        "the default stops at the views"
+    );
+    p
+}

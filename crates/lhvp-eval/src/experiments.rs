@@ -103,6 +103,12 @@ pub struct EvalConfig {
     pub transit_frames: usize,
     /// Candidates whose moves are scored, with `transit_frames`.
     pub transit_top_k: usize,
+    /// Pass-through views in every run but `lhvp-nofilter`'s: the blur
+    /// limit (the camera's speed relative to the base at a capture), m/s;
+    /// `None` stops the arm at every view.
+    pub pass_max_speed_mps: Option<f64>,
+    /// Its angular rate, rad/s (set with `pass_max_speed_mps`).
+    pub pass_max_rate_radps: Option<f64>,
     /// When the executor plans each view, in every run.
     #[serde(serialize_with = "schedule_name")]
     pub schedule: Schedule,
@@ -133,6 +139,22 @@ impl EvalConfig {
             .find(|p| *p == "zigzag")
             .or(self.paths.first())
             .map_or("zigzag", |p| p.as_str())
+    }
+
+    /// The pass-through setting of the runs: both halves of the blur limit,
+    /// or neither.
+    pub fn pass_through(&self) -> Result<Option<lhvp_plan::PassThrough>, String> {
+        match (self.pass_max_speed_mps, self.pass_max_rate_radps) {
+            (None, None) => Ok(None),
+            (Some(max_speed_mps), Some(max_rate_radps)) => Ok(Some(lhvp_plan::PassThrough {
+                max_speed_mps,
+                max_rate_radps,
+            })),
+            _ => Err(
+                "pass-through views need both --pass-max-speed-mps and --pass-max-rate-radps (or neither, to stop at every view)"
+                    .into(),
+            ),
+        }
     }
 
     /// Load every layout with every path and the robot once, so that a bad
@@ -196,6 +218,8 @@ impl EvalConfig {
             sampler: Sampler::default(),
             transit_frames: PlannerParams::default().transit_frames,
             transit_top_k: PlannerParams::default().transit_top_k,
+            pass_max_speed_mps: None,
+            pass_max_rate_radps: None,
             schedule: Schedule::Pipelined,
             robot: None,
         }
@@ -499,6 +523,7 @@ pub fn run_one(
     patrol.params.sampler = cfg.sampler;
     patrol.params.transit_frames = cfg.transit_frames;
     patrol.params.transit_top_k = cfg.transit_top_k;
+    patrol.params.pass_through = cfg.pass_through()?;
     patrol
         .set_stop_at_poses(spec.stop_s)
         .map_err(|e| e.to_string())?;

@@ -163,7 +163,7 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
     let mut claims = Vec::new();
     let _ = writeln!(
         md,
-        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`. {} runs in {:.0} s.\n",
+        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`, {}. {} runs in {:.0} s.\n",
         100.0 * cfg.coverage.registration_m,
         cfg.coverage.density_per_m2,
         cfg.coverage.pixel_stride,
@@ -185,6 +185,12 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             )
         },
         cfg.schedule.name(),
+        match (cfg.pass_max_speed_mps, cfg.pass_max_rate_radps) {
+            (Some(v), Some(w)) => format!(
+                "views passed through with the camera under {v} m/s and {w} rad/s relative to the base (lhvp-nofilter stops at its views)"
+            ),
+            _ => "the arm at rest at every view".to_string(),
+        },
         results.len(),
         wall_s
     );

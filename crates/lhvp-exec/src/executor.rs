@@ -39,6 +39,15 @@
 //! - the first view, and any step boundary with nothing planned for the
 //!   next view (after a hold, a late or empty plan), is planned at the
 //!   boundary as above.
+//!
+//! With pass-through views (the planner's `pass_through`), a view's
+//! motion passes it as the base arrives, moving under the blur limit, and
+//! comes to rest after it
+//! ([`SampledTrajectory::pass_index`](lhvp_motion::SampledTrajectory::pass_index)):
+//! the arm is at the view once the setpoint passes it (on time if that is
+//! before the base arrives, else late, captured at the pass), and the
+//! pipelined plan after it starts where the arm comes to rest, adopted at
+//! the capture or once the stop is done, whichever is later.
 
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointLimits, JointVec};
@@ -514,9 +523,15 @@ impl Executor {
             && let Some((_, c)) = self.prepared.take()
         {
             self.commit = Some(c);
-            // Pipelined: the view after it is planned while the arm travels.
+            // Pipelined: the view after it is planned while the arm travels,
+            // from where the arm comes to rest (at the view, or after it
+            // for a pass-through).
             if self.pipeline && c.step + 1 < self.pose_s.len() && self.pending.is_none() {
-                let start = Setpoint::at_rest(c.target);
+                let start = if self.core.trajectory().passes_through() {
+                    self.core.rest_setpoint()
+                } else {
+                    Setpoint::at_rest(c.target)
+                };
                 request = Some(self.request(
                     tick,
                     c.step,
@@ -655,7 +670,13 @@ impl Executor {
             && k + 1 < self.pose_s.len()
             && core.mode != Mode::Faulted
         {
+            // Against the committed view; for a pass-through, against the
+            // setpoint the arm is following (it is past the view, moving).
+            let passing = self.core.trajectory().passes_through();
             let deviation = match (q_meas, self.commit) {
+                (Some(q), Some(c)) if c.step == k && passing => {
+                    q.max_abs_diff(&self.core.setpoint().q)
+                }
                 (Some(q), Some(c)) if c.step == k => q.max_abs_diff(&c.target),
                 _ => f64::NAN,
             };
@@ -670,9 +691,12 @@ impl Executor {
                 }
                 replan = true;
             } else if let Some(c) = staged {
+                // Planned from where the arm comes to rest: after a
+                // pass-through's stop, which may still be under way.
+                let at = (tick + 1).max(self.core.rest_tick());
                 self.staged = None;
-                self.core.adopt_at(tick + 1);
-                self.prepared = Some((tick + 1, c));
+                self.core.adopt_at(at);
+                self.prepared = Some((at, c));
                 self.counters.pipelined += 1;
             } else if self.ahead == Some(k + 1) {
                 self.waiting = Some(k);
@@ -787,10 +811,12 @@ impl Executor {
         self.counters.accepted += 1;
         if ahead.is_some() {
             if self.waiting.is_some_and(|k| k + 1 == c.step) {
-                // Its view before is taken and the arm rests there: now.
+                // Its view before is taken: now, or once the arm is at rest
+                // after a pass-through.
+                let at = tick.max(self.core.rest_tick());
                 self.waiting = None;
-                self.core.adopt_at(tick);
-                self.prepared = Some((tick, c));
+                self.core.adopt_at(at);
+                self.prepared = Some((at, c));
                 self.counters.pipelined += 1;
             } else {
                 self.staged = Some(c);

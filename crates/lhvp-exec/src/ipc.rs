@@ -490,6 +490,7 @@ pub fn run_executor(
         init.pose_s.clone(),
         init.budget_ticks,
     );
+    let budget_ticks = init.budget_ticks;
     let create = |name: &str| {
         let f = cfg.out.join(name);
         File::create(&f)
@@ -554,6 +555,7 @@ pub fn run_executor(
         },
         seen: patrol.carried_seen.as_ref(),
         boundary_reach_s,
+        budget_ticks,
         pose_s: &pose_s,
         // All cores but the tick's.
         threads: crate::worker::planner_threads(true),

@@ -25,6 +25,7 @@
 
 pub mod executor;
 pub mod ipc;
+pub mod pass;
 pub mod record;
 pub mod replay;
 pub mod run_folder;

@@ -31,7 +31,7 @@ use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
 use crate::worker::PlanLog;
 
 /// Message encoding of every topic.
-pub const ENCODING: &str = "lhvp-wire-v3";
+pub const ENCODING: &str = "lhvp-wire-v4";
 /// Topic of the executor's settings.
 pub const TOPIC_INIT: &str = "/lhvp/init";
 /// Topic of the plans handed to the tick.
@@ -170,6 +170,8 @@ pub struct PlanDone {
     pub view: Option<PlannedView>,
     /// Views in the window planned.
     pub window_len: usize,
+    /// Its motion passes through the view.
+    pub passes_through: bool,
 }
 
 /// What the recorder saw.
@@ -424,6 +426,7 @@ pub fn run_recorder<W: Write + Seek>(
                         .unwrap_or(JointVec::zeros(0)),
                     duration_s: l.duration_s,
                     samples,
+                    pass_index: l.pass_index as u64,
                 };
                 buf.clear();
                 p.put(&mut Enc(&mut buf));
@@ -518,6 +521,7 @@ fn plan_done(l: &PlanLog) -> PlanDone {
         motion_ns: l.motion_ns,
         view: l.window.views.first().cloned(),
         window_len: l.window.views.len(),
+        passes_through: l.passes_through,
     }
 }
 

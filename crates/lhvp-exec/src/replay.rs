@@ -71,7 +71,7 @@ pub fn replay(rec: &Recording) -> Result<ReplayReport, RecordError> {
                 buf.step = p.step;
                 buf.target = p.target;
                 buf.traj
-                    .fill_from(&p.samples, p.duration_s)
+                    .fill_from(&p.samples, p.duration_s, p.pass_index as usize)
                     .map_err(|e| RecordError::Missing(format!("plan {id}: {e}")))?;
                 report.plans += 1;
                 Some(&mut buf)

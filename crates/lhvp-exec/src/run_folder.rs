@@ -88,6 +88,12 @@ pub struct SummaryParams {
     pub schedule: String,
     /// Pipelined: the capture deviation that replans, rad.
     pub replan_deviation_rad: f64,
+    /// Pass-through views: the blur limit, the camera's speed relative to
+    /// the base at a capture, m/s (absent: the arm stops at every view,
+    /// as `lhvp-nofilter` always does).
+    pub pass_max_speed_mps: Option<f64>,
+    /// Its angular rate, rad/s.
+    pub pass_max_rate_radps: Option<f64>,
     /// Hz.
     pub tick_hz: f64,
     /// Hz.
@@ -167,6 +173,9 @@ pub struct SummaryPlans {
     /// Pipelined plans dropped for a capture that deviated beyond
     /// `params.replan_deviation_rad`, each replanned at once.
     pub replans: u64,
+    /// Motions that pass through their view (pass-through views; the
+    /// others stop at it).
+    pub pass_through: usize,
 }
 
 /// Safety.
@@ -309,6 +318,14 @@ pub fn summarize_as(
             transit_top_k: p.transit_top_k,
             schedule: exec.schedule.name().into(),
             replan_deviation_rad: exec.replan_deviation_rad,
+            pass_max_speed_mps: p
+                .pass_through
+                .filter(|_| !nofilter)
+                .map(|t| t.max_speed_mps),
+            pass_max_rate_radps: p
+                .pass_through
+                .filter(|_| !nofilter)
+                .map(|t| t.max_rate_radps),
             tick_hz: exec.tick_hz,
             camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,
@@ -351,6 +368,12 @@ pub fn summarize_as(
             skipped: c.requests_skipped,
             pipelined: c.pipelined,
             replans: c.replans,
+            pass_through: run
+                .recorded
+                .plans
+                .iter()
+                .filter(|p| p.passes_through)
+                .count(),
         },
         safety: SummarySafety {
             final_mode: format!("{:?}", run.final_mode),

@@ -454,6 +454,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         budget: Budget::Work,
         seen: patrol.carried_seen.as_ref(),
         boundary_reach_s,
+        budget_ticks: init.budget_ticks,
         pose_s: &pose_s,
         threads: cfg.planner_threads,
     };

@@ -204,8 +204,9 @@ pub struct TickOutput {
     pub setpoint: Setpoint,
     /// Send the setpoint to the driver.
     pub publish: bool,
-    /// The setpoint reached the end of the adopted trajectory (the view it
-    /// leads to) this tick.
+    /// The setpoint reached the view of the adopted trajectory this tick:
+    /// its end, or for a pass-through the sample at which the arm passes
+    /// the view ([`SampledTrajectory::pass_index`]).
     pub arrived: bool,
     /// A camera stream frame is due this tick.
     pub stream_trigger: bool,
@@ -249,6 +250,9 @@ pub struct Core {
     traj: SampledTrajectory,
     traj_start: u64,
     traj_done: bool,
+    /// The setpoint has reached the trajectory's view (its end, or the
+    /// sample a pass-through passes it at).
+    traj_passed: bool,
     traj_end: u64,
     next: SampledTrajectory,
     next_start: Option<u64>,
@@ -278,6 +282,7 @@ impl Core {
             traj: SampledTrajectory::with_capacity(dt, max_trajectory_s),
             traj_start: 0,
             traj_done: true,
+            traj_passed: true,
             traj_end: 0,
             next: SampledTrajectory::with_capacity(dt, max_trajectory_s),
             next_start: None,
@@ -309,10 +314,28 @@ impl Core {
         &self.setpoint
     }
 
-    /// True when the setpoint rests at the end of the adopted trajectory
-    /// (the arm has been commanded all the way to its view).
+    /// True when the setpoint has reached the adopted trajectory's view
+    /// (the arm has been commanded all the way to it): it rests at the end,
+    /// or for a pass-through has passed the view.
     pub fn at_end(&self) -> bool {
-        self.traj_done && matches!(self.mode, Mode::Running | Mode::Holding)
+        (self.traj_done || self.traj_passed) && matches!(self.mode, Mode::Running | Mode::Holding)
+    }
+
+    /// The adopted trajectory.
+    pub fn trajectory(&self) -> &SampledTrajectory {
+        &self.traj
+    }
+
+    /// The tick at which the adopted trajectory comes to rest (its last
+    /// sample): where a trajectory planned from its end may be adopted.
+    pub fn rest_tick(&self) -> u64 {
+        self.traj_start + self.traj.len().saturating_sub(1) as u64
+    }
+
+    /// The adopted trajectory's last sample, at rest (the commanded
+    /// setpoint when there is none).
+    pub fn rest_setpoint(&self) -> Setpoint {
+        self.traj.at(usize::MAX).copied().unwrap_or(self.setpoint)
     }
 
     /// The next tick's index.
@@ -364,6 +387,7 @@ impl Core {
         self.fault = FaultReason::None;
         self.hold = HoldReason::None;
         self.traj_done = true;
+        self.traj_passed = true;
         self.next_start = None;
         self.brake_done = false;
         self.checker.reset();
@@ -476,6 +500,7 @@ impl Core {
                 std::mem::swap(&mut self.traj, &mut self.next);
                 self.traj_start = tick;
                 self.traj_done = false;
+                self.traj_passed = false;
                 self.mode = Mode::Running;
                 self.hold = HoldReason::None;
                 self.counters.adopted += 1;
@@ -491,10 +516,13 @@ impl Core {
                 if let Some(s) = self.traj.at(k) {
                     next = *s;
                 }
+                if k >= self.traj.pass_index() && !self.traj_passed {
+                    self.traj_passed = true;
+                    arrived = true;
+                }
                 if k + 1 >= self.traj.len() && !self.traj_done {
                     self.traj_done = true;
                     self.traj_end = tick;
-                    arrived = true;
                 }
             }
             (Mode::Running, Err(reason)) | (Mode::Holding, Err(reason)) => {

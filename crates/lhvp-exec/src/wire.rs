@@ -737,6 +737,9 @@ pub struct PlanRecord {
     pub duration_s: f64,
     /// Trajectory samples.
     pub samples: Vec<Setpoint>,
+    /// The sample at which it reaches its view (the last, unless it
+    /// passes through the view).
+    pub pass_index: u64,
 }
 
 impl Wire for PlanRecord {
@@ -748,6 +751,7 @@ impl Wire for PlanRecord {
         self.target.put(e);
         e.f64(self.duration_s);
         put_vec(&self.samples, e);
+        e.u64(self.pass_index);
     }
     fn get(d: &mut Dec<'_>) -> Result<Self, WireError> {
         Ok(PlanRecord {
@@ -758,6 +762,7 @@ impl Wire for PlanRecord {
             target: JointVec::get(d)?,
             duration_s: d.f64("plan duration")?,
             samples: get_vec(d, "plan samples", 10_000_000)?,
+            pass_index: d.u64("plan view sample")?,
         })
     }
 }

@@ -155,7 +155,19 @@ pub struct PlanLog {
     pub samples: Vec<Setpoint>,
     /// Its duration, s.
     pub duration_s: f64,
+    /// The sample at which it reaches its view
+    /// ([`SampledTrajectory::pass_index`](lhvp_motion::SampledTrajectory::pass_index)).
+    pub pass_index: usize,
+    /// The motion passes through its view (a pass-through view).
+    pub passes_through: bool,
 }
+
+/// How long before the base's predicted arrival at a view's pose a
+/// pass-through passes the view, s: the progress a request is planned from
+/// is up to an odometry period old (the base is that much further on), and
+/// a pass after the arrival would make the view late. The capture comes
+/// that much after the pass, on the stop that follows it.
+pub const PASS_LEAD_S: f64 = 0.03;
 
 /// What the worker plans with.
 pub struct WorkerJob<'a> {
@@ -182,6 +194,8 @@ pub struct WorkerJob<'a> {
     /// the base's walk from the pose before (a short last segment gives
     /// it less than a step).
     pub pose_s: &'a [f64],
+    /// Ticks from a request to its adoption (the planning budget).
+    pub budget_ticks: u64,
     /// Threads that score a step's candidates: a pool of the worker's own
     /// (1: the worker thread alone). The plans do not depend on it.
     pub threads: usize,
@@ -214,6 +228,50 @@ impl WorkerJob<'_> {
         };
         let t = walk + p.stop_s - crate::sim::PIPELINE_MARGIN_S;
         (t < full).then_some(t.max(0.0))
+    }
+
+    /// With pass-through views: the time from the start of the motion a
+    /// request asks for to the base's arrival at the view's pose (less
+    /// [`PASS_LEAD_S`]), on the planner's model of the base (its speed,
+    /// its stop at each pose). The view is `next` (a pipelined request's)
+    /// or the one after the request's progress. The motion starts at the
+    /// request's adoption tick (a boundary request), where the pass-through
+    /// before it comes to rest (`after`: its samples; it was adopted when
+    /// the request was issued), or at the capture of the view before it.
+    fn pass_time_s(
+        &self,
+        req: &PlanRequest,
+        next: Option<usize>,
+        after: Option<usize>,
+        dt_s: f64,
+    ) -> Option<f64> {
+        let p = self.planner.params();
+        let v = p.v_base_mps;
+        let step = next.unwrap_or_else(|| {
+            self.pose_s
+                .iter()
+                .position(|s| *s > req.progress_m + 1e-9)
+                .unwrap_or(self.pose_s.len())
+        });
+        let s_k = *self.pose_s.get(step)?;
+        let s_prev = step
+            .checked_sub(1)
+            .and_then(|i| self.pose_s.get(i).copied())?;
+        // The base stops at the pose before unless it has left it (a
+        // boundary request comes as it arrives there).
+        let stop = if req.progress_m <= s_prev + 0.02 {
+            p.stop_s
+        } else {
+            0.0
+        };
+        let arrive_s = (s_k - req.progress_m).max(0.0) / v + stop;
+        let start_s = match (next, after) {
+            (None, _) => self.budget_ticks as f64 * dt_s,
+            (Some(_), Some(len)) => len.saturating_sub(1) as f64 * dt_s,
+            (Some(_), None) => (s_prev - req.progress_m).max(0.0) / v + dt_s,
+        };
+        let t = arrive_s - start_s - PASS_LEAD_S;
+        (t > 0.0).then_some(t)
     }
 }
 
@@ -248,6 +306,16 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
     // The last executed view: the move from it to the next one streamed
     // frames too (counted as the planner predicts them).
     let mut last_view: Option<(Pose2, lhvp_kin::JointVec)> = None;
+    // Pass-through views (never for the paper's ablation).
+    let pass = job
+        .planner
+        .params()
+        .pass_through
+        .filter(|_| job.method != lhvp_plan::Method::LhvpNoFilter);
+    // The step of the last view planned, and the samples of its motion
+    // when it passes through the view: the pipelined motion after it
+    // starts where it comes to rest.
+    let mut last_pass: Option<(usize, usize)> = None;
     while !stop.load(Ordering::Acquire) {
         let Ok(req) = side.requests.pop() else {
             std::thread::sleep(Duration::from_micros(100));
@@ -286,15 +354,27 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             job.planner.observe(to, &c.q, &mut s);
             s
         });
+        let mut reach_time_s = match ahead {
+            Some(c) => job.pipelined_reach_s(c.step + 1),
+            None => job.boundary_reach_s,
+        };
+        // A pass-through passes its view when the base is due there: the
+        // arm has from its motion's start until then.
+        let pass_at_s = pass.and_then(|_| {
+            let after = last_pass
+                .filter(|(step, _)| ahead.is_some_and(|c| c.step == *step))
+                .map(|(_, len)| len);
+            job.pass_time_s(&req, ahead.map(|c| c.step + 1), after, side.dt_s)
+        });
+        if let Some(t) = pass_at_s {
+            reach_time_s = Some(t);
+        }
         let state = MeasuredState {
             base: req.base,
             q: req.start.q,
             progress_m: Some(req.progress_m),
             next_step: ahead.map(|c| c.step + 1),
-            reach_time_s: match ahead {
-                Some(c) => job.pipelined_reach_s(c.step + 1),
-                None => job.boundary_reach_s,
-            },
+            reach_time_s,
         };
         let window = job.planner.plan_window(
             job.method,
@@ -320,8 +400,19 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             Some(v) => {
                 buf.step = v.step;
                 buf.target = v.q;
-                match motion.plan_into(&req.start, &v.q, &mut buf.traj) {
-                    Ok(()) => PlanStatus::Planned,
+                match crate::pass::plan_view_motion(
+                    &mut motion,
+                    job.planner.robot(),
+                    pass.as_ref().filter(|_| pass_at_s.is_some()),
+                    &req.start,
+                    &v.q,
+                    pass_at_s.unwrap_or(0.0),
+                    &mut buf.traj,
+                ) {
+                    Ok(passes) => {
+                        last_pass = passes.then_some((v.step, buf.traj.len()));
+                        PlanStatus::Planned
+                    }
                     Err(e) => {
                         motion_error = Some(e);
                         PlanStatus::MotionFailed
@@ -343,6 +434,8 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
                 Vec::new()
             },
             duration_s: buf.traj.duration_s(),
+            pass_index: buf.traj.pass_index(),
+            passes_through: buf.status == PlanStatus::Planned && buf.traj.passes_through(),
             window,
         };
         // The log first: the recorder must have the trajectory before it

@@ -109,6 +109,21 @@ fn steady_state_ticks_allocate_nothing() {
 
 #[test]
 fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
+    patrol_ticks_allocate_nothing(None);
+}
+
+#[test]
+fn the_tick_thread_allocates_nothing_with_pass_through_views() {
+    let passed = patrol_ticks_allocate_nothing(Some(lhvp_plan::PassThrough {
+        max_speed_mps: 0.2,
+        max_rate_radps: 0.5,
+    }));
+    assert!(passed >= 3, "{passed} motions passed through their views");
+}
+
+/// Six steps of a patrol, the tick counted for allocations; the motions
+/// the worker planned that pass through their views.
+fn patrol_ticks_allocate_nothing(pass: Option<lhvp_plan::PassThrough>) -> usize {
     use lhvp_exec::record::TickRecord;
     use lhvp_exec::sim::{Patrol, PatrolSpec};
     use lhvp_exec::worker::{Budget, WorkerJob, handoff, run_worker};
@@ -122,6 +137,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
     })
     .unwrap_or_else(|e| panic!("{e}"));
     patrol.params.max_candidates = 120;
+    patrol.params.pass_through = pass;
     let mut params = patrol.params;
     params.reach_time_s = Some(1.6);
     params.jerk_limited_reach = true;
@@ -160,6 +176,7 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
             budget: Budget::Work,
             seen: None,
             boundary_reach_s: Some(1.6),
+            budget_ticks,
             pose_s: &pose_s,
             threads: 1,
         };
@@ -196,7 +213,8 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
         }
         stop.store(true, Ordering::Release);
     });
-    let plans = log_rx.try_iter().count();
+    let logs: Vec<_> = log_rx.try_iter().collect();
+    let plans = logs.len();
     // 12 s of patrol: six steps planned, adopted and viewed.
     assert!(plans >= 6, "{plans} plans");
     assert!(
@@ -206,4 +224,5 @@ fn the_tick_thread_of_a_patrol_allocates_nothing_while_the_worker_plans() {
     );
     assert!(views >= 5, "{views} views");
     assert_eq!(allocations, 0, "{allocations} allocations in {ticks} ticks");
+    logs.iter().filter(|l| l.passes_through).count()
 }

@@ -230,6 +230,7 @@ fn plans() -> Vec<PlanRecord> {
         target: jv(&[0.5; 6]),
         duration_s: 1.25,
         samples: (0..k * 3).map(|i| sp(i as f64)).collect(),
+        pass_index: (k * 2) as u64,
     })
     .collect()
 }
@@ -356,8 +357,9 @@ fn bad_tags_and_counts_are_named() {
     // A sample count beyond what a plan can hold.
     let p = &plans()[0];
     let mut b = to_bytes(p);
-    let at = b.len() - 8; // the count of an empty sample list is last
-    b[at..].copy_from_slice(&u64::MAX.to_le_bytes());
+    // The count of an empty sample list comes last but the view's sample.
+    let at = b.len() - 16;
+    b[at..at + 8].copy_from_slice(&u64::MAX.to_le_bytes());
     let e = from_bytes::<PlanRecord>(&b, "plan").err();
     assert!(
         e.as_ref().is_some_and(|e| e.why == "count too large"),

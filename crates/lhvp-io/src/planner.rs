@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use lhvp_plan::{IgWeighting, PlannerParams, Sampler};
+use lhvp_plan::{IgWeighting, PassThrough, PlannerParams, Sampler};
 
 use crate::embedded;
 use crate::error::{LoadError, LoadErrorKind, parse_toml};
@@ -35,6 +35,10 @@ struct RawPlanner {
     transit_top_k: Option<usize>,
     #[serde(default)]
     seek_unseen: Option<bool>,
+    #[serde(default)]
+    pass_max_speed_mps: Option<f64>,
+    #[serde(default)]
+    pass_max_rate_radps: Option<f64>,
     start_pose: String,
 }
 
@@ -85,6 +89,30 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         IgWeighting::parse,
     )?;
     let sampler = named(&file, "sampler", r.sampler.as_deref(), Sampler::parse)?;
+    // Pass-through views: both halves of the blur limit, or neither.
+    let pass_through = match (r.pass_max_speed_mps, r.pass_max_rate_radps) {
+        (None, None) => None,
+        (Some(max_speed_mps), Some(max_rate_radps)) => Some(PassThrough {
+            max_speed_mps,
+            max_rate_radps,
+        }),
+        (s, _) => {
+            let (given, missing) = if s.is_some() {
+                ("pass_max_speed_mps", "pass_max_rate_radps")
+            } else {
+                ("pass_max_rate_radps", "pass_max_speed_mps")
+            };
+            return Err(LoadError::new(
+                file.clone(),
+                LoadErrorKind::Invalid {
+                    key: missing.into(),
+                    message: format!(
+                        "{given} is set and {missing} is not: pass-through views need both halves of the blur limit (or neither, to stop at every view)"
+                    ),
+                },
+            ));
+        }
+    };
     let params = PlannerParams {
         max_candidates: r.max_candidates,
         window: r.window,
@@ -109,6 +137,7 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         seek_unseen: r
             .seek_unseen
             .unwrap_or(PlannerParams::default().seek_unseen),
+        pass_through,
         ..PlannerParams::default()
     };
     params.validate().map_err(|e| {

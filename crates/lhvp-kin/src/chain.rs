@@ -458,6 +458,38 @@ impl Chain {
         self.joint_frames(q, &mut frames)
     }
 
+    /// The tip's speed relative to the base in the joint state `(q, qd)`
+    /// (from the Jacobian): linear (m/s) and angular (rad/s).
+    pub fn tip_speed(&self, q: &JointVec, qd: &JointVec) -> (f64, f64) {
+        let (_, jac) = self.jacobian(q);
+        let mut twist = Vec6::zeros();
+        for (col, v) in jac.cols.iter().zip(qd.as_slice()) {
+            twist += col * *v;
+        }
+        let lin = Vec3::new(twist[0], twist[1], twist[2]).norm();
+        let ang = Vec3::new(twist[3], twist[4], twist[5]).norm();
+        (lin, ang)
+    }
+
+    /// An upper bound on the tip's distance from joint `i`'s origin,
+    /// whatever the configuration: the lengths of every fixed offset after
+    /// it (prismatic travel included), m.
+    pub fn lever_bound_m(&self, i: usize) -> f64 {
+        let mut r: f64 = self
+            .pre
+            .iter()
+            .skip(i + 1)
+            .map(|p| p.translation.vector.norm())
+            .sum();
+        r += self.tail.translation.vector.norm();
+        for j in self.joints.iter().skip(i) {
+            if j.kind == JointKind::Prismatic {
+                r += j.lower.abs().max(j.upper.abs());
+            }
+        }
+        r
+    }
+
     /// Poses of every chain link in the base frame, in [`Chain::links`] order.
     pub fn link_poses(&self, q: &JointVec) -> Vec<Iso3> {
         let mut frames = [Iso3::identity(); MAX_DOF];
@@ -504,19 +536,7 @@ impl Chain {
     /// the sum of the lengths of every fixed offset after it (prismatic
     /// travel included).
     pub fn reach_bound_m(&self) -> f64 {
-        let mut r: f64 = self
-            .pre
-            .iter()
-            .skip(1)
-            .map(|p| p.translation.vector.norm())
-            .sum();
-        r += self.tail.translation.vector.norm();
-        for j in &self.joints {
-            if j.kind == JointKind::Prismatic {
-                r += j.lower.abs().max(j.upper.abs());
-            }
-        }
-        r
+        self.lever_bound_m(0)
     }
 
     /// Position of the first joint's origin in the base frame (it does not

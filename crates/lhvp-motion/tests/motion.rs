@@ -628,18 +628,32 @@ fn a_trajectory_buffer_holds_what_it_was_sized_for() {
     let cap = fits.capacity();
     let samples = big.samples().to_vec();
     let mut replayed = SampledTrajectory::with_capacity(DT, d + 0.5 * DT);
-    assert_eq!(replayed.fill_from(&samples, d), Ok(()));
+    assert_eq!(replayed.fill_from(&samples, d, samples.len() - 1), Ok(()));
     assert_eq!(
-        (replayed.samples(), replayed.duration_s()),
-        (&samples[..], d)
+        (
+            replayed.samples(),
+            replayed.duration_s(),
+            replayed.pass_index()
+        ),
+        (&samples[..], d, big.pass_index())
     );
+    // The view's sample must be one of them.
+    assert_eq!(
+        replayed.fill_from(&samples, d, samples.len()),
+        Err(MotionError::PassOutside {
+            pass: samples.len(),
+            samples: samples.len()
+        })
+    );
+    assert!(replayed.is_empty());
     let full = vec![samples[0]; cap];
-    assert_eq!(replayed.fill_from(&full, 9.0), Ok(()));
+    assert_eq!(replayed.fill_from(&full, 9.0, 3), Ok(()));
+    assert_eq!(replayed.pass_index(), 3);
     assert_eq!(replayed.len(), cap);
     let over = vec![samples[0]; cap + 1];
     let capacity_s = (cap - 2) as f64 * DT;
     assert_eq!(
-        replayed.fill_from(&over, 9.0),
+        replayed.fill_from(&over, 9.0, 0),
         Err(MotionError::TooLong {
             duration_s: 9.0,
             capacity_s
@@ -752,4 +766,50 @@ fn a_resume_after_lost_setpoints_judges_the_next_over_the_time_since() {
         forgot.check(&moved).is_some(),
         "judged over one period after the reset"
     );
+}
+
+#[test]
+fn a_pass_through_reaches_the_view_at_its_speed_at_the_time_asked_then_stops_within_limits() {
+    let mut g = MotionGenerator::new(&limits());
+    let mut out = SampledTrajectory::with_capacity(DT, 20.0);
+    let from = Setpoint::at_rest(q(&[0.0, -1.0, 1.9, 0.0, -0.9, 0.0]));
+    let target = q(&[0.5, -0.7, 1.5, 0.3, -0.5, -0.4]);
+    let qd = q(&[0.2, 0.1, -0.1, 0.1, 0.15, -0.1]);
+    let mut rest = SampledTrajectory::with_capacity(DT, 20.0);
+    g.plan_into(&from, &target, &mut rest)
+        .unwrap_or_else(|e| panic!("{e}"));
+    // Asked for later than the fastest motion to rest there.
+    let at = rest.duration_s() + 0.3;
+    g.plan_pass_into(&from, &target, &qd, at, &mut out)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(out.passes_through());
+    let k = out.pass_index();
+    // The view is the first sample at or after the time asked.
+    assert_eq!(k, (at / DT).ceil() as usize, "{k}");
+    let v = &out.samples()[k];
+    // At most one sample period past the pass: within |qd|·dt + a·dt²/2.
+    assert!(v.q.max_abs_diff(&target) < 0.3 * DT + 1e-6, "{:?}", v.q);
+    assert!(v.qd.max_abs_diff(&qd) < 3.0 * DT + 1e-6, "{:?}", v.qd);
+    // Then to rest, every sample within the limits by both checkers.
+    let last = out.at(usize::MAX).unwrap_or_else(|| panic!("empty"));
+    assert!(last.qd.as_slice().iter().all(|x| x.abs() < 1e-9));
+    assert!(out.tail_s() > 0.0 && out.tail_s() < 0.5, "{}", out.tail_s());
+    assert!(
+        check_all(&out, &from).is_none(),
+        "{:?}",
+        check_all(&out, &from)
+    );
+    // Every joint's speed only falls after the view.
+    for w in out.samples()[k..].windows(2) {
+        for i in 0..6 {
+            assert!(w[1].qd[i].abs() <= w[0].qd[i].abs() + 1e-9);
+        }
+    }
+    // Asked for sooner than the joints can get there: refused, nothing kept.
+    let r = g.plan_pass_into(&from, &target, &qd, 0.2, &mut out);
+    assert!(matches!(r, Err(MotionError::PassLate { .. })), "{r:?}");
+    assert!(out.is_empty());
+    // A motion to rest has its view at its end.
+    assert_eq!(rest.pass_index(), rest.len() - 1);
+    assert!(!rest.passes_through() && rest.tail_s() == 0.0);
 }

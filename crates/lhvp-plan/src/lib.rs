@@ -34,5 +34,5 @@ pub use candidates::{Candidate, FilterCounts};
 pub use collider::SceneCollider;
 pub use error::PlanError;
 pub use ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet};
-pub use params::{IgWeighting, PlannerParams, Sampler};
+pub use params::{IgWeighting, PassThrough, PlannerParams, Sampler};
 pub use planner::{MeasuredState, Method, PlannedView, Planner, ViewPlan, WindowPlan};

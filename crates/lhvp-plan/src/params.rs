@@ -89,6 +89,20 @@ impl Sampler {
     }
 }
 
+/// Views captured while the arm still moves (pass-through views): the
+/// blur limit of the camera's motion relative to the base at a capture.
+/// The arm then reaches a view as the base does, at a speed under it, and
+/// stops after it; the planner gives it the reach of a motion that stops
+/// at the view (ARCHITECTURE.md says why).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PassThrough {
+    /// The camera's largest linear speed relative to the base at a
+    /// capture, m/s.
+    pub max_speed_mps: f64,
+    /// Its largest angular rate, rad/s.
+    pub max_rate_radps: f64,
+}
+
 /// Everything the planner is tuned by.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlannerParams {
@@ -152,6 +166,10 @@ pub struct PlannerParams {
     /// the camera toward where gain is) instead of a random one. `false`
     /// is the paper's tie break.
     pub seek_unseen: bool,
+    /// Capture views while the arm still moves, under this blur limit;
+    /// `None` stops the arm at every view (the paper's motion).
+    /// `lhvp-nofilter` always stops: it is the paper's ablation.
+    pub pass_through: Option<PassThrough>,
     /// The base stands still this long at every base pose, s: the arm has
     /// `T_step + stop_s` between poses, so the candidate sphere is
     /// `v_eef · (T_step + stop_s)` and the reach time may be that long.
@@ -187,6 +205,7 @@ impl Default for PlannerParams {
             transit_frames: 4,
             transit_top_k: 8,
             seek_unseen: true,
+            pass_through: None,
             stop_s: 0.0,
             ik: IkParams {
                 max_iterations: 40,
@@ -313,6 +332,20 @@ impl PlannerParams {
             self.transit_frames <= 100,
             "0 ..= 100",
         )?;
+        if let Some(p) = self.pass_through {
+            check(
+                "pass_max_speed_mps",
+                p.max_speed_mps,
+                p.max_speed_mps > 0.0 && p.max_speed_mps <= 10.0,
+                "(0, 10] m/s",
+            )?;
+            check(
+                "pass_max_rate_radps",
+                p.max_rate_radps,
+                p.max_rate_radps > 0.0 && p.max_rate_radps <= 20.0,
+                "(0, 20] rad/s",
+            )?;
+        }
         check(
             "transit_top_k",
             self.transit_top_k as f64,

@@ -182,7 +182,10 @@ pub struct Planner<'a> {
 }
 
 /// Each joint's reach bound over `t_s` seconds under `params` (TVP, or
-/// jerk-limited), rad.
+/// jerk-limited), rad. With pass-through views it is the same: a bound
+/// for a motion that does not stop at the view was measured to admit
+/// candidates the blur-limited pass could not reach in time (late views),
+/// so the arm is given only what a stop at the view would reach.
 fn reach_over(robot: &Robot, params: &PlannerParams, t_s: f64) -> [f64; MAX_DOF] {
     let mut tvp = [0.0; MAX_DOF];
     for (i, l) in robot.limits.iter().enumerate().take(MAX_DOF) {
@@ -242,6 +245,11 @@ impl<'a> Planner<'a> {
     /// The parameters.
     pub fn params(&self) -> &PlannerParams {
         &self.params
+    }
+
+    /// The robot it plans for.
+    pub fn robot(&self) -> &Robot {
+        self.robot
     }
 
     /// Per-joint TVP reach bound for one step, rad.

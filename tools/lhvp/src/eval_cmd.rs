@@ -90,6 +90,15 @@ pub struct EvalArgs {
     /// scored.
     #[arg(long)]
     transit_top_k: Option<usize>,
+    /// Pass-through views: capture each view with the arm still moving, the
+    /// camera's speed relative to the base under this, m/s (with
+    /// --pass-max-rate-radps; lhvp-nofilter always stops at its views).
+    #[arg(long)]
+    pass_max_speed_mps: Option<f64>,
+    /// Pass-through views: the camera's angular rate relative to the base
+    /// at a capture under this, rad/s (with --pass-max-speed-mps).
+    #[arg(long)]
+    pass_max_rate_radps: Option<f64>,
     /// When the executor plans each view: pipelined (while the arm travels
     /// to the view before; the arm has the whole step) or at-boundary (the
     /// paper's: the arm has the step less the planning budget).
@@ -193,6 +202,9 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(n) = a.transit_top_k {
         c.transit_top_k = n;
     }
+    c.pass_max_speed_mps = a.pass_max_speed_mps;
+    c.pass_max_rate_radps = a.pass_max_rate_radps;
+    let pass_through = c.pass_through().map_err(|e| anyhow::anyhow!("{e}"))?;
     if !a.scene.is_empty() {
         c.layouts = a.scene.clone();
     }
@@ -209,6 +221,7 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
         v_eef_mps: c.v_eef_mps,
         transit_frames: c.transit_frames,
         transit_top_k: c.transit_top_k,
+        pass_through,
         ..lhvp_plan::PlannerParams::default()
     };
     p.validate().map_err(|e| anyhow::anyhow!("{e}"))?;

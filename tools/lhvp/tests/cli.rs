@@ -357,8 +357,9 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
             "plan",
             Box::new(|topic: &str, i: usize, data: &mut Vec<u8>| {
                 if topic == "/lhvp/plan" && i == 1 {
-                    // The last byte of the last sample: its final acceleration.
-                    let n = data.len();
+                    // A high byte of the last sample's final acceleration
+                    // (the view's sample index, 8 bytes, follows it).
+                    let n = data.len() - 8;
                     data[n - 3] ^= 0x10;
                 }
                 true
@@ -666,7 +667,39 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     );
     let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
     let transit = shipped_but("transit.toml", "transit_frames = 4", "transit_frames = 500");
+    let half_pass = shipped_but(
+        "half_pass.toml",
+        "# pass_max_speed_mps = 0.2",
+        "pass_max_speed_mps = 0.2",
+    );
+    let fast_pass = shipped_but(
+        "fast_pass.toml",
+        "# pass_max_speed_mps = 0.2\n# pass_max_rate_radps = 0.5",
+        "pass_max_speed_mps = 0.2\npass_max_rate_radps = 50.0",
+    );
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["sim", "--config", &half_pass],
+            "pass_max_rate_radps`: pass_max_speed_mps is set and pass_max_rate_radps is not",
+        ),
+        (
+            vec!["sim", "--config", &fast_pass],
+            "`pass_max_rate_radps` = 50 is out of range; allowed (0, 20] rad/s",
+        ),
+        (
+            vec!["eval", "--pass-max-rate-radps", "0.5"],
+            "pass-through views need both --pass-max-speed-mps and --pass-max-rate-radps",
+        ),
+        (
+            vec![
+                "eval",
+                "--pass-max-speed-mps",
+                "0",
+                "--pass-max-rate-radps",
+                "0.5",
+            ],
+            "`pass_max_speed_mps` = 0 is out of range; allowed (0, 10] m/s",
+        ),
         (
             vec!["sim", "--config", &transit],
             "`transit_frames` = 500 is out of range; allowed 0 ..= 100",
