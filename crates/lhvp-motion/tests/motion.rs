@@ -809,6 +809,25 @@ fn a_pass_through_reaches_the_view_at_its_speed_at_the_time_asked_then_stops_wit
     let r = g.plan_pass_into(&from, &target, &qd, 0.2, &mut out);
     assert!(matches!(r, Err(MotionError::PassLate { .. })), "{r:?}");
     assert!(out.is_empty());
+    // Bad pass-throughs are refused, each for its own reason.
+    let mut nan_qd = qd;
+    nan_qd[2] = f64::NAN;
+    for (v, at) in [(nan_qd, at), (qd, f64::NAN), (qd, 0.0), (qd, -1.0)] {
+        let r = g.plan_pass_into(&from, &target, &v, at, &mut out);
+        assert_eq!(r, Err(MotionError::NonFinite), "{at}");
+        assert!(out.is_empty());
+    }
+    let r = g.plan_pass_into(&from, &target, &q(&[0.1; 5]), at, &mut out);
+    assert!(
+        matches!(r, Err(MotionError::DofMismatch { got: 5, .. })),
+        "{r:?}"
+    );
+    // A pass asked for at the time asked, down to the smallest.
+    g.plan_pass_into(&from, &target, &qd, f64::MIN_POSITIVE, &mut out)
+        .map_or_else(
+            |e| assert!(matches!(e, MotionError::PassLate { .. }), "{e}"),
+            |()| panic!("no motion reaches the view at once"),
+        );
     // A motion to rest has its view at its end.
     assert_eq!(rest.pass_index(), rest.len() - 1);
     assert!(!rest.passes_through() && rest.tail_s() == 0.0);
