@@ -169,7 +169,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         ))
     });
     println!(
-        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} transit frames, {} schedule",
+        "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} transit frames, {} schedule, {}",
         method.name(),
         patrol.scene.scene.name,
         patrol.path.name,
@@ -180,7 +180,14 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         patrol.params.seed,
         patrol.params.sampler.name(),
         patrol.params.transit_frames,
-        cfg.exec.schedule.name()
+        cfg.exec.schedule.name(),
+        match patrol.params.pass_through {
+            Some(p) if method != lhvp_plan::Method::LhvpNoFilter => format!(
+                "views passed through under {} m/s and {} rad/s",
+                p.max_speed_mps, p.max_rate_radps
+            ),
+            _ => "the arm at rest at each view".to_string(),
+        }
     );
     let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
     print_summary(&summary);
