@@ -20,9 +20,9 @@
 #              seek_unseen in planner.rs      tests/tests/plan.rs (its tests of
 #                                              transit, the lookahead, the seen
 #                                              set and determinism)
-#   pass       crates/lhvp-exec/src/pass.rs, and the pass-through in
-#              crates/lhvp-motion/src/generator.rs   lhvp-motion's tests, and
-#                                              the pass-through patrol (tests/tests/exec.rs)
+#   pass       crates/lhvp-exec/src/pass.rs      lhvp-exec --test pass, --test alloc
+#              (the pass-through in generator.rs: its .rs scope with
+#              --re, docs/testing.md)
 # Extra arguments go to cargo-mutants (--list to see the mutants only,
 # -j 2 for two jobs, --re REGEX for some of them).
 set -euo pipefail
@@ -60,12 +60,9 @@ transit) args=(--file crates/lhvp-plan/src/transit.rs --file crates/lhvp-plan/sr
     --re 'transit\.rs|pick_with_transit|toward_unseen|Planner::choose')
     baseline=(-p lhvp-tests --test plan)
     tail=(-- -- transit lookahead seen bit_identical nothing_new greedy_takes) ;;
-pass) args=(--file crates/lhvp-exec/src/pass.rs --file crates/lhvp-motion/src/generator.rs
-    --test-package lhvp-motion --test-package lhvp-tests --cargo-test-arg=--test=motion
-    --cargo-test-arg=--test=exec
-    --re 'pass\.rs|plan_pass_into|pass_index|passes_through|tail_s|fill_from|check_target')
-    baseline=(-p lhvp-motion -p lhvp-tests --test motion --test exec)
-    tail=(-- -- pass buffer bad_requests point_to_point) ;;
+pass) args=(--file crates/lhvp-exec/src/pass.rs --test-package lhvp-exec
+    --cargo-test-arg=--test=pass --cargo-test-arg=--test=alloc)
+    baseline=(-p lhvp-exec --test pass --test alloc) ;;
 *.rs)
     [ -f "$scope" ] || { echo "no file $scope" >&2; exit 2; }
     crate=$(cd "$(dirname "$scope")" && cargo metadata --no-deps --format-version 1 |

@@ -1,0 +1,205 @@
+//! The motion to a pass-through view (`lhvp_exec::pass`), on the built-in
+//! Spot arm: the pass velocity is under the blur limit and along the move,
+//! the trajectory passes the view at the time asked and stays under the
+//! limit to rest, and the soonest motion is taken when none is in time.
+
+use lhvp_exec::pass::{pass_joint_speed, pass_velocity, plan_view_motion, within_blur_limit};
+use lhvp_kin::JointVec;
+use lhvp_motion::{MotionGenerator, SampledTrajectory, Setpoint};
+use lhvp_plan::PassThrough;
+
+const DT: f64 = 0.002;
+const LIMIT: PassThrough = PassThrough {
+    max_speed_mps: 0.2,
+    max_rate_radps: 0.5,
+};
+
+fn robot() -> lhvp_kin::Robot {
+    lhvp_io::load_robot(None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .robot
+}
+
+fn moved(q: &JointVec, by: &[f64]) -> JointVec {
+    let mut t = *q;
+    for (i, d) in by.iter().enumerate() {
+        t[i] += d;
+    }
+    t
+}
+
+#[test]
+fn the_pass_velocity_follows_the_move_under_the_blur_limit() {
+    let robot = robot();
+    let from = robot.pose("ready").unwrap_or_else(|| panic!("ready"));
+    let t_s = 1.5;
+    // Each joint's share of its pass speed, over its need (its move
+    // against what a stop at the view reaches in t_s): one scale for all.
+    let scale_of = |v: &JointVec, target: &JointVec, limit: &PassThrough| {
+        let scales: Vec<f64> = (0..6)
+            .filter(|&i| target[i] != from[i])
+            .map(|i| {
+                let dy = &robot.limits[i].dynamics;
+                let rest = lhvp_kin::jerk_reach_rad(
+                    dy.max_velocity,
+                    dy.max_acceleration,
+                    dy.max_jerk,
+                    t_s,
+                );
+                let need = ((target[i] - from[i]).abs() / rest).min(1.0);
+                v[i].abs() / (need * pass_joint_speed(&robot, limit, i, dy.max_velocity))
+            })
+            .collect();
+        for s in &scales {
+            assert!((s - scales[0]).abs() < 1e-9, "{scales:?}");
+        }
+        scales[0]
+    };
+    // A small move: every joint at its share of its need, under the limit.
+    let small = moved(&from, &[0.4, -0.2, 0.3, 0.0, 0.2, -0.3]);
+    let v = pass_velocity(&robot, &LIMIT, &from, &small, t_s).unwrap_or_else(|| panic!("none"));
+    assert!((scale_of(&v, &small, &LIMIT) - 1.0).abs() < 1e-9);
+    for i in 0..6 {
+        let d = small[i] - from[i];
+        assert!(v[i] * d >= 0.0, "joint {i} moves against its move");
+        assert_eq!(v[i] == 0.0, d == 0.0, "joint {i}");
+    }
+    let (lin, ang) = robot.chain.tip_speed(&small, &v);
+    assert!(lin <= 0.9 * LIMIT.max_speed_mps && ang <= 0.9 * LIMIT.max_rate_radps);
+    // Large moves under a rate limit alone, in every direction: where the
+    // joints' rates add up past 90 % of it, all are scaled down to it.
+    let rate = PassThrough {
+        max_speed_mps: 10.0,
+        max_rate_radps: 0.5,
+    };
+    let mut scaled = 0;
+    for signs in 0..64u32 {
+        let by: Vec<f64> = (0..6)
+            .map(|i| if signs >> i & 1 == 1 { 0.8 } else { -0.8 })
+            .collect();
+        let large = moved(&from, &by);
+        if !robot.within_limits(&large) {
+            continue;
+        }
+        let v = pass_velocity(&robot, &rate, &from, &large, t_s).unwrap_or_else(|| panic!("none"));
+        let (_, ang) = robot.chain.tip_speed(&large, &v);
+        assert!(ang <= 0.9 * rate.max_rate_radps + 1e-9, "{ang}");
+        if scale_of(&v, &large, &rate) < 1.0 - 1e-9 {
+            assert!((ang - 0.9 * rate.max_rate_radps).abs() < 1e-9, "{ang}");
+            scaled += 1;
+        }
+    }
+    assert!(scaled > 0, "no move reached the limit");
+    // No move, no pass velocity.
+    assert_eq!(pass_velocity(&robot, &LIMIT, &from, &from, t_s), None);
+}
+
+#[test]
+fn a_joints_pass_speed_is_its_share_of_the_blur_limit_at_its_lever() {
+    let robot = robot();
+    let w = robot.limits[0].dynamics.max_velocity;
+    let v = pass_joint_speed(&robot, &LIMIT, 0, w);
+    let lever = robot.chain.lever_bound_m(0);
+    assert!(lever > 0.5, "{lever}");
+    let expected = 0.5 * w.min(LIMIT.max_rate_radps).min(LIMIT.max_speed_mps / lever);
+    assert!((v - expected).abs() < 1e-12, "{v} against {expected}");
+    // The last wrist joint has the shortest lever: the rate bounds it.
+    let last = robot.limits.len() - 1;
+    let w = robot.limits[last].dynamics.max_velocity;
+    assert!(pass_joint_speed(&robot, &LIMIT, last, w) > v);
+}
+
+#[test]
+fn a_pass_through_is_planned_when_it_fits_and_a_stop_at_the_view_when_not() {
+    let robot = robot();
+    let mut motion = MotionGenerator::new(&robot.limits);
+    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
+    let from = Setpoint::at_rest(robot.pose("ready").unwrap_or_else(|| panic!("ready")));
+    let target = moved(&from.q, &[0.3, -0.2, 0.2, 0.1, 0.2, -0.2]);
+    // Time to spare: a pass at the time asked, under the limit to rest.
+    let passes = plan_view_motion(
+        &mut motion,
+        &robot,
+        Some(&LIMIT),
+        &from,
+        &target,
+        1.8,
+        &mut out,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(passes && out.passes_through());
+    assert_eq!(out.pass_index(), (1.8 / DT).ceil() as usize);
+    assert!(within_blur_limit(&robot.chain, &LIMIT, &out));
+    let at = out.samples()[out.pass_index()];
+    assert!(at.q.max_abs_diff(&target) < 1e-3, "{:?}", at.q);
+    assert!(at.qd.as_slice().iter().any(|v| v.abs() > 1e-3));
+    // Without a limit: to rest at the view.
+    let passes = plan_view_motion(&mut motion, &robot, None, &from, &target, 1.8, &mut out)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!passes && !out.passes_through());
+    let rest_s = out.duration_s();
+    // Asked for sooner than any motion gets there: the soonest of the two,
+    // which is a pass (it need not slow down before the view).
+    let passes = plan_view_motion(
+        &mut motion,
+        &robot,
+        Some(&LIMIT),
+        &from,
+        &target,
+        0.5 * rest_s,
+        &mut out,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(passes, "the soonest is a pass");
+    let pass_s = out.pass_index() as f64 * DT;
+    assert!(pass_s < rest_s + DT, "{pass_s} s against {rest_s} s");
+    assert!(pass_s > 0.5 * rest_s);
+}
+
+#[test]
+fn the_blur_check_is_from_the_view_to_rest() {
+    let robot = robot();
+    let mut motion = MotionGenerator::new(&robot.limits);
+    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
+    let from = Setpoint::at_rest(robot.pose("ready").unwrap_or_else(|| panic!("ready")));
+    let target = moved(&from.q, &[0.3, -0.2, 0.2, 0.1, 0.2, -0.2]);
+    plan_view_motion(
+        &mut motion,
+        &robot,
+        Some(&LIMIT),
+        &from,
+        &target,
+        1.8,
+        &mut out,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(within_blur_limit(&robot.chain, &LIMIT, &out));
+    // The fastest the camera moves from the view to rest, by the same
+    // speeds: a limit just under it is broken, one at it is kept.
+    let (lin, ang) = out.samples()[out.pass_index()..]
+        .iter()
+        .map(|s| robot.chain.tip_speed(&s.q, &s.qd))
+        .fold((0.0f64, 0.0f64), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    assert!(lin > 0.01 && ang > 0.01, "{lin} {ang}");
+    let at = PassThrough {
+        max_speed_mps: lin,
+        max_rate_radps: ang,
+    };
+    assert!(within_blur_limit(&robot.chain, &at, &out));
+    for under in [
+        PassThrough {
+            max_speed_mps: 0.99 * lin,
+            ..at
+        },
+        PassThrough {
+            max_rate_radps: 0.99 * ang,
+            ..at
+        },
+    ] {
+        assert!(!within_blur_limit(&robot.chain, &under, &out), "{under:?}");
+    }
+    // Before the view it is not checked: the approach is faster.
+    let before = &out.samples()[out.pass_index() / 2];
+    let (b_lin, b_ang) = robot.chain.tip_speed(&before.q, &before.qd);
+    assert!(b_lin > lin || b_ang > ang, "{b_lin} {b_ang}");
+}
