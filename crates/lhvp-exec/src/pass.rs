@@ -6,9 +6,9 @@ use lhvp_kin::{Chain, JointVec, Robot, jerk_reach_rad};
 use lhvp_motion::{MotionError, MotionGenerator, SampledTrajectory, Setpoint};
 use lhvp_plan::PassThrough;
 
-/// Of each bound (a joint's velocity limit, the blur limit) the pass speed
-/// asks for at most this much, so that the stop after the view, which only
-/// slows every joint, stays under the blur limit with room.
+/// Of the blur limit the pass speed asks for at most this much, so that the
+/// stop after the view, which only slows every joint, stays under it with
+/// room.
 const PASS_MARGIN: f64 = 0.9;
 
 /// Smaller pass speeds tried, each this fraction of the one before, when
@@ -46,9 +46,10 @@ pub fn within_blur_limit(chain: &Chain, limit: &PassThrough, traj: &SampledTraje
 
 /// The joint velocity at which to pass `target` coming from `from`, the
 /// view `t_s` after the start: each joint in the direction of its move, at
-/// [`pass_joint_speed`] in the
-/// proportion of its move to what a stop at the view would reach in `t_s`; all of it scaled down to [`PASS_MARGIN`] of the blur limit
-/// and of each joint's velocity limit. `None` when there is no move.
+/// [`pass_joint_speed`] in the proportion of its move to what a stop at
+/// the view would reach in `t_s`; all of it scaled down to [`PASS_MARGIN`]
+/// of the blur limit where the joints together would pass it. `None` when
+/// there is no move.
 pub fn pass_velocity(
     robot: &Robot,
     limit: &PassThrough,
@@ -60,34 +61,25 @@ pub fn pass_velocity(
     let mut v = JointVec::zeros(target.len());
     for (i, l) in robot.limits.iter().enumerate().take(n) {
         let d = target[i] - from[i];
+        if d == 0.0 {
+            continue;
+        }
         let dy = &l.dynamics;
+        // No reach (no time): the joint needs all of its pass speed.
         let rest = jerk_reach_rad(dy.max_velocity, dy.max_acceleration, dy.max_jerk, t_s);
-        let need = if rest > 0.0 {
-            (d.abs() / rest).min(1.0)
-        } else {
-            1.0
-        };
+        let need = (d.abs() / rest).min(1.0);
         v[i] = d.signum() * need * pass_joint_speed(robot, limit, i, dy.max_velocity);
     }
-    if v.as_slice().iter().all(|x| x.abs() < 1e-9) {
+    if v.as_slice().iter().all(|x| *x == 0.0) {
         return None;
     }
-    let mut scale: f64 = 1.0;
-    for (i, l) in robot.limits.iter().enumerate().take(n) {
-        if v[i] != 0.0 {
-            scale = scale.min(PASS_MARGIN * l.dynamics.max_velocity / v[i].abs());
-        }
-    }
+    // Each joint is within PASS_SPEED_SHARE of its velocity limit already;
+    // the camera's speed is the joints' together. Zero speeds divide to
+    // infinity, which `min` passes over.
     let (lin, ang) = robot.chain.tip_speed(target, &v);
-    if lin > 0.0 {
-        scale = scale.min(PASS_MARGIN * limit.max_speed_mps / lin);
-    }
-    if ang > 0.0 {
-        scale = scale.min(PASS_MARGIN * limit.max_rate_radps / ang);
-    }
-    if !(scale.is_finite() && scale > 0.0) {
-        return None;
-    }
+    let scale = (PASS_MARGIN * limit.max_speed_mps / lin)
+        .min(PASS_MARGIN * limit.max_rate_radps / ang)
+        .min(1.0);
     for i in 0..n {
         v[i] *= scale;
     }
@@ -98,10 +90,9 @@ pub fn pass_velocity(
 /// `pass`, a pass-through that reaches the view `pass_at_s` after the
 /// start ([`MotionGenerator::plan_pass_into`]) at [`pass_velocity`] (or
 /// slower), every sample from the view on within the blur limit. When
-/// none can be there by then, the motion to rest at the view if that can,
-/// else whichever of the two gets there first (the view is late). Without
-/// `pass`, the motion to rest at the view. Returns true for a
-/// pass-through.
+/// none can be there by then, whichever gets there first of the soonest
+/// pass-through and the motion to rest at the view. Without `pass`, the
+/// motion to rest at the view. Returns true for a pass-through.
 pub fn plan_view_motion(
     motion: &mut MotionGenerator,
     robot: &Robot,
@@ -136,11 +127,11 @@ pub fn plan_view_motion(
             v[i] *= PASS_BACKOFF;
         }
     }
+    // None by then: the sooner of the soonest pass and the stop at the
+    // view (a stop in time is the sooner: a pass as soon would have been
+    // in time too).
     motion.plan_into(from, target, out)?;
     let rest_s = out.duration_s();
-    if rest_s <= pass_at_s + out.dt_s() {
-        return Ok(false);
-    }
     if let Some((v, d)) = soonest
         && d < rest_s
         && motion.plan_pass_into(from, target, &v, d, out).is_ok()
