@@ -33,8 +33,8 @@
 //!   the next tick, so the motion to `k + 1` has the whole step; if it has
 //!   not arrived yet it is adopted the tick it does;
 //! - a capture with the measured arm farther than
-//!   [`ExecConfig::replan_deviation_rad`] from the committed configuration
-//!   drops it and replans at once from the measured capture (counted in
+//!   [`ExecConfig::replan_deviation_rad`] from its commanded setpoint (the
+//!   committed configuration) drops it and replans at once from the measured capture (counted in
 //!   [`ExecCounters::replans`]), as does a capture with nothing on its way;
 //! - the first view, and any step boundary with nothing planned for the
 //!   next view (after a hold, a late or empty plan), is planned at the
@@ -527,6 +527,8 @@ impl Executor {
             // from where the arm comes to rest (at the view, or after it
             // for a pass-through).
             if self.pipeline && c.step + 1 < self.pose_s.len() && self.pending.is_none() {
+                // (A motion to rest ends at its target, up to Ruckig's
+                // rounding: the target itself keeps the plans exact.)
                 let start = if self.core.trajectory().passes_through() {
                     self.core.rest_setpoint()
                 } else {
@@ -670,14 +672,10 @@ impl Executor {
             && k + 1 < self.pose_s.len()
             && core.mode != Mode::Faulted
         {
-            // Against the committed view; for a pass-through, against the
-            // setpoint the arm is following (it is past the view, moving).
-            let passing = self.core.trajectory().passes_through();
+            // Against the setpoint the arm was commanded to: at rest at the
+            // committed view, or past it on the stop after a pass-through.
             let deviation = match (q_meas, self.commit) {
-                (Some(q), Some(c)) if c.step == k && passing => {
-                    q.max_abs_diff(&self.core.setpoint().q)
-                }
-                (Some(q), Some(c)) if c.step == k => q.max_abs_diff(&c.target),
+                (Some(q), Some(c)) if c.step == k => q.max_abs_diff(&self.core.setpoint().q),
                 _ => f64::NAN,
             };
             let staged = self.staged.filter(|c| c.step == k + 1);

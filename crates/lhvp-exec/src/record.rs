@@ -521,7 +521,7 @@ fn plan_done(l: &PlanLog) -> PlanDone {
         motion_ns: l.motion_ns,
         view: l.window.views.first().cloned(),
         window_len: l.window.views.len(),
-        passes_through: l.passes_through,
+        passes_through: l.passes_through(),
     }
 }
 

@@ -83,7 +83,8 @@ pub struct ExecConfig {
     /// When each view is planned.
     pub schedule: Schedule,
     /// Pipelined: a view captured with the measured arm farther than this
-    /// from its committed configuration (largest joint difference) drops
+    /// from its commanded setpoint (the committed configuration, or past it
+    /// on the stop after a pass-through; largest joint difference) drops
     /// the plan made from the committed one and replans from the measured
     /// capture, rad.
     pub replan_deviation_rad: f64,
@@ -251,7 +252,7 @@ pub struct Core {
     traj_start: u64,
     traj_done: bool,
     /// The setpoint has reached the trajectory's view (its end, or the
-    /// sample a pass-through passes it at).
+    /// sample a pass-through passes it at): set no later than `traj_done`.
     traj_passed: bool,
     traj_end: u64,
     next: SampledTrajectory,
@@ -318,7 +319,7 @@ impl Core {
     /// (the arm has been commanded all the way to it): it rests at the end,
     /// or for a pass-through has passed the view.
     pub fn at_end(&self) -> bool {
-        (self.traj_done || self.traj_passed) && matches!(self.mode, Mode::Running | Mode::Holding)
+        self.traj_passed && matches!(self.mode, Mode::Running | Mode::Holding)
     }
 
     /// The adopted trajectory.

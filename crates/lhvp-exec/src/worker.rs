@@ -158,8 +158,13 @@ pub struct PlanLog {
     /// The sample at which it reaches its view
     /// ([`SampledTrajectory::pass_index`](lhvp_motion::SampledTrajectory::pass_index)).
     pub pass_index: usize,
+}
+
+impl PlanLog {
     /// The motion passes through its view (a pass-through view).
-    pub passes_through: bool,
+    pub fn passes_through(&self) -> bool {
+        self.status == PlanStatus::Planned && self.pass_index + 1 < self.samples.len()
+    }
 }
 
 /// How long before the base's predicted arrival at a view's pose a
@@ -435,7 +440,6 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             },
             duration_s: buf.traj.duration_s(),
             pass_index: buf.traj.pass_index(),
-            passes_through: buf.status == PlanStatus::Planned && buf.traj.passes_through(),
             window,
         };
         // The log first: the recorder must have the trajectory before it

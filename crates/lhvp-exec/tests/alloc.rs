@@ -224,5 +224,5 @@ fn patrol_ticks_allocate_nothing(pass: Option<lhvp_plan::PassThrough>) -> usize 
     );
     assert!(views >= 5, "{views} views");
     assert_eq!(allocations, 0, "{allocations} allocations in {ticks} ticks");
-    logs.iter().filter(|l| l.passes_through).count()
+    logs.iter().filter(|l| l.passes_through()).count()
 }

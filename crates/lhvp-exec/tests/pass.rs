@@ -28,6 +28,27 @@ fn moved(q: &JointVec, by: &[f64]) -> JointVec {
     t
 }
 
+/// A pass from the ready pose to a view a small move away, 1.8 s after
+/// the start: the generator, the start, the view and the trajectory.
+fn a_pass(robot: &lhvp_kin::Robot) -> (MotionGenerator, Setpoint, JointVec, SampledTrajectory) {
+    let mut motion = MotionGenerator::new(&robot.limits);
+    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
+    let from = Setpoint::at_rest(robot.pose("ready").unwrap_or_else(|| panic!("ready")));
+    let target = moved(&from.q, &[0.3, -0.2, 0.2, 0.1, 0.2, -0.2]);
+    let passes = plan_view_motion(
+        &mut motion,
+        robot,
+        Some(&LIMIT),
+        &from,
+        &target,
+        1.8,
+        &mut out,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert!(passes && out.passes_through());
+    (motion, from, target, out)
+}
+
 #[test]
 fn the_pass_velocity_follows_the_move_under_the_blur_limit() {
     let robot = robot();
@@ -147,22 +168,8 @@ fn a_joints_pass_speed_is_its_share_of_the_blur_limit_at_its_lever() {
 #[test]
 fn a_pass_through_is_planned_when_it_fits_and_a_stop_at_the_view_when_not() {
     let robot = robot();
-    let mut motion = MotionGenerator::new(&robot.limits);
-    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
-    let from = Setpoint::at_rest(robot.pose("ready").unwrap_or_else(|| panic!("ready")));
-    let target = moved(&from.q, &[0.3, -0.2, 0.2, 0.1, 0.2, -0.2]);
     // Time to spare: a pass at the time asked, under the limit to rest.
-    let passes = plan_view_motion(
-        &mut motion,
-        &robot,
-        Some(&LIMIT),
-        &from,
-        &target,
-        1.8,
-        &mut out,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
-    assert!(passes && out.passes_through());
+    let (mut motion, from, target, mut out) = a_pass(&robot);
     assert_eq!(out.pass_index(), (1.8 / DT).ceil() as usize);
     assert!(within_blur_limit(&robot.chain, &LIMIT, &out));
     let at = out.samples()[out.pass_index()];
@@ -217,20 +224,7 @@ fn a_pass_through_is_planned_when_it_fits_and_a_stop_at_the_view_when_not() {
 #[test]
 fn the_blur_check_is_from_the_view_to_rest() {
     let robot = robot();
-    let mut motion = MotionGenerator::new(&robot.limits);
-    let mut out = SampledTrajectory::with_capacity(DT, 10.0);
-    let from = Setpoint::at_rest(robot.pose("ready").unwrap_or_else(|| panic!("ready")));
-    let target = moved(&from.q, &[0.3, -0.2, 0.2, 0.1, 0.2, -0.2]);
-    plan_view_motion(
-        &mut motion,
-        &robot,
-        Some(&LIMIT),
-        &from,
-        &target,
-        1.8,
-        &mut out,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let (_, _, _, out) = a_pass(&robot);
     assert!(within_blur_limit(&robot.chain, &LIMIT, &out));
     // The fastest the camera moves from the view to rest, by the same
     // speeds: a limit just under it is broken, one at it is kept.
