@@ -3,29 +3,13 @@
 
 use std::time::Instant;
 
-use lhvp_plan::{Method, Planner};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
 
 fn main() {
     let w = lhvp_benches::World::load("triangle");
-    let (grid, bundle, robot, scene) = (&w.grid, &w.bundle, &w.robot, &w.scene);
-    let planner = Planner::new(&robot.robot, grid, &w.collider, bundle, w.params())
-        .unwrap_or_else(|e| panic!("{e}"));
-    let poses = planner
-        .poses(scene.path("zigzag").unwrap_or_else(|| panic!()))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let q0 = robot.robot.pose("ready").unwrap_or_else(|| panic!());
-    let plan = planner
-        .plan_path(
-            Method::Lhvp,
-            &poses,
-            &q0,
-            planner.empty_seen(),
-            &mut || false,
-            &mut |_| {},
-        )
-        .unwrap_or_else(|e| panic!("{e}"));
+    let (grid, bundle) = (&w.grid, &w.bundle);
+    let (planner, poses, plan) = w.greedy_patrol("zigzag");
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut scratch = lhvp_plan::IgScratch::new(grid);
     let seen = planner.empty_seen();

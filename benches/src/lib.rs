@@ -75,4 +75,39 @@ impl World {
             ..PlannerParams::default()
         }
     }
+
+    /// The default planner, the base poses of `path` and the greedy
+    /// (`lhvp`) plan of that patrol from the ready pose.
+    pub fn greedy_patrol(
+        &self,
+        path: &str,
+    ) -> (
+        lhvp_plan::Planner<'_>,
+        Vec<lhvp_world::Pose2>,
+        lhvp_plan::ViewPlan,
+    ) {
+        let planner = lhvp_plan::Planner::new(
+            &self.robot.robot,
+            &self.grid,
+            &self.collider,
+            &self.bundle,
+            self.params(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let poses = planner
+            .poses(self.scene.path(path).unwrap_or_else(|| panic!("no {path}")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let q0 = self.robot.robot.pose("ready").unwrap_or_else(|| panic!());
+        let plan = planner
+            .plan_path(
+                lhvp_plan::Method::Lhvp,
+                &poses,
+                &q0,
+                planner.empty_seen(),
+                &mut || false,
+                &mut |_| {},
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+        (planner, poses, plan)
+    }
 }

@@ -38,9 +38,10 @@ struct Agreement {
     /// Both miss, or both hit the same thing with distances within one voxel
     /// diagonal.
     strict: usize,
-    /// The voxel model hits a target earlier than the exact meshes, at a
-    /// point within one voxel of that target's exact surface: a ray that
-    /// grazes the target closer than the voxel resolution can tell.
+    /// The voxel model hits a target earlier than the exact meshes, on a
+    /// voxel that target's exact surface marks (it passes within half a
+    /// voxel of the centre): a ray that grazes the target closer than the
+    /// voxel resolution can tell.
     grazing: usize,
     /// The voxel model misses, hits later than the exact surface by more
     /// than a voxel diagonal, or hits the wrong thing.
@@ -106,12 +107,16 @@ fn agreement(name: &str) -> Agreement {
                         0
                     }
                     (Some(v), e) if e.is_none_or(|e| e.distance_m > v.distance_m + tol) => {
-                        let at = origin + dir * v.distance_m;
+                        // The voxelization marks a voxel with a target when
+                        // the target's surface passes within half a voxel of
+                        // its centre: a hit on such a voxel is the model's
+                        // resolution, not a fault.
+                        let centre = grid.spec().center(v.index as usize);
                         let grazes = v
                             .label
                             .target_id()
                             .and_then(|t| exact.asset_of_target(t))
-                            .is_some_and(|a| exact.distance_to_asset(a, at) <= s);
+                            .is_some_and(|a| exact.distance_to_asset(a, centre) <= 0.5 * s * 1.001);
                         let past_range = e.is_none() && v.distance_m > max - tol;
                         if grazes || past_range { 1 } else { 2 }
                     }

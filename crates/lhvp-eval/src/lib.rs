@@ -9,6 +9,7 @@
 //! experiments on the executor and scores them so; [`report`] lays the
 //! results beside the paper's numbers and checks its claims.
 
+pub mod bench;
 pub mod coverage;
 pub mod experiments;
 pub mod plots;

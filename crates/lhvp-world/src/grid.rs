@@ -5,6 +5,7 @@ use std::ops::Range;
 
 use crate::math::{Aabb, Vec3};
 use crate::mesh::Part;
+use crate::raycast::{self, Bricks};
 use crate::scene::{Role, Scene};
 
 /// What occupies a voxel: free, an obstacle (the floor included), or target
@@ -166,6 +167,8 @@ pub struct VoxelGrid {
     surface: Vec<u32>,
     /// Surface id range of every target.
     target_ranges: Vec<Range<u32>>,
+    /// Which bricks hold a non-free voxel.
+    bricks: Bricks,
 }
 
 impl VoxelGrid {
@@ -237,6 +240,7 @@ impl VoxelGrid {
             target_ranges.push(start..surface.len() as u32);
         }
         Self {
+            bricks: Bricks::new(&spec, &labels),
             spec,
             labels,
             surface_id,
@@ -302,125 +306,29 @@ impl VoxelGrid {
     /// Cast a ray from `origin` along the unit vector `dir` for at most
     /// `max_m` metres; the first non-free voxel it enters, if any. A ray that
     /// starts in a non-free voxel hits it at distance 0. 3D-DDA (Amanatides &
-    /// Woo): every voxel the ray passes through is visited, so a ray cannot
-    /// slip through a surface that occupies the voxels it crosses.
+    /// Woo) that skips empty bricks whole ([`crate::raycast`]): it finds what
+    /// a walk through every voxel the ray passes finds, so a ray cannot slip
+    /// through a surface that occupies the voxels it crosses.
     #[inline]
     pub fn cast(&self, origin: Vec3, dir: Vec3, max_m: f32) -> Option<VoxelHit> {
         self.cast_counting(origin, dir, max_m).0
     }
 
-    /// [`VoxelGrid::cast`], also returning the number of voxels visited.
+    /// [`VoxelGrid::cast`], also returning its work: the voxels it visited
+    /// and the empty bricks it skipped.
     pub fn cast_counting(&self, origin: Vec3, dir: Vec3, max_m: f32) -> (Option<VoxelHit>, u32) {
-        let s = self.spec.voxel_size_m;
-        let gmin = self.spec.min;
-        let gmax = self.spec.max();
-        // Clip to the grid box.
-        let inv = dir.recip();
-        let t1 = (gmin - origin) * inv;
-        let t2 = (gmax - origin) * inv;
-        let tmin = t1.min(t2);
-        let tmax = t1.max(t2);
-        // NaN-safe (a zero direction component gives ±inf/NaN): fold by hand.
-        let mut t_enter = 0.0f32;
-        let mut t_exit = max_m;
-        for k in 0..3 {
-            if dir[k] == 0.0 {
-                if origin[k] < gmin[k] || origin[k] >= gmax[k] {
-                    return (None, 0);
-                }
-            } else {
-                t_enter = t_enter.max(tmin[k]);
-                t_exit = t_exit.min(tmax[k]);
-            }
-        }
-        if t_enter > t_exit || t_enter.is_nan() || t_exit.is_nan() {
-            return (None, 0);
-        }
-        let p = origin + dir * t_enter;
-        let rel = (p - gmin) / s;
-        let dims = self.spec.dims;
-        let mut c = [0i32; 3];
-        for k in 0..3 {
-            c[k] = (rel[k].floor() as i32).clamp(0, dims[k] as i32 - 1);
-        }
-        let stride = [
-            1isize,
-            dims[0] as isize,
-            dims[0] as isize * dims[1] as isize,
-        ];
-        let mut step = [0i32; 3];
-        let mut t_max = [f32::INFINITY; 3];
-        let mut t_delta = [f32::INFINITY; 3];
-        let mut dstride = [0isize; 3];
-        let mut left = [0i32; 3]; // voxels left before leaving the grid along each axis
-        for k in 0..3 {
-            if dir[k] > 0.0 {
-                step[k] = 1;
-                let boundary = gmin[k] + (c[k] + 1) as f32 * s;
-                t_max[k] = (boundary - origin[k]) * inv[k];
-                t_delta[k] = s * inv[k];
-                left[k] = dims[k] as i32 - 1 - c[k];
-            } else if dir[k] < 0.0 {
-                step[k] = -1;
-                let boundary = gmin[k] + c[k] as f32 * s;
-                t_max[k] = (boundary - origin[k]) * inv[k];
-                t_delta[k] = -s * inv[k];
-                left[k] = c[k];
-            } else {
-                left[k] = i32::MAX;
-            }
-            dstride[k] = step[k] as isize * stride[k];
-        }
-        let idx0 =
-            c[0] as isize * stride[0] + c[1] as isize * stride[1] + c[2] as isize * stride[2];
-        // The walk keeps everything in scalars so it stays in registers.
-        let labels = &self.labels[..];
-        let (mut tx, mut ty, mut tz) = (t_max[0], t_max[1], t_max[2]);
-        let (dx, dy, dz) = (t_delta[0], t_delta[1], t_delta[2]);
-        let (sx, sy, sz) = (dstride[0], dstride[1], dstride[2]);
-        let (mut lx, mut ly, mut lz) = (left[0], left[1], left[2]);
-        let mut idx = idx0;
-        let mut t = t_enter;
-        let mut steps = 0u32;
-        loop {
-            steps += 1;
-            // idx stays within the grid: every step checks the voxels left
-            // along its axis first.
-            let label = labels[idx as usize];
-            if label != Label::FREE {
-                let hit = VoxelHit {
-                    index: idx as u32,
-                    label,
-                    distance_m: t,
-                };
-                return (Some(hit), steps);
-            }
-            if tx < ty && tx < tz {
-                if tx > t_exit || lx == 0 {
-                    return (None, steps);
-                }
-                t = tx;
-                lx -= 1;
-                idx += sx;
-                tx += dx;
-            } else if ty < tz {
-                if ty > t_exit || ly == 0 {
-                    return (None, steps);
-                }
-                t = ty;
-                ly -= 1;
-                idx += sy;
-                ty += dy;
-            } else {
-                if tz > t_exit || lz == 0 {
-                    return (None, steps);
-                }
-                t = tz;
-                lz -= 1;
-                idx += sz;
-                tz += dz;
-            }
-        }
+        raycast::cast_bricked(&self.spec, &self.labels, &self.bricks, origin, dir, max_m)
+    }
+
+    /// The reference of [`VoxelGrid::cast`]: the same walk through every
+    /// voxel the ray passes, one by one, and the number of them.
+    pub fn cast_reference(&self, origin: Vec3, dir: Vec3, max_m: f32) -> (Option<VoxelHit>, u32) {
+        raycast::cast_flat(&self.spec, &self.labels, origin, dir, max_m)
+    }
+
+    /// The occupancy bricks [`VoxelGrid::cast`] skips by.
+    pub fn bricks(&self) -> &Bricks {
+        &self.bricks
     }
 }
 

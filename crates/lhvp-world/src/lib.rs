@@ -25,6 +25,7 @@ pub mod grid;
 pub mod math;
 pub mod mesh;
 pub mod path;
+pub mod raycast;
 pub mod samples;
 pub mod scene;
 
@@ -33,5 +34,6 @@ pub use exact::{ExactHit, ExactScene};
 pub use grid::{GridSpec, Label, VoxelGrid, VoxelHit};
 pub use mesh::{MeshError, Part};
 pub use path::{BasePath, PathIndex, Pose2};
+pub use raycast::{Ray, RaySetError, decode_rays, encode_rays};
 pub use samples::SurfaceSamples;
 pub use scene::{Asset, AssetSource, Role, Scene, SceneError, SceneSpec};

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod bench_cmd;
 mod eval_cmd;
 mod hil_cmd;
 mod plan_cmd;
@@ -76,6 +77,10 @@ enum BenchCommand {
     /// latency from an input's publish to the setpoint that used it, and
     /// iceoryx2's raw latency between the same processes.
     Latency(hil_cmd::LatencyArgs),
+    /// Cast a ray set against a scene's voxel grid and print JSON: rays,
+    /// hits, seconds, rays/s, voxel steps/s (one core), beside the walk
+    /// through every voxel that the cast must agree with.
+    Raycast(Box<bench_cmd::RaycastArgs>),
 }
 
 #[derive(Subcommand)]
@@ -173,6 +178,9 @@ fn main() -> Result<()> {
         Command::Bench {
             command: BenchCommand::Latency(args),
         } => hil_cmd::bench_latency(&args),
+        Command::Bench {
+            command: BenchCommand::Raycast(args),
+        } => bench_cmd::raycast(&args),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {

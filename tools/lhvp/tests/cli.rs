@@ -1195,3 +1195,118 @@ fn eval_runs_on_a_scene_and_path_of_ones_own() {
     assert!(t.contains("path zigzag") && t.contains("yard.toml"), "{t}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `lhvp bench raycast` on a ray file of its own: JSON with the figures,
+/// the rays it cast written back byte for byte, every voxel centre of the
+/// occupancy inside the grid; and a ray file that is not one, a second
+/// ray set, or a bad range refused by name.
+#[test]
+fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
+    let dir = std::env::temp_dir().join(format!("lhvp-bench-raycast-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    // From above the triangle's centre straight down (hits the floor at
+    // 1 m), and level out of the grid far off (meets nothing).
+    let rays = [
+        lhvp_world::Ray {
+            origin: glam::Vec3::new(0.0, 0.0, 1.0),
+            dir: glam::Vec3::NEG_Z,
+        },
+        lhvp_world::Ray {
+            origin: glam::Vec3::new(0.0, 0.0, 50.0),
+            dir: glam::Vec3::X,
+        },
+    ];
+    let bytes = lhvp_world::encode_rays(&rays);
+    let file = dir.join("rays.bin");
+    std::fs::write(&file, &bytes).unwrap_or_else(|e| panic!("{e}"));
+    let back = dir.join("back.bin");
+    let occ = dir.join("occ.txt");
+    let o = lhvp(&[
+        "bench",
+        "raycast",
+        "--scene",
+        "triangle",
+        "--rays",
+        file.to_str().unwrap_or_default(),
+        "--passes",
+        "2",
+        "--write-rays",
+        back.to_str().unwrap_or_default(),
+        "--write-occupancy",
+        occ.to_str().unwrap_or_default(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {t}"));
+    assert_eq!(v["rays"], 2, "{t}");
+    assert_eq!(v["hits"], 1, "{t}");
+    assert_eq!(v["agree"], true, "{t}");
+    assert_eq!(v["scene"], "triangle", "{t}");
+    assert_eq!(v["max_range_m"], 3.0, "{t}");
+    assert!(v["rays_per_s"].as_f64().is_some_and(|r| r > 0.0), "{t}");
+    // Down from 1 m: the 20 free voxels of 5 cm above the floor, then the
+    // floor's.
+    assert_eq!(v["voxel_steps"], 21, "{t}");
+    assert_eq!(std::fs::read(&back).ok(), Some(bytes.clone()));
+    let occupancy = std::fs::read_to_string(&occ).unwrap_or_default();
+    let lines: Vec<&str> = occupancy.lines().collect();
+    assert!(lines.len() > 10_000, "{} occupied voxels", lines.len());
+    for l in lines.iter().step_by(997) {
+        let xyz: Vec<f32> = l.split(' ').filter_map(|w| w.parse().ok()).collect();
+        assert!(xyz.len() == 3 && xyz.iter().all(|c| c.is_finite()), "{l}");
+        assert!(xyz[2] > -0.05 && xyz[2] < 3.1, "{l}");
+    }
+
+    // A file cut mid-record, a direction that is not unit, two sets, a
+    // bad range: each refused with what is wrong.
+    let cut = dir.join("cut.bin");
+    std::fs::write(&cut, &bytes[..30]).unwrap_or_else(|e| panic!("{e}"));
+    let mut long = rays;
+    long[1].dir = glam::Vec3::new(2.0, 0.0, 0.0);
+    let bad = dir.join("bad.bin");
+    std::fs::write(&bad, lhvp_world::encode_rays(&long)).unwrap_or_else(|e| panic!("{e}"));
+    let (cut, bad, file) = (
+        cut.to_str().unwrap_or_default(),
+        bad.to_str().unwrap_or_default(),
+        file.to_str().unwrap_or_default(),
+    );
+    for (args, needles) in [
+        (
+            vec!["--rays", cut],
+            vec!["cut.bin", "30 bytes", "24-byte records"],
+        ),
+        (
+            vec!["--rays", bad],
+            vec!["bad.bin", "record 1 (byte 24)", "length 2"],
+        ),
+        (
+            vec!["--rays", file, "--from-run", "."],
+            vec!["cannot be used with"],
+        ),
+        (vec![], vec!["--rays", "--from-run"]),
+        (
+            vec!["--rays", file, "--max-range", "0"],
+            vec!["--max-range", "> 0"],
+        ),
+        (
+            vec!["--rays", file, "--passes", "0"],
+            vec!["--passes", "1 to 1000"],
+        ),
+        (
+            vec!["--from-run", "/nonexistent-run"],
+            vec!["/nonexistent-run/camera_poses.csv"],
+        ),
+    ] {
+        let mut all = vec!["bench", "raycast", "--scene", "triangle"];
+        all.extend(args.iter().copied());
+        let o = lhvp(&all);
+        let t = text(&o);
+        assert!(!o.status.success(), "{all:?} succeeded: {t}");
+        assert!(!t.contains("panicked"), "{t}");
+        for n in needles {
+            assert!(t.contains(n), "{all:?}: `{n}` missing: {t}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

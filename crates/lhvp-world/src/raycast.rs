@@ -1,0 +1,750 @@
+//! Voxel ray casting: the 3D-DDA of Amanatides & Woo, and the same walk
+//! skipping empty bricks whole.
+//!
+//! Both walks visit the voxels a ray passes through in the same order and
+//! stop at the same voxel at the same distance, bit for bit: the boundary
+//! times are computed from the integer voxel coordinate each time (never
+//! accumulated), so a walk that jumps over an empty brick lands exactly
+//! where the step-by-step walk would. Ties between axes go to z, then y,
+//! then x, in both.
+//!
+//! The skipping walk is what [`crate::VoxelGrid::cast`] runs; the
+//! step-by-step one ([`crate::VoxelGrid::cast_reference`]) is the
+//! reference that tests hold it to.
+
+use crate::grid::{GridSpec, Label, VoxelHit};
+use crate::math::Vec3;
+
+/// Edge of an occupancy brick, voxels (a power of two).
+pub const BRICK: u32 = 8;
+const BRICK_SHIFT: u32 = BRICK.trailing_zeros();
+
+/// The grid's occupancy in bricks of [`BRICK`]³ voxels (bricks at the
+/// grid's far faces are clipped to it): per brick, whether it holds any
+/// non-free voxel, and for those that do, one bit per voxel in one cache
+/// line, so that a walk through a brick reads 64 bytes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Bricks {
+    dims: [u32; 3],
+    /// Per brick: its mask's index, or `u32::MAX` when it is empty.
+    slot: Vec<u32>,
+    /// Per occupied brick: bit `x + 8y` of word `z` set when local voxel
+    /// `(x, y, z)` is not free.
+    masks: Vec<Mask>,
+}
+
+/// One brick's occupancy bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(align(64))]
+pub struct Mask(pub [u64; 8]);
+
+const EMPTY: u32 = u32::MAX;
+const LOCAL: i32 = BRICK as i32 - 1;
+
+impl Bricks {
+    /// The bricks of a grid's labels.
+    pub fn new(spec: &GridSpec, labels: &[Label]) -> Self {
+        let dims = spec.dims.map(|n| n.div_ceil(BRICK));
+        let count = dims.iter().map(|&n| n as usize).product::<usize>();
+        let mut bricks = Self {
+            dims,
+            slot: vec![EMPTY; count],
+            masks: Vec::new(),
+        };
+        for (i, l) in labels.iter().enumerate() {
+            if l.is_free() {
+                continue;
+            }
+            let c = spec.coords(i).map(|v| v as i32);
+            let b = bricks.index(c);
+            if bricks.slot[b] == EMPTY {
+                bricks.slot[b] = bricks.masks.len() as u32;
+                bricks.masks.push(Mask::default());
+            }
+            let m = &mut bricks.masks[bricks.slot[b] as usize];
+            m.0[(c[2] & LOCAL) as usize] |= 1 << ((c[0] & LOCAL) | (c[1] & LOCAL) << 3);
+        }
+        bricks
+    }
+
+    /// Bricks along x, y, z.
+    pub fn dims(&self) -> [u32; 3] {
+        self.dims
+    }
+
+    /// Flat index of the brick holding voxel `c` (in the grid).
+    #[inline(always)]
+    fn index(&self, c: [i32; 3]) -> usize {
+        let b = c.map(|v| (v as u32 >> BRICK_SHIFT) as usize);
+        b[0] + self.dims[0] as usize * (b[1] + self.dims[1] as usize * b[2])
+    }
+
+    /// The occupancy of the brick holding voxel `c`, `None` when it is
+    /// empty.
+    #[inline(always)]
+    pub fn mask(&self, c: [i32; 3]) -> Option<&Mask> {
+        let s = self.slot[self.index(c)];
+        (s != EMPTY).then(|| &self.masks[s as usize])
+    }
+
+    /// True when the brick holding voxel `c` has a non-free voxel.
+    #[inline]
+    pub fn occupied(&self, c: [i32; 3]) -> bool {
+        self.mask(c).is_some()
+    }
+
+    /// The number of occupied bricks.
+    pub fn occupied_count(&self) -> usize {
+        self.masks.len()
+    }
+}
+
+impl Mask {
+    /// True when voxel `c` (its brick's) is not free.
+    #[inline(always)]
+    pub fn has(&self, c: [i32; 3]) -> bool {
+        self.0[(c[2] & LOCAL) as usize] >> ((c[0] & LOCAL) | (c[1] & LOCAL) << 3) & 1 != 0
+    }
+}
+
+/// One axis of a ray's walk.
+#[derive(Clone, Copy, Debug)]
+struct Axis {
+    /// The voxel coordinate along it.
+    c: i32,
+    /// +1, −1 or 0 (not moving along it).
+    step: i32,
+    /// Voxels along it.
+    dim: i32,
+    /// The face the ray leaves its voxel by, as a coordinate (whole, and
+    /// exact in an `f32` below 2²⁴).
+    face: f32,
+    /// The ray is at face coordinate `f` at time `f·a + b` (`a` 0 and `b`
+    /// infinite when it does not move along the axis).
+    a: f32,
+    b: f32,
+    /// When it leaves its voxel along this axis: `face·a + b`.
+    next: f32,
+    /// The change of the flat index for one step.
+    stride: isize,
+}
+
+impl Axis {
+    /// Axis `k` of a ray from `origin` along `dir` (`inv` its inverse) in
+    /// the grid `spec`, starting in voxel coordinate `c`, whose flat index
+    /// changes by `stride` per voxel along the axis.
+    fn new(
+        spec: &GridSpec,
+        k: usize,
+        origin: Vec3,
+        dir: Vec3,
+        inv: Vec3,
+        c: i32,
+        stride: isize,
+    ) -> Self {
+        let (o, d, inv) = (origin[k], dir[k], inv[k]);
+        let (gmin, size, dim) = (spec.min[k], spec.voxel_size_m, spec.dims[k] as i32);
+        let step = if d > 0.0 {
+            1
+        } else if d < 0.0 {
+            -1
+        } else {
+            0
+        };
+        let (a, b) = if step == 0 {
+            (0.0, f32::INFINITY)
+        } else {
+            (size * inv, (gmin - o) * inv)
+        };
+        let face = (c + (step > 0) as i32) as f32;
+        Self {
+            c,
+            step,
+            dim,
+            face,
+            a,
+            b,
+            next: face * a + b,
+            stride: step as isize * stride,
+        }
+    }
+
+    /// When the ray leaves voxel coordinate `c` along this axis.
+    #[inline(always)]
+    fn leave_t(&self, c: i32) -> f32 {
+        (c + (self.step > 0) as i32) as f32 * self.a + self.b
+    }
+
+    /// One voxel on, with the flat index `idx`.
+    #[inline(always)]
+    fn step_on(&mut self, idx: &mut isize) {
+        self.c += self.step;
+        self.face += self.step as f32;
+        self.next = self.face * self.a + self.b;
+        *idx += self.stride;
+    }
+
+    /// True when one step on stays in the grid.
+    #[inline(always)]
+    fn can_step(&self) -> bool {
+        ((self.c + self.step) as u32) < self.dim as u32
+    }
+
+    /// To voxel coordinate `c`, with the flat index `idx`.
+    #[inline(always)]
+    fn jump_to(&mut self, c: i32, idx: &mut isize) {
+        *idx += (c - self.c) as isize * self.step as isize * self.stride;
+        self.c = c;
+        self.face = (c + (self.step > 0) as i32) as f32;
+        self.next = self.face * self.a + self.b;
+    }
+
+    /// To where the walk along this axis (`k`) is when the event `(t,
+    /// out)` on another axis comes, known to lie between voxel
+    /// coordinates `lo` and `hi`: the first voxel, in the direction of
+    /// travel, that it leaves after that event. Found from the position at
+    /// `t`, then made exact by the event order (a step or two at most).
+    #[inline(always)]
+    fn catch_up(&mut self, lo: i32, hi: i32, k: u8, t: f32, out: u8, idx: &mut isize) {
+        let (from, to) = if self.step > 0 { (lo, hi) } else { (hi, lo) };
+        let mut e = (((t - self.b) / self.a) as i32).clamp(lo, hi);
+        while e != to && before(self.leave_t(e), k, t, out) {
+            e += self.step;
+        }
+        while e != from && !before(self.leave_t(e - self.step), k, t, out) {
+            e -= self.step;
+        }
+        self.jump_to(e, idx);
+    }
+
+    /// The last voxel of the current brick in the direction of travel.
+    #[inline(always)]
+    fn brick_last(&self) -> i32 {
+        const M: i32 = BRICK as i32 - 1;
+        match self.step {
+            1 => (self.c | M).min(self.dim - 1),
+            -1 => self.c & !M,
+            _ => self.c,
+        }
+    }
+}
+
+/// One axis of a ray's walk from brick to brick: the last voxel of its
+/// brick in the direction of travel, and when the ray leaves it.
+#[derive(Clone, Copy, Debug)]
+struct BrickAxis {
+    last: i32,
+    next: f32,
+}
+
+impl BrickAxis {
+    /// The brick of voxel axis `a`.
+    #[inline(always)]
+    fn of(a: &Axis) -> Self {
+        let last = a.brick_last();
+        Self {
+            last,
+            next: a.leave_t(last),
+        }
+    }
+
+    /// The first voxel of this brick along `a`'s direction of travel, and
+    /// its last: the coordinate range it spans, lowest first.
+    #[inline(always)]
+    fn span(&self, a: &Axis) -> (i32, i32) {
+        match a.step {
+            1 => (self.last & !LOCAL, self.last),
+            -1 => (self.last, (self.last | LOCAL).min(a.dim - 1)),
+            _ => (a.c, a.c),
+        }
+    }
+
+    /// Into the next brick along `a`'s direction, or false when the grid
+    /// ends.
+    #[inline(always)]
+    fn step_on(&mut self, a: &Axis) -> bool {
+        let last = match a.step {
+            1 if self.last < a.dim - 1 => (self.last + BRICK as i32).min(a.dim - 1),
+            -1 if self.last > 0 => self.last - BRICK as i32,
+            _ => return false,
+        };
+        self.last = last;
+        self.next = a.leave_t(last);
+        true
+    }
+}
+
+/// A ray's walk through a grid, voxel by voxel (or brick by brick).
+struct Walk {
+    x: Axis,
+    y: Axis,
+    z: Axis,
+    /// The flat index of the voxel it is in.
+    idx: isize,
+    /// When it enters that voxel.
+    t: f32,
+    /// When it stops (its length or the grid's far side).
+    t_exit: f32,
+}
+
+/// The axis an event is on, by rank in the tie rule (z first, then y,
+/// then x).
+const X: u8 = 0;
+const Y: u8 = 1;
+const Z: u8 = 2;
+
+/// Event `(ta, a)` comes before `(tb, b)` in the walk: earlier, or at the
+/// same time on an axis the tie rule takes first.
+#[inline(always)]
+fn before(ta: f32, a: u8, tb: f32, b: u8) -> bool {
+    ta < tb || (ta == tb && a > b)
+}
+
+impl Walk {
+    /// The walk of a ray from `origin` along unit `dir` for `max_m`
+    /// metres, from where it enters the grid; `None` when it never does.
+    #[inline]
+    fn start(spec: &GridSpec, origin: Vec3, dir: Vec3, max_m: f32) -> Option<Self> {
+        let s = spec.voxel_size_m;
+        let gmin = spec.min;
+        let gmax = spec.max();
+        let inv = dir.recip();
+        let t1 = (gmin - origin) * inv;
+        let t2 = (gmax - origin) * inv;
+        let tmin = t1.min(t2);
+        let tmax = t1.max(t2);
+        // NaN-safe (a zero direction component gives ±inf/NaN): fold by hand.
+        let mut t_enter = 0.0f32;
+        let mut t_exit = max_m;
+        for k in 0..3 {
+            if dir[k] == 0.0 {
+                if origin[k] < gmin[k] || origin[k] >= gmax[k] {
+                    return None;
+                }
+            } else {
+                t_enter = t_enter.max(tmin[k]);
+                t_exit = t_exit.min(tmax[k]);
+            }
+        }
+        if t_enter > t_exit || t_enter.is_nan() || t_exit.is_nan() {
+            return None;
+        }
+        let rel = (origin + dir * t_enter - gmin) / s;
+        let dims = spec.dims.map(|n| n as i32);
+        let c = [0, 1, 2].map(|k| (rel[k] as i32).clamp(0, dims[k] - 1));
+        let strides = [1, dims[0] as isize, dims[0] as isize * dims[1] as isize];
+        let axis = |k: usize| Axis::new(spec, k, origin, dir, inv, c[k], strides[k]);
+        Some(Self {
+            x: axis(0),
+            y: axis(1),
+            z: axis(2),
+            idx: c[0] as isize * strides[0]
+                + c[1] as isize * strides[1]
+                + c[2] as isize * strides[2],
+            t: t_enter,
+            t_exit,
+        })
+    }
+
+    /// The voxel coordinates.
+    #[inline(always)]
+    fn coords(&self) -> [i32; 3] {
+        [self.x.c, self.y.c, self.z.c]
+    }
+
+    /// Into the next voxel, or false when the ray's length or the grid
+    /// ends first; the axis it stepped along.
+    #[inline(always)]
+    fn advance(&mut self) -> Option<u8> {
+        // Three branches written out, so the walk stays in registers.
+        macro_rules! on {
+            ($a:ident, $k:expr) => {{
+                if self.$a.next > self.t_exit || !self.$a.can_step() {
+                    return None;
+                }
+                self.t = self.$a.next;
+                self.$a.step_on(&mut self.idx);
+                Some($k)
+            }};
+        }
+        if self.x.next < self.y.next && self.x.next < self.z.next {
+            on!(x, X)
+        } else if self.y.next < self.z.next {
+            on!(y, Y)
+        } else {
+            on!(z, Z)
+        }
+    }
+}
+
+/// The step-by-step walk: the first non-free voxel, and the voxels visited.
+pub(crate) fn cast_flat(
+    spec: &GridSpec,
+    labels: &[Label],
+    origin: Vec3,
+    dir: Vec3,
+    max_m: f32,
+) -> (Option<VoxelHit>, u32) {
+    let Some(mut w) = Walk::start(spec, origin, dir, max_m) else {
+        return (None, 0);
+    };
+    let mut visited = 0u32;
+    loop {
+        visited += 1;
+        // The index stays in the grid: every step checks the axis first.
+        let label = labels[w.idx as usize];
+        if label != Label::FREE {
+            let hit = VoxelHit {
+                index: w.idx as u32,
+                label,
+                distance_m: w.t,
+            };
+            return (Some(hit), visited);
+        }
+        if w.advance().is_none() {
+            return (None, visited);
+        }
+    }
+}
+
+/// The walk that skips empty bricks: the same first non-free voxel as
+/// [`cast_flat`], and the voxels visited plus the bricks passed over.
+///
+/// Over empty bricks it walks brick by brick: a brick's faces are voxel
+/// faces, so the times it leaves them are the voxel walk's, in the same
+/// order, and it passes the bricks the voxel walk passes. Into an
+/// occupied brick it picks up the voxel walk where that would be.
+pub(crate) fn cast_bricked(
+    spec: &GridSpec,
+    labels: &[Label],
+    bricks: &Bricks,
+    origin: Vec3,
+    dir: Vec3,
+    max_m: f32,
+) -> (Option<VoxelHit>, u32) {
+    let Some(mut w) = Walk::start(spec, origin, dir, max_m) else {
+        return (None, 0);
+    };
+    let mut work = 0u32;
+    // Brick by brick from here; the voxel walk is in step when `synced`,
+    // and when not, the walk last entered a brick along axis `entered`.
+    let (mut bx, mut by, mut bz) = (
+        BrickAxis::of(&w.x),
+        BrickAxis::of(&w.y),
+        BrickAxis::of(&w.z),
+    );
+    let mut synced = true;
+    let mut entered = X;
+    loop {
+        let Some(mask) = bricks.mask([bx.last, by.last, bz.last]) else {
+            work += 1;
+            // Out by the first of its faces (the voxel walk's tie rule).
+            macro_rules! out {
+                ($b:ident, $a:ident, $k:expr) => {{
+                    let t = $b.next;
+                    if t > w.t_exit || !$b.step_on(&w.$a) {
+                        return (None, work);
+                    }
+                    w.t = t;
+                    entered = $k;
+                }};
+            }
+            if bx.next < by.next && bx.next < bz.next {
+                out!(bx, x, X)
+            } else if by.next < bz.next {
+                out!(by, y, Y)
+            } else {
+                out!(bz, z, Z)
+            }
+            synced = false;
+            continue;
+        };
+        if !synced {
+            // Where the voxel walk is as it enters this brick along
+            // `entered` at `w.t`.
+            let t = w.t;
+            macro_rules! sync {
+                ($b:ident, $a:ident, $k:expr) => {{
+                    let (lo, hi) = $b.span(&w.$a);
+                    if entered == $k {
+                        let c = if w.$a.step > 0 { lo } else { hi };
+                        w.$a.jump_to(c, &mut w.idx);
+                    } else if w.$a.step != 0 {
+                        w.$a.catch_up(lo, hi, $k, t, entered, &mut w.idx);
+                    }
+                }};
+            }
+            sync!(bx, x, X);
+            sync!(by, y, Y);
+            sync!(bz, z, Z);
+        }
+        // Voxel by voxel through the brick's bits until the walk leaves it.
+        loop {
+            work += 1;
+            if mask.has(w.coords()) {
+                let hit = VoxelHit {
+                    index: w.idx as u32,
+                    label: labels[w.idx as usize],
+                    distance_m: w.t,
+                };
+                return (Some(hit), work);
+            }
+            let Some(k) = w.advance() else {
+                return (None, work);
+            };
+            let a = match k {
+                X => &w.x,
+                Y => &w.y,
+                _ => &w.z,
+            };
+            // Into a new brick: its first voxel along the step.
+            let edge = if a.step > 0 { 0 } else { LOCAL };
+            if a.c & LOCAL == edge {
+                break;
+            }
+        }
+        (bx, by, bz) = (
+            BrickAxis::of(&w.x),
+            BrickAxis::of(&w.y),
+            BrickAxis::of(&w.z),
+        );
+        synced = true;
+    }
+}
+
+/// A ray: an origin and a unit direction, in `map`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Where it starts, metres.
+    pub origin: Vec3,
+    /// Where it goes (unit).
+    pub dir: Vec3,
+}
+
+/// Bytes per record of a ray file: six little-endian `f32`s.
+pub const RAY_RECORD_BYTES: usize = 24;
+
+/// A ray file that is not a ray set.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RaySetError {
+    /// Its length is not a whole number of records.
+    #[error(
+        "{len} bytes is not a whole number of {RAY_RECORD_BYTES}-byte records (ox oy oz dx dy dz, little-endian float32)"
+    )]
+    Length {
+        /// Its length, bytes.
+        len: usize,
+    },
+    /// A record's numbers are not finite, or its direction is not a unit
+    /// vector.
+    #[error("record {index} (byte {}): {why}", index * RAY_RECORD_BYTES)]
+    Record {
+        /// The record, from 0.
+        index: usize,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+/// How far a direction's length may be from 1.
+const UNIT_TOLERANCE: f32 = 1e-3;
+
+/// The rays of a ray file's bytes: records of `ox oy oz dx dy dz`,
+/// little-endian `f32`, metres and a unit direction in `map`.
+pub fn decode_rays(bytes: &[u8]) -> Result<Vec<Ray>, RaySetError> {
+    if !bytes.len().is_multiple_of(RAY_RECORD_BYTES) {
+        return Err(RaySetError::Length { len: bytes.len() });
+    }
+    bytes
+        .chunks_exact(RAY_RECORD_BYTES)
+        .enumerate()
+        .map(|(index, r)| {
+            let f =
+                |k: usize| f32::from_le_bytes([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+            let origin = Vec3::new(f(0), f(1), f(2));
+            let dir = Vec3::new(f(3), f(4), f(5));
+            let bad = |why: String| RaySetError::Record { index, why };
+            if !origin.is_finite() || !dir.is_finite() {
+                return Err(bad(format!("not finite: {origin} {dir}")));
+            }
+            let len = dir.length();
+            if (len - 1.0).abs() > UNIT_TOLERANCE {
+                return Err(bad(format!(
+                    "the direction {dir} has length {len}, not 1 (within {UNIT_TOLERANCE})"
+                )));
+            }
+            Ok(Ray { origin, dir })
+        })
+        .collect()
+}
+
+/// The bytes of a ray file holding `rays` ([`decode_rays`] reads them back).
+pub fn encode_rays(rays: &[Ray]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(rays.len() * RAY_RECORD_BYTES);
+    for r in rays {
+        for v in r.origin.to_array().into_iter().chain(r.dir.to_array()) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::VoxelGrid;
+    use proptest::prelude::*;
+
+    /// A grid of `dims` voxels of 0.05 m whose non-free voxels are a few
+    /// random boxes (so that some bricks are empty, some full, some mixed),
+    /// from `seed`.
+    /// With `exact`, voxels of 0.125 m from the origin instead, where
+    /// the arithmetic is exact and axes tie exactly.
+    fn boxes_grid(dims: [u32; 3], seed: u64, exact: bool) -> VoxelGrid {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let spec = if exact {
+            GridSpec {
+                voxel_size_m: 0.125,
+                min: Vec3::ZERO,
+                dims,
+            }
+        } else {
+            GridSpec {
+                voxel_size_m: 0.05,
+                min: Vec3::new(-0.3, 0.7, -0.05),
+                dims,
+            }
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        for b in 0..rng.random_range(0..6) {
+            let lo = dims.map(|n| rng.random_range(0..n));
+            let hi = [0, 1, 2].map(|k| (lo[k] + rng.random_range(1..6)).min(dims[k]));
+            let label = if b % 2 == 0 {
+                Label::OBSTACLE
+            } else {
+                Label::target(0)
+            };
+            for z in lo[2]..hi[2] {
+                for y in lo[1]..hi[1] {
+                    for x in lo[0]..hi[0] {
+                        labels[spec.index([x, y, z])] = label;
+                    }
+                }
+            }
+        }
+        VoxelGrid::from_labels(spec, labels, 1)
+    }
+
+    /// A direction from three numbers, sometimes snapped onto an axis, a
+    /// diagonal or small whole ratios (where the axes tie).
+    fn direction(v: [f32; 3], snap: u8) -> Vec3 {
+        let d = Vec3::from_array(v);
+        let d = match snap {
+            5 | 6 => (d * 3.0).round(),
+            0 => Vec3::new(d.x.signum(), 0.0, 0.0),
+            1 => Vec3::new(d.x.signum(), d.y.signum(), 0.0),
+            2 => Vec3::new(d.x.signum(), d.y.signum(), d.z.signum()),
+            3 => Vec3::new(0.0, d.y, d.z),
+            _ => d,
+        };
+        d.try_normalize().unwrap_or(Vec3::Z)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// The walk that skips empty bricks hits the voxel the
+        /// step-by-step walk hits, at the same distance to the bit, on
+        /// grids whose sides are and are not whole bricks, from inside and
+        /// outside the grid, along axes and diagonals.
+        #[test]
+        fn skipping_empty_bricks_finds_what_the_full_walk_finds(
+            dims in (1u32..40, 1u32..40, 1u32..24),
+            seed in 0u64..1000,
+            origin in (-1.0f32..2.5, 0.0f32..3.5, -0.5f32..1.5),
+            snap_origin in 0u8..3,
+            exact in any::<bool>(),
+            rays in proptest::collection::vec(
+                ((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 0u8..9, 0.0f32..4.0), 40),
+        ) {
+            let grid = boxes_grid([dims.0, dims.1, dims.2], seed, exact);
+            let mut o = Vec3::new(origin.0, origin.1, origin.2);
+            if snap_origin > 0 {
+                // On a voxel's centre or corner: rays along diagonals and
+                // whole ratios then meet faces on two or three axes at
+                // once, and the tie rule decides.
+                let s = grid.spec();
+                let half = if snap_origin == 1 { 0.5 } else { 0.0 };
+                o = s.min + (((o - s.min) / s.voxel_size_m).floor() + half) * s.voxel_size_m;
+            }
+            for ((x, y, z), snap, len) in rays {
+                let d = direction([x, y, z], snap);
+                let fast = grid.cast(o, d, len);
+                let (slow, _) = grid.cast_reference(o, d, len);
+                prop_assert_eq!(fast.map(|h| (h.index, h.label, h.distance_m.to_bits())),
+                    slow.map(|h| (h.index, h.label, h.distance_m.to_bits())),
+                    "ray from {:?} along {:?} for {} m", o, d, len);
+            }
+        }
+    }
+
+    /// Over empty space the skipping walk does a brick's work where the
+    /// full walk does a voxel's: a ray along a 64-voxel empty row visits
+    /// 64 voxels one by one, and skips 8 bricks.
+    #[test]
+    fn empty_space_costs_a_step_per_brick() {
+        let spec = GridSpec {
+            voxel_size_m: 0.1,
+            min: Vec3::ZERO,
+            dims: [64, 8, 8],
+        };
+        let grid = VoxelGrid::from_labels(spec, vec![Label::FREE; spec.voxel_count()], 0);
+        let o = Vec3::new(0.05, 0.35, 0.35);
+        assert_eq!(grid.cast_reference(o, Vec3::X, 100.0), (None, 64));
+        assert_eq!(grid.cast_counting(o, Vec3::X, 100.0), (None, 8));
+        assert_eq!(grid.bricks().occupied_count(), 0);
+        assert_eq!(grid.bricks().dims(), [8, 1, 1]);
+    }
+
+    /// A ray set survives its file, bit for bit; a file that is not one
+    /// is refused with the record and what is wrong.
+    #[test]
+    fn ray_files_round_trip_and_bad_ones_are_refused() {
+        let rays = vec![
+            Ray {
+                origin: Vec3::new(1.5, -2.25, 0.7),
+                dir: Vec3::new(0.6, 0.0, -0.8),
+            },
+            Ray {
+                origin: Vec3::new(-0.1, 3.0, 1e-7),
+                dir: Vec3::Z,
+            },
+        ];
+        let bytes = encode_rays(&rays);
+        assert_eq!(bytes.len(), 48);
+        assert_eq!(&bytes[0..4], &1.5f32.to_le_bytes());
+        assert_eq!(&bytes[44..48], &1.0f32.to_le_bytes());
+        assert_eq!(decode_rays(&bytes), Ok(rays.clone()));
+        assert_eq!(
+            decode_rays(&bytes[..47]),
+            Err(RaySetError::Length { len: 47 })
+        );
+        let mut long = rays.clone();
+        long[1].dir = Vec3::new(0.0, 0.0, 1.01);
+        let e = decode_rays(&encode_rays(&long));
+        assert!(
+            matches!(&e, Err(RaySetError::Record { index: 1, why }) if why.contains("length")),
+            "{e:?}"
+        );
+        let mut nan = rays;
+        nan[0].origin.x = f32::NAN;
+        let e = decode_rays(&encode_rays(&nan)).map_err(|e| e.to_string());
+        assert_eq!(
+            e.err()
+                .as_deref()
+                .map(|m| m.starts_with("record 0 (byte 0): not finite")),
+            Some(true)
+        );
+    }
+}

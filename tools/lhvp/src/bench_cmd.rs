@@ -1,0 +1,93 @@
+//! `lhvp bench raycast`: the shared ray-casting benchmark.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use lhvp_world::VoxelGrid;
+
+/// Arguments of `lhvp bench raycast`.
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("set").required(true).args(["rays", "from_run"])))]
+pub struct RaycastArgs {
+    /// A scene file, or a built-in scene name (triangle, linear).
+    #[arg(long)]
+    scene: String,
+    /// A ray file: little-endian float32 records `ox oy oz dx dy dz`
+    /// (metres, unit direction, map frame).
+    #[arg(long)]
+    rays: Option<PathBuf>,
+    /// A run folder: the camera bundle of every frame of its
+    /// camera_poses.csv (the robot's camera, as downsampled for planning).
+    #[arg(long)]
+    from_run: Option<PathBuf>,
+    /// Robot config (robot.toml) whose camera makes the bundles of
+    /// --from-run; the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// How far a ray goes, metres (the camera's far depth when omitted).
+    #[arg(long)]
+    max_range: Option<f32>,
+    /// Timed passes over the set (the fastest is reported).
+    #[arg(long, default_value_t = 3)]
+    passes: u32,
+    /// Write the ray set that was cast here, in the ray file format.
+    #[arg(long)]
+    write_rays: Option<PathBuf>,
+    /// Write the occupied voxel centres here, one `x y z` line each.
+    #[arg(long)]
+    write_occupancy: Option<PathBuf>,
+}
+
+pub fn raycast(a: &RaycastArgs) -> Result<()> {
+    let scene = lhvp_io::load_scene(&a.scene)?.scene;
+    let robot = lhvp_io::load_robot(a.robot.as_deref())?;
+    let camera = robot
+        .camera
+        .downsampled(robot.ray_downsample)
+        .unwrap_or(robot.camera);
+    let max_range = a.max_range.unwrap_or(camera.depth_max_m);
+    if !(max_range.is_finite() && max_range > 0.0) {
+        bail!("--max-range must be a finite number > 0 (metres), got {max_range}");
+    }
+    if a.passes == 0 || a.passes > 1000 {
+        bail!("--passes must be 1 to 1000, got {}", a.passes);
+    }
+    let rays = match (&a.rays, &a.from_run) {
+        (Some(file), None) => {
+            let bytes =
+                std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
+            lhvp_world::decode_rays(&bytes).with_context(|| format!("{}", file.display()))?
+        }
+        (None, Some(dir)) => {
+            let file = dir.join("camera_poses.csv");
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("cannot read {}", file.display()))?;
+            let frames = lhvp_eval::read_camera_poses(&text)
+                .with_context(|| format!("{}", file.display()))?;
+            lhvp_eval::bench::rays_of_frames(&frames, &camera)
+        }
+        _ => bail!("give one of --rays FILE and --from-run DIR"),
+    };
+    if rays.is_empty() {
+        bail!("the ray set is empty: nothing to cast");
+    }
+    let grid = VoxelGrid::from_scene(&scene);
+    if let Some(out) = &a.write_rays {
+        write(out, &lhvp_world::encode_rays(&rays))?;
+    }
+    if let Some(out) = &a.write_occupancy {
+        write(out, lhvp_eval::bench::occupancy_text(&grid).as_bytes())?;
+    }
+    let figures = lhvp_eval::bench::bench_raycast(&grid, &rays, max_range, a.passes);
+    let mut json = serde_json::to_value(&figures)?;
+    json["scene"] = serde_json::Value::String(scene.name.clone());
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    if !figures.agree {
+        bail!("the cast and the walk through every voxel disagree on some ray: a defect");
+    }
+    Ok(())
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}
