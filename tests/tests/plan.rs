@@ -1841,3 +1841,59 @@ fn lhvp_nofilter_ignores_the_sampler_transit_and_tie_break_settings() {
         plan(&w, defaults, "zigzag", Method::Lhvp).golden_hash()
     );
 }
+
+/// The planner chooses exactly the views of its naive reference (every
+/// candidate's gain by the reference implementation, in sampling order, no
+/// bound, no pruning), on both layouts, under both weightings, with and
+/// without transit frames and `seek_unseen`, on one thread and on three.
+#[test]
+fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
+    for (layout, path) in [("triangle", "zigzag"), ("linear", "loop")] {
+        let w = world(layout);
+        for (weighting, transit_frames, seek_unseen) in [
+            (lhvp_plan::IgWeighting::Voxels, 4, true),
+            (lhvp_plan::IgWeighting::PerTarget, 0, false),
+        ] {
+            let p = PlannerParams {
+                sampler: lhvp_plan::Sampler::Joint,
+                ig_weighting: weighting,
+                transit_frames,
+                seek_unseen,
+                ..params(&w, 240)
+            };
+            let pl = planner(&w, p);
+            let reference = planner(&w, p).reference();
+            let poses = path_poses(&pl, &w, path);
+            let poses = &poses[..7];
+            let fast = patrol(&pl, &w, poses, pl.empty_seen());
+            let slow = patrol(&reference, &w, poses, reference.empty_seen());
+            let pooled = rayon::ThreadPoolBuilder::new()
+                .num_threads(3)
+                .build()
+                .unwrap_or_else(|e| panic!("{e}"))
+                .install(|| patrol(&pl, &w, poses, pl.empty_seen()));
+            let what = format!(
+                "{layout}/{path}, {}, {transit_frames} transit frames",
+                weighting.name()
+            );
+            assert!(
+                fast.views[1..].iter().any(|v| v.ig > 0),
+                "{what}: nothing seen, nothing compared"
+            );
+            for (a, b) in fast.views.iter().zip(&slow.views) {
+                assert_eq!(
+                    (a.q.as_slice(), a.ig, a.transit_ig),
+                    (b.q.as_slice(), b.ig, b.transit_ig),
+                    "{what}: step {}",
+                    a.step
+                );
+            }
+            assert_eq!(fast.golden_hash(), slow.golden_hash(), "{what}");
+            assert_eq!(
+                fast.golden_hash(),
+                pooled.golden_hash(),
+                "{what}: 3 threads"
+            );
+        }
+    }
+}

@@ -147,3 +147,145 @@ pub fn bench_raycast(
         agree,
     }
 }
+
+/// The planner's step times of one patrol, milliseconds.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepTimes {
+    /// Median over the steps.
+    pub median_ms: f64,
+    /// 99th percentile (nearest rank).
+    pub p99_ms: f64,
+    /// The slowest step.
+    pub max_ms: f64,
+}
+
+impl StepTimes {
+    fn of(mut ms: Vec<f64>) -> Self {
+        ms.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            ms.get(((q * ms.len() as f64).ceil() as usize).saturating_sub(1))
+                .copied()
+                .unwrap_or(f64::NAN)
+        };
+        Self {
+            median_ms: at(0.5),
+            p99_ms: at(0.99),
+            max_ms: ms.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// The planning-step benchmark of one layout and path.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlanFigures {
+    /// Scene name.
+    pub scene: String,
+    /// Path name.
+    pub path: String,
+    /// Planning steps timed (the views after the start view).
+    pub steps: usize,
+    /// Candidates per step (M).
+    pub candidates: usize,
+    /// Median candidates that pass the filters and are scored.
+    pub kept_median: f64,
+    /// The naive reference on one core: every candidate's gain by the
+    /// reference implementation, no pruning.
+    pub reference: StepTimes,
+    /// The planner on one core.
+    pub fast: StepTimes,
+    /// The planner on `threads` cores.
+    pub fast_all_cores: StepTimes,
+    /// Threads of `fast_all_cores`.
+    pub threads: usize,
+    /// Reference median over the fast median, one core each.
+    pub ratio_median: f64,
+    /// The planner chose exactly the reference's views (bit for bit), on
+    /// one core and on all.
+    pub identical: bool,
+    /// `lhvp-lookahead` on one core.
+    pub lookahead: StepTimes,
+    /// The executor's planning budget per step, ms (T_step times the
+    /// pipelined schedule's budget fraction).
+    pub budget_ms: f64,
+}
+
+/// Time one greedy patrol of `poses`: the step times and the plan.
+fn timed_patrol(
+    planner: &lhvp_plan::Planner<'_>,
+    method: lhvp_plan::Method,
+    poses: &[lhvp_world::Pose2],
+    q0: &lhvp_kin::JointVec,
+) -> Result<(Vec<f64>, lhvp_plan::ViewPlan), lhvp_plan::PlanError> {
+    let mut times = Vec::with_capacity(poses.len());
+    let mut last = Instant::now();
+    let plan = planner.plan_path(
+        method,
+        poses,
+        q0,
+        planner.empty_seen(),
+        &mut || false,
+        &mut |v| {
+            if v.step > 0 {
+                times.push(last.elapsed().as_secs_f64() * 1e3);
+            }
+            last = Instant::now();
+        },
+    )?;
+    Ok((times, plan))
+}
+
+/// The planning step of the executor's planner (its pipelined reach, the
+/// jerk-limited bound) on `scene`'s `path` from `q0`: the naive reference
+/// and the planner on the calling thread, the planner on `pool`, whether
+/// all three chose the same views, and `lhvp-lookahead`'s step.
+pub fn bench_plan(
+    robot: &lhvp_io::LoadedRobot,
+    scene: &lhvp_world::Scene,
+    path: &lhvp_world::BasePath,
+    mut params: lhvp_plan::PlannerParams,
+    q0: &lhvp_kin::JointVec,
+    pool: &rayon::ThreadPool,
+) -> Result<PlanFigures, lhvp_plan::PlanError> {
+    use lhvp_plan::{Method, Planner};
+    params.collision_margin_m = robot.collision_margin_m;
+    params.reach_time_s = Some(params.t_step_s + params.stop_s - lhvp_exec::sim::PIPELINE_MARGIN_S);
+    params.jerk_limited_reach = true;
+    let camera = robot
+        .camera
+        .downsampled(robot.ray_downsample)
+        .unwrap_or(robot.camera);
+    let grid = VoxelGrid::from_scene(scene);
+    let collider = lhvp_plan::SceneCollider::new(scene);
+    let bundle = lhvp_plan::RayBundle::new(&camera);
+    let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?;
+    let poses = planner.poses(path)?;
+    let (fast, plan) = timed_patrol(&planner, Method::Lhvp, &poses, q0)?;
+    let reference = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?.reference();
+    let (slow, ref_plan) = timed_patrol(&reference, Method::Lhvp, &poses, q0)?;
+    let (all, all_plan) = pool.install(|| timed_patrol(&planner, Method::Lhvp, &poses, q0))?;
+    let (look, _) = timed_patrol(&planner, Method::LhvpLookahead, &poses, q0)?;
+    let same =
+        |a: &lhvp_plan::ViewPlan, b: &lhvp_plan::ViewPlan| a.golden_hash() == b.golden_hash();
+    let mut kept: Vec<f64> = plan.views[1..]
+        .iter()
+        .map(|v| v.counts.kept as f64)
+        .collect();
+    kept.sort_by(f64::total_cmp);
+    let fast = StepTimes::of(fast);
+    let reference = StepTimes::of(slow);
+    Ok(PlanFigures {
+        scene: scene.name.clone(),
+        path: path.name.clone(),
+        steps: plan.views.len().saturating_sub(1),
+        candidates: params.max_candidates,
+        kept_median: kept.get(kept.len() / 2).copied().unwrap_or(0.0),
+        ratio_median: reference.median_ms / fast.median_ms,
+        reference,
+        fast,
+        fast_all_cores: StepTimes::of(all),
+        threads: pool.current_num_threads(),
+        identical: same(&plan, &ref_plan) && same(&plan, &all_plan),
+        lookahead: StepTimes::of(look),
+        budget_ms: 1e3 * params.t_step_s * lhvp_exec::Schedule::Pipelined.default_budget_fraction(),
+    })
+}

@@ -179,6 +179,8 @@ pub struct Planner<'a> {
     pub(crate) tvp: [f64; MAX_DOF],
     pub(crate) bound: IgBound,
     pub(crate) weights: IgWeights,
+    /// Choose by the naive reference scoring ([`Planner::reference`]).
+    pub(crate) reference: bool,
 }
 
 /// Each joint's reach bound over `t_s` seconds under `params` (TVP, or
@@ -239,7 +241,19 @@ impl<'a> Planner<'a> {
             tvp,
             bound: IgBound::new(grid, 8),
             weights: IgWeights::new(grid, params.ig_weighting),
+            reference: false,
         })
+    }
+
+    /// The naive reference of this planner, for benchmarks and tests: it
+    /// scores every candidate, and every move's frames, with
+    /// [`crate::ig::marginal_ig_reference`] (each ray cast on its own into
+    /// an ordered set), in sampling order, with no bound, no pruning, no
+    /// parallel scoring and no time budget on the scoring. The fast
+    /// planner must choose exactly the views it chooses.
+    pub fn reference(mut self) -> Self {
+        self.reference = true;
+        self
     }
 
     /// The parameters.
@@ -413,6 +427,12 @@ impl<'a> Planner<'a> {
             }
             return (Some(best.1), false);
         }
+        if self.reference {
+            return (
+                Some(self.choose_reference(from, base_next, cands, seen, rng, scratch)),
+                false,
+            );
+        }
         // Best bound first: once the bound of the next candidate is below the
         // best gain found, no later one can beat or tie it. Ties are then
         // put back in sampling order, so the RNG picks exactly what a full
@@ -433,10 +453,7 @@ impl<'a> Planner<'a> {
         // With transit: the `keep` best by view score, best first, equal
         // scores by sampling order (what a full scan would keep: no
         // candidate left unscored can score the last one's score or more).
-        let keep = match from {
-            Some(_) if self.params.transit_frames > 0 => self.params.transit_top_k.max(1),
-            _ => 1,
-        };
+        let keep = self.keep_for_transit(from);
         let mut top: Vec<(u64, usize)> = Vec::with_capacity(keep + 1);
         let floor = |top: &[(u64, usize)], best_ig: u64| {
             if keep == 1 {
@@ -531,6 +548,69 @@ impl<'a> Planner<'a> {
         (Some(pick), stopped)
     }
 
+    /// How many of the best by view score are scored again with the frames
+    /// of their moves: `transit_top_k` when there are transit frames and a
+    /// move, else 1 (the best alone).
+    fn keep_for_transit(&self, from: Option<&MoveFrom>) -> usize {
+        match from {
+            Some(_) if self.params.transit_frames > 0 => self.params.transit_top_k.max(1),
+            _ => 1,
+        }
+    }
+
+    /// [`Planner::choose`] for the gain methods as the naive reference: every
+    /// candidate scored in sampling order by the reference gain, the same
+    /// rules for ties, the transit re-scoring and `seek_unseen`.
+    fn choose_reference(
+        &self,
+        from: Option<&MoveFrom>,
+        base_next: &Pose2,
+        cands: &[Candidate],
+        seen: &SeenSet,
+        rng: &mut ChaCha8Rng,
+        scratch: &mut IgScratch,
+    ) -> usize {
+        let scores: Vec<u64> = cands
+            .iter()
+            .map(|c| {
+                let ids = crate::ig::marginal_ig_reference(
+                    self.grid,
+                    self.bundle,
+                    c.position(),
+                    c.rotation(),
+                    seen,
+                );
+                ids.iter().map(|&id| self.weights.of(id)).sum()
+            })
+            .collect();
+        let best = scores.iter().copied().max().unwrap_or(0);
+        let keep = self.keep_for_transit(from);
+        if let Some(from) = from.filter(|_| keep > 1) {
+            let mut top: Vec<(u64, usize)> = scores.iter().copied().zip(0..).collect();
+            top.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+            top.truncate(keep);
+            let (pick, total) =
+                self.pick_with_transit(from, base_next, cands, &top, seen, rng, scratch);
+            if total == 0
+                && let Some(k) = self.toward_unseen(cands, seen)
+            {
+                return k;
+            }
+            return pick;
+        }
+        if best == 0
+            && let Some(k) = self.toward_unseen(cands, seen)
+        {
+            return k;
+        }
+        let ties: Vec<usize> = (0..cands.len()).filter(|&k| scores[k] == best).collect();
+        if ties.len() > 1 {
+            ties[rng.random_range(0..ties.len())]
+        } else {
+            ties[0]
+        }
+    }
+
     /// With `seek_unseen`, when nothing new is in sight: the candidate whose
     /// optical axis points most directly at the unseen target surface voxel
     /// nearest to the candidates (to their mean camera position), the
@@ -583,7 +663,7 @@ impl<'a> Planner<'a> {
         let score = |s: &mut IgScratch, buf: &mut Vec<_>, k: usize| {
             self.score_with_transit(from, base_next, &cands[k], seen, s, buf)
         };
-        let totals: Vec<u64> = if rayon::current_thread_index().is_some() {
+        let totals: Vec<u64> = if rayon::current_thread_index().is_some() && !self.reference {
             top.par_iter()
                 .map_init(
                     || (IgScratch::new(self.grid), Vec::new()),

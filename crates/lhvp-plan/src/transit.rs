@@ -17,7 +17,7 @@ use lhvp_kin::{JointVec, jerk_reach_rad, tvp_reach_rad};
 use lhvp_world::Pose2;
 
 use crate::candidates::{Candidate, base_iso};
-use crate::ig::{IgScratch, SeenSet, marginal_ig_of_all};
+use crate::ig::{IgScratch, SeenSet, marginal_ig_of_all, marginal_ig_reference};
 use crate::planner::Planner;
 
 /// Where a move starts: the base pose and the arm at rest.
@@ -126,6 +126,13 @@ impl Planner<'_> {
     ) -> u64 {
         self.transit_cameras(from, base_to, &c.q, cameras);
         cameras.push((c.position(), c.rotation()));
+        if self.reference {
+            let mut ids = std::collections::BTreeSet::new();
+            for &(p, r) in cameras.iter() {
+                ids.extend(marginal_ig_reference(self.grid, self.bundle, p, r, seen));
+            }
+            return ids.iter().map(|&id| self.weights.of(id)).sum();
+        }
         marginal_ig_of_all(self.grid, self.bundle, cameras, seen, scratch);
         self.weights.score(&scratch.new_ids)
     }

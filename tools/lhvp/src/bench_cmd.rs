@@ -91,3 +91,131 @@ pub fn raycast(a: &RaycastArgs) -> Result<()> {
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
+
+/// Arguments of `lhvp bench plan`.
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    /// A scene file, or a built-in scene name; both built-in layouts when
+    /// omitted.
+    #[arg(long)]
+    scene: Option<String>,
+    /// Only this path of each scene (all its paths when omitted).
+    #[arg(long)]
+    path: Option<String>,
+    /// Robot config (robot.toml); the built-in Spot when omitted.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Planner settings (config/planner.toml); the built-in defaults when
+    /// omitted.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Candidates per step (M).
+    #[arg(long)]
+    candidates: Option<usize>,
+    /// Threads of the all-cores figure (every core when omitted).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn plan(a: &PlanArgs) -> Result<()> {
+    let robot = lhvp_io::load_robot(a.robot.as_deref())?;
+    let cfg = lhvp_io::load_planner(a.config.as_deref())?;
+    let mut params = cfg.params;
+    if let Some(m) = a.candidates {
+        params.max_candidates = m;
+    }
+    let Some(q0) = robot.robot.pose(&cfg.start_pose) else {
+        bail!(
+            "{}: start_pose `{}` is not a pose of the robot config {}",
+            cfg.file,
+            cfg.start_pose,
+            robot.files[0]
+        );
+    };
+    let threads = match a.threads {
+        Some(0) | Some(1025..) => bail!("--threads must be 1 to 1024"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the thread pool")?;
+    let scenes: Vec<String> = match &a.scene {
+        Some(s) => vec![s.clone()],
+        None => vec!["triangle".into(), "linear".into()],
+    };
+    let mut rows = Vec::new();
+    for name in &scenes {
+        let scene = lhvp_io::load_scene(name)?.scene;
+        let paths: Vec<&lhvp_world::BasePath> = match &a.path {
+            Some(p) => match scene.path(p) {
+                Some(path) => vec![path],
+                None => {
+                    let names: Vec<&str> = scene.paths.iter().map(|p| p.name.as_str()).collect();
+                    bail!(
+                        "scene `{}` has no path `{p}` (paths: {})",
+                        scene.name,
+                        names.join(", ")
+                    );
+                }
+            },
+            None => scene.paths.iter().collect(),
+        };
+        for path in paths {
+            let f = lhvp_eval::bench::bench_plan(&robot, &scene, path, params, &q0, &pool)?;
+            if !a.json {
+                print_plan_row(&f, rows.is_empty());
+            }
+            rows.push(f);
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    }
+    if let Some(f) = rows.iter().find(|f| !f.identical) {
+        bail!(
+            "{}/{}: the planner chose other views than the reference: a defect",
+            f.scene,
+            f.path
+        );
+    }
+    Ok(())
+}
+
+fn print_plan_row(f: &lhvp_eval::bench::PlanFigures, header: bool) {
+    if header {
+        println!(
+            "planning step, ms (median / p99), M = {}, budget {:.0} ms; reference and planner on one core, the planner on {} threads",
+            f.candidates, f.budget_ms, f.threads
+        );
+        println!(
+            "{:<22} {:>6} {:>6} {:>17} {:>15} {:>15} {:>7} {:>9} {:>15}",
+            "scene/path",
+            "steps",
+            "kept",
+            "reference",
+            "planner",
+            "all cores",
+            "ratio",
+            "identical",
+            "lookahead"
+        );
+    }
+    let t = |s: &lhvp_eval::bench::StepTimes| format!("{:.1} / {:.1}", s.median_ms, s.p99_ms);
+    println!(
+        "{:<22} {:>6} {:>6.0} {:>17} {:>15} {:>15} {:>6.1}x {:>9} {:>15}",
+        format!("{}/{}", f.scene, f.path),
+        f.steps,
+        f.kept_median,
+        t(&f.reference),
+        t(&f.fast),
+        t(&f.fast_all_cores),
+        f.ratio_median,
+        if f.identical { "yes" } else { "NO" },
+        t(&f.lookahead)
+    );
+}

@@ -81,6 +81,10 @@ enum BenchCommand {
     /// hits, seconds, rays/s, voxel steps/s (one core), beside the walk
     /// through every voxel that the cast must agree with.
     Raycast(Box<bench_cmd::RaycastArgs>),
+    /// The planning step on every layout and path (or one): the naive
+    /// reference and the planner (median, p99), their ratio, whether they
+    /// chose the same views, and lhvp-lookahead's step.
+    Plan(Box<bench_cmd::PlanArgs>),
 }
 
 #[derive(Subcommand)]
@@ -181,6 +185,9 @@ fn main() -> Result<()> {
         Command::Bench {
             command: BenchCommand::Raycast(args),
         } => bench_cmd::raycast(&args),
+        Command::Bench {
+            command: BenchCommand::Plan(args),
+        } => bench_cmd::plan(&args),
         Command::Scene {
             command: SceneCommand::Info { scene, spacing_m },
         } => {

@@ -1310,3 +1310,54 @@ fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `lhvp bench plan` on one short path with few candidates: JSON with the
+/// reference and the planner's step times and that they chose the same
+/// views; a path the scene lacks, or no threads, refused by name.
+#[test]
+fn bench_plan_times_the_reference_and_the_planner_and_compares_their_views() {
+    let o = lhvp(&[
+        "bench",
+        "plan",
+        "--scene",
+        "linear",
+        "--path",
+        "straight",
+        "--candidates",
+        "30",
+        "--threads",
+        "2",
+        "--json",
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {t}"));
+    let row = &v[0];
+    assert_eq!(row["scene"], "linear", "{t}");
+    assert_eq!(row["path"], "straight", "{t}");
+    assert_eq!(row["candidates"], 30, "{t}");
+    assert_eq!(row["threads"], 2, "{t}");
+    assert_eq!(row["identical"], true, "{t}");
+    assert!(row["steps"].as_u64().is_some_and(|n| n > 3), "{t}");
+    for k in ["reference", "fast", "fast_all_cores", "lookahead"] {
+        let (m, p) = (&row[k]["median_ms"], &row[k]["p99_ms"]);
+        assert!(
+            m.as_f64()
+                .zip(p.as_f64())
+                .is_some_and(|(m, p)| 0.0 < m && m <= p),
+            "{k}: {t}"
+        );
+    }
+    for (args, needle) in [
+        (vec!["--scene", "linear", "--path", "nowhere"], "paths: "),
+        (vec!["--threads", "0"], "--threads must be 1 to 1024"),
+    ] {
+        let mut all = vec!["bench", "plan"];
+        all.extend(args.iter().copied());
+        let o = lhvp(&all);
+        let t = text(&o);
+        assert!(!o.status.success() && !t.contains("panicked"), "{t}");
+        assert!(t.contains(needle), "`{needle}` missing: {t}");
+    }
+}
