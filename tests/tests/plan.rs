@@ -173,6 +173,86 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
     }
 }
 
+/// The gain that casts only the rays that can meet unseen surface, each
+/// only as far as it can, finds exactly the reference's voxels: random
+/// views (some from inside the targets' boxes, some looking away), one
+/// camera and several, as the seen-set grows; and it casts fewer rays.
+#[test]
+fn culled_ig_finds_exactly_the_references_voxels() {
+    for layout in ["triangle", "linear"] {
+        let w = world(layout);
+        let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
+        let mut bound = lhvp_plan::IgBound::new(&w.grid, 8);
+        let mut scratch = IgScratch::new(&w.grid);
+        let mut seen = SeenSet::new(w.grid.surface_count());
+        bound.update(&seen, &weights);
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let (mut found, mut cast, mut all) = (0usize, 0usize, 0usize);
+        let mut depths = Vec::new();
+        for k in 0..300 {
+            let eye = Vec3::new(
+                rng.random_range(-5.0..5.0),
+                rng.random_range(-5.0..5.0),
+                rng.random_range(0.2..2.0),
+            );
+            let at = if k % 3 == 0 {
+                eye + Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+            } else {
+                w.collider.target_centre(rng.random_range(0..6))
+            };
+            let cams = [
+                (eye, look_at(eye, at)),
+                (eye + Vec3::Z * 0.3, look_at(eye, at)),
+            ];
+            let n = if k % 4 == 0 { 2 } else { 1 };
+            let culled = lhvp_plan::ig::marginal_ig_of_all_culled(
+                &w.grid,
+                &w.bundle,
+                &bound,
+                &cams[..n],
+                &seen,
+                &mut scratch,
+            );
+            let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+            assert_eq!(
+                ids.len(),
+                culled as usize,
+                "{layout} view {k}: listed twice"
+            );
+            let reference: BTreeSet<u32> = cams[..n]
+                .iter()
+                .flat_map(|(e, r)| checked_reference(&w, *e, *r, &seen))
+                .collect();
+            assert_eq!(ids, reference, "{layout} view {k}");
+            found += ids.len();
+            for (e, r) in &cams[..n] {
+                assert!(bound.ray_depths(&w.bundle, *e, *r, &mut depths));
+                cast += depths
+                    .iter()
+                    .filter(|&&d| d >= w.bundle.depth_min_m)
+                    .count();
+                all += depths.len();
+            }
+            if k % 5 == 0 {
+                for id in ids {
+                    seen.insert(id);
+                }
+                bound.update(&seen, &weights);
+            }
+        }
+        assert!(found > 2000, "{layout}: {found} voxels found");
+        assert!(
+            cast < all * 3 / 4,
+            "{layout}: {cast} of {all} rays cast: the culling culls little"
+        );
+        eprintln!("{layout}: {cast} of {all} rays cast");
+    }
+}
+
 /// The information gain of a view from first principles: each ray walked
 /// voxel by voxel in f64 by the test's own traversal (the next voxel is the
 /// one whose boundary the ray crosses first), sees the first voxel that is

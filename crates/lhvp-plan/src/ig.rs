@@ -68,6 +68,19 @@ pub struct RayBundle {
     /// Half-angle of the narrowest cone about the optical axis that holds
     /// every ray, radians.
     pub cone_half_angle_rad: f32,
+    /// The pixel grid the rays pass through, when they come from a camera:
+    /// what lets a view cast only the rays that can meet unseen surface.
+    pub pixels: Option<PixelGrid>,
+}
+
+/// The rays of a bundle as a pixel grid: row-major, `tan_x.len()` per row;
+/// ray `(u, v)`'s direction has `x / z` within `tan_x[u]` and `y / z`
+/// within `tan_y[v]` (each the range over its column or row, both
+/// increasing).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelGrid {
+    tan_x: Vec<(f32, f32)>,
+    tan_y: Vec<(f32, f32)>,
 }
 
 impl RayBundle {
@@ -75,12 +88,34 @@ impl RayBundle {
     pub fn new(camera: &Camera) -> Self {
         let dirs = camera.ray_directions();
         let min_cos = dirs.iter().map(|d| d.z).fold(1.0f32, f32::min);
+        let (w, h) = (camera.width_px as usize, camera.height_px as usize);
+        let range = |it: &mut dyn Iterator<Item = f32>| {
+            it.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), t| {
+                (lo.min(t), hi.max(t))
+            })
+        };
+        let tan_x = (0..w)
+            .map(|u| range(&mut (0..h).map(|v| dirs[v * w + u].x / dirs[v * w + u].z)))
+            .collect();
+        let tan_y = (0..h)
+            .map(|v| range(&mut (0..w).map(|u| dirs[v * w + u].y / dirs[v * w + u].z)))
+            .collect();
         Self {
             dirs,
             depth_min_m: camera.depth_min_m,
             depth_max_m: camera.depth_max_m,
             cone_half_angle_rad: min_cos.clamp(-1.0, 1.0).acos(),
+            pixels: (w * h > 0).then_some(PixelGrid { tan_x, tan_y }),
         }
+    }
+}
+
+impl PixelGrid {
+    /// The columns (or rows, from `tans`) whose range meets `[lo, hi]`.
+    fn span(tans: &[(f32, f32)], lo: f32, hi: f32) -> std::ops::Range<usize> {
+        let a = tans.partition_point(|t| t.1 < lo);
+        let b = tans.partition_point(|t| t.0 <= hi);
+        a..b.max(a)
     }
 }
 
@@ -150,6 +185,9 @@ pub struct IgScratch {
     generation: u32,
     /// Surface ids seen by the last evaluation (new ones only).
     pub new_ids: Vec<u32>,
+    /// Per ray of the bundle: how far it can meet unseen surface (0: it
+    /// cannot), for [`marginal_ig_of_all_culled`].
+    depth: Vec<f32>,
 }
 
 impl IgScratch {
@@ -157,6 +195,7 @@ impl IgScratch {
     pub fn new(grid: &VoxelGrid) -> Self {
         Self {
             stamp: vec![0; grid.surface_count()],
+            depth: Vec::new(),
             generation: 0,
             new_ids: Vec::with_capacity(4096),
         }
@@ -220,6 +259,62 @@ pub fn marginal_ig_of_all(
             }
         }
     }
+    scratch.new_ids.len() as u32
+}
+
+/// [`marginal_ig_of_all`], casting only the rays that can meet a target
+/// surface voxel not in `seen`, each only as far as it can meet one: the
+/// same voxels, exactly, for less. `bound` must have been updated with
+/// `seen` ([`IgBound::update`]); each camera's rays are culled by the
+/// unseen clusters it can see ([`IgBound::ray_depths`]). Without a pixel
+/// grid in the bundle, every ray is cast.
+pub fn marginal_ig_of_all_culled(
+    grid: &VoxelGrid,
+    bundle: &RayBundle,
+    bound: &IgBound,
+    cameras: &[(Vec3, Quat)],
+    seen: &SeenSet,
+    scratch: &mut IgScratch,
+) -> u32 {
+    if bundle.pixels.is_none() {
+        return marginal_ig_of_all(grid, bundle, cameras, seen, scratch);
+    }
+    scratch.generation = scratch.generation.wrapping_add(1);
+    if scratch.generation == 0 {
+        scratch.stamp.iter_mut().for_each(|s| *s = 0);
+        scratch.generation = 1;
+    }
+    let generation = scratch.generation;
+    scratch.new_ids.clear();
+    let mut depth = std::mem::take(&mut scratch.depth);
+    for &(position, rotation) in cameras {
+        if !bound.ray_depths(bundle, position, rotation, &mut depth) {
+            continue;
+        }
+        for (d, &far) in bundle.dirs.iter().zip(&depth) {
+            if far < bundle.depth_min_m {
+                continue;
+            }
+            let Some(hit) = grid.cast(position, rotation * *d, far) else {
+                continue;
+            };
+            if hit.distance_m < bundle.depth_min_m {
+                continue;
+            }
+            let Some(id) = grid.surface_id(hit.index as usize) else {
+                continue;
+            };
+            if seen.contains(id) {
+                continue;
+            }
+            let s = &mut scratch.stamp[id as usize];
+            if *s != generation {
+                *s = generation;
+                scratch.new_ids.push(id);
+            }
+        }
+    }
+    scratch.depth = depth;
     scratch.new_ids.len() as u32
 }
 
@@ -319,6 +414,106 @@ impl IgBound {
         }
     }
 
+    /// Can a ray of a camera at `position` reach an unseen voxel of cluster
+    /// `k` within the depth range: it has unseen voxels, lies in range, and
+    /// has a free face towards the camera (the cone is tested apart).
+    #[inline]
+    fn reachable(&self, k: usize, bundle: &RayBundle, position: Vec3) -> bool {
+        if self.unseen[k] == 0 {
+            return false;
+        }
+        let to = self.centres[k] - position;
+        let r = self.radii[k];
+        if to.length() - r > bundle.depth_max_m {
+            return false;
+        }
+        // A ray enters a voxel through a free face that faces the camera.
+        (0..6).any(|f| self.faces[k] & (1 << f) != 0 && (-to).dot(FACE_DIRS[f]) > -r)
+    }
+
+    /// Per ray of `bundle` for a camera at `position` with orientation
+    /// `rotation`, into `depth`: how far along it the ray can meet a voxel
+    /// of a cluster with unseen voxels (0 when it cannot meet one). A ray
+    /// that meets such a voxel passes through its cluster's bounding
+    /// sphere, so its direction lies in the sphere's silhouette, whose
+    /// bounding box in the image is what is marked, out to the sphere's far
+    /// side. False (and `depth` untouched) when the bundle has no pixel
+    /// grid.
+    pub fn ray_depths(
+        &self,
+        bundle: &RayBundle,
+        position: Vec3,
+        rotation: Quat,
+        depth: &mut Vec<f32>,
+    ) -> bool {
+        let Some(px) = &bundle.pixels else {
+            return false;
+        };
+        let cols = px.tan_x.len();
+        depth.clear();
+        depth.resize(bundle.dirs.len(), 0.0);
+        let to_cam = rotation.inverse();
+        let axis = rotation * Vec3::Z;
+        let max = bundle.depth_max_m;
+        let cos_cone = bundle.cone_half_angle_rad.cos();
+        for k in 0..self.centres.len() {
+            if !self.reachable(k, bundle, position) {
+                continue;
+            }
+            // Padded a little, so that rounding never leaves a ray out.
+            let r = self.radii[k] * 1.001 + 1e-4;
+            let to = self.centres[k] - position;
+            let d = to.length();
+            // Outside the cone that holds every ray (by more than the
+            // sphere's angular radius): no ray meets it. Tested on the
+            // cosines, padded as the bound pads its angles.
+            if d > r {
+                let sin_r = r / d;
+                let cos_r = (1.0 - sin_r * sin_r).max(0.0).sqrt();
+                // cos(cone + angular radius), the widest the axis may be off.
+                let widest = cos_cone * cos_r - bundle.cone_half_angle_rad.sin() * sin_r;
+                if to.dot(axis) < (widest - 1e-4) * d {
+                    continue;
+                }
+            }
+            let c = to_cam * to;
+            let far = (d + r).min(max);
+            if c.z <= r {
+                // The sphere reaches the image plane: every ray.
+                depth.iter_mut().for_each(|d| *d = d.max(far));
+                continue;
+            }
+            // The tangents of the silhouette's extent in x and in y: the
+            // tangent lines from the eye to the circle of radius r about
+            // (a, z) in that plane, tan(θ ± β) with tan θ = a / z and
+            // tan β = r / √(a² + z² − r²).
+            let extent = |a: f32| {
+                let (t, b) = (a / c.z, r / (a * a + c.z * c.z - r * r).max(1e-12).sqrt());
+                let pad = 1e-4;
+                let lo = if t * b > -1.0 {
+                    (t - b) / (1.0 + t * b)
+                } else {
+                    f32::NEG_INFINITY
+                };
+                let hi = if t * b < 1.0 {
+                    (t + b) / (1.0 - t * b)
+                } else {
+                    f32::INFINITY
+                };
+                (lo - pad * (1.0 + lo.abs()), hi + pad * (1.0 + hi.abs()))
+            };
+            let (x0, x1) = extent(c.x);
+            let (y0, y1) = extent(c.y);
+            let us = PixelGrid::span(&px.tan_x, x0, x1);
+            for v in PixelGrid::span(&px.tan_y, y0, y1) {
+                for d in &mut depth[v * cols + us.start..v * cols + us.end] {
+                    *d = d.max(far);
+                }
+            }
+        }
+        true
+    }
+
     /// The bound for a camera at `position` looking along `rotation`'s z,
     /// under the `weights` the last [`IgBound::update`] used.
     pub fn bound(
@@ -331,26 +526,17 @@ impl IgBound {
         let axis = rotation * Vec3::Z;
         let mut total = 0u64;
         for k in 0..self.centres.len() {
-            if self.unseen[k] == 0 {
+            if !self.reachable(k, bundle, position) {
                 continue;
             }
             let to = self.centres[k] - position;
             let d = to.length();
             let r = self.radii[k];
-            if d - r > bundle.depth_max_m {
-                continue;
-            }
             if d > r {
                 let angle = (to.dot(axis) / d).clamp(-1.0, 1.0).acos();
                 if angle > bundle.cone_half_angle_rad + (r / d).asin() + 1e-4 {
                     continue;
                 }
-            }
-            // A ray enters a voxel through a free face that faces the camera.
-            let facing =
-                (0..6).any(|f| self.faces[k] & (1 << f) != 0 && (-to).dot(FACE_DIRS[f]) > -r);
-            if !facing {
-                continue;
             }
             total += self.unseen[k];
         }
@@ -428,6 +614,7 @@ mod tests {
             depth_min_m: 0.1,
             depth_max_m: 3.0,
             cone_half_angle_rad: 0.6,
+            pixels: None,
         };
         let rot = Quat::from_rotation_arc(Vec3::Z, axis.normalize());
         bound.bound(&bundle, &weights, eye, rot)

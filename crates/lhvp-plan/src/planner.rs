@@ -13,7 +13,9 @@ use rayon::prelude::*;
 use crate::candidates::{Candidate, FilterCounts, OutOfTime, base_iso};
 use crate::collider::SceneCollider;
 use crate::error::PlanError;
-use crate::ig::{IgBound, IgScratch, IgWeights, RayBundle, SeenSet, marginal_ig};
+use crate::ig::{
+    IgBound, IgScratch, IgWeights, RayBundle, SeenSet, marginal_ig, marginal_ig_of_all_culled,
+};
 use crate::params::PlannerParams;
 use crate::transit::MoveFrom;
 
@@ -344,9 +346,25 @@ impl<'a> Planner<'a> {
     }
 
     /// Marginal score of a candidate against `seen`: its new voxels, each
-    /// by its weight (`ig_weighting`).
-    fn score_of(&self, c: &Candidate, seen: &SeenSet, scratch: &mut IgScratch) -> u64 {
-        self.ig_of(c, seen, scratch);
+    /// by its weight (`ig_weighting`). With `cull` (a bound updated with
+    /// `seen`), only the rays that can meet unseen surface are cast: the
+    /// same score.
+    fn score_of(
+        &self,
+        c: &Candidate,
+        seen: &SeenSet,
+        cull: Option<&IgBound>,
+        scratch: &mut IgScratch,
+    ) -> u64 {
+        match cull {
+            Some(b) => {
+                let cam = [(c.position(), c.rotation())];
+                marginal_ig_of_all_culled(self.grid, self.bundle, b, &cam, seen, scratch);
+            }
+            None => {
+                self.ig_of(c, seen, scratch);
+            }
+        }
         self.weights.score(&scratch.new_ids)
     }
 
@@ -495,13 +513,13 @@ impl<'a> Planner<'a> {
                 part.par_iter()
                     .map_init(
                         || IgScratch::new(self.grid),
-                        |s, &(_, k)| self.score_of(&cands[k], seen, s),
+                        |s, &(_, k)| self.score_of(&cands[k], seen, Some(&bound), s),
                     )
                     .collect_into_vec(&mut scores);
             } else {
                 scores.extend(
                     part.iter()
-                        .map(|&(_, k)| self.score_of(&cands[k], seen, scratch)),
+                        .map(|&(_, k)| self.score_of(&cands[k], seen, Some(&bound), scratch)),
                 );
             }
             for (&(ub, k), &ig) in part.iter().zip(&scores) {
@@ -525,8 +543,16 @@ impl<'a> Planner<'a> {
             }
         }
         if let Some(from) = from.filter(|_| keep > 1) {
-            let (pick, total) =
-                self.pick_with_transit(from, base_next, cands, &top, seen, rng, scratch);
+            let (pick, total) = self.pick_with_transit(
+                from,
+                base_next,
+                cands,
+                &top,
+                seen,
+                Some(&bound),
+                rng,
+                scratch,
+            );
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
@@ -590,7 +616,7 @@ impl<'a> Planner<'a> {
             top.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
             top.truncate(keep);
             let (pick, total) =
-                self.pick_with_transit(from, base_next, cands, &top, seen, rng, scratch);
+                self.pick_with_transit(from, base_next, cands, &top, seen, None, rng, scratch);
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
@@ -648,7 +674,9 @@ impl<'a> Planner<'a> {
     /// Among `top` (candidate indices, with their view scores), the best
     /// by the score of the view with the frames of its move, and that
     /// score; ties by the RNG, in sampling order. Scored on the calling rayon pool's threads
-    /// when there is one (each score is independent of the others).
+    /// when there is one (each score is independent of the others); with
+    /// `cull` (a bound updated with `seen`), casting only the rays that can
+    /// meet unseen surface.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn pick_with_transit(
         &self,
@@ -657,11 +685,12 @@ impl<'a> Planner<'a> {
         cands: &[Candidate],
         top: &[(u64, usize)],
         seen: &SeenSet,
+        cull: Option<&IgBound>,
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
     ) -> (usize, u64) {
         let score = |s: &mut IgScratch, buf: &mut Vec<_>, k: usize| {
-            self.score_with_transit(from, base_next, &cands[k], seen, s, buf)
+            self.score_with_transit(from, base_next, &cands[k], seen, cull, s, buf)
         };
         let totals: Vec<u64> = if rayon::current_thread_index().is_some() && !self.reference {
             top.par_iter()
@@ -900,9 +929,12 @@ impl<'a> Planner<'a> {
                 let (counts, stopped) =
                     self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, &mut cands);
                 let before = beam.score;
+                let mut cull = self.bound.clone();
+                cull.update(&beam.seen, &self.weights);
+                let cull = (!self.reference).then_some(&cull);
                 let igs: Vec<u64> = cands
                     .iter()
-                    .map(|c| self.score_of(c, &beam.seen, &mut scratch))
+                    .map(|c| self.score_of(c, &beam.seen, cull, &mut scratch))
                     .collect();
                 let from = MoveFrom {
                     base: from_base,
@@ -921,6 +953,7 @@ impl<'a> Planner<'a> {
                             &cands,
                             top,
                             &beam.seen,
+                            cull,
                             &mut greedy_rng,
                             &mut scratch,
                         );
@@ -935,6 +968,7 @@ impl<'a> Planner<'a> {
                             base,
                             c,
                             &beam.seen,
+                            cull,
                             &mut scratch,
                             &mut buf,
                         );
@@ -956,6 +990,7 @@ impl<'a> Planner<'a> {
                             base,
                             c,
                             &beam.seen,
+                            cull,
                             &mut scratch,
                             &mut buf,
                         );

@@ -17,7 +17,10 @@ use lhvp_kin::{JointVec, jerk_reach_rad, tvp_reach_rad};
 use lhvp_world::Pose2;
 
 use crate::candidates::{Candidate, base_iso};
-use crate::ig::{IgScratch, SeenSet, marginal_ig_of_all, marginal_ig_reference};
+use crate::ig::{
+    IgBound, IgScratch, SeenSet, marginal_ig_of_all, marginal_ig_of_all_culled,
+    marginal_ig_reference,
+};
 use crate::planner::Planner;
 
 /// Where a move starts: the base pose and the arm at rest.
@@ -114,13 +117,17 @@ impl Planner<'_> {
 
     /// The score of a view with the frames of its move: the new voxels
     /// the frames and the view see together, weighted
-    /// (`ig_weighting`). `cameras` is a buffer.
+    /// (`ig_weighting`). `cameras` is a buffer; with `cull` (a bound
+    /// updated with `seen`), only the rays that can meet unseen surface are
+    /// cast.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn score_with_transit(
         &self,
         from: &MoveFrom,
         base_to: &Pose2,
         c: &Candidate,
         seen: &SeenSet,
+        cull: Option<&IgBound>,
         scratch: &mut IgScratch,
         cameras: &mut Vec<(Vec3, Quat)>,
     ) -> u64 {
@@ -133,7 +140,10 @@ impl Planner<'_> {
             }
             return ids.iter().map(|&id| self.weights.of(id)).sum();
         }
-        marginal_ig_of_all(self.grid, self.bundle, cameras, seen, scratch);
+        match cull {
+            Some(b) => marginal_ig_of_all_culled(self.grid, self.bundle, b, cameras, seen, scratch),
+            None => marginal_ig_of_all(self.grid, self.bundle, cameras, seen, scratch),
+        };
         self.weights.score(&scratch.new_ids)
     }
 
