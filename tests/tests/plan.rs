@@ -1925,7 +1925,8 @@ fn lhvp_nofilter_ignores_the_sampler_transit_and_tie_break_settings() {
 /// The planner chooses exactly the views of its naive reference (every
 /// candidate's gain by the reference implementation, in sampling order, no
 /// bound, no pruning), on both layouts, under both weightings, with and
-/// without transit frames and `seek_unseen`, on one thread and on three.
+/// without transit frames and `seek_unseen`, on one thread and on three;
+/// and so does `lhvp-lookahead`.
 #[test]
 fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
     for (layout, path) in [("triangle", "zigzag"), ("linear", "loop")] {
@@ -1974,6 +1975,23 @@ fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
                 pooled.golden_hash(),
                 "{what}: 3 threads"
             );
+            // The lookahead's beam, pruned by the bound, against its
+            // reference that scores every candidate of every member.
+            if transit_frames > 0 {
+                let look = |pl: &Planner<'_>| {
+                    pl.plan_path(
+                        Method::LhvpLookahead,
+                        &poses[..5],
+                        &ready(&w),
+                        pl.empty_seen(),
+                        &mut || false,
+                        &mut |_| {},
+                    )
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .golden_hash()
+                };
+                assert_eq!(look(&pl), look(&reference), "{what}: lookahead");
+            }
         }
     }
 }

@@ -574,6 +574,52 @@ impl<'a> Planner<'a> {
         (Some(pick), stopped)
     }
 
+    /// The view scores of `cands` against `seen`, best bound first: the
+    /// best `n` (by score, then sampling order) and every candidate that
+    /// ties the best are scored exactly; a candidate whose bound is below
+    /// the `n`-th best score found may be left `None` (its score is below
+    /// it). With `cull` `None` (the reference), every candidate is scored.
+    fn best_scores(
+        &self,
+        cands: &[Candidate],
+        seen: &SeenSet,
+        cull: Option<&IgBound>,
+        n: usize,
+        scratch: &mut IgScratch,
+    ) -> Vec<Option<u64>> {
+        let Some(bound) = cull else {
+            return cands
+                .iter()
+                .map(|c| Some(self.score_of(c, seen, None, scratch)))
+                .collect();
+        };
+        let mut order: Vec<(u64, usize)> = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let ub = bound.bound(self.bundle, &self.weights, c.position(), c.rotation());
+                (ub, k)
+            })
+            .collect();
+        order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut out = vec![None; cands.len()];
+        // The best `n` scores so far, descending.
+        let mut top: Vec<u64> = Vec::with_capacity(n + 1);
+        for (ub, k) in order {
+            if top.len() >= n.max(1) && ub < top[top.len() - 1] {
+                break;
+            }
+            let ig = self.score_of(&cands[k], seen, Some(bound), scratch);
+            out[k] = Some(ig);
+            let at = top.partition_point(|&t| t >= ig);
+            if at < n.max(1) {
+                top.insert(at, ig);
+                top.truncate(n.max(1));
+            }
+        }
+        out
+    }
+
     /// How many of the best by view score are scored again with the frames
     /// of their moves: `transit_top_k` when there are transit frames and a
     /// move, else 1 (the best alone).
@@ -929,18 +975,22 @@ impl<'a> Planner<'a> {
                 let (counts, stopped) =
                     self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, &mut cands);
                 let before = beam.score;
-                let mut cull = self.bound.clone();
-                cull.update(&beam.seen, &self.weights);
-                let cull = (!self.reference).then_some(&cull);
-                let igs: Vec<u64> = cands
-                    .iter()
-                    .map(|c| self.score_of(c, &beam.seen, cull, &mut scratch))
-                    .collect();
+                let mut bound = self.bound.clone();
+                bound.update(&beam.seen, &self.weights);
+                let cull = (!self.reference).then_some(&bound);
+                // The best `keep.max(width)` by view score, and every
+                // candidate that ties the best, exactly; the others may be
+                // left unscored (`None`: below all of those).
+                let igs = self.best_scores(&cands, &beam.seen, cull, keep.max(width), &mut scratch);
                 let from = MoveFrom {
                     base: from_base,
                     q: beam.q,
                 };
-                let mut scored: Vec<(u64, usize)> = igs.iter().copied().zip(0..).collect();
+                let mut scored: Vec<(u64, usize)> = igs
+                    .iter()
+                    .zip(0..)
+                    .filter_map(|(ig, k)| ig.map(|ig| (ig, k)))
+                    .collect();
                 // Best first; equal gains keep sampling order.
                 scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 if transit && !scored.is_empty() {
@@ -999,9 +1049,10 @@ impl<'a> Planner<'a> {
                 } else if b == 0 {
                     // Greedy's choice, exactly as `choose` makes it: the
                     // first maximum, ties broken by the same RNG draw.
-                    let max = igs.iter().copied().max();
-                    let ties: Vec<usize> =
-                        (0..igs.len()).filter(|&k| Some(igs[k]) == max).collect();
+                    let max = igs.iter().copied().flatten().max();
+                    let ties: Vec<usize> = (0..igs.len())
+                        .filter(|&k| igs[k].is_some() && igs[k] == max)
+                        .collect();
                     let toward = (max == Some(0))
                         .then(|| self.toward_unseen(&cands, &beam.seen))
                         .flatten();
@@ -1012,7 +1063,7 @@ impl<'a> Planner<'a> {
                         n => Some(ties[greedy_rng.random_range(0..n)]),
                     };
                     anchor = Some(Child {
-                        total: before + pick.map(|k| igs[k]).unwrap_or(0),
+                        total: before + pick.and_then(|k| igs[k]).unwrap_or(0),
                         beam: 0,
                         cand: pick.map(|k| cands[k]),
                         counts,
