@@ -21,6 +21,7 @@ pub mod assets;
 pub mod camera;
 pub mod clearance;
 pub mod exact;
+pub mod generate;
 pub mod grid;
 pub mod math;
 pub mod mesh;

@@ -108,6 +108,22 @@ enum SceneCommand {
         #[arg(long, default_value_t = 1.0)]
         spacing_m: f64,
     },
+    /// Write a generated site: equipment in bands between aisles and a
+    /// serpentine patrol along every aisle, its clearance checked.
+    Generate {
+        /// Extent along x and y, metres.
+        #[arg(long, num_args = 2, value_names = ["W", "H"])]
+        size_m: Vec<f32>,
+        /// Number of assets.
+        #[arg(long)]
+        assets: usize,
+        /// RNG seed (kinds, turns, the last band's cells).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The scene file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Draw the scene from above, with its paths and discretized poses.
     Render {
         /// A scene file, or a built-in scene name (triangle, linear).
@@ -194,6 +210,15 @@ fn main() -> Result<()> {
             check_spacing(spacing_m)?;
             scene_cmd::info(&scene, spacing_m)
         }
+        Command::Scene {
+            command:
+                SceneCommand::Generate {
+                    size_m,
+                    assets,
+                    seed,
+                    out,
+                },
+        } => scene_cmd::generate(&size_m, assets, seed, &out),
         Command::Scene {
             command:
                 SceneCommand::Render {

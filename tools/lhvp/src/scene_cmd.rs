@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use lhvp_io::{Overlay, load_robot, load_scene, render_top_down};
 use lhvp_world::clearance::Occupancy2d;
 use lhvp_world::{AssetSource, Role, SurfaceSamples, VoxelGrid};
@@ -131,5 +131,68 @@ pub fn render(scene_arg: &str, out: &Path, path: Option<&str>, spacing_m: f64) -
     }
     render_top_down(scene, &overlay, out)?;
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+pub fn generate(size_m: &[f32], assets: usize, seed: u64, out: &Path) -> Result<()> {
+    let [w, h] = size_m else {
+        bail!("--size-m takes two numbers, W and H (metres)");
+    };
+    let spec = lhvp_world::generate::SiteSpec {
+        size_m: [*w, *h],
+        assets,
+        seed,
+    };
+    let site = lhvp_world::generate::generate_site(&spec)?;
+    // The robot body's clearance along the patrol, in the plane from the
+    // footprints; and as `scene info` checks it, on the voxel grid, when
+    // the grid is small enough to build.
+    let robot = load_robot(None)?;
+    let half = [
+        robot.base_footprint_m[0] / 2.0,
+        robot.base_footprint_m[1] / 2.0,
+    ];
+    let body = (half[0] * half[0] + half[1] * half[1]).sqrt() as f32;
+    if site.min_clearance_m < body {
+        bail!(
+            "the generated patrol passes {:.2} m from an asset's footprint, less than the body's {body:.2} m half-diagonal",
+            site.min_clearance_m
+        );
+    }
+    std::fs::write(out, &site.toml)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+    let loaded = load_scene(&out.to_string_lossy()).with_context(|| {
+        format!(
+            "wrote {}, but it does not load as a scene (voxel grids are dense today: a site this large needs a sparse one)",
+            out.display()
+        )
+    })?;
+    let scene = &loaded.scene;
+    let voxels = scene.grid.voxel_count();
+    let voxel_check = if voxels <= lhvp_world::scene::MAX_GRID_VOXELS {
+        let grid = VoxelGrid::from_scene(scene);
+        let occ = Occupancy2d::new(&grid, 0.05, robot.base_height_m as f32);
+        let (c, at) = occ.path_clearance(&scene.paths[0], half, 0.05);
+        if c < 0.0 {
+            bail!(
+                "{}: the body collides along the patrol at ({:.2}, {:.2})",
+                out.display(),
+                at.x_m,
+                at.y_m
+            );
+        }
+        format!("{c:.2} m on the voxel grid")
+    } else {
+        format!("not checked on the voxel grid ({voxels} voxels)")
+    };
+    println!(
+        "wrote {}: {} assets in {} bands of {} cells, a {:.0} m serpentine patrol; clearance {:.2} m from the footprints (body half-diagonal {body:.2} m), {voxel_check}",
+        out.display(),
+        scene.assets.len(),
+        site.bands,
+        site.cells_per_band,
+        site.patrol_m,
+        site.min_clearance_m
+    );
     Ok(())
 }

@@ -1361,3 +1361,48 @@ fn bench_plan_times_the_reference_and_the_planner_and_compares_their_views() {
         assert!(t.contains(needle), "`{needle}` missing: {t}");
     }
 }
+
+/// `lhvp scene generate` writes a site that `scene info` reads, with its
+/// patrol clear of the equipment; bad sizes and counts are refused by name.
+#[test]
+fn scene_generate_writes_a_site_that_loads_with_a_clear_patrol() {
+    let dir = std::env::temp_dir().join(format!("lhvp-generate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let out = dir.join("site.toml");
+    let out_s = out.to_str().unwrap_or_default();
+    let o = lhvp(&[
+        "scene", "generate", "--size-m", "30", "24", "--assets", "5", "--seed", "2", "--out", out_s,
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("5 assets in 2 bands of 4 cells"), "{t}");
+    assert!(
+        t.contains("on the voxel grid") && !t.contains("not checked"),
+        "{t}"
+    );
+    let o = lhvp(&["scene", "info", out_s]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("serpentine") && !t.contains("COLLIDES"), "{t}");
+    let targets = t
+        .lines()
+        .filter(|l| l.trim_start().starts_with("a000") && l.contains(" target "))
+        .count();
+    assert_eq!(targets, 5, "{t}");
+    for (args, needle) in [
+        (vec!["--size-m", "30", "24", "--assets", "500"], "--assets"),
+        (vec!["--size-m", "5", "24", "--assets", "2"], "20 ..= 2000"),
+        (vec!["--size-m", "30", "--assets", "2"], "--size-m"),
+    ] {
+        let mut all = vec!["scene", "generate", "--out", out_s];
+        all.extend(args.iter().copied());
+        let o = lhvp(&all);
+        let t = text(&o);
+        assert!(
+            !o.status.success() && !t.contains("panicked"),
+            "{all:?}: {t}"
+        );
+        assert!(t.contains(needle), "`{needle}` missing: {t}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
