@@ -614,10 +614,10 @@ fn a_mesh_in_millimetres_or_a_grid_too_large_is_refused_by_name() {
         }
     }
     // Assets and paths far apart: the grid that covers them is too large.
-    let wide = no_grid.replace("[2.5, -2.0]]", "[9000.0, -2.0]]");
+    let wide = no_grid.replace("[2.5, -2.0]]", "[400000.0, -2.0]]");
     scene_err(
         &wide,
-        &["voxel grid would be", "300000000 allowed", "[grid]"],
+        &["voxel grid would be", "4000000000 allowed", "[grid]"],
     );
     let fine = SCENE_OK
         .replace("voxel_size_m = 0.1", "voxel_size_m = 0.005")

@@ -140,10 +140,10 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
         let fast = marginal_ig(&w.grid, &w.bundle, *eye, *rot, &seen, &mut scratch);
         let reference = checked_reference(&w, *eye, *rot, &seen);
         assert_eq!(fast as usize, reference.len(), "view {k}");
-        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+        let ids: BTreeSet<u32> = scratch.new_ids().iter().copied().collect();
         assert_eq!(
             ids.len(),
-            scratch.new_ids.len(),
+            scratch.new_ids().len(),
             "view {k} lists a voxel twice"
         );
         assert_eq!(ids, reference, "view {k}");
@@ -166,8 +166,8 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
             .iter()
             .flat_map(|(eye, rot)| checked_reference(&w, *eye, *rot, &half))
             .collect();
-        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
-        assert_eq!(ids.len(), scratch.new_ids.len(), "a voxel listed twice");
+        let ids: BTreeSet<u32> = scratch.new_ids().iter().copied().collect();
+        assert_eq!(ids.len(), scratch.new_ids().len(), "a voxel listed twice");
         assert_eq!(n as usize, union.len());
         assert_eq!(ids, union);
     }
@@ -217,7 +217,7 @@ fn culled_ig_finds_exactly_the_references_voxels() {
                 &seen,
                 &mut scratch,
             );
-            let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+            let ids: BTreeSet<u32> = scratch.new_ids().iter().copied().collect();
             assert_eq!(
                 ids.len(),
                 culled as usize,
@@ -386,7 +386,7 @@ fn ig_agrees_with_a_first_principles_ray_walk() {
         close += (k % 2) as u32;
         let rot = look_at(eye, at);
         let fast = marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
-        let ids: BTreeSet<u32> = scratch.new_ids.iter().copied().collect();
+        let ids: BTreeSet<u32> = scratch.new_ids().iter().copied().collect();
         assert_eq!(fast as usize, ids.len(), "view {k}");
         let mine = ig_first_principles(&w.grid, &w.bundle, eye, rot, &seen);
         same += ids.intersection(&mine).count();
@@ -454,7 +454,7 @@ fn the_ig_bound_is_never_below_the_score(w: &World, weighting: lhvp_plan::IgWeig
         );
         let rot = look_at(eye, eye + dir);
         marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
-        let score = weights.score(&scratch.new_ids);
+        let score = weights.score(scratch.new_ids());
         let ub = bound.bound(&w.bundle, &weights, eye, rot);
         assert!(
             ub >= score,
@@ -463,7 +463,7 @@ fn the_ig_bound_is_never_below_the_score(w: &World, weighting: lhvp_plan::IgWeig
         // Useful: far below the trivial bound (50 of the best voxels).
         pruned += (ub < 50 * weights.max()) as usize;
         if k % 10 == 0 {
-            for &id in &scratch.new_ids {
+            for &id in scratch.new_ids() {
                 seen.insert(id);
             }
             bound.update(&seen, &weights);
@@ -522,7 +522,7 @@ scale = [0.8, 0.8, 1.5]
         &mut scratch,
     );
     let in_target = |s: &IgScratch, t: u16| {
-        s.new_ids
+        s.new_ids()
             .iter()
             .filter(|id| grid.target_surface(t).contains(id))
             .count()

@@ -36,11 +36,9 @@ pub fn rays_of_frames(frames: &[CameraFrame], camera: &Camera) -> Vec<Ray> {
 pub fn occupancy_text(grid: &VoxelGrid) -> String {
     let spec = grid.spec();
     let mut out = String::new();
-    for (i, l) in grid.labels().iter().enumerate() {
-        if !l.is_free() {
-            let c: Vec3 = spec.center(i);
-            let _ = writeln!(out, "{} {} {}", c.x, c.y, c.z);
-        }
+    for (c, _) in grid.non_free() {
+        let c: Vec3 = spec.center(spec.index(c));
+        let _ = writeln!(out, "{} {} {}", c.x, c.y, c.z);
     }
     out
 }
@@ -237,7 +235,9 @@ fn timed_patrol(
 /// The planning step of the executor's planner (its pipelined reach, the
 /// jerk-limited bound) on `scene`'s `path` from `q0`: the naive reference
 /// and the planner on the calling thread, the planner on `pool`, whether
-/// all three chose the same views, and `lhvp-lookahead`'s step.
+/// all three chose the same views, and `lhvp-lookahead`'s step; over the
+/// first `steps` steps of the patrol when given.
+#[allow(clippy::too_many_arguments)]
 pub fn bench_plan(
     robot: &lhvp_io::LoadedRobot,
     scene: &lhvp_world::Scene,
@@ -245,6 +245,7 @@ pub fn bench_plan(
     mut params: lhvp_plan::PlannerParams,
     q0: &lhvp_kin::JointVec,
     pool: &rayon::ThreadPool,
+    steps: Option<usize>,
 ) -> Result<PlanFigures, lhvp_plan::PlanError> {
     use lhvp_plan::{Method, Planner};
     params.collision_margin_m = robot.collision_margin_m;
@@ -258,7 +259,10 @@ pub fn bench_plan(
     let collider = lhvp_plan::SceneCollider::new(scene);
     let bundle = lhvp_plan::RayBundle::new(&camera);
     let planner = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?;
-    let poses = planner.poses(path)?;
+    let mut poses = planner.poses(path)?;
+    if let Some(n) = steps {
+        poses.truncate(n.saturating_add(1));
+    }
     let (fast, plan) = timed_patrol(&planner, Method::Lhvp, &poses, q0)?;
     let reference = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?.reference();
     let (slow, ref_plan) = timed_patrol(&reference, Method::Lhvp, &poses, q0)?;

@@ -6,6 +6,8 @@
 //! distinct such voxels that the views so far have not seen; the planner
 //! scores it by [`IgWeights`].
 
+use std::sync::Arc;
+
 use glam::{Quat, Vec3};
 use lhvp_world::{Camera, VoxelGrid};
 
@@ -180,23 +182,48 @@ impl SeenSet {
 /// allocates nothing.
 #[derive(Clone, Debug)]
 pub struct IgScratch {
-    /// Per surface id: the evaluation that last counted it.
-    stamp: Vec<u32>,
-    generation: u32,
+    /// One bit per surface id: counted by the current evaluation (cleared
+    /// through `new_ids` when the next one starts, so an evaluation costs
+    /// what it finds, not the scene's size).
+    marked: Vec<u64>,
     /// Surface ids seen by the last evaluation (new ones only).
-    pub new_ids: Vec<u32>,
+    new_ids: Vec<u32>,
     /// Per ray of the bundle: how far it can meet unseen surface (0: it
     /// cannot), for [`marginal_ig_of_all_culled`].
     depth: Vec<f32>,
 }
 
 impl IgScratch {
+    /// The surface ids the last evaluation found (new ones only), in the
+    /// order first seen.
+    pub fn new_ids(&self) -> &[u32] {
+        &self.new_ids
+    }
+
+    /// Start an evaluation: forget the last one's ids.
+    #[inline]
+    pub(crate) fn begin(&mut self) {
+        for &id in &self.new_ids {
+            self.marked[id as usize / 64] &= !(1 << (id % 64));
+        }
+        self.new_ids.clear();
+    }
+
+    /// Count surface id `id`, once per evaluation.
+    #[inline]
+    fn count(&mut self, id: u32) {
+        let (w, b) = (id as usize / 64, 1u64 << (id % 64));
+        if self.marked[w] & b == 0 {
+            self.marked[w] |= b;
+            self.new_ids.push(id);
+        }
+    }
+
     /// Buffers for a grid.
     pub fn new(grid: &VoxelGrid) -> Self {
         Self {
-            stamp: vec![0; grid.surface_count()],
+            marked: vec![0; grid.surface_count().div_ceil(64)],
             depth: Vec::new(),
-            generation: 0,
             new_ids: Vec::with_capacity(4096),
         }
     }
@@ -209,7 +236,7 @@ fn seen_by_ray(grid: &VoxelGrid, bundle: &RayBundle, origin: Vec3, dir: Vec3) ->
     if hit.distance_m < bundle.depth_min_m {
         return None;
     }
-    grid.surface_id(hit.index as usize)
+    grid.surface_id_at(hit.coords)
 }
 
 /// Marginal information gain of a camera at `position` with orientation
@@ -237,13 +264,7 @@ pub fn marginal_ig_of_all(
     seen: &SeenSet,
     scratch: &mut IgScratch,
 ) -> u32 {
-    scratch.generation = scratch.generation.wrapping_add(1);
-    if scratch.generation == 0 {
-        scratch.stamp.iter_mut().for_each(|s| *s = 0);
-        scratch.generation = 1;
-    }
-    let generation = scratch.generation;
-    scratch.new_ids.clear();
+    scratch.begin();
     for &(position, rotation) in cameras {
         for d in &bundle.dirs {
             let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d) else {
@@ -252,11 +273,7 @@ pub fn marginal_ig_of_all(
             if seen.contains(id) {
                 continue;
             }
-            let s = &mut scratch.stamp[id as usize];
-            if *s != generation {
-                *s = generation;
-                scratch.new_ids.push(id);
-            }
+            scratch.count(id);
         }
     }
     scratch.new_ids.len() as u32
@@ -279,13 +296,7 @@ pub fn marginal_ig_of_all_culled(
     if bundle.pixels.is_none() {
         return marginal_ig_of_all(grid, bundle, cameras, seen, scratch);
     }
-    scratch.generation = scratch.generation.wrapping_add(1);
-    if scratch.generation == 0 {
-        scratch.stamp.iter_mut().for_each(|s| *s = 0);
-        scratch.generation = 1;
-    }
-    let generation = scratch.generation;
-    scratch.new_ids.clear();
+    scratch.begin();
     let mut depth = std::mem::take(&mut scratch.depth);
     for &(position, rotation) in cameras {
         if !bound.ray_depths(bundle, position, rotation, &mut depth) {
@@ -301,17 +312,13 @@ pub fn marginal_ig_of_all_culled(
             if hit.distance_m < bundle.depth_min_m {
                 continue;
             }
-            let Some(id) = grid.surface_id(hit.index as usize) else {
+            let Some(id) = grid.surface_id_at(hit.coords) else {
                 continue;
             };
             if seen.contains(id) {
                 continue;
             }
-            let s = &mut scratch.stamp[id as usize];
-            if *s != generation {
-                *s = generation;
-                scratch.new_ids.push(id);
-            }
+            scratch.count(id);
         }
     }
     scratch.depth = depth;
@@ -326,14 +333,18 @@ pub fn marginal_ig_of_all_culled(
 /// tie with it, so skipping it leaves the greedy choice exactly as it was.
 #[derive(Clone, Debug)]
 pub struct IgBound {
-    centres: Vec<Vec3>,
-    radii: Vec<f32>,
+    // The clusters, shared by every copy (a copy per step or beam member
+    // costs its `unseen` and `near`, not the clusters).
+    centres: Arc<Vec<Vec3>>,
+    radii: Arc<Vec<f32>>,
     /// Faces through which the cluster's voxels can be entered (bits
     /// +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
-    faces: Vec<u8>,
-    members: Vec<Vec<u32>>,
+    faces: Arc<Vec<u8>>,
+    members: Arc<Vec<Vec<u32>>>,
     /// Per cluster: the summed weight of its voxels not yet seen.
     unseen: Vec<u64>,
+    /// The clusters a camera may see ([`IgBound::restrict`]; all at first).
+    near: Vec<u32>,
 }
 
 const FACE_DIRS: [Vec3; 6] = [
@@ -375,13 +386,8 @@ impl IgBound {
                 .fold(0u8, |m, k| m | (1 << k));
             by_key.entry((block_key, mask)).or_default().push(id as u32);
         }
-        let mut out = Self {
-            centres: Vec::new(),
-            radii: Vec::new(),
-            faces: Vec::new(),
-            members: Vec::new(),
-            unseen: Vec::new(),
-        };
+        let (mut centres, mut radii, mut faces, mut members, mut unseen) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let half = 0.5 * spec.voxel_size_m;
         for ((_, mask), ids) in by_key {
             let pts: Vec<Vec3> = ids
@@ -394,18 +400,45 @@ impl IgBound {
                 .map(|p| (*p - centre).length())
                 .fold(0.0f32, f32::max)
                 + half * 3f32.sqrt();
-            out.centres.push(centre);
-            out.radii.push(r);
-            out.faces.push(mask);
-            out.unseen.push(ids.len() as u64);
-            out.members.push(ids);
+            centres.push(centre);
+            radii.push(r);
+            faces.push(mask);
+            unseen.push(ids.len() as u64);
+            members.push(ids);
         }
-        out
+        Self {
+            near: (0..centres.len() as u32).collect(),
+            centres: Arc::new(centres),
+            radii: Arc::new(radii),
+            faces: Arc::new(faces),
+            members: Arc::new(members),
+            unseen,
+        }
+    }
+
+    /// Consider only the clusters that a camera within `radius` of `centre`
+    /// can see within `depth_max_m` (all others lie beyond its depth range,
+    /// so bounds and culls over such cameras are unchanged). On a large
+    /// site a step's cameras see a few of its clusters.
+    pub fn restrict(&mut self, centre: Vec3, radius: f32, depth_max_m: f32) {
+        let reach = radius + depth_max_m + 1e-3;
+        self.near.clear();
+        for k in 0..self.centres.len() {
+            if self.centres[k].distance(centre) - self.radii[k] <= reach {
+                self.near.push(k as u32);
+            }
+        }
+    }
+
+    /// Consider every cluster again.
+    pub fn unrestrict(&mut self) {
+        self.near.clear();
+        self.near.extend(0..self.centres.len() as u32);
     }
 
     /// Re-add the weights of every cluster's voxels not in `seen`.
     pub fn update(&mut self, seen: &SeenSet, weights: &IgWeights) {
-        for (u, m) in self.unseen.iter_mut().zip(&self.members) {
+        for (u, m) in self.unseen.iter_mut().zip(self.members.iter()) {
             *u = m
                 .iter()
                 .filter(|&&id| !seen.contains(id))
@@ -456,7 +489,8 @@ impl IgBound {
         let axis = rotation * Vec3::Z;
         let max = bundle.depth_max_m;
         let cos_cone = bundle.cone_half_angle_rad.cos();
-        for k in 0..self.centres.len() {
+        for &k in &self.near {
+            let k = k as usize;
             if !self.reachable(k, bundle, position) {
                 continue;
             }
@@ -525,7 +559,8 @@ impl IgBound {
     ) -> u64 {
         let axis = rotation * Vec3::Z;
         let mut total = 0u64;
-        for k in 0..self.centres.len() {
+        for &k in &self.near {
+            let k = k as usize;
             if !self.reachable(k, bundle, position) {
                 continue;
             }

@@ -365,7 +365,7 @@ impl<'a> Planner<'a> {
                 self.ig_of(c, seen, scratch);
             }
         }
-        self.weights.score(&scratch.new_ids)
+        self.weights.score(scratch.new_ids())
     }
 
     /// The view of configuration `q` from `base`, its gain counted into `seen`.
@@ -380,7 +380,7 @@ impl<'a> Planner<'a> {
         let camera = base_iso(base) * self.robot.chain.fk(q);
         let c = Candidate { q: *q, camera };
         let ig = self.ig_of(&c, seen, scratch);
-        for &id in &scratch.new_ids {
+        for &id in scratch.new_ids() {
             seen.insert(id);
         }
         PlannedView {
@@ -457,6 +457,10 @@ impl<'a> Planner<'a> {
         // scan in sampling order would.
         let mut bound = self.bound.clone();
         bound.update(seen, &self.weights);
+        let walk = from.map_or(0.0, |f| {
+            (f.base.x_m - base_next.x_m).hypot(f.base.y_m - base_next.y_m)
+        });
+        self.restrict_to(&mut bound, cands, walk);
         let mut order: Vec<(u64, usize)> = cands
             .iter()
             .enumerate()
@@ -618,6 +622,26 @@ impl<'a> Planner<'a> {
             }
         }
         out
+    }
+
+    /// Restrict `bound` to the clusters that `cands` and the frames of
+    /// their moves can see: within the depth range of the sphere that
+    /// holds the candidates' cameras, widened for the moves' frames (their
+    /// base up to `walk_m` from the candidates', the base's walk of the
+    /// move, and each camera within the arm's reach of its base).
+    fn restrict_to(&self, bound: &mut IgBound, cands: &[Candidate], walk_m: f64) {
+        if cands.is_empty() {
+            return;
+        }
+        let n = cands.len() as f32;
+        let centre = cands.iter().map(|c| c.position()).sum::<glam::Vec3>() / n;
+        let radius = cands
+            .iter()
+            .map(|c| c.position().distance(centre))
+            .fold(0.0f32, f32::max);
+        let arm = self.robot.chain.root_position().norm() + self.robot.chain.reach_bound_m();
+        let step = (walk_m + 2.0 * arm) as f32;
+        bound.restrict(centre, radius + step, self.bundle.depth_max_m);
     }
 
     /// How many of the best by view score are scored again with the frames
@@ -977,6 +1001,8 @@ impl<'a> Planner<'a> {
                 let before = beam.score;
                 let mut bound = self.bound.clone();
                 bound.update(&beam.seen, &self.weights);
+                let walk = (from_base.x_m - base.x_m).hypot(from_base.y_m - base.y_m);
+                self.restrict_to(&mut bound, &cands, walk);
                 let cull = (!self.reference).then_some(&bound);
                 // The best `keep.max(width)` by view score, and every
                 // candidate that ties the best, exactly; the others may be
@@ -1112,10 +1138,10 @@ impl<'a> Planner<'a> {
                     q: parent.q,
                 };
                 let transit_ig = self.observe_transit(&from, base, &q, &mut seen, &mut scratch);
-                let transit_score = self.weights.score(&scratch.new_ids);
+                let transit_score = self.weights.score(scratch.new_ids());
                 let mut v = self.view_at(i, base, &q, &mut seen, &mut scratch);
                 v.transit_ig = transit_ig;
-                let score = parent.score + transit_score + self.weights.score(&scratch.new_ids);
+                let score = parent.score + transit_score + self.weights.score(scratch.new_ids());
                 v.counts = child.counts;
                 v.held = child.cand.is_none();
                 v.out_of_time = child.stopped;

@@ -144,12 +144,12 @@ impl Planner<'_> {
             Some(b) => marginal_ig_of_all_culled(self.grid, self.bundle, b, cameras, seen, scratch),
             None => marginal_ig_of_all(self.grid, self.bundle, cameras, seen, scratch),
         };
-        self.weights.score(&scratch.new_ids)
+        self.weights.score(scratch.new_ids())
     }
 
     /// What the transit frames of a move see that `seen` has not: marks
     /// it seen and returns how many voxels that is, their ids left in
-    /// `scratch.new_ids` (none with `transit_frames` 0).
+    /// `scratch.new_ids()` (none with `transit_frames` 0).
     pub(crate) fn observe_transit(
         &self,
         from: &MoveFrom,
@@ -159,13 +159,13 @@ impl Planner<'_> {
         scratch: &mut IgScratch,
     ) -> u32 {
         if self.params.transit_frames == 0 {
-            scratch.new_ids.clear();
+            scratch.begin();
             return 0;
         }
         let mut cameras = Vec::with_capacity(self.params.transit_frames);
         self.transit_cameras(from, base_to, q_to, &mut cameras);
         let n = marginal_ig_of_all(self.grid, self.bundle, &cameras, seen, scratch);
-        for &id in &scratch.new_ids {
+        for &id in scratch.new_ids() {
             seen.insert(id);
         }
         n

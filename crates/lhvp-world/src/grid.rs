@@ -1,5 +1,6 @@
-//! The labeled dense voxel grid: voxelization of a scene (watertight for
-//! closed parts), per-target surface voxels, and 3D-DDA ray casting.
+//! The labeled voxel grid, stored sparse in bricks: voxelization of a scene
+//! (watertight for closed parts), per-target surface voxels, and 3D-DDA ray
+//! casting.
 
 use std::ops::Range;
 
@@ -150,36 +151,36 @@ impl GridSpec {
 pub struct VoxelHit {
     /// Flat index of the voxel.
     pub index: u32,
+    /// Its coordinates.
+    pub coords: [u32; 3],
     /// Its label.
     pub label: Label,
     /// Distance along the ray to where it enters the voxel, metres.
     pub distance_m: f32,
 }
 
-/// The labeled voxel grid of a scene.
+/// The labeled voxel grid of a scene, stored sparse: in bricks of 8³
+/// voxels, only where a brick holds a non-free voxel ([`Bricks`]).
 #[derive(Clone, Debug)]
 pub struct VoxelGrid {
     spec: GridSpec,
-    labels: Vec<Label>,
-    /// Flat voxel index → surface id (`u32::MAX` when not a target surface voxel).
-    surface_id: Vec<u32>,
+    /// The labels, the occupancy and the surface ids, by brick.
+    bricks: Bricks,
     /// Surface id → flat voxel index, grouped by target.
     surface: Vec<u32>,
     /// Surface id range of every target.
     target_ranges: Vec<Range<u32>>,
-    /// Which bricks hold a non-free voxel.
-    bricks: Bricks,
 }
 
 impl VoxelGrid {
     /// Voxelize a scene on its grid.
     pub fn from_scene(scene: &Scene) -> Self {
         let spec = scene.grid;
-        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        let mut bricks = Bricks::empty(&spec);
         // The floor layer.
         for y in 0..spec.dims[1] {
             for x in 0..spec.dims[0] {
-                labels[spec.index([x, y, 0])] = Label::OBSTACLE;
+                bricks.set([x as i32, y as i32, 0], Label::OBSTACLE);
             }
         }
         for a in &scene.assets {
@@ -188,62 +189,61 @@ impl VoxelGrid {
                 _ => Label::OBSTACLE,
             };
             for p in &a.parts {
-                voxelize_part(&spec, p, label, &mut labels);
+                voxelize_part(&spec, p, label, &mut bricks);
             }
         }
-        Self::from_labels(spec, labels, scene.target_count())
+        Self::from_bricks(spec, bricks, scene.target_count())
     }
 
-    /// A grid from labels (for tests and tools). `targets` is the number of
-    /// target ids in use.
+    /// A grid from labels, flat with x fastest (for tests and tools).
+    /// `targets` is the number of target ids in use.
     pub fn from_labels(spec: GridSpec, labels: Vec<Label>, targets: usize) -> Self {
+        Self::from_bricks(spec, Bricks::new(&spec, &labels), targets)
+    }
+
+    /// The grid of labelled bricks: its target surface voxels (a target
+    /// voxel with a free 6-neighbour inside the grid), by target, each
+    /// target's in flat index order.
+    fn from_bricks(spec: GridSpec, mut bricks: Bricks, targets: usize) -> Self {
         let mut by_target: Vec<Vec<u32>> = vec![Vec::new(); targets];
-        let [nx, ny, nz] = spec.dims;
-        for z in 0..nz {
-            for y in 0..ny {
-                for x in 0..nx {
-                    let i = spec.index([x, y, z]);
-                    let Some(t) = labels[i].target_id() else {
-                        continue;
-                    };
-                    let free = |dx: i32, dy: i32, dz: i32| {
-                        let (x2, y2, z2) = (x as i32 + dx, y as i32 + dy, z as i32 + dz);
-                        x2 >= 0
-                            && y2 >= 0
-                            && z2 >= 0
-                            && (x2 as u32) < nx
-                            && (y2 as u32) < ny
-                            && (z2 as u32) < nz
-                            && labels[spec.index([x2 as u32, y2 as u32, z2 as u32])].is_free()
-                    };
-                    let exposed = free(1, 0, 0)
-                        || free(-1, 0, 0)
-                        || free(0, 1, 0)
-                        || free(0, -1, 0)
-                        || free(0, 0, 1)
-                        || free(0, 0, -1);
-                    if exposed && (t as usize) < targets {
-                        by_target[t as usize].push(i as u32);
-                    }
-                }
+        let dims = spec.dims.map(|n| n as i32);
+        let free = |b: &Bricks, c: [i32; 3]| {
+            (0..3).all(|k| c[k] >= 0 && c[k] < dims[k]) && b.label(c).is_free()
+        };
+        for (c, label) in bricks.non_free(&spec) {
+            let Some(t) = label.target_id() else {
+                continue;
+            };
+            let c = c.map(|v| v as i32);
+            let exposed = [
+                [1, 0, 0],
+                [-1, 0, 0],
+                [0, 1, 0],
+                [0, -1, 0],
+                [0, 0, 1],
+                [0, 0, -1],
+            ]
+            .iter()
+            .any(|d| free(&bricks, [c[0] + d[0], c[1] + d[1], c[2] + d[2]]));
+            if exposed && (t as usize) < targets {
+                by_target[t as usize].push(spec.index(c.map(|v| v as u32)) as u32);
             }
         }
-        let mut surface_id = vec![u32::MAX; labels.len()];
         let mut surface = Vec::new();
         let mut target_ranges = Vec::with_capacity(targets);
-        for list in by_target {
+        for mut list in by_target {
+            list.sort_unstable();
             let start = surface.len() as u32;
             for i in list {
-                surface_id[i as usize] = surface.len() as u32;
+                let c = spec.coords(i as usize).map(|v| v as i32);
+                bricks.set_surface_id(c, surface.len() as u32);
                 surface.push(i);
             }
             target_ranges.push(start..surface.len() as u32);
         }
         Self {
-            bricks: Bricks::new(&spec, &labels),
+            bricks,
             spec,
-            labels,
-            surface_id,
             surface,
             target_ranges,
         }
@@ -254,20 +254,36 @@ impl VoxelGrid {
         &self.spec
     }
 
-    /// All labels, flat.
-    pub fn labels(&self) -> &[Label] {
-        &self.labels
+    /// All labels, flat with x fastest: a dense copy, for tests and tools
+    /// on small grids.
+    pub fn to_labels(&self) -> Vec<Label> {
+        let mut out = vec![Label::FREE; self.spec.voxel_count()];
+        for (c, l) in self.bricks.non_free(&self.spec) {
+            out[self.spec.index(c)] = l;
+        }
+        out
+    }
+
+    /// Every non-free voxel's coordinates and label, brick by brick.
+    pub fn non_free(&self) -> impl Iterator<Item = ([u32; 3], Label)> + '_ {
+        self.bricks.non_free(&self.spec)
     }
 
     /// Label of a voxel.
     pub fn label(&self, index: usize) -> Label {
-        self.labels[index]
+        self.bricks.label(self.spec.coords(index).map(|v| v as i32))
     }
 
     /// Surface id of a voxel (`None` unless it is a target surface voxel).
     pub fn surface_id(&self, index: usize) -> Option<u32> {
-        let s = self.surface_id[index];
-        (s != u32::MAX).then_some(s)
+        self.surface_id_at(self.spec.coords(index))
+    }
+
+    /// Surface id of the voxel at `coords` (`None` unless it is a target
+    /// surface voxel).
+    #[inline]
+    pub fn surface_id_at(&self, coords: [u32; 3]) -> Option<u32> {
+        self.bricks.surface_id(coords.map(|v| v as i32))
     }
 
     /// Number of target surface voxels, all targets.
@@ -292,15 +308,23 @@ impl VoxelGrid {
 
     /// Count voxels by label: (free, obstacle, target).
     pub fn census(&self) -> (usize, usize, usize) {
-        let mut c = (0, 0, 0);
-        for l in &self.labels {
+        let (mut obstacle, mut target) = (0, 0);
+        for (_, l) in self.non_free() {
             match l.target_id() {
-                Some(_) => c.2 += 1,
-                None if l.is_free() => c.0 += 1,
-                None => c.1 += 1,
+                Some(_) => target += 1,
+                None => obstacle += 1,
             }
         }
-        c
+        (
+            self.spec.voxel_count() - obstacle - target,
+            obstacle,
+            target,
+        )
+    }
+
+    /// Bytes the grid holds, roughly.
+    pub fn bytes(&self) -> usize {
+        self.bricks.bytes() + self.surface.len() * 4
     }
 
     /// Cast a ray from `origin` along the unit vector `dir` for at most
@@ -317,13 +341,13 @@ impl VoxelGrid {
     /// [`VoxelGrid::cast`], also returning its work: the voxels it visited
     /// and the empty bricks it skipped.
     pub fn cast_counting(&self, origin: Vec3, dir: Vec3, max_m: f32) -> (Option<VoxelHit>, u32) {
-        raycast::cast_bricked(&self.spec, &self.labels, &self.bricks, origin, dir, max_m)
+        raycast::cast_bricked(&self.spec, &self.bricks, origin, dir, max_m)
     }
 
     /// The reference of [`VoxelGrid::cast`]: the same walk through every
     /// voxel the ray passes, one by one, and the number of them.
     pub fn cast_reference(&self, origin: Vec3, dir: Vec3, max_m: f32) -> (Option<VoxelHit>, u32) {
-        raycast::cast_flat(&self.spec, &self.labels, origin, dir, max_m)
+        raycast::cast_flat(&self.spec, &self.bricks, origin, dir, max_m)
     }
 
     /// The occupancy bricks [`VoxelGrid::cast`] skips by.
@@ -335,13 +359,14 @@ impl VoxelGrid {
 /// Mark the voxels of one part: every voxel its surface touches, and, for a
 /// closed part, every voxel whose centre is inside. The floor layer stays
 /// obstacle; a target label overrides an obstacle one, never another target.
-fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, labels: &mut [Label]) {
+fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, bricks: &mut Bricks) {
     let s = spec.voxel_size_m;
     let half = Vec3::splat(0.5 * s * (1.0 + 1e-3));
-    let write = |labels: &mut [Label], i: usize| {
-        let cur = labels[i];
+    let write = |bricks: &mut Bricks, c: [u32; 3]| {
+        let c = c.map(|v| v as i32);
+        let cur = bricks.label(c);
         if cur == Label::FREE || (cur == Label::OBSTACLE && label.target_id().is_some()) {
-            labels[i] = label;
+            bricks.set(c, label);
         }
     };
     let floor_top = 1u32;
@@ -355,12 +380,11 @@ fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, labels: &mut [Label
         for z in a[2].max(floor_top)..=b[2] {
             for y in a[1]..=b[1] {
                 for x in a[0]..=b[0] {
-                    let i = spec.index([x, y, z]);
-                    if labels[i] == label {
+                    if bricks.label([x as i32, y as i32, z as i32]) == label {
                         continue;
                     }
-                    if surface_marks(spec.center(i), 0.5 * s, &tri) {
-                        write(labels, i);
+                    if surface_marks(spec.center(spec.index([x, y, z])), 0.5 * s, &tri) {
+                        write(bricks, [x, y, z]);
                     }
                 }
             }
@@ -430,7 +454,7 @@ fn voxelize_part(spec: &GridSpec, part: &Part, label: Label, labels: &mut [Label
                     continue;
                 }
                 for z in z_lo as u32..=z_hi as u32 {
-                    write(labels, spec.index([x, y, z]));
+                    write(bricks, [x, y, z]);
                 }
             }
         }
@@ -512,7 +536,7 @@ mod tests {
     #[test]
     fn ray_hits_the_single_target_voxel_at_its_face() {
         let g = empty_grid();
-        let mut labels = g.labels().to_vec();
+        let mut labels = g.to_labels();
         let i = g.spec().index([5, 5, 5]);
         labels[i] = Label::target(0);
         let g = VoxelGrid::from_labels(*g.spec(), labels, 1);
@@ -521,6 +545,7 @@ mod tests {
         let hit = g.cast(Vec3::new(0.05, 0.55, 0.45), Vec3::X, 10.0);
         let hit = hit.unwrap_or(VoxelHit {
             index: 0,
+            coords: [0; 3],
             label: Label::FREE,
             distance_m: -1.0,
         });
@@ -546,7 +571,7 @@ mod tests {
         // from_labels grids have no floor unless given one: the ray leaves.
         assert!(g.cast(Vec3::new(0.5, 0.5, 0.8), d, 10.0).is_none());
         // The test grid has no floor labels (from_labels), so build one.
-        let mut labels = g.labels().to_vec();
+        let mut labels = g.to_labels();
         for y in 0..10 {
             for x in 0..10 {
                 labels[g.spec().index([x, y, 0])] = Label::OBSTACLE;
@@ -556,6 +581,7 @@ mod tests {
         let hit = g.cast(Vec3::new(0.5, 0.5, 0.8), d, 10.0);
         let h = hit.unwrap_or(VoxelHit {
             index: 0,
+            coords: [0; 3],
             label: Label::FREE,
             distance_m: 0.0,
         });

@@ -4,7 +4,7 @@
 //! facility. A scene (TOML) places assets — procedural refinery equipment
 //! generated in code, or meshes imported from OBJ/STL — each a *target* to
 //! inspect or an *obstacle*, on a floor, with the base paths of the patrols.
-//! From it this crate builds a labeled dense voxel grid (free / obstacle /
+//! From it this crate builds a labeled sparse voxel grid (free / obstacle /
 //! target id) with per-target surface voxels, area-weighted surface samples of
 //! every target, a pinhole camera model with its ray bundle, fast 3D-DDA
 //! voxel ray casting, and exact mesh ray casting (parry3d) for evaluation.

@@ -19,18 +19,28 @@ use crate::math::Vec3;
 pub const BRICK: u32 = 8;
 const BRICK_SHIFT: u32 = BRICK.trailing_zeros();
 
-/// The grid's occupancy in bricks of [`BRICK`]³ voxels (bricks at the
-/// grid's far faces are clipped to it): per brick, whether it holds any
-/// non-free voxel, and for those that do, one bit per voxel in one cache
-/// line, so that a walk through a brick reads 64 bytes.
+/// The grid's voxels in bricks of [`BRICK`]³ (bricks at the grid's far
+/// faces are clipped to it), stored only where a brick holds a non-free
+/// voxel: per brick a slot, and per occupied brick one bit per voxel in one
+/// cache line (what a walk through the brick reads), the voxels' labels and,
+/// where it holds target surface, their surface ids. Memory grows with the
+/// occupied volume, not with the grid's.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Bricks {
     dims: [u32; 3],
-    /// Per brick: its mask's index, or `u32::MAX` when it is empty.
+    /// Per brick: its slot among the occupied ones, or `u32::MAX` when it
+    /// is empty.
     slot: Vec<u32>,
     /// Per occupied brick: bit `x + 8y` of word `z` set when local voxel
     /// `(x, y, z)` is not free.
     masks: Vec<Mask>,
+    /// Per occupied brick: the labels of its voxels, local index
+    /// `x + 8y + 64z`.
+    labels: Vec<[Label; 512]>,
+    /// Per occupied brick: its table of surface ids, or `u32::MAX`.
+    surface_slot: Vec<u32>,
+    /// Surface id per local voxel (`u32::MAX`: not target surface).
+    surface: Vec<[u32; 512]>,
 }
 
 /// One brick's occupancy bits.
@@ -41,28 +51,34 @@ pub struct Mask(pub [u64; 8]);
 const EMPTY: u32 = u32::MAX;
 const LOCAL: i32 = BRICK as i32 - 1;
 
+/// The index of voxel `c` within its brick.
+#[inline(always)]
+fn local(c: [i32; 3]) -> usize {
+    ((c[0] & LOCAL) | (c[1] & LOCAL) << 3 | (c[2] & LOCAL) << 6) as usize
+}
+
 impl Bricks {
-    /// The bricks of a grid's labels.
-    pub fn new(spec: &GridSpec, labels: &[Label]) -> Self {
+    /// No voxel occupied, for a grid of `spec`.
+    pub fn empty(spec: &GridSpec) -> Self {
         let dims = spec.dims.map(|n| n.div_ceil(BRICK));
         let count = dims.iter().map(|&n| n as usize).product::<usize>();
-        let mut bricks = Self {
+        Self {
             dims,
             slot: vec![EMPTY; count],
             masks: Vec::new(),
-        };
+            labels: Vec::new(),
+            surface_slot: Vec::new(),
+            surface: Vec::new(),
+        }
+    }
+
+    /// The bricks of a grid's labels (flat, x fastest).
+    pub fn new(spec: &GridSpec, labels: &[Label]) -> Self {
+        let mut bricks = Self::empty(spec);
         for (i, l) in labels.iter().enumerate() {
-            if l.is_free() {
-                continue;
+            if !l.is_free() {
+                bricks.set(spec.coords(i).map(|v| v as i32), *l);
             }
-            let c = spec.coords(i).map(|v| v as i32);
-            let b = bricks.index(c);
-            if bricks.slot[b] == EMPTY {
-                bricks.slot[b] = bricks.masks.len() as u32;
-                bricks.masks.push(Mask::default());
-            }
-            let m = &mut bricks.masks[bricks.slot[b] as usize];
-            m.0[(c[2] & LOCAL) as usize] |= 1 << ((c[0] & LOCAL) | (c[1] & LOCAL) << 3);
         }
         bricks
     }
@@ -79,23 +95,123 @@ impl Bricks {
         b[0] + self.dims[0] as usize * (b[1] + self.dims[1] as usize * b[2])
     }
 
+    /// The slot of the brick holding voxel `c`, `None` when it is empty.
+    #[inline(always)]
+    pub fn slot(&self, c: [i32; 3]) -> Option<usize> {
+        let s = self.slot[self.index(c)];
+        (s != EMPTY).then_some(s as usize)
+    }
+
     /// The occupancy of the brick holding voxel `c`, `None` when it is
     /// empty.
     #[inline(always)]
     pub fn mask(&self, c: [i32; 3]) -> Option<&Mask> {
-        let s = self.slot[self.index(c)];
-        (s != EMPTY).then(|| &self.masks[s as usize])
+        self.slot(c).map(|s| &self.masks[s])
     }
 
     /// True when the brick holding voxel `c` has a non-free voxel.
     #[inline]
     pub fn occupied(&self, c: [i32; 3]) -> bool {
-        self.mask(c).is_some()
+        self.slot(c).is_some()
     }
 
     /// The number of occupied bricks.
     pub fn occupied_count(&self) -> usize {
         self.masks.len()
+    }
+
+    /// The label of voxel `c` (in the grid).
+    #[inline(always)]
+    pub fn label(&self, c: [i32; 3]) -> Label {
+        self.slot(c)
+            .map_or(Label::FREE, |s| self.labels[s][local(c)])
+    }
+
+    /// The label of local voxel `c` of occupied brick `slot`.
+    #[inline(always)]
+    pub(crate) fn label_in(&self, slot: usize, c: [i32; 3]) -> Label {
+        self.labels[slot][local(c)]
+    }
+
+    /// Label voxel `c` (in the grid); a brick is stored from its first
+    /// non-free voxel on.
+    pub fn set(&mut self, c: [i32; 3], label: Label) {
+        let b = self.index(c);
+        if self.slot[b] == EMPTY {
+            if label.is_free() {
+                return;
+            }
+            self.slot[b] = self.masks.len() as u32;
+            self.masks.push(Mask::default());
+            self.labels.push([Label::FREE; 512]);
+            self.surface_slot.push(EMPTY);
+        }
+        let s = self.slot[b] as usize;
+        let (word, bit) = (
+            (c[2] & LOCAL) as usize,
+            (c[0] & LOCAL) | (c[1] & LOCAL) << 3,
+        );
+        if label.is_free() {
+            self.masks[s].0[word] &= !(1 << bit);
+        } else {
+            self.masks[s].0[word] |= 1 << bit;
+        }
+        self.labels[s][local(c)] = label;
+    }
+
+    /// The surface id of voxel `c`, if it is target surface.
+    #[inline(always)]
+    pub fn surface_id(&self, c: [i32; 3]) -> Option<u32> {
+        let s = self.slot(c)?;
+        let t = self.surface_slot[s];
+        if t == EMPTY {
+            return None;
+        }
+        let id = self.surface[t as usize][local(c)];
+        (id != EMPTY).then_some(id)
+    }
+
+    /// Give voxel `c` (occupied) surface id `id`.
+    pub(crate) fn set_surface_id(&mut self, c: [i32; 3], id: u32) {
+        let Some(s) = self.slot(c) else {
+            return;
+        };
+        if self.surface_slot[s] == EMPTY {
+            self.surface_slot[s] = self.surface.len() as u32;
+            self.surface.push([EMPTY; 512]);
+        }
+        self.surface[self.surface_slot[s] as usize][local(c)] = id;
+    }
+
+    /// Every non-free voxel's coordinates and label, brick by brick (bricks
+    /// in flat order, voxels in local order).
+    pub fn non_free(&self, spec: &GridSpec) -> impl Iterator<Item = ([u32; 3], Label)> + '_ {
+        let [bx, by, _] = self.dims.map(|n| n as usize);
+        let dims = spec.dims;
+        self.slot
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s != EMPTY)
+            .flat_map(move |(b, &s)| {
+                let base =
+                    [b % bx, (b / bx) % by, b / (bx * by)].map(|v| (v as u32) << BRICK_SHIFT);
+                let labels = &self.labels[s as usize];
+                (0..512u32).filter_map(move |l| {
+                    let c = [
+                        base[0] + (l & 7),
+                        base[1] + ((l >> 3) & 7),
+                        base[2] + (l >> 6),
+                    ];
+                    let label = labels[l as usize];
+                    (!label.is_free() && c[0] < dims[0] && c[1] < dims[1] && c[2] < dims[2])
+                        .then_some((c, label))
+                })
+            })
+    }
+
+    /// Bytes held, roughly (slots, masks, labels, surface tables).
+    pub fn bytes(&self) -> usize {
+        self.slot.len() * 4 + self.masks.len() * (64 + 1024 + 4) + self.surface.len() * 2048
     }
 }
 
@@ -352,6 +468,17 @@ impl Walk {
         [self.x.c, self.y.c, self.z.c]
     }
 
+    /// A hit on the current voxel, labelled `label`.
+    #[inline(always)]
+    fn hit(&self, label: Label) -> VoxelHit {
+        VoxelHit {
+            index: self.idx as u32,
+            coords: self.coords().map(|v| v as u32),
+            label,
+            distance_m: self.t,
+        }
+    }
+
     /// Into the next voxel, or false when the ray's length or the grid
     /// ends first; the axis it stepped along.
     #[inline(always)]
@@ -380,7 +507,7 @@ impl Walk {
 /// The step-by-step walk: the first non-free voxel, and the voxels visited.
 pub(crate) fn cast_flat(
     spec: &GridSpec,
-    labels: &[Label],
+    bricks: &Bricks,
     origin: Vec3,
     dir: Vec3,
     max_m: f32,
@@ -391,15 +518,9 @@ pub(crate) fn cast_flat(
     let mut visited = 0u32;
     loop {
         visited += 1;
-        // The index stays in the grid: every step checks the axis first.
-        let label = labels[w.idx as usize];
+        let label = bricks.label(w.coords());
         if label != Label::FREE {
-            let hit = VoxelHit {
-                index: w.idx as u32,
-                label,
-                distance_m: w.t,
-            };
-            return (Some(hit), visited);
+            return (Some(w.hit(label)), visited);
         }
         if w.advance().is_none() {
             return (None, visited);
@@ -416,7 +537,6 @@ pub(crate) fn cast_flat(
 /// occupied brick it picks up the voxel walk where that would be.
 pub(crate) fn cast_bricked(
     spec: &GridSpec,
-    labels: &[Label],
     bricks: &Bricks,
     origin: Vec3,
     dir: Vec3,
@@ -436,7 +556,7 @@ pub(crate) fn cast_bricked(
     let mut synced = true;
     let mut entered = X;
     loop {
-        let Some(mask) = bricks.mask([bx.last, by.last, bz.last]) else {
+        let Some(slot) = bricks.slot([bx.last, by.last, bz.last]) else {
             work += 1;
             // Out by the first of its faces (the voxel walk's tie rule).
             macro_rules! out {
@@ -479,15 +599,11 @@ pub(crate) fn cast_bricked(
             sync!(bz, z, Z);
         }
         // Voxel by voxel through the brick's bits until the walk leaves it.
+        let mask = &bricks.masks[slot];
         loop {
             work += 1;
             if mask.has(w.coords()) {
-                let hit = VoxelHit {
-                    index: w.idx as u32,
-                    label: labels[w.idx as usize],
-                    distance_m: w.t,
-                };
-                return (Some(hit), work);
+                return (Some(w.hit(bricks.label_in(slot, w.coords()))), work);
             }
             let Some(k) = w.advance() else {
                 return (None, work);
@@ -687,6 +803,66 @@ mod tests {
                     "ray from {:?} along {:?} for {} m", o, d, len);
             }
         }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// Where ties are everywhere: voxels of 0.125 m from the origin
+        /// (exact arithmetic), rays from voxel corners along small whole
+        /// ratios, many small boxes. Entering an occupied brick, the walk
+        /// must resolve a face of another axis met at the same instant as
+        /// the walk through every voxel does.
+        #[test]
+        fn ties_at_brick_entries_resolve_as_the_full_walk_does(
+            dims in (8u32..40, 8u32..40, 8u32..24),
+            seed in 0u64..1000,
+            corner in (0u32..40, 0u32..40, 0u32..24),
+            rays in proptest::collection::vec((-3i32..=3, -3i32..=3, -3i32..=3), 40),
+        ) {
+            let grid = dense_boxes_grid([dims.0, dims.1, dims.2], seed);
+            let s = grid.spec();
+            let o = s.min + Vec3::new(
+                (corner.0 % (dims.0 + 1)) as f32,
+                (corner.1 % (dims.1 + 1)) as f32,
+                (corner.2 % (dims.2 + 1)) as f32,
+            ) * s.voxel_size_m;
+            for (x, y, z) in rays {
+                let Some(d) = Vec3::new(x as f32, y as f32, z as f32).try_normalize() else {
+                    continue;
+                };
+                let fast = grid.cast(o, d, 10.0);
+                let (slow, _) = grid.cast_reference(o, d, 10.0);
+                prop_assert_eq!(fast.map(|h| (h.index, h.distance_m.to_bits())),
+                    slow.map(|h| (h.index, h.distance_m.to_bits())),
+                    "ray from {:?} along {:?}", o, d);
+            }
+        }
+    }
+
+    /// An exact grid (0.125 m voxels from the origin) with 20 to 40 small
+    /// boxes of obstacle, from `seed`.
+    fn dense_boxes_grid(dims: [u32; 3], seed: u64) -> VoxelGrid {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let spec = GridSpec {
+            voxel_size_m: 0.125,
+            min: Vec3::ZERO,
+            dims,
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        for _ in 0..rng.random_range(20..40) {
+            let lo = dims.map(|n| rng.random_range(0..n));
+            let hi = [0, 1, 2].map(|k| (lo[k] + rng.random_range(1..3)).min(dims[k]));
+            for z in lo[2]..hi[2] {
+                for y in lo[1]..hi[1] {
+                    for x in lo[0]..hi[0] {
+                        labels[spec.index([x, y, z])] = Label::OBSTACLE;
+                    }
+                }
+            }
+        }
+        VoxelGrid::from_labels(spec, labels, 0)
     }
 
     /// Over empty space the skipping walk does a brick's work where the

@@ -109,9 +109,11 @@ pub enum SceneError {
 /// The largest an asset may be across, m: more is a mesh in other units.
 pub const MAX_ASSET_M: f32 = 500.0;
 
-/// The most voxels a scene's grid may hold (about 1.8 GB of the planner's
-/// and evaluator's maps; a 60 x 60 m site 3 m high at 5 cm is 88 M).
-pub const MAX_GRID_VOXELS: usize = 300_000_000;
+/// The most voxels a scene's grid may span (a flat voxel index is a
+/// `u32`). The grid is sparse: it holds 4 bytes per 8³ voxels of its extent,
+/// and memory otherwise grows with the occupied bricks, not the extent; a
+/// 200 x 200 m site 3 m high at 5 cm spans 976 M.
+pub const MAX_GRID_VOXELS: usize = 4_000_000_000;
 
 fn invalid(key: impl Into<String>, message: impl Into<String>) -> SceneError {
     SceneError::Invalid {

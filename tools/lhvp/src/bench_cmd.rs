@@ -115,6 +115,9 @@ pub struct PlanArgs {
     /// Threads of the all-cores figure (every core when omitted).
     #[arg(long)]
     threads: Option<usize>,
+    /// Only the first N steps of each patrol (a long one's start).
+    #[arg(long)]
+    steps: Option<usize>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -135,6 +138,9 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
             robot.files[0]
         );
     };
+    if a.steps == Some(0) {
+        bail!("--steps must be at least 1");
+    }
     let threads = match a.threads {
         Some(0) | Some(1025..) => bail!("--threads must be 1 to 1024"),
         Some(n) => n,
@@ -166,7 +172,8 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
             None => scene.paths.iter().collect(),
         };
         for path in paths {
-            let f = lhvp_eval::bench::bench_plan(&robot, &scene, path, params, &q0, &pool)?;
+            let f =
+                lhvp_eval::bench::bench_plan(&robot, &scene, path, params, &q0, &pool, a.steps)?;
             if !a.json {
                 print_plan_row(&f, rows.is_empty());
             }
