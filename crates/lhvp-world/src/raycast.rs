@@ -322,6 +322,14 @@ impl Axis {
     /// `t`, then made exact by the event order (a step or two at most).
     #[inline(always)]
     fn catch_up(&mut self, lo: i32, hi: i32, k: u8, t: f32, out: u8, idx: &mut isize) {
+        // Never behind where the walk last was along this axis: it only
+        // goes on (and a ray that starts on a face starts past the events
+        // at that face, which the event order alone would not know).
+        let (lo, hi) = if self.step > 0 {
+            (lo.max(self.c).min(hi), hi)
+        } else {
+            (lo, hi.min(self.c).max(lo))
+        };
         let (from, to) = if self.step > 0 { (lo, hi) } else { (hi, lo) };
         let mut e = (((t - self.b) / self.a) as i32).clamp(lo, hi);
         while e != to && before(self.leave_t(e), k, t, out) {
