@@ -455,21 +455,11 @@ impl<'a> Planner<'a> {
         // best gain found, no later one can beat or tie it. Ties are then
         // put back in sampling order, so the RNG picks exactly what a full
         // scan in sampling order would.
-        let mut bound = self.bound.clone();
-        bound.update(seen, &self.weights);
         let walk = from.map_or(0.0, |f| {
             (f.base.x_m - base_next.x_m).hypot(f.base.y_m - base_next.y_m)
         });
-        self.restrict_to(&mut bound, cands, walk);
-        let mut order: Vec<(u64, usize)> = cands
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let ub = bound.bound(self.bundle, &self.weights, c.position(), c.rotation());
-                (ub, k)
-            })
-            .collect();
-        order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let bound = self.step_bound(seen, cands, walk);
+        let order = self.best_bound_first(&bound, cands);
         let mut best_ig = 0u64;
         let mut ties: Vec<usize> = Vec::new();
         // With transit: the `keep` best by view score, best first, equal
@@ -597,15 +587,7 @@ impl<'a> Planner<'a> {
                 .map(|c| Some(self.score_of(c, seen, None, scratch)))
                 .collect();
         };
-        let mut order: Vec<(u64, usize)> = cands
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let ub = bound.bound(self.bundle, &self.weights, c.position(), c.rotation());
-                (ub, k)
-            })
-            .collect();
-        order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let order = self.best_bound_first(bound, cands);
         let mut out = vec![None; cands.len()];
         // The best `n` scores so far, descending.
         let mut top: Vec<u64> = Vec::with_capacity(n + 1);
@@ -622,6 +604,30 @@ impl<'a> Planner<'a> {
             }
         }
         out
+    }
+
+    /// The IG bound for one step's scoring: updated with `seen` and
+    /// restricted to what `cands` and their moves' frames can see.
+    fn step_bound(&self, seen: &SeenSet, cands: &[Candidate], walk_m: f64) -> IgBound {
+        let mut bound = self.bound.clone();
+        bound.update(seen, &self.weights);
+        self.restrict_to(&mut bound, cands, walk_m);
+        bound
+    }
+
+    /// The candidates' indices with their bounds, best bound first, equal
+    /// bounds in sampling order.
+    fn best_bound_first(&self, bound: &IgBound, cands: &[Candidate]) -> Vec<(u64, usize)> {
+        let mut order: Vec<(u64, usize)> = cands
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let ub = bound.bound(self.bundle, &self.weights, c.position(), c.rotation());
+                (ub, k)
+            })
+            .collect();
+        order.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        order
     }
 
     /// Restrict `bound` to the clusters that `cands` and the frames of
@@ -999,10 +1005,8 @@ impl<'a> Planner<'a> {
                 let (counts, stopped) =
                     self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, &mut cands);
                 let before = beam.score;
-                let mut bound = self.bound.clone();
-                bound.update(&beam.seen, &self.weights);
                 let walk = (from_base.x_m - base.x_m).hypot(from_base.y_m - base.y_m);
-                self.restrict_to(&mut bound, &cands, walk);
+                let bound = self.step_bound(&beam.seen, &cands, walk);
                 let cull = (!self.reference).then_some(&bound);
                 // The best `keep.max(width)` by view score, and every
                 // candidate that ties the best, exactly; the others may be
