@@ -12,7 +12,7 @@ fn main() {
     let (grid, bundle) = (&w.grid, &w.bundle);
     let (planner, poses, plan) = w.greedy_patrol("zigzag");
     let weights = IgWeights::new(grid, IgWeighting::Voxels);
-    let mut bound = IgBound::new(grid, 8);
+    let mut bound = IgBound::new(grid, 1, 8);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut scratch = IgScratch::new(grid);
     let mut seen = planner.empty_seen();

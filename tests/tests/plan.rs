@@ -182,7 +182,7 @@ fn culled_ig_finds_exactly_the_references_voxels() {
     for layout in ["triangle", "linear"] {
         let w = world(layout);
         let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
-        let mut bound = lhvp_plan::IgBound::new(&w.grid, 8);
+        let mut bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
         let mut scratch = IgScratch::new(&w.grid);
         let mut seen = SeenSet::new(w.grid.surface_count());
         bound.update(&seen, &weights);
@@ -251,6 +251,59 @@ fn culled_ig_finds_exactly_the_references_voxels() {
         );
         eprintln!("{layout}: {cast} of {all} rays cast");
     }
+}
+
+/// Grouping the bound's clusters only passes over, a group at a time,
+/// clusters that no ray can reach: over random views, as the seen-set
+/// grows, the bound and the rays' depths are those of the clusters alone
+/// (each group one cluster), bit for bit; and the groups hold many
+/// clusters each.
+#[test]
+fn grouping_the_clusters_changes_neither_the_bound_nor_the_cull() {
+    let w = world("triangle");
+    let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::PerTarget);
+    let mut grouped = lhvp_plan::IgBound::new(&w.grid, 1, 8);
+    let mut alone = lhvp_plan::IgBound::new(&w.grid, 1, 1);
+    let (clusters, groups) = grouped.sizes();
+    assert_eq!(alone.sizes(), (clusters, clusters));
+    assert!(
+        groups * 8 < clusters,
+        "{clusters} clusters in {groups} groups"
+    );
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut rng = ChaCha8Rng::seed_from_u64(34);
+    let (mut da, mut db) = (Vec::new(), Vec::new());
+    let mut nonzero = 0;
+    for k in 0..400 {
+        if k % 40 == 0 {
+            grouped.update(&seen, &weights);
+            alone.update(&seen, &weights);
+        }
+        let eye = Vec3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(0.2..2.0),
+        );
+        let at = w.collider.target_centre(rng.random_range(0..6))
+            + Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-0.5..0.5),
+            );
+        let rot = look_at(eye, at);
+        let b = grouped.bound(&w.bundle, &weights, eye, rot);
+        assert_eq!(b, alone.bound(&w.bundle, &weights, eye, rot), "view {k}");
+        nonzero += (b > 0) as usize;
+        assert!(grouped.ray_depths(&w.bundle, eye, rot, &mut da));
+        assert!(alone.ray_depths(&w.bundle, eye, rot, &mut db));
+        assert!(da == db, "view {k}: the rays' depths differ");
+        marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
+        for &id in scratch.new_ids() {
+            seen.insert(id);
+        }
+    }
+    assert!(nonzero > 200, "{nonzero} of 400 views with a bound");
 }
 
 /// The information gain of a view from first principles: each ray walked
@@ -428,7 +481,7 @@ fn the_ig_bound_is_never_below_the_gain() {
 
 fn the_ig_bound_is_never_below_the_score(w: &World, weighting: lhvp_plan::IgWeighting) {
     let weights = lhvp_plan::IgWeights::new(&w.grid, weighting);
-    let mut bound = lhvp_plan::IgBound::new(&w.grid, 8);
+    let mut bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
     let mut scratch = IgScratch::new(&w.grid);
     let mut seen = SeenSet::new(w.grid.surface_count());
     bound.update(&seen, &weights);

@@ -326,47 +326,120 @@ pub fn marginal_ig_of_all_culled(
 }
 
 /// An upper bound on any view's marginal score, for pruning: the target
-/// surface voxels are grouped into clusters of nearby voxels, and a view can
-/// gain at most the unseen voxels of the clusters its ray cone reaches (and
-/// at most one per ray, each worth at most the largest weight). A candidate
-/// whose bound is below the best score found so far cannot be the best, nor
-/// tie with it, so skipping it leaves the greedy choice exactly as it was.
+/// surface voxels are grouped into small clusters of nearby voxels, and a
+/// view can gain at most the unseen voxels of the clusters its ray cone
+/// reaches (and at most one per ray, each worth at most the largest
+/// weight). A candidate whose bound is below the best score found so far
+/// cannot be the best, nor tie with it, so skipping it leaves the greedy
+/// choice exactly as it was.
+///
+/// The clusters are held in groups (bigger cubes): a group's sphere holds
+/// its clusters' spheres and its free faces are theirs together, so a
+/// camera that cannot reach a group cannot reach any of its clusters, and
+/// most clusters are passed over a group at a time. The bound and the cull
+/// are those of the clusters alone.
 #[derive(Clone, Debug)]
 pub struct IgBound {
-    // The clusters, shared by every copy (a copy per step or beam member
-    // costs its `unseen` and `near`, not the clusters).
-    centres: Arc<Vec<Vec3>>,
-    radii: Arc<Vec<f32>>,
-    /// Faces through which the cluster's voxels can be entered (bits
-    /// +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
-    faces: Arc<Vec<u8>>,
-    members: Arc<Vec<Vec<u32>>>,
+    // The clusters and groups, shared by every copy (a copy per step or
+    // beam member costs its `unseen` and `near`, not the clusters).
+    clusters: Arc<Spheres>,
+    groups: Arc<Spheres>,
+    /// Per group: its clusters, `first[g]..first[g + 1]`.
+    first: Arc<Vec<u32>>,
+    /// Per cluster: its voxels' surface ids, `members[start[k]..start[k + 1]]`.
+    start: Arc<Vec<u32>>,
+    members: Arc<Vec<u32>>,
     /// Per cluster: the summed weight of its voxels not yet seen.
     unseen: Vec<u64>,
-    /// The clusters a camera may see ([`IgBound::restrict`]; all at first).
+    /// Per group: the summed weight of its clusters' unseen voxels.
+    group_unseen: Vec<u64>,
+    /// The groups a camera may see ([`IgBound::restrict`]; all at first).
     near: Vec<u32>,
 }
 
-const FACE_DIRS: [Vec3; 6] = [
-    Vec3::X,
-    Vec3::NEG_X,
-    Vec3::Y,
-    Vec3::NEG_Y,
-    Vec3::Z,
-    Vec3::NEG_Z,
-];
+/// Bounding spheres, each with the faces through which its voxels can be
+/// entered (bits +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
+#[derive(Clone, Debug, Default)]
+struct Spheres {
+    centres: Vec<Vec3>,
+    radii: Vec<f32>,
+    faces: Vec<u8>,
+}
+
+/// A camera's view, as the bound and the cull test spheres against it.
+struct Eye {
+    position: Vec3,
+    axis: Vec3,
+    depth_max_m: f32,
+    /// cos and sin of the cone's half-angle; `wide` when the cone is wider
+    /// than a hemisphere (the cone test then keeps every sphere).
+    cos_cone: f32,
+    sin_cone: f32,
+    wide: bool,
+}
+
+impl Eye {
+    fn new(bundle: &RayBundle, position: Vec3, rotation: Quat) -> Self {
+        let cone = bundle.cone_half_angle_rad;
+        Self {
+            position,
+            axis: rotation * Vec3::Z,
+            depth_max_m: bundle.depth_max_m,
+            cos_cone: cone.cos(),
+            sin_cone: cone.sin(),
+            wide: cone >= std::f32::consts::FRAC_PI_2,
+        }
+    }
+}
+
+impl Spheres {
+    /// Can a ray of the camera `eye` reach a voxel in sphere `k` within the
+    /// depth range through a free face that faces the camera, inside the
+    /// cone that holds every ray (by more than the sphere's angular radius,
+    /// on the cosines, padded so that rounding never leaves one out)?
+    #[inline]
+    fn visible(&self, k: usize, eye: &Eye) -> bool {
+        let to = self.centres[k] - eye.position;
+        let r = self.radii[k];
+        let d = to.length();
+        if d - r > eye.depth_max_m {
+            return false;
+        }
+        // A ray enters a voxel through a free face that faces the camera.
+        let f = self.faces[k];
+        let faces = (f & 1 != 0 && -to.x > -r)
+            || (f & 2 != 0 && to.x > -r)
+            || (f & 4 != 0 && -to.y > -r)
+            || (f & 8 != 0 && to.y > -r)
+            || (f & 16 != 0 && -to.z > -r)
+            || (f & 32 != 0 && to.z > -r);
+        if !faces {
+            return false;
+        }
+        if d <= r || eye.wide {
+            return true;
+        }
+        // cos(cone + angular radius): the widest the axis may be off.
+        let sin_r = r / d;
+        let cos_r = (1.0 - sin_r * sin_r).max(0.0).sqrt();
+        let widest = eye.cos_cone * cos_r - eye.sin_cone * sin_r;
+        to.dot(eye.axis) >= (widest - 1e-4) * d
+    }
+}
 
 impl IgBound {
     /// Cluster the grid's target surface voxels into cubes of `block`
-    /// voxels on a side, and within a cube by the faces they expose.
-    pub fn new(grid: &VoxelGrid, block: u32) -> Self {
+    /// voxels on a side, and within a cube by the faces they expose; group
+    /// the clusters by cubes of `group` voxels (rounded up to a multiple of
+    /// `block`).
+    pub fn new(grid: &VoxelGrid, block: u32, group: u32) -> Self {
         let spec = grid.spec();
         let b = block.max(1);
-        let nb = [
-            spec.dims[0].div_ceil(b),
-            spec.dims[1].div_ceil(b),
-            spec.dims[2].div_ceil(b),
-        ];
+        let g = group.max(b).div_ceil(b) * b;
+        let key = |c: [u32; 3], e: u32| {
+            let n = spec.dims.map(|d| d.div_ceil(e) as u64);
+            (c[0] / e) as u64 + n[0] * ((c[1] / e) as u64 + n[1] * (c[2] / e) as u64)
+        };
         let free = |c: [u32; 3], k: usize| {
             let mut n = [c[0] as i64, c[1] as i64, c[2] as i64];
             n[k / 2] += if k.is_multiple_of(2) { 1 } else { -1 };
@@ -375,45 +448,91 @@ impl IgBound {
                     .label(spec.index([n[0] as u32, n[1] as u32, n[2] as u32]))
                     .is_free()
         };
-        let mut by_key: std::collections::BTreeMap<(u64, u8), Vec<u32>> =
+        // By group, then cluster, then faces: each group's clusters are
+        // contiguous.
+        let mut by_key: std::collections::BTreeMap<(u64, u64, u8), Vec<u32>> =
             std::collections::BTreeMap::new();
         for (id, &v) in grid.surface_voxels().iter().enumerate() {
             let c = spec.coords(v as usize);
-            let block_key = (c[0] / b) as u64
-                + nb[0] as u64 * ((c[1] / b) as u64 + nb[1] as u64 * (c[2] / b) as u64);
             let mask = (0..6)
                 .filter(|&k| free(c, k))
                 .fold(0u8, |m, k| m | (1 << k));
-            by_key.entry((block_key, mask)).or_default().push(id as u32);
+            by_key
+                .entry((key(c, g), key(c, b), mask))
+                .or_default()
+                .push(id as u32);
         }
-        let (mut centres, mut radii, mut faces, mut members, mut unseen) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let half = 0.5 * spec.voxel_size_m;
-        for ((_, mask), ids) in by_key {
-            let pts: Vec<Vec3> = ids
-                .iter()
-                .map(|&id| spec.center(grid.surface_voxels()[id as usize] as usize))
-                .collect();
-            let centre = pts.iter().copied().sum::<Vec3>() / pts.len() as f32;
-            let r = pts
-                .iter()
-                .map(|p| (*p - centre).length())
+        let half_diag = 0.5 * spec.voxel_size_m * 3f32.sqrt();
+        let centre_of = |pts: &mut dyn Iterator<Item = Vec3>| {
+            let (sum, n) = pts.fold((Vec3::ZERO, 0usize), |(s, n), p| (s + p, n + 1));
+            sum / n.max(1) as f32
+        };
+        let mut clusters = Spheres::default();
+        let mut groups = Spheres::default();
+        let (mut first, mut start, mut members) = (vec![0u32], vec![0u32], Vec::new());
+        let mut unseen = Vec::new();
+        let entries: Vec<_> = by_key.into_iter().collect();
+        let mut i = 0;
+        while i < entries.len() {
+            let gk = entries[i].0.0;
+            let j = i + entries[i..].partition_point(|e| e.0.0 == gk);
+            let from = clusters.centres.len();
+            for ((_, _, mask), ids) in &entries[i..j] {
+                let pts: Vec<Vec3> = ids
+                    .iter()
+                    .map(|&id| spec.center(grid.surface_voxels()[id as usize] as usize))
+                    .collect();
+                let centre = centre_of(&mut pts.iter().copied());
+                let r = pts
+                    .iter()
+                    .map(|p| (*p - centre).length())
+                    .fold(0.0f32, f32::max)
+                    + half_diag;
+                clusters.centres.push(centre);
+                clusters.radii.push(r);
+                clusters.faces.push(*mask);
+                unseen.push(ids.len() as u64);
+                members.extend_from_slice(ids);
+                start.push(members.len() as u32);
+            }
+            let to = clusters.centres.len();
+            let centre = centre_of(&mut clusters.centres[from..to].iter().copied());
+            // Holds every cluster's sphere (padded for rounding).
+            let r = (from..to)
+                .map(|k| clusters.centres[k].distance(centre) + clusters.radii[k])
                 .fold(0.0f32, f32::max)
-                + half * 3f32.sqrt();
-            centres.push(centre);
-            radii.push(r);
-            faces.push(mask);
-            unseen.push(ids.len() as u64);
-            members.push(ids);
+                * 1.0001
+                + 1e-4;
+            groups.centres.push(centre);
+            groups.radii.push(r);
+            groups
+                .faces
+                .push(clusters.faces[from..to].iter().fold(0, |m, f| m | f));
+            first.push(to as u32);
+            i = j;
         }
+        let group_unseen = (0..groups.centres.len())
+            .map(|g| {
+                unseen[first[g] as usize..first[g + 1] as usize]
+                    .iter()
+                    .sum()
+            })
+            .collect();
         Self {
-            near: (0..centres.len() as u32).collect(),
-            centres: Arc::new(centres),
-            radii: Arc::new(radii),
-            faces: Arc::new(faces),
+            near: (0..groups.centres.len() as u32).collect(),
+            clusters: Arc::new(clusters),
+            groups: Arc::new(groups),
+            first: Arc::new(first),
+            start: Arc::new(start),
             members: Arc::new(members),
             unseen,
+            group_unseen,
         }
+    }
+
+    /// The number of clusters and of groups.
+    pub fn sizes(&self) -> (usize, usize) {
+        (self.clusters.centres.len(), self.groups.centres.len())
     }
 
     /// Consider only the clusters that a camera within `radius` of `centre`
@@ -423,9 +542,9 @@ impl IgBound {
     pub fn restrict(&mut self, centre: Vec3, radius: f32, depth_max_m: f32) {
         let reach = radius + depth_max_m + 1e-3;
         self.near.clear();
-        for k in 0..self.centres.len() {
-            if self.centres[k].distance(centre) - self.radii[k] <= reach {
-                self.near.push(k as u32);
+        for g in 0..self.groups.centres.len() {
+            if self.groups.centres[g].distance(centre) - self.groups.radii[g] <= reach {
+                self.near.push(g as u32);
             }
         }
     }
@@ -433,35 +552,37 @@ impl IgBound {
     /// Consider every cluster again.
     pub fn unrestrict(&mut self) {
         self.near.clear();
-        self.near.extend(0..self.centres.len() as u32);
+        self.near.extend(0..self.groups.centres.len() as u32);
     }
 
     /// Re-add the weights of every cluster's voxels not in `seen`.
     pub fn update(&mut self, seen: &SeenSet, weights: &IgWeights) {
-        for (u, m) in self.unseen.iter_mut().zip(self.members.iter()) {
-            *u = m
+        for (k, u) in self.unseen.iter_mut().enumerate() {
+            let ids = &self.members[self.start[k] as usize..self.start[k + 1] as usize];
+            *u = ids
                 .iter()
                 .filter(|&&id| !seen.contains(id))
                 .map(|&id| weights.of(id))
                 .sum();
         }
+        for (g, u) in self.group_unseen.iter_mut().enumerate() {
+            *u = self.unseen[self.first[g] as usize..self.first[g + 1] as usize]
+                .iter()
+                .sum();
+        }
     }
 
-    /// Can a ray of a camera at `position` reach an unseen voxel of cluster
-    /// `k` within the depth range: it has unseen voxels, lies in range, and
-    /// has a free face towards the camera (the cone is tested apart).
+    /// Every cluster with unseen voxels that a ray of `eye` may reach, by
+    /// index, group by group (the groups it cannot reach passed over
+    /// whole).
     #[inline]
-    fn reachable(&self, k: usize, bundle: &RayBundle, position: Vec3) -> bool {
-        if self.unseen[k] == 0 {
-            return false;
-        }
-        let to = self.centres[k] - position;
-        let r = self.radii[k];
-        if to.length() - r > bundle.depth_max_m {
-            return false;
-        }
-        // A ray enters a voxel through a free face that faces the camera.
-        (0..6).any(|f| self.faces[k] & (1 << f) != 0 && (-to).dot(FACE_DIRS[f]) > -r)
+    fn visible<'s>(&'s self, eye: &'s Eye) -> impl Iterator<Item = usize> + 's {
+        self.near
+            .iter()
+            .map(|&g| g as usize)
+            .filter(move |&g| self.group_unseen[g] != 0 && self.groups.visible(g, eye))
+            .flat_map(move |g| self.first[g] as usize..self.first[g + 1] as usize)
+            .filter(move |&k| self.unseen[k] != 0 && self.clusters.visible(k, eye))
     }
 
     /// Per ray of `bundle` for a camera at `position` with orientation
@@ -486,30 +607,13 @@ impl IgBound {
         depth.clear();
         depth.resize(bundle.dirs.len(), 0.0);
         let to_cam = rotation.inverse();
-        let axis = rotation * Vec3::Z;
         let max = bundle.depth_max_m;
-        let cos_cone = bundle.cone_half_angle_rad.cos();
-        for &k in &self.near {
-            let k = k as usize;
-            if !self.reachable(k, bundle, position) {
-                continue;
-            }
+        let eye = Eye::new(bundle, position, rotation);
+        for k in self.visible(&eye) {
             // Padded a little, so that rounding never leaves a ray out.
-            let r = self.radii[k] * 1.001 + 1e-4;
-            let to = self.centres[k] - position;
+            let r = self.clusters.radii[k] * 1.001 + 1e-4;
+            let to = self.clusters.centres[k] - position;
             let d = to.length();
-            // Outside the cone that holds every ray (by more than the
-            // sphere's angular radius): no ray meets it. Tested on the
-            // cosines, padded as the bound pads its angles.
-            if d > r {
-                let sin_r = r / d;
-                let cos_r = (1.0 - sin_r * sin_r).max(0.0).sqrt();
-                // cos(cone + angular radius), the widest the axis may be off.
-                let widest = cos_cone * cos_r - bundle.cone_half_angle_rad.sin() * sin_r;
-                if to.dot(axis) < (widest - 1e-4) * d {
-                    continue;
-                }
-            }
             let c = to_cam * to;
             let far = (d + r).min(max);
             if c.z <= r {
@@ -557,24 +661,8 @@ impl IgBound {
         position: Vec3,
         rotation: Quat,
     ) -> u64 {
-        let axis = rotation * Vec3::Z;
-        let mut total = 0u64;
-        for &k in &self.near {
-            let k = k as usize;
-            if !self.reachable(k, bundle, position) {
-                continue;
-            }
-            let to = self.centres[k] - position;
-            let d = to.length();
-            let r = self.radii[k];
-            if d > r {
-                let angle = (to.dot(axis) / d).clamp(-1.0, 1.0).acos();
-                if angle > bundle.cone_half_angle_rad + (r / d).asin() + 1e-4 {
-                    continue;
-                }
-            }
-            total += self.unseen[k];
-        }
+        let eye = Eye::new(bundle, position, rotation);
+        let total: u64 = self.visible(&eye).map(|k| self.unseen[k]).sum();
         total.min(bundle.dirs.len() as u64 * weights.max())
     }
 }
@@ -635,7 +723,7 @@ mod tests {
         let grid = VoxelGrid::from_labels(spec, labels, 1);
         assert_eq!(grid.surface_count(), 1);
         let weights = IgWeights::new(&grid, IgWeighting::Voxels);
-        let mut bound = IgBound::new(&grid, 8);
+        let mut bound = IgBound::new(&grid, 8, 8);
         bound.update(&SeenSet::new(1), &weights);
         (bound, weights, spec.center(spec.index(c)))
     }

@@ -205,6 +205,11 @@ fn reach_over(robot: &Robot, params: &PlannerParams, t_s: f64) -> [f64; MAX_DOF]
 }
 
 /// Mixed into the seed of the beam members other than greedy's.
+/// Edge of the IG bound's clusters and of their groups, voxels
+/// ([`IgBound::new`]).
+const CLUSTER_VOXELS: u32 = 1;
+const GROUP_VOXELS: u32 = 8;
+
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
 
 struct Beam {
@@ -241,7 +246,7 @@ impl<'a> Planner<'a> {
             arm: robot.collision.inflated(params.collision_margin_m),
             params,
             tvp,
-            bound: IgBound::new(grid, 8),
+            bound: IgBound::new(grid, CLUSTER_VOXELS, GROUP_VOXELS),
             weights: IgWeights::new(grid, params.ig_weighting),
             reference: false,
         })
