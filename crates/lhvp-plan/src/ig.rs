@@ -361,8 +361,8 @@ pub struct IgBound {
 /// entered (bits +x, −x, +y, −y, +z, −z: the 6-neighbour there is free).
 #[derive(Clone, Debug, Default)]
 struct Spheres {
-    centres: Vec<Vec3>,
-    radii: Vec<f32>,
+    /// Centre and radius, side by side (what a test reads).
+    spheres: Vec<[f32; 4]>,
     faces: Vec<u8>,
 }
 
@@ -393,16 +393,37 @@ impl Eye {
 }
 
 impl Spheres {
+    fn len(&self) -> usize {
+        self.spheres.len()
+    }
+
+    fn push(&mut self, centre: Vec3, radius: f32, faces: u8) {
+        self.spheres.push([centre.x, centre.y, centre.z, radius]);
+        self.faces.push(faces);
+    }
+
+    #[inline(always)]
+    fn centre(&self, k: usize) -> Vec3 {
+        let [x, y, z, _] = self.spheres[k];
+        Vec3::new(x, y, z)
+    }
+
+    #[inline(always)]
+    fn radius(&self, k: usize) -> f32 {
+        self.spheres[k][3]
+    }
+
     /// Can a ray of the camera `eye` reach a voxel in sphere `k` within the
     /// depth range through a free face that faces the camera, inside the
     /// cone that holds every ray (by more than the sphere's angular radius,
     /// on the cosines, padded so that rounding never leaves one out)?
-    #[inline]
+    #[inline(always)]
     fn visible(&self, k: usize, eye: &Eye) -> bool {
-        let to = self.centres[k] - eye.position;
-        let r = self.radii[k];
-        let d = to.length();
-        if d - r > eye.depth_max_m {
+        let [x, y, z, r] = self.spheres[k];
+        let to = Vec3::new(x, y, z) - eye.position;
+        let d2 = to.length_squared();
+        let reach = eye.depth_max_m + r + 1e-4;
+        if d2 > reach * reach {
             return false;
         }
         // A ray enters a voxel through a free face that faces the camera.
@@ -416,6 +437,7 @@ impl Spheres {
         if !faces {
             return false;
         }
+        let d = d2.sqrt();
         if d <= r || eye.wide {
             return true;
         }
@@ -476,7 +498,7 @@ impl IgBound {
         while i < entries.len() {
             let gk = entries[i].0.0;
             let j = i + entries[i..].partition_point(|e| e.0.0 == gk);
-            let from = clusters.centres.len();
+            let from = clusters.len();
             for ((_, _, mask), ids) in &entries[i..j] {
                 let pts: Vec<Vec3> = ids
                     .iter()
@@ -488,30 +510,25 @@ impl IgBound {
                     .map(|p| (*p - centre).length())
                     .fold(0.0f32, f32::max)
                     + half_diag;
-                clusters.centres.push(centre);
-                clusters.radii.push(r);
-                clusters.faces.push(*mask);
+                clusters.push(centre, r, *mask);
                 unseen.push(ids.len() as u64);
                 members.extend_from_slice(ids);
                 start.push(members.len() as u32);
             }
-            let to = clusters.centres.len();
-            let centre = centre_of(&mut clusters.centres[from..to].iter().copied());
+            let to = clusters.len();
+            let centre = centre_of(&mut (from..to).map(|k| clusters.centre(k)));
             // Holds every cluster's sphere (padded for rounding).
             let r = (from..to)
-                .map(|k| clusters.centres[k].distance(centre) + clusters.radii[k])
+                .map(|k| clusters.centre(k).distance(centre) + clusters.radius(k))
                 .fold(0.0f32, f32::max)
                 * 1.0001
                 + 1e-4;
-            groups.centres.push(centre);
-            groups.radii.push(r);
-            groups
-                .faces
-                .push(clusters.faces[from..to].iter().fold(0, |m, f| m | f));
+            let faces = clusters.faces[from..to].iter().fold(0, |m, f| m | f);
+            groups.push(centre, r, faces);
             first.push(to as u32);
             i = j;
         }
-        let group_unseen = (0..groups.centres.len())
+        let group_unseen = (0..groups.len())
             .map(|g| {
                 unseen[first[g] as usize..first[g + 1] as usize]
                     .iter()
@@ -519,7 +536,7 @@ impl IgBound {
             })
             .collect();
         Self {
-            near: (0..groups.centres.len() as u32).collect(),
+            near: (0..groups.len() as u32).collect(),
             clusters: Arc::new(clusters),
             groups: Arc::new(groups),
             first: Arc::new(first),
@@ -532,7 +549,7 @@ impl IgBound {
 
     /// The number of clusters and of groups.
     pub fn sizes(&self) -> (usize, usize) {
-        (self.clusters.centres.len(), self.groups.centres.len())
+        (self.clusters.len(), self.groups.len())
     }
 
     /// Consider only the clusters that a camera within `radius` of `centre`
@@ -542,8 +559,8 @@ impl IgBound {
     pub fn restrict(&mut self, centre: Vec3, radius: f32, depth_max_m: f32) {
         let reach = radius + depth_max_m + 1e-3;
         self.near.clear();
-        for g in 0..self.groups.centres.len() {
-            if self.groups.centres[g].distance(centre) - self.groups.radii[g] <= reach {
+        for g in 0..self.groups.len() {
+            if self.groups.centre(g).distance(centre) - self.groups.radius(g) <= reach {
                 self.near.push(g as u32);
             }
         }
@@ -552,7 +569,7 @@ impl IgBound {
     /// Consider every cluster again.
     pub fn unrestrict(&mut self) {
         self.near.clear();
-        self.near.extend(0..self.groups.centres.len() as u32);
+        self.near.extend(0..self.groups.len() as u32);
     }
 
     /// Re-add the weights of every cluster's voxels not in `seen`.
@@ -572,17 +589,22 @@ impl IgBound {
         }
     }
 
-    /// Every cluster with unseen voxels that a ray of `eye` may reach, by
-    /// index, group by group (the groups it cannot reach passed over
-    /// whole).
-    #[inline]
-    fn visible<'s>(&'s self, eye: &'s Eye) -> impl Iterator<Item = usize> + 's {
-        self.near
-            .iter()
-            .map(|&g| g as usize)
-            .filter(move |&g| self.group_unseen[g] != 0 && self.groups.visible(g, eye))
-            .flat_map(move |g| self.first[g] as usize..self.first[g + 1] as usize)
-            .filter(move |&k| self.unseen[k] != 0 && self.clusters.visible(k, eye))
+    /// Calls `f` with every cluster with unseen voxels that a ray of `eye`
+    /// may reach, by index, group by group (the groups it cannot reach
+    /// passed over whole).
+    #[inline(always)]
+    fn for_each_visible(&self, eye: &Eye, mut f: impl FnMut(usize)) {
+        for &g in &self.near {
+            let g = g as usize;
+            if self.group_unseen[g] == 0 || !self.groups.visible(g, eye) {
+                continue;
+            }
+            for k in self.first[g] as usize..self.first[g + 1] as usize {
+                if self.unseen[k] != 0 && self.clusters.visible(k, eye) {
+                    f(k);
+                }
+            }
+        }
     }
 
     /// Per ray of `bundle` for a camera at `position` with orientation
@@ -609,17 +631,17 @@ impl IgBound {
         let to_cam = rotation.inverse();
         let max = bundle.depth_max_m;
         let eye = Eye::new(bundle, position, rotation);
-        for k in self.visible(&eye) {
+        self.for_each_visible(&eye, |k| {
             // Padded a little, so that rounding never leaves a ray out.
-            let r = self.clusters.radii[k] * 1.001 + 1e-4;
-            let to = self.clusters.centres[k] - position;
+            let r = self.clusters.radius(k) * 1.001 + 1e-4;
+            let to = self.clusters.centre(k) - position;
             let d = to.length();
             let c = to_cam * to;
             let far = (d + r).min(max);
             if c.z <= r {
                 // The sphere reaches the image plane: every ray.
                 depth.iter_mut().for_each(|d| *d = d.max(far));
-                continue;
+                return;
             }
             // The tangents of the silhouette's extent in x and in y: the
             // tangent lines from the eye to the circle of radius r about
@@ -648,7 +670,7 @@ impl IgBound {
                     *d = d.max(far);
                 }
             }
-        }
+        });
         true
     }
 
@@ -662,7 +684,8 @@ impl IgBound {
         rotation: Quat,
     ) -> u64 {
         let eye = Eye::new(bundle, position, rotation);
-        let total: u64 = self.visible(&eye).map(|k| self.unseen[k]).sum();
+        let mut total = 0u64;
+        self.for_each_visible(&eye, |k| total += self.unseen[k]);
         total.min(bundle.dirs.len() as u64 * weights.max())
     }
 }
