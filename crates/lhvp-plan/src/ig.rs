@@ -349,12 +349,17 @@ pub struct IgBound {
     /// Per cluster: its voxels' surface ids, `members[start[k]..start[k + 1]]`.
     start: Arc<Vec<u32>>,
     members: Arc<Vec<u32>>,
-    /// Per cluster: the summed weight of its voxels not yet seen.
-    unseen: Vec<u64>,
-    /// Per group: the summed weight of its clusters' unseen voxels.
-    group_unseen: Vec<u64>,
-    /// The groups a camera may see ([`IgBound::restrict`]; all at first).
+    /// The groups a camera may see ([`IgBound::restricted`]; all at
+    /// first), and the state below is of these alone, so that a step's
+    /// copy costs what its cameras can see, not the site.
     near: Vec<u32>,
+    /// Per near group: the summed weight of its clusters' voxels not yet
+    /// seen; and where its clusters' sums start in `unseen`.
+    group_unseen: Vec<u64>,
+    near_first: Vec<u32>,
+    /// Per cluster of a near group: the summed weight of its voxels not yet
+    /// seen.
+    unseen: Vec<u64>,
 }
 
 /// Bounding spheres, each with the faces through which its voxels can be
@@ -537,6 +542,7 @@ impl IgBound {
             .collect();
         Self {
             near: (0..groups.len() as u32).collect(),
+            near_first: first.clone(),
             clusters: Arc::new(clusters),
             groups: Arc::new(groups),
             first: Arc::new(first),
@@ -552,56 +558,93 @@ impl IgBound {
         (self.clusters.len(), self.groups.len())
     }
 
-    /// Consider only the clusters that a camera within `radius` of `centre`
-    /// can see within `depth_max_m` (all others lie beyond its depth range,
-    /// so bounds and culls over such cameras are unchanged). On a large
-    /// site a step's cameras see a few of its clusters.
-    pub fn restrict(&mut self, centre: Vec3, radius: f32, depth_max_m: f32) {
+    /// The bound over only the clusters that a camera within `radius` of
+    /// `centre` can see within `depth_max_m` (all others lie beyond its
+    /// depth range, so bounds and culls over such cameras are unchanged),
+    /// its clusters' voxels all unseen until [`IgBound::update`]. On a
+    /// large site a step's cameras see a few of its clusters, and the copy
+    /// holds the state of those alone.
+    pub fn restricted(&self, centre: Vec3, radius: f32, depth_max_m: f32) -> Self {
         let reach = radius + depth_max_m + 1e-3;
-        self.near.clear();
-        for g in 0..self.groups.len() {
-            if self.groups.centre(g).distance(centre) - self.groups.radius(g) <= reach {
-                self.near.push(g as u32);
+        let near = (0..self.groups.len() as u32)
+            .filter(|&g| {
+                let g = g as usize;
+                self.groups.centre(g).distance(centre) - self.groups.radius(g) <= reach
+            })
+            .collect();
+        self.with_near(near)
+    }
+
+    /// The bound over every cluster, its voxels all unseen until
+    /// [`IgBound::update`].
+    pub fn unrestricted(&self) -> Self {
+        self.with_near((0..self.groups.len() as u32).collect())
+    }
+
+    fn with_near(&self, near: Vec<u32>) -> Self {
+        let mut near_first = Vec::with_capacity(near.len() + 1);
+        near_first.push(0u32);
+        let (mut unseen, mut group_unseen) = (Vec::new(), Vec::with_capacity(near.len()));
+        for &g in &near {
+            let g = g as usize;
+            let mut sum = 0;
+            for k in self.first[g] as usize..self.first[g + 1] as usize {
+                let n = u64::from(self.start[k + 1] - self.start[k]);
+                unseen.push(n);
+                sum += n;
             }
+            group_unseen.push(sum);
+            near_first.push(unseen.len() as u32);
+        }
+        Self {
+            clusters: Arc::clone(&self.clusters),
+            groups: Arc::clone(&self.groups),
+            first: Arc::clone(&self.first),
+            start: Arc::clone(&self.start),
+            members: Arc::clone(&self.members),
+            near,
+            group_unseen,
+            near_first,
+            unseen,
         }
     }
 
-    /// Consider every cluster again.
-    pub fn unrestrict(&mut self) {
-        self.near.clear();
-        self.near.extend(0..self.groups.len() as u32);
-    }
-
-    /// Re-add the weights of every cluster's voxels not in `seen`.
+    /// Re-add the weights of every considered cluster's voxels not in
+    /// `seen`.
     pub fn update(&mut self, seen: &SeenSet, weights: &IgWeights) {
-        for (k, u) in self.unseen.iter_mut().enumerate() {
-            let ids = &self.members[self.start[k] as usize..self.start[k + 1] as usize];
-            *u = ids
-                .iter()
-                .filter(|&&id| !seen.contains(id))
-                .map(|&id| weights.of(id))
-                .sum();
-        }
-        for (g, u) in self.group_unseen.iter_mut().enumerate() {
-            *u = self.unseen[self.first[g] as usize..self.first[g + 1] as usize]
-                .iter()
-                .sum();
+        for (i, &g) in self.near.iter().enumerate() {
+            let g = g as usize;
+            let base = self.near_first[i] as usize;
+            let mut sum = 0;
+            for k in self.first[g] as usize..self.first[g + 1] as usize {
+                let ids = &self.members[self.start[k] as usize..self.start[k + 1] as usize];
+                let u: u64 = ids
+                    .iter()
+                    .filter(|&&id| !seen.contains(id))
+                    .map(|&id| weights.of(id))
+                    .sum();
+                self.unseen[base + k - self.first[g] as usize] = u;
+                sum += u;
+            }
+            self.group_unseen[i] = sum;
         }
     }
 
     /// Calls `f` with every cluster with unseen voxels that a ray of `eye`
-    /// may reach, by index, group by group (the groups it cannot reach
-    /// passed over whole).
+    /// may reach, by index, and the weight of its unseen voxels, group by
+    /// group (the groups it cannot reach passed over whole).
     #[inline(always)]
-    fn for_each_visible(&self, eye: &Eye, mut f: impl FnMut(usize)) {
-        for &g in &self.near {
+    fn for_each_visible(&self, eye: &Eye, mut f: impl FnMut(usize, u64)) {
+        for (i, &g) in self.near.iter().enumerate() {
             let g = g as usize;
-            if self.group_unseen[g] == 0 || !self.groups.visible(g, eye) {
+            if self.group_unseen[i] == 0 || !self.groups.visible(g, eye) {
                 continue;
             }
-            for k in self.first[g] as usize..self.first[g + 1] as usize {
-                if self.unseen[k] != 0 && self.clusters.visible(k, eye) {
-                    f(k);
+            let first = self.first[g] as usize;
+            let unseen = &self.unseen[self.near_first[i] as usize..self.near_first[i + 1] as usize];
+            for (j, &u) in unseen.iter().enumerate() {
+                if u != 0 && self.clusters.visible(first + j, eye) {
+                    f(first + j, u);
                 }
             }
         }
@@ -631,7 +674,7 @@ impl IgBound {
         let to_cam = rotation.inverse();
         let max = bundle.depth_max_m;
         let eye = Eye::new(bundle, position, rotation);
-        self.for_each_visible(&eye, |k| {
+        self.for_each_visible(&eye, |k, _| {
             // Padded a little, so that rounding never leaves a ray out.
             let r = self.clusters.radius(k) * 1.001 + 1e-4;
             let to = self.clusters.centre(k) - position;
@@ -685,7 +728,7 @@ impl IgBound {
     ) -> u64 {
         let eye = Eye::new(bundle, position, rotation);
         let mut total = 0u64;
-        self.for_each_visible(&eye, |k| total += self.unseen[k]);
+        self.for_each_visible(&eye, |_, u| total += u);
         total.min(bundle.dirs.len() as u64 * weights.max())
     }
 }

@@ -614,9 +614,8 @@ impl<'a> Planner<'a> {
     /// The IG bound for one step's scoring: updated with `seen` and
     /// restricted to what `cands` and their moves' frames can see.
     fn step_bound(&self, seen: &SeenSet, cands: &[Candidate], walk_m: f64) -> IgBound {
-        let mut bound = self.bound.clone();
+        let mut bound = self.restrict_to(cands, walk_m);
         bound.update(seen, &self.weights);
-        self.restrict_to(&mut bound, cands, walk_m);
         bound
     }
 
@@ -635,14 +634,15 @@ impl<'a> Planner<'a> {
         order
     }
 
-    /// Restrict `bound` to the clusters that `cands` and the frames of
+    /// The bound restricted to the clusters that `cands` and the frames of
     /// their moves can see: within the depth range of the sphere that
     /// holds the candidates' cameras, widened for the moves' frames (their
     /// base up to `walk_m` from the candidates', the base's walk of the
-    /// move, and each camera within the arm's reach of its base).
-    fn restrict_to(&self, bound: &mut IgBound, cands: &[Candidate], walk_m: f64) {
+    /// move, and each camera within the arm's reach of its base); every
+    /// voxel unseen until it is updated.
+    fn restrict_to(&self, cands: &[Candidate], walk_m: f64) -> IgBound {
         if cands.is_empty() {
-            return;
+            return self.bound.unrestricted();
         }
         let n = cands.len() as f32;
         let centre = cands.iter().map(|c| c.position()).sum::<glam::Vec3>() / n;
@@ -652,7 +652,8 @@ impl<'a> Planner<'a> {
             .fold(0.0f32, f32::max);
         let arm = self.robot.chain.root_position().norm() + self.robot.chain.reach_bound_m();
         let step = (walk_m + 2.0 * arm) as f32;
-        bound.restrict(centre, radius + step, self.bundle.depth_max_m);
+        self.bound
+            .restricted(centre, radius + step, self.bundle.depth_max_m)
     }
 
     /// How many of the best by view score are scored again with the frames
