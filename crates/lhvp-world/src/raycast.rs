@@ -8,6 +8,10 @@
 //! where the step-by-step walk would. Ties between axes go to z, then y,
 //! then x, in both.
 //!
+//! The skipping walk also passes over an occupied brick whose box (the
+//! bounds of its non-free voxels) it does not meet, and leaves one once it
+//! is past its box, from the same boundary times.
+//!
 //! The skipping walk is what [`crate::VoxelGrid::cast`] runs; the
 //! step-by-step one ([`crate::VoxelGrid::cast_reference`]) is the
 //! reference that tests hold it to.
@@ -34,6 +38,10 @@ pub struct Bricks {
     /// Per occupied brick: bit `x + 8y` of word `z` set when local voxel
     /// `(x, y, z)` is not free.
     masks: Vec<Mask>,
+    /// Per occupied brick: the box of its non-free voxels, local
+    /// coordinates `[lo x, lo y, lo z, hi x, hi y, hi z]` (lo above hi when
+    /// it holds none): what a walk that does not meet it passes over.
+    boxes: Vec<[u8; 6]>,
     /// Per occupied brick: the labels of its voxels, local index
     /// `x + 8y + 64z`.
     labels: Vec<[Label; 512]>,
@@ -66,6 +74,7 @@ impl Bricks {
             dims,
             slot: vec![EMPTY; count],
             masks: Vec::new(),
+            boxes: Vec::new(),
             labels: Vec::new(),
             surface_slot: Vec::new(),
             surface: Vec::new(),
@@ -143,6 +152,7 @@ impl Bricks {
             }
             self.slot[b] = self.masks.len() as u32;
             self.masks.push(Mask::default());
+            self.boxes.push(NO_BOX);
             self.labels.push([Label::FREE; 512]);
             self.surface_slot.push(EMPTY);
         }
@@ -153,8 +163,15 @@ impl Bricks {
         );
         if label.is_free() {
             self.masks[s].0[word] &= !(1 << bit);
+            self.boxes[s] = self.masks[s].bounds();
         } else {
             self.masks[s].0[word] |= 1 << bit;
+            let l = [c[0] & LOCAL, c[1] & LOCAL, c[2] & LOCAL].map(|v| v as u8);
+            let b = &mut self.boxes[s];
+            for k in 0..3 {
+                b[k] = b[k].min(l[k]);
+                b[k + 3] = b[k + 3].max(l[k]);
+            }
         }
         self.labels[s][local(c)] = label;
     }
@@ -211,11 +228,34 @@ impl Bricks {
 
     /// Bytes held, roughly (slots, masks, labels, surface tables).
     pub fn bytes(&self) -> usize {
-        self.slot.len() * 4 + self.masks.len() * (64 + 1024 + 4) + self.surface.len() * 2048
+        self.slot.len() * 4 + self.masks.len() * (64 + 6 + 1024 + 4) + self.surface.len() * 2048
     }
 }
 
+/// The box of no voxel.
+const NO_BOX: [u8; 6] = [LOCAL as u8, LOCAL as u8, LOCAL as u8, 0, 0, 0];
+
 impl Mask {
+    /// The box of its set voxels, local coordinates (`NO_BOX`-like, lo
+    /// above hi, when none is set).
+    fn bounds(&self) -> [u8; 6] {
+        let mut b = [u8::MAX, u8::MAX, u8::MAX, 0, 0, 0];
+        let mut any = false;
+        for (z, &w) in self.0.iter().enumerate() {
+            for bit in 0..64u8 {
+                if w >> bit & 1 != 0 {
+                    any = true;
+                    let l = [bit & 7, bit >> 3, z as u8];
+                    for k in 0..3 {
+                        b[k] = b[k].min(l[k]);
+                        b[k + 3] = b[k + 3].max(l[k]);
+                    }
+                }
+            }
+        }
+        if any { b } else { NO_BOX }
+    }
+
     /// True when voxel `c` (its brick's) is not free.
     #[inline(always)]
     pub fn has(&self, c: [i32; 3]) -> bool {
@@ -470,6 +510,16 @@ impl Walk {
         })
     }
 
+    /// True when, along every axis it moves on, the walk's voxel is one
+    /// the ray is in at its time by the boundary times (entered by then,
+    /// not left before): from here on it moves at those times.
+    #[inline(always)]
+    fn within_its_times(&self) -> bool {
+        [&self.x, &self.y, &self.z]
+            .into_iter()
+            .all(|a| a.step == 0 || (a.leave_t(a.c - a.step) <= self.t && self.t <= a.leave_t(a.c)))
+    }
+
     /// The voxel coordinates.
     #[inline(always)]
     fn coords(&self) -> [i32; 3] {
@@ -510,6 +560,42 @@ impl Walk {
             on!(z, Z)
         }
     }
+}
+
+/// When the walk `w`, entering at `w.t` the brick of `b` (from another
+/// brick), is past the brick's box `bx`: along each axis the walk is
+/// within the box's slab between the times it enters and leaves it, the
+/// walk's own boundary times (the same expressions, so the same values),
+/// and it visits a voxel of the box only at a time within all three. So it
+/// visits none when the latest entry is after the earliest exit (or after
+/// the walk ends), `None`; else it visits none after the earliest exit,
+/// `Some` of that. Exact ties count as a meeting.
+#[inline(always)]
+fn box_exit(w: &Walk, b: [&BrickAxis; 3], bx: &[u8; 6]) -> Option<f32> {
+    if bx[0] > bx[3] {
+        return None;
+    }
+    let (mut t_in, mut t_out) = (w.t, w.t_exit);
+    for (k, a) in [&w.x, &w.y, &w.z].into_iter().enumerate() {
+        let base = b[k].span(a).0 & !LOCAL;
+        let (lo, hi) = (base + bx[k] as i32, base + bx[k + 3] as i32);
+        match a.step {
+            0 => {
+                if a.c < lo || a.c > hi {
+                    return None;
+                }
+            }
+            1 => {
+                t_in = t_in.max(a.leave_t(lo - 1));
+                t_out = t_out.min(a.leave_t(hi));
+            }
+            _ => {
+                t_in = t_in.max(a.leave_t(hi + 1));
+                t_out = t_out.min(a.leave_t(lo));
+            }
+        }
+    }
+    (t_in <= t_out).then_some(t_out)
 }
 
 /// The step-by-step walk: the first non-free voxel, and the voxels visited.
@@ -563,8 +649,29 @@ pub(crate) fn cast_bricked(
     );
     let mut synced = true;
     let mut entered = X;
+    let timed = w.within_its_times();
+    let mut passed = false;
     loop {
-        let Some(slot) = bricks.slot([bx.last, by.last, bz.last]) else {
+        // An occupied brick whose box the walk does not meet is passed over
+        // as an empty one, and one whose box it has passed is left as one;
+        // only by a walk whose first voxel lies within its boundary times
+        // (not so for some rays that start on a face or at a corner of the
+        // grid, rounded), which the boxes' times are.
+        let mut past = f32::INFINITY;
+        let slot = if passed {
+            None
+        } else if !timed {
+            bricks.slot([bx.last, by.last, bz.last])
+        } else {
+            bricks.slot([bx.last, by.last, bz.last]).filter(|&s| {
+                box_exit(&w, [&bx, &by, &bz], &bricks.boxes[s]).is_some_and(|t| {
+                    past = t;
+                    true
+                })
+            })
+        };
+        passed = false;
+        let Some(slot) = slot else {
             work += 1;
             // Out by the first of its faces (the voxel walk's tie rule).
             macro_rules! out {
@@ -624,6 +731,11 @@ pub(crate) fn cast_bricked(
             // Into a new brick: its first voxel along the step.
             let edge = if a.step > 0 { 0 } else { LOCAL };
             if a.c & LOCAL == edge {
+                break;
+            }
+            // Past the brick's box: the rest of the brick is free.
+            if w.t > past {
+                passed = true;
                 break;
             }
         }
@@ -871,6 +983,55 @@ mod tests {
             }
         }
         VoxelGrid::from_labels(spec, labels, 0)
+    }
+
+    /// A ray that starts on a voxel's corner at the grid's top face,
+    /// leaving it at once: the walk's first voxel (clamped into the grid)
+    /// is past the boundary times there, and it is non-free. Such a walk
+    /// never passes a brick over by its box, so the hit at the start is
+    /// found as the full walk finds it.
+    #[test]
+    fn a_walk_that_starts_past_its_times_is_not_cut_short_by_boxes() {
+        // The grid's spec at `size`, its given voxels obstacle; a ray from
+        // `o` along `d` hits `voxel` in the full walk and in the cast alike.
+        let check = |size: f32, dims: [u32; 3], occupied: &[[u32; 3]], o: Vec3, d: Vec3, voxel| {
+            let spec = GridSpec {
+                voxel_size_m: size,
+                min: Vec3::new(-3.7, 11.3, -0.21),
+                dims,
+            };
+            let mut labels = vec![Label::FREE; spec.voxel_count()];
+            for &c in occupied {
+                labels[spec.index(c)] = Label::OBSTACLE;
+            }
+            let grid = VoxelGrid::from_labels(spec, labels, 0);
+            let (slow, _) = grid.cast_reference(o, d, 5.0);
+            assert_eq!(slow.map(|h| h.coords), Some(voxel));
+            let fast = grid.cast(o, d, 5.0);
+            assert_eq!(
+                fast.map(|h| (h.index, h.distance_m.to_bits())),
+                slow.map(|h| (h.index, h.distance_m.to_bits()))
+            );
+        };
+        check(
+            0.05,
+            [24, 24, 24],
+            &[[20, 2, 23]],
+            Vec3::new(-2.7, 11.400001, 0.99000007),
+            Vec3::new(1.0, 0.0, 1.0).normalize(),
+            [20, 2, 23],
+        );
+        // One that clips the grid's corner from outside: it enters in
+        // voxel (23, 8, 16) already past the time it leaves it along y,
+        // and its second voxel, in the next brick, is non-free.
+        check(
+            0.1,
+            [24, 20, 17],
+            &[[23, 7, 16], [23, 5, 15]],
+            Vec3::new(-1.5999999, 12.25, 1.64),
+            Vec3::new(0.81649655, -0.40824828, -0.40824828),
+            [23, 7, 16],
+        );
     }
 
     /// Over empty space the skipping walk does a brick's work where the
