@@ -373,18 +373,28 @@ impl<'a> Planner<'a> {
         self.weights.score(scratch.new_ids())
     }
 
-    /// The view of configuration `q` from `base`, its gain counted into `seen`.
+    /// The view of configuration `q` from `base`, its gain counted into
+    /// `seen`; with `cull` (a bound updated with `seen` or with less of it,
+    /// over clusters that include the view's), casting only the rays that
+    /// can meet unseen surface: the same gain.
     fn view_at(
         &self,
         step: usize,
         base: &Pose2,
         q: &JointVec,
         seen: &mut SeenSet,
+        cull: Option<&IgBound>,
         scratch: &mut IgScratch,
     ) -> PlannedView {
         let camera = base_iso(base) * self.robot.chain.fk(q);
         let c = Candidate { q: *q, camera };
-        let ig = self.ig_of(&c, seen, scratch);
+        let ig = match cull {
+            Some(b) => {
+                let cam = [(c.position(), c.rotation())];
+                marginal_ig_of_all_culled(self.grid, self.bundle, b, &cam, seen, scratch)
+            }
+            None => self.ig_of(&c, seen, scratch),
+        };
         for &id in scratch.new_ids() {
             seen.insert(id);
         }
@@ -409,7 +419,9 @@ impl<'a> Planner<'a> {
     /// frames of their moves, and the best of that wins.
     /// `out_of_time`, asked between chunks of the scan once a candidate is
     /// scored, stops it there with the best so far (the scan goes best
-    /// bound first); the second value says it did.
+    /// bound first); the second value says it did. The third is the bound
+    /// it scored with (updated with `seen`, over the clusters that the
+    /// candidates and their moves' frames can see), when it used one.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn choose(
         &self,
@@ -421,9 +433,9 @@ impl<'a> Planner<'a> {
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
         out_of_time: OutOfTime<'_>,
-    ) -> (Option<usize>, bool) {
+    ) -> (Option<usize>, bool, Option<IgBound>) {
         if cands.is_empty() {
-            return (None, false);
+            return (None, false, None);
         }
         if method == Method::Nearest {
             let n = self.collider.target_boxes.len();
@@ -448,12 +460,13 @@ impl<'a> Planner<'a> {
                     best = (score, k);
                 }
             }
-            return (Some(best.1), false);
+            return (Some(best.1), false, None);
         }
         if self.reference {
             return (
                 Some(self.choose_reference(from, base_next, cands, seen, rng, scratch)),
                 false,
+                None,
             );
         }
         // Best bound first: once the bound of the next candidate is below the
@@ -555,14 +568,14 @@ impl<'a> Planner<'a> {
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
-                return (Some(k), stopped);
+                return (Some(k), stopped, Some(bound));
             }
-            return (Some(pick), stopped);
+            return (Some(pick), stopped, Some(bound));
         }
         if best_ig == 0
             && let Some(k) = self.toward_unseen(cands, seen)
         {
-            return (Some(k), stopped);
+            return (Some(k), stopped, Some(bound));
         }
         ties.sort_unstable();
         let pick = if ties.len() > 1 {
@@ -570,7 +583,7 @@ impl<'a> Planner<'a> {
         } else {
             ties[0]
         };
-        (Some(pick), stopped)
+        (Some(pick), stopped, Some(bound))
     }
 
     /// The view scores of `cands` against `seen`, best bound first: the
@@ -835,7 +848,7 @@ impl<'a> Planner<'a> {
             base: *base_from,
             q: *q_curr,
         };
-        let (pick, cut) = self.choose(
+        let (pick, cut, bound) = self.choose(
             method,
             Some(&from),
             base_next,
@@ -849,8 +862,9 @@ impl<'a> Planner<'a> {
             Some(k) => (cands[k].q, false),
             None => (*q_curr, true),
         };
-        let transit_ig = self.observe_transit(&from, base_next, &q, seen, scratch);
-        let mut v = self.view_at(step, base_next, &q, seen, scratch);
+        let cull = bound.as_ref();
+        let transit_ig = self.observe_transit(&from, base_next, &q, seen, cull, scratch);
+        let mut v = self.view_at(step, base_next, &q, seen, cull, scratch);
         v.transit_ig = transit_ig;
         v.counts = counts;
         v.held = held;
@@ -883,7 +897,7 @@ impl<'a> Planner<'a> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.params.seed);
         let mut scratch = IgScratch::new(self.grid);
         let mut seen = seen;
-        let mut views = vec![self.view_at(0, first, q_start, &mut seen, &mut scratch)];
+        let mut views = vec![self.view_at(0, first, q_start, &mut seen, None, &mut scratch)];
         on_view(&views[0]);
         let nofilter = self.for_greedy(method);
         let (p, choice) = match &nofilter {
@@ -935,7 +949,7 @@ impl<'a> Planner<'a> {
         let greedy_rng = ChaCha8Rng::seed_from_u64(self.params.seed);
         let mut scratch = IgScratch::new(self.grid);
         let mut seen0 = seen;
-        let start = self.view_at(0, &poses[0], q_start, &mut seen0, &mut scratch);
+        let start = self.view_at(0, &poses[0], q_start, &mut seen0, None, &mut scratch);
         on_view(&start);
         let begin = Beam {
             q: *q_start,
@@ -1000,6 +1014,8 @@ impl<'a> Planner<'a> {
         for &(i, ref base) in steps {
             let mut anchor: Option<Child> = None;
             let mut children: Vec<Child> = Vec::new();
+            // Each member's bound, for its children's frames and views.
+            let mut bounds: Vec<Option<IgBound>> = Vec::with_capacity(beams.len());
             for (b, beam) in beams.iter().enumerate() {
                 cands.clear();
                 let rng = if b == 0 {
@@ -1133,6 +1149,7 @@ impl<'a> Planner<'a> {
                         stopped,
                     });
                 }
+                bounds.push((!self.reference).then_some(bound));
             }
             children.sort_by(|a, b| b.total.cmp(&a.total).then(a.beam.cmp(&b.beam)));
             let mut next = Vec::with_capacity(width);
@@ -1147,9 +1164,11 @@ impl<'a> Planner<'a> {
                     base: from_base,
                     q: parent.q,
                 };
-                let transit_ig = self.observe_transit(&from, base, &q, &mut seen, &mut scratch);
+                let cull = bounds[child.beam].as_ref();
+                let transit_ig =
+                    self.observe_transit(&from, base, &q, &mut seen, cull, &mut scratch);
                 let transit_score = self.weights.score(scratch.new_ids());
-                let mut v = self.view_at(i, base, &q, &mut seen, &mut scratch);
+                let mut v = self.view_at(i, base, &q, &mut seen, cull, &mut scratch);
                 v.transit_ig = transit_ig;
                 let score = parent.score + transit_score + self.weights.score(scratch.new_ids());
                 v.counts = child.counts;
@@ -1205,7 +1224,7 @@ impl<'a> Planner<'a> {
     /// The executor feeds its executed views back through this.
     pub fn observe(&self, base: &Pose2, q: &JointVec, seen: &mut SeenSet) -> u32 {
         let mut scratch = IgScratch::new(self.grid);
-        self.view_at(0, base, q, seen, &mut scratch).ig
+        self.view_at(0, base, q, seen, None, &mut scratch).ig
     }
 
     /// The receding window: the views for the next base poses from a

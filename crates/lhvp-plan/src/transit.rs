@@ -149,13 +149,17 @@ impl Planner<'_> {
 
     /// What the transit frames of a move see that `seen` has not: marks
     /// it seen and returns how many voxels that is, their ids left in
-    /// `scratch.new_ids()` (none with `transit_frames` 0).
+    /// `scratch.new_ids()` (none with `transit_frames` 0). With `cull` (a
+    /// bound updated with `seen` or with less of it, over clusters that
+    /// include the frames'), only the rays that can meet unseen surface are
+    /// cast: the same voxels.
     pub(crate) fn observe_transit(
         &self,
         from: &MoveFrom,
         base_to: &Pose2,
         q_to: &JointVec,
         seen: &mut SeenSet,
+        cull: Option<&IgBound>,
         scratch: &mut IgScratch,
     ) -> u32 {
         if self.params.transit_frames == 0 {
@@ -164,7 +168,12 @@ impl Planner<'_> {
         }
         let mut cameras = Vec::with_capacity(self.params.transit_frames);
         self.transit_cameras(from, base_to, q_to, &mut cameras);
-        let n = marginal_ig_of_all(self.grid, self.bundle, &cameras, seen, scratch);
+        let n = match cull {
+            Some(b) => {
+                marginal_ig_of_all_culled(self.grid, self.bundle, b, &cameras, seen, scratch)
+            }
+            None => marginal_ig_of_all(self.grid, self.bundle, &cameras, seen, scratch),
+        };
         for &id in scratch.new_ids() {
             seen.insert(id);
         }
@@ -192,7 +201,7 @@ impl Planner<'_> {
             base: *base_from,
             q: *q_from,
         };
-        self.observe_transit(&from, base_to, q_to, seen, &mut scratch)
+        self.observe_transit(&from, base_to, q_to, seen, None, &mut scratch)
     }
 }
 
