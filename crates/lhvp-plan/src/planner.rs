@@ -768,10 +768,8 @@ impl<'a> Planner<'a> {
 
     /// Among `top` (candidate indices, with their view scores), the best
     /// by the score of the view with the frames of its move, and that
-    /// score; ties by the RNG, in sampling order. Scored on the calling rayon pool's threads
-    /// when there is one (each score is independent of the others); with
-    /// `cull` (a bound updated with `seen`), casting only the rays that can
-    /// meet unseen surface.
+    /// score; ties by the RNG, in sampling order. Scored as
+    /// [`Planner::transit_totals`] scores.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn pick_with_transit(
         &self,
@@ -784,10 +782,30 @@ impl<'a> Planner<'a> {
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
     ) -> (usize, u64) {
+        let totals = self.transit_totals(from, base_next, cands, top, seen, cull, scratch);
+        pick_by_totals(top, &totals, rng)
+    }
+
+    /// The scores of the views of `top` (candidate indices, with their view
+    /// scores) with the frames of their moves, in its order. Scored on the
+    /// calling rayon pool's threads when there is one (each score is
+    /// independent of the others); with `cull` (a bound updated with
+    /// `seen`), casting only the rays that can meet unseen surface.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn transit_totals(
+        &self,
+        from: &MoveFrom,
+        base_next: &Pose2,
+        cands: &[Candidate],
+        top: &[(u64, usize)],
+        seen: &SeenSet,
+        cull: Option<&IgBound>,
+        scratch: &mut IgScratch,
+    ) -> Vec<u64> {
         let score = |s: &mut IgScratch, buf: &mut Vec<_>, k: usize| {
             self.score_with_transit(from, base_next, &cands[k], seen, cull, s, buf)
         };
-        let totals: Vec<u64> = if rayon::current_thread_index().is_some() && !self.reference {
+        if rayon::current_thread_index().is_some() && !self.reference {
             top.par_iter()
                 .map_init(
                     || (IgScratch::new(self.grid), Vec::new()),
@@ -799,21 +817,7 @@ impl<'a> Planner<'a> {
             top.iter()
                 .map(|&(_, k)| score(scratch, &mut buf, k))
                 .collect()
-        };
-        let best = totals.iter().copied().max().unwrap_or(0);
-        let mut ties: Vec<usize> = top
-            .iter()
-            .zip(&totals)
-            .filter(|&(_, &t)| t == best)
-            .map(|(&(_, k), _)| k)
-            .collect();
-        ties.sort_unstable();
-        let pick = if ties.len() > 1 {
-            ties[rng.random_range(0..ties.len())]
-        } else {
-            ties[0]
-        };
-        (pick, best)
+        }
     }
 
     /// One greedy step (Algorithm 2, lines 3–13): from `q_curr` at
@@ -1046,34 +1050,41 @@ impl<'a> Planner<'a> {
                 // Best first; equal gains keep sampling order.
                 scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 if transit && !scored.is_empty() {
+                    // The members: the best by view score, ranked again
+                    // with their moves (each scored once).
+                    scored.truncate(keep.max(width));
+                    let totals = self.transit_totals(
+                        &from,
+                        base,
+                        &cands,
+                        &scored,
+                        &beam.seen,
+                        cull,
+                        &mut scratch,
+                    );
                     // Greedy's choice as `choose` makes it with transit.
                     if b == 0 {
-                        let top = &scored[..keep.min(scored.len())];
-                        let (mut pick, best) = self.pick_with_transit(
-                            &from,
-                            base,
-                            &cands,
-                            top,
-                            &beam.seen,
-                            cull,
-                            &mut greedy_rng,
-                            &mut scratch,
-                        );
+                        let n = keep.min(scored.len());
+                        let (mut pick, best) =
+                            pick_by_totals(&scored[..n], &totals[..n], &mut greedy_rng);
                         if best == 0
                             && let Some(k) = self.toward_unseen(&cands, &beam.seen)
                         {
                             pick = k;
                         }
                         let c = &cands[pick];
-                        let total = self.score_with_transit(
-                            &from,
-                            base,
-                            c,
-                            &beam.seen,
-                            cull,
-                            &mut scratch,
-                            &mut buf,
-                        );
+                        let total = match scored.iter().position(|e| e.1 == pick) {
+                            Some(i) => totals[i],
+                            None => self.score_with_transit(
+                                &from,
+                                base,
+                                c,
+                                &beam.seen,
+                                cull,
+                                &mut scratch,
+                                &mut buf,
+                            ),
+                        };
                         anchor = Some(Child {
                             total: before + total,
                             beam: 0,
@@ -1082,20 +1093,8 @@ impl<'a> Planner<'a> {
                             stopped,
                         });
                     }
-                    // The members: the best by view score, ranked again
-                    // with their moves.
-                    scored.truncate(keep.max(width));
-                    for e in scored.iter_mut() {
-                        let c = &cands[e.1];
-                        e.0 = self.score_with_transit(
-                            &from,
-                            base,
-                            c,
-                            &beam.seen,
-                            cull,
-                            &mut scratch,
-                            &mut buf,
-                        );
+                    for (e, &t) in scored.iter_mut().zip(&totals) {
+                        e.0 = t;
                     }
                     scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 } else if b == 0 {
@@ -1348,4 +1347,23 @@ impl<'a> Planner<'a> {
             out_of_time: stopped,
         }
     }
+}
+
+/// The best of `top` (candidate indices) by `totals` (in its order), and
+/// that total; ties by one draw of `rng`, in sampling order.
+fn pick_by_totals(top: &[(u64, usize)], totals: &[u64], rng: &mut ChaCha8Rng) -> (usize, u64) {
+    let best = totals.iter().copied().max().unwrap_or(0);
+    let mut ties: Vec<usize> = top
+        .iter()
+        .zip(totals)
+        .filter(|&(_, &t)| t == best)
+        .map(|(&(_, k), _)| k)
+        .collect();
+    ties.sort_unstable();
+    let pick = if ties.len() > 1 {
+        ties[rng.random_range(0..ties.len())]
+    } else {
+        ties[0]
+    };
+    (pick, best)
 }
