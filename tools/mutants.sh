@@ -57,7 +57,7 @@ ig) args=(--file crates/lhvp-plan/src/ig.rs --test-package lhvp-plan --test-pack
     baseline=(-p lhvp-plan -p lhvp-tests --lib --test plan) ;;
 transit) args=(--file crates/lhvp-plan/src/transit.rs --file crates/lhvp-plan/src/planner.rs
     --test-package lhvp-tests --cargo-test-arg=--test=plan
-    --re 'transit\.rs|pick_with_transit|toward_unseen|Planner::choose')
+    --re 'transit\.rs|transit_totals|pick_by_totals|toward_unseen|Planner::choose')
     baseline=(-p lhvp-tests --test plan)
     tail=(-- -- transit lookahead seen bit_identical nothing_new greedy_takes) ;;
 pass) args=(--file crates/lhvp-exec/src/pass.rs --test-package lhvp-exec

@@ -555,16 +555,9 @@ impl<'a> Planner<'a> {
             }
         }
         if let Some(from) = from.filter(|_| keep > 1) {
-            let (pick, total) = self.pick_with_transit(
-                from,
-                base_next,
-                cands,
-                &top,
-                seen,
-                Some(&bound),
-                rng,
-                scratch,
-            );
+            let totals =
+                self.transit_totals(from, base_next, cands, &top, seen, Some(&bound), scratch);
+            let (pick, total) = pick_by_totals(&top, &totals, rng);
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
@@ -710,8 +703,8 @@ impl<'a> Planner<'a> {
             let mut top: Vec<(u64, usize)> = scores.iter().copied().zip(0..).collect();
             top.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
             top.truncate(keep);
-            let (pick, total) =
-                self.pick_with_transit(from, base_next, cands, &top, seen, None, rng, scratch);
+            let totals = self.transit_totals(from, base_next, cands, &top, seen, None, scratch);
+            let (pick, total) = pick_by_totals(&top, &totals, rng);
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
@@ -764,26 +757,6 @@ impl<'a> Planner<'a> {
             }
         }
         Some(best.1)
-    }
-
-    /// Among `top` (candidate indices, with their view scores), the best
-    /// by the score of the view with the frames of its move, and that
-    /// score; ties by the RNG, in sampling order. Scored as
-    /// [`Planner::transit_totals`] scores.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn pick_with_transit(
-        &self,
-        from: &MoveFrom,
-        base_next: &Pose2,
-        cands: &[Candidate],
-        top: &[(u64, usize)],
-        seen: &SeenSet,
-        cull: Option<&IgBound>,
-        rng: &mut ChaCha8Rng,
-        scratch: &mut IgScratch,
-    ) -> (usize, u64) {
-        let totals = self.transit_totals(from, base_next, cands, top, seen, cull, scratch);
-        pick_by_totals(top, &totals, rng)
     }
 
     /// The scores of the views of `top` (candidate indices, with their view
@@ -1349,8 +1322,9 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// The best of `top` (candidate indices) by `totals` (in its order), and
-/// that total; ties by one draw of `rng`, in sampling order.
+/// The best of `top` (candidate indices) by `totals` (in its order: the
+/// scores of their views with their moves' frames), and that total; ties
+/// by one draw of `rng`, in sampling order.
 fn pick_by_totals(top: &[(u64, usize)], totals: &[u64], rng: &mut ChaCha8Rng) -> (usize, u64) {
     let best = totals.iter().copied().max().unwrap_or(0);
     let mut ties: Vec<usize> = top
