@@ -985,6 +985,39 @@ mod tests {
         VoxelGrid::from_labels(spec, labels, 0)
     }
 
+    /// A grid of `dims` voxels of `size` m from `min`, free but for
+    /// `voxels`, with `targets` targets.
+    fn grid_of(
+        size: f32,
+        min: Vec3,
+        dims: [u32; 3],
+        voxels: &[([u32; 3], Label)],
+        targets: usize,
+    ) -> VoxelGrid {
+        let spec = GridSpec {
+            voxel_size_m: size,
+            min,
+            dims,
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        for &(c, l) in voxels {
+            labels[spec.index(c)] = l;
+        }
+        VoxelGrid::from_labels(spec, labels, targets)
+    }
+
+    /// The ray from `o` along `d` hits `voxel` in the full walk, and the
+    /// cast hits what it hits, at the same distance to the bit.
+    fn assert_cast_hits(grid: &VoxelGrid, o: Vec3, d: Vec3, voxel: [u32; 3]) {
+        let (slow, _) = grid.cast_reference(o, d, 5.0);
+        assert_eq!(slow.map(|h| h.coords), Some(voxel));
+        let fast = grid.cast(o, d, 5.0);
+        assert_eq!(
+            fast.map(|h| (h.index, h.distance_m.to_bits())),
+            slow.map(|h| (h.index, h.distance_m.to_bits()))
+        );
+    }
+
     /// A ray that starts on a voxel's corner at the grid's top face,
     /// leaving it at once: the walk's first voxel (clamped into the grid)
     /// is past the boundary times there, and it is non-free. Such a walk
@@ -992,46 +1025,110 @@ mod tests {
     /// found as the full walk finds it.
     #[test]
     fn a_walk_that_starts_past_its_times_is_not_cut_short_by_boxes() {
-        // The grid's spec at `size`, its given voxels obstacle; a ray from
-        // `o` along `d` hits `voxel` in the full walk and in the cast alike.
-        let check = |size: f32, dims: [u32; 3], occupied: &[[u32; 3]], o: Vec3, d: Vec3, voxel| {
-            let spec = GridSpec {
-                voxel_size_m: size,
-                min: Vec3::new(-3.7, 11.3, -0.21),
-                dims,
-            };
-            let mut labels = vec![Label::FREE; spec.voxel_count()];
-            for &c in occupied {
-                labels[spec.index(c)] = Label::OBSTACLE;
-            }
-            let grid = VoxelGrid::from_labels(spec, labels, 0);
-            let (slow, _) = grid.cast_reference(o, d, 5.0);
-            assert_eq!(slow.map(|h| h.coords), Some(voxel));
-            let fast = grid.cast(o, d, 5.0);
-            assert_eq!(
-                fast.map(|h| (h.index, h.distance_m.to_bits())),
-                slow.map(|h| (h.index, h.distance_m.to_bits()))
-            );
-        };
-        check(
-            0.05,
-            [24, 24, 24],
-            &[[20, 2, 23]],
+        let min = Vec3::new(-3.7, 11.3, -0.21);
+        let ob = |c| (c, Label::OBSTACLE);
+        let grid = grid_of(0.05, min, [24, 24, 24], &[ob([20, 2, 23])], 0);
+        let d = Vec3::new(1.0, 0.0, 1.0).normalize();
+        assert_cast_hits(
+            &grid,
             Vec3::new(-2.7, 11.400001, 0.99000007),
-            Vec3::new(1.0, 0.0, 1.0).normalize(),
+            d,
             [20, 2, 23],
         );
         // One that clips the grid's corner from outside: it enters in
         // voxel (23, 8, 16) already past the time it leaves it along y,
         // and its second voxel, in the next brick, is non-free.
-        check(
+        let grid = grid_of(
             0.1,
+            min,
             [24, 20, 17],
-            &[[23, 7, 16], [23, 5, 15]],
-            Vec3::new(-1.5999999, 12.25, 1.64),
-            Vec3::new(0.81649655, -0.40824828, -0.40824828),
-            [23, 7, 16],
+            &[ob([23, 7, 16]), ob([23, 5, 15])],
+            0,
         );
+        let o = Vec3::new(-1.5999999, 12.25, 1.64);
+        let d = Vec3::new(0.81649655, -0.40824828, -0.40824828);
+        assert_cast_hits(&grid, o, d, [23, 7, 16]);
+    }
+
+    /// An occupied brick whose box a ray does not meet costs it one brick
+    /// step, as an empty one; one whose box it meets and leaves costs the
+    /// voxels up to just past the box; and a box follows the voxels that
+    /// are cleared: a ray along a 64-voxel row (8 bricks).
+    #[test]
+    fn bricks_are_passed_by_their_boxes() {
+        let o = Vec3::new(0.05, 0.35, 0.35);
+        let grid = |voxels: &[[u32; 3]]| {
+            let v: Vec<_> = voxels.iter().map(|&c| (c, Label::OBSTACLE)).collect();
+            grid_of(0.1, Vec3::ZERO, [64, 8, 8], &v, 0)
+        };
+        // Off the ray, in the corner of brick 2: passed in one step.
+        assert_eq!(
+            grid(&[[20, 7, 7]]).cast_counting(o, Vec3::X, 100.0),
+            (None, 8)
+        );
+        // Either side of the ray (y 2 and 4) in brick 5: the box (x 40 to
+        // 42) is met, so its voxels are walked from x 40, and the brick is
+        // left at x 44, the first voxel entered after the box's end: 5
+        // bricks, 5 voxels, 2 bricks.
+        let g = grid(&[[40, 2, 3], [42, 4, 3]]);
+        assert_eq!(g.cast_counting(o, Vec3::X, 100.0), (None, 12));
+        assert_eq!(g.cast_reference(o, Vec3::X, 100.0), (None, 64));
+        // Cleared: the box shrinks to what is left, and the ray still hits
+        // what is on it.
+        let g = grid(&[[20, 3, 3], [23, 3, 3], [20, 7, 7]]);
+        let spec = *g.spec();
+        let mut b = Bricks::new(&spec, &g.to_labels());
+        b.set([20, 3, 3], Label::FREE);
+        let Some(slot) = b.slot([20, 3, 3]) else {
+            panic!("brick 2 is occupied")
+        };
+        assert_eq!(b.boxes[slot], [4, 3, 3, 7, 7, 7]);
+        let (hit, _) = cast_bricked(&spec, &b, o, Vec3::X, 100.0);
+        assert_eq!(hit.map(|h| h.coords), Some([23, 3, 3]));
+        b.set([23, 3, 3], Label::FREE);
+        assert_eq!(b.boxes[slot], [4, 7, 7, 4, 7, 7]);
+        assert_eq!(cast_bricked(&spec, &b, o, Vec3::X, 100.0), (None, 8));
+        b.set([20, 7, 7], Label::FREE);
+        // Stored still, with no voxel: passed as an empty brick.
+        assert!(b.occupied([20, 7, 7]));
+        assert_eq!(b.boxes[slot], NO_BOX);
+        assert_eq!(cast_bricked(&spec, &b, o, Vec3::X, 100.0), (None, 8));
+    }
+
+    /// At the instant the walk leaves a box's slab along one axis it may
+    /// enter a box voxel along another (the tie rule: y before x): such a
+    /// voxel is still walked. An exact grid, a ray along the xy diagonal
+    /// from voxel (1, 1)'s corner, the box the one voxel (3, 4) that the
+    /// walk enters at corner (4, 4) by its y step.
+    #[test]
+    fn a_box_is_left_only_after_the_instant_it_ends() {
+        let grid = grid_of(
+            0.125,
+            Vec3::ZERO,
+            [16, 16, 8],
+            &[([3, 4, 0], Label::OBSTACLE)],
+            0,
+        );
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        assert_cast_hits(&grid, Vec3::new(0.125, 0.125, 0.0625), d, [3, 4, 0]);
+    }
+
+    /// Each target surface voxel keeps its surface id in its brick's table
+    /// (ids in the grid's flat order); other voxels have none.
+    #[test]
+    fn surface_ids_are_kept_per_voxel() {
+        let t = Label::target(0);
+        let voxels = [
+            ([2, 3, 3], t),
+            ([12, 3, 3], t),
+            ([5, 3, 3], Label::OBSTACLE),
+        ];
+        let grid = grid_of(0.1, Vec3::ZERO, [16, 8, 8], &voxels, 1);
+        assert_eq!(grid.surface_count(), 2);
+        assert_eq!(grid.surface_id_at([2, 3, 3]), Some(0));
+        assert_eq!(grid.surface_id_at([12, 3, 3]), Some(1));
+        assert_eq!(grid.surface_id_at([5, 3, 3]), None);
+        assert_eq!(grid.surface_id_at([6, 3, 3]), None);
     }
 
     /// Over empty space the skipping walk does a brick's work where the
