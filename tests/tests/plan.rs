@@ -306,6 +306,82 @@ fn grouping_the_clusters_changes_neither_the_bound_nor_the_cull() {
     assert!(nonzero > 200, "{nonzero} of 400 views with a bound");
 }
 
+/// A bound restricted to the clusters that cameras within a sphere can see
+/// is the whole bound for every such camera, before any update (every
+/// voxel unseen) and after: cameras anywhere in the sphere and on it,
+/// looking anywhere, as the seen-set grows; and a camera far outside it
+/// gets nothing from it that the whole bound gives.
+#[test]
+fn a_restricted_bound_is_the_whole_bound_for_cameras_in_its_sphere() {
+    let w = world("triangle");
+    let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
+    let whole = lhvp_plan::IgBound::new(&w.grid, 1, 8);
+    let mut seen = SeenSet::new(w.grid.surface_count());
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut rng = ChaCha8Rng::seed_from_u64(55);
+    let unit = |rng: &mut ChaCha8Rng| {
+        Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize_or(Vec3::X)
+    };
+    let (mut da, mut db) = (Vec::new(), Vec::new());
+    let (mut counted, mut cut) = (0, 0);
+    for round in 0..12 {
+        let centre = Vec3::new(
+            rng.random_range(-4.0..4.0),
+            rng.random_range(-4.0..4.0),
+            rng.random_range(0.3..1.8),
+        );
+        let radius = rng.random_range(0.1..2.0);
+        let mut part = whole.restricted(centre, radius, w.bundle.depth_max_m);
+        let mut full = whole.clone();
+        if round > 0 {
+            part.update(&seen, &weights);
+            full.update(&seen, &weights);
+        }
+        for k in 0..60 {
+            let r = if k % 2 == 0 {
+                radius
+            } else {
+                rng.random_range(0.0..radius)
+            };
+            let eye = centre + unit(&mut rng) * r;
+            let rot = look_at(eye, eye + unit(&mut rng));
+            let b = full.bound(&w.bundle, &weights, eye, rot);
+            assert_eq!(
+                part.bound(&w.bundle, &weights, eye, rot),
+                b,
+                "round {round} view {k}"
+            );
+            counted += (b > 0) as usize;
+            assert!(part.ray_depths(&w.bundle, eye, rot, &mut da));
+            assert!(full.ray_depths(&w.bundle, eye, rot, &mut db));
+            assert!(da == db, "round {round} view {k}: the rays' depths differ");
+            marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
+            for &id in scratch.new_ids() {
+                seen.insert(id);
+            }
+        }
+        // Far outside: beyond the depth range of every camera in it.
+        let eye = centre + unit(&mut rng) * (radius + 2.0 * w.bundle.depth_max_m + 0.5);
+        let to = w.collider.target_centre(round % 6);
+        let rot = look_at(eye, to);
+        if full.bound(&w.bundle, &weights, eye, rot) > 0 {
+            assert_eq!(
+                part.bound(&w.bundle, &weights, eye, rot),
+                0,
+                "round {round}"
+            );
+            cut += 1;
+        }
+    }
+    assert!(counted > 200, "{counted} views with a bound");
+    assert!(cut > 0, "no far view to show the restriction");
+}
+
 /// The information gain of a view from first principles: each ray walked
 /// voxel by voxel in f64 by the test's own traversal (the next voxel is the
 /// one whose boundary the ray crosses first), sees the first voxel that is
