@@ -253,6 +253,29 @@ fn culled_ig_finds_exactly_the_references_voxels() {
     }
 }
 
+/// Asserts that two bounds give a camera the same bound and the same rays'
+/// depths, then counts what it sees into `seen`; the bound.
+fn same_bound_then_see(
+    w: &World,
+    weights: &lhvp_plan::IgWeights,
+    bounds: [&lhvp_plan::IgBound; 2],
+    (eye, rot): (Vec3, Quat),
+    seen: &mut SeenSet,
+) -> u64 {
+    let b = bounds[0].bound(&w.bundle, weights, eye, rot);
+    assert_eq!(b, bounds[1].bound(&w.bundle, weights, eye, rot), "at {eye}");
+    let (mut da, mut db) = (Vec::new(), Vec::new());
+    assert!(bounds[0].ray_depths(&w.bundle, eye, rot, &mut da));
+    assert!(bounds[1].ray_depths(&w.bundle, eye, rot, &mut db));
+    assert!(da == db, "at {eye}: the rays' depths differ");
+    let mut scratch = IgScratch::new(&w.grid);
+    marginal_ig(&w.grid, &w.bundle, eye, rot, seen, &mut scratch);
+    for &id in scratch.new_ids() {
+        seen.insert(id);
+    }
+    b
+}
+
 /// Grouping the bound's clusters only passes over, a group at a time,
 /// clusters that no ray can reach: over random views, as the seen-set
 /// grows, the bound and the rays' depths are those of the clusters alone
@@ -271,9 +294,7 @@ fn grouping_the_clusters_changes_neither_the_bound_nor_the_cull() {
         "{clusters} clusters in {groups} groups"
     );
     let mut seen = SeenSet::new(w.grid.surface_count());
-    let mut scratch = IgScratch::new(&w.grid);
     let mut rng = ChaCha8Rng::seed_from_u64(34);
-    let (mut da, mut db) = (Vec::new(), Vec::new());
     let mut nonzero = 0;
     for k in 0..400 {
         if k % 40 == 0 {
@@ -292,16 +313,8 @@ fn grouping_the_clusters_changes_neither_the_bound_nor_the_cull() {
                 rng.random_range(-0.5..0.5),
             );
         let rot = look_at(eye, at);
-        let b = grouped.bound(&w.bundle, &weights, eye, rot);
-        assert_eq!(b, alone.bound(&w.bundle, &weights, eye, rot), "view {k}");
+        let b = same_bound_then_see(&w, &weights, [&grouped, &alone], (eye, rot), &mut seen);
         nonzero += (b > 0) as usize;
-        assert!(grouped.ray_depths(&w.bundle, eye, rot, &mut da));
-        assert!(alone.ray_depths(&w.bundle, eye, rot, &mut db));
-        assert!(da == db, "view {k}: the rays' depths differ");
-        marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
-        for &id in scratch.new_ids() {
-            seen.insert(id);
-        }
     }
     assert!(nonzero > 200, "{nonzero} of 400 views with a bound");
 }
@@ -317,7 +330,6 @@ fn a_restricted_bound_is_the_whole_bound_for_cameras_in_its_sphere() {
     let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
     let whole = lhvp_plan::IgBound::new(&w.grid, 1, 8);
     let mut seen = SeenSet::new(w.grid.surface_count());
-    let mut scratch = IgScratch::new(&w.grid);
     let mut rng = ChaCha8Rng::seed_from_u64(55);
     let unit = |rng: &mut ChaCha8Rng| {
         Vec3::new(
@@ -327,7 +339,6 @@ fn a_restricted_bound_is_the_whole_bound_for_cameras_in_its_sphere() {
         )
         .normalize_or(Vec3::X)
     };
-    let (mut da, mut db) = (Vec::new(), Vec::new());
     let (mut counted, mut cut) = (0, 0);
     for round in 0..12 {
         let centre = Vec3::new(
@@ -350,20 +361,8 @@ fn a_restricted_bound_is_the_whole_bound_for_cameras_in_its_sphere() {
             };
             let eye = centre + unit(&mut rng) * r;
             let rot = look_at(eye, eye + unit(&mut rng));
-            let b = full.bound(&w.bundle, &weights, eye, rot);
-            assert_eq!(
-                part.bound(&w.bundle, &weights, eye, rot),
-                b,
-                "round {round} view {k}"
-            );
+            let b = same_bound_then_see(&w, &weights, [&part, &full], (eye, rot), &mut seen);
             counted += (b > 0) as usize;
-            assert!(part.ray_depths(&w.bundle, eye, rot, &mut da));
-            assert!(full.ray_depths(&w.bundle, eye, rot, &mut db));
-            assert!(da == db, "round {round} view {k}: the rays' depths differ");
-            marginal_ig(&w.grid, &w.bundle, eye, rot, &seen, &mut scratch);
-            for &id in scratch.new_ids() {
-                seen.insert(id);
-            }
         }
         // Far outside: beyond the depth range of every camera in it.
         let eye = centre + unit(&mut rng) * (radius + 2.0 * w.bundle.depth_max_m + 0.5);
