@@ -381,11 +381,31 @@ struct Eye {
     cos_cone: f32,
     sin_cone: f32,
     wide: bool,
+    /// With a pixel grid: the inward unit normals of the four planes
+    /// through the eye that bound the image's rays (its first and last
+    /// columns and rows), in the map frame. Every ray lies in the pyramid
+    /// they enclose, which the cone only circumscribes.
+    planes: Option<[Vec3; 4]>,
+    /// How far a sphere may reach past a plane and still count, for
+    /// rounding.
+    pad: f32,
 }
 
 impl Eye {
     fn new(bundle: &RayBundle, position: Vec3, rotation: Quat) -> Self {
         let cone = bundle.cone_half_angle_rad;
+        let planes = bundle.pixels.as_ref().and_then(|px| {
+            let (x0, x1) = (px.tan_x.first()?.0, px.tan_x.last()?.1);
+            let (y0, y1) = (px.tan_y.first()?.0, px.tan_y.last()?.1);
+            // x / z >= x0 is x - x0 z >= 0, and so on.
+            let n = [
+                Vec3::new(1.0, 0.0, -x0),
+                Vec3::new(-1.0, 0.0, x1),
+                Vec3::new(0.0, 1.0, -y0),
+                Vec3::new(0.0, -1.0, y1),
+            ];
+            (x1 > x0 && y1 > y0).then(|| n.map(|n| rotation * n.normalize()))
+        });
         Self {
             position,
             axis: rotation * Vec3::Z,
@@ -393,6 +413,8 @@ impl Eye {
             cos_cone: cone.cos(),
             sin_cone: cone.sin(),
             wide: cone >= std::f32::consts::FRAC_PI_2,
+            planes,
+            pad: 1e-4 * (1.0 + bundle.depth_max_m),
         }
     }
 }
@@ -441,6 +463,12 @@ impl Spheres {
             || (f & 32 != 0 && to.z > -r);
         if !faces {
             return false;
+        }
+        if let Some(planes) = &eye.planes {
+            // A ray's point in the sphere lies in the pyramid, so the
+            // sphere reaches into each plane's half-space.
+            let reach = -(r + eye.pad);
+            return planes.iter().all(|n| to.dot(*n) >= reach);
         }
         let d = d2.sqrt();
         if d <= r || eye.wide {
@@ -837,5 +865,41 @@ mod tests {
         // though it lies in range and in the cone.
         let behind = p - Vec3::new(1.0, 0.0, 0.0);
         assert_eq!(bound_from(behind, p - behind), 0);
+    }
+
+    /// With a pixel grid, the bound keeps what lies in the pyramid of the
+    /// image's rays, not the cone around it: a 60° x 46.8° camera's cone
+    /// reaches 35.8° off its axis (to the image's corners), its pyramid
+    /// 29.6° to the side (its last column's rays).
+    #[test]
+    fn with_a_pixel_grid_the_bound_keeps_the_image_pyramid_not_its_cone() {
+        let (bound, weights, p) = walled_voxel();
+        let camera =
+            Camera::from_fov(64, 48, 60.0, 46.8, 0.1, 3.0).unwrap_or_else(|e| panic!("{e}"));
+        let bundle = RayBundle::new(&camera);
+        let cone = RayBundle {
+            pixels: None,
+            ..bundle.clone()
+        };
+        assert!((bundle.cone_half_angle_rad.to_degrees() - 35.5).abs() < 0.5);
+        let eye = p + Vec3::new(2.5, 0.0, 0.0);
+        // Looking at the voxel turned `deg` about the vertical (to the
+        // image's side), the image's rows level.
+        let turned = |deg: f32| {
+            let z = Quat::from_rotation_z(deg.to_radians()) * (p - eye).normalize();
+            let y = Vec3::NEG_Z;
+            Quat::from_mat3(&glam::Mat3::from_cols(y.cross(z), y, z))
+        };
+        let of = |b: &RayBundle, deg: f32| bound.bound(b, &weights, eye, turned(deg));
+        // The voxel's angular radius is 2.0°.
+        for deg in [0.0, 20.0, -27.0, 31.0, -31.0] {
+            assert_eq!(of(&bundle, deg), 1, "{deg}° to the side, in the pyramid");
+        }
+        for deg in [32.0, -32.0, 36.0] {
+            assert_eq!(of(&bundle, deg), 0, "{deg}° to the side, out of it");
+            assert_eq!(of(&cone, deg), 1, "{deg}° to the side, in the cone");
+        }
+        assert_eq!(of(&cone, 38.5), 0, "out of the cone too");
+        assert_eq!(of(&bundle, 180.0), 0, "behind the eye");
     }
 }
