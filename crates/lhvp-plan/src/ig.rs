@@ -81,8 +81,68 @@ pub struct RayBundle {
 /// increasing).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PixelGrid {
-    tan_x: Vec<(f32, f32)>,
-    tan_y: Vec<(f32, f32)>,
+    tan_x: Tans,
+    tan_y: Tans,
+}
+
+/// The tangent ranges of a pixel grid's columns (or rows), increasing, and
+/// the line through their first and last starts, which finds a tangent's
+/// column in a step or two on a pinhole camera's even spacing (and still
+/// exactly, if more slowly, on any other).
+#[derive(Clone, Debug, PartialEq)]
+struct Tans {
+    ranges: Vec<(f32, f32)>,
+    first: f32,
+    per_tan: f32,
+}
+
+impl Tans {
+    fn new(ranges: Vec<(f32, f32)>) -> Self {
+        let n = ranges.len();
+        let (first, last) = match (ranges.first(), ranges.last()) {
+            (Some(a), Some(b)) => (a.0, b.0),
+            _ => (0.0, 0.0),
+        };
+        let per_tan = if n > 1 && last > first {
+            (n - 1) as f32 / (last - first)
+        } else {
+            0.0
+        };
+        Self {
+            ranges,
+            first,
+            per_tan,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.ranges.len()
+    }
+
+    /// The first index whose range fails `before` (which holds for a
+    /// prefix of the ranges): `partition_point`, started from the line's
+    /// guess at tangent `t`.
+    #[inline(always)]
+    fn point(&self, t: f32, before: impl Fn(&(f32, f32)) -> bool) -> usize {
+        let r = &self.ranges;
+        // A NaN or infinite guess casts to 0 or saturates, then is clamped.
+        let mut i = (((t - self.first) * self.per_tan) as i64).clamp(0, r.len() as i64) as usize;
+        while i > 0 && !before(&r[i - 1]) {
+            i -= 1;
+        }
+        while i < r.len() && before(&r[i]) {
+            i += 1;
+        }
+        i
+    }
+
+    /// The columns (or rows) whose range meets `[lo, hi]`.
+    #[inline(always)]
+    fn span(&self, lo: f32, hi: f32) -> std::ops::Range<usize> {
+        let a = self.point(lo, |t| t.1 < lo);
+        let b = self.point(hi, |t| t.0 <= hi);
+        a..b.max(a)
+    }
 }
 
 impl RayBundle {
@@ -107,17 +167,11 @@ impl RayBundle {
             depth_min_m: camera.depth_min_m,
             depth_max_m: camera.depth_max_m,
             cone_half_angle_rad: min_cos.clamp(-1.0, 1.0).acos(),
-            pixels: (w * h > 0).then_some(PixelGrid { tan_x, tan_y }),
+            pixels: (w * h > 0).then(|| PixelGrid {
+                tan_x: Tans::new(tan_x),
+                tan_y: Tans::new(tan_y),
+            }),
         }
-    }
-}
-
-impl PixelGrid {
-    /// The columns (or rows, from `tans`) whose range meets `[lo, hi]`.
-    fn span(tans: &[(f32, f32)], lo: f32, hi: f32) -> std::ops::Range<usize> {
-        let a = tans.partition_point(|t| t.1 < lo);
-        let b = tans.partition_point(|t| t.0 <= hi);
-        a..b.max(a)
     }
 }
 
@@ -395,8 +449,8 @@ impl Eye {
     fn new(bundle: &RayBundle, position: Vec3, rotation: Quat) -> Self {
         let cone = bundle.cone_half_angle_rad;
         let planes = bundle.pixels.as_ref().and_then(|px| {
-            let (x0, x1) = (px.tan_x.first()?.0, px.tan_x.last()?.1);
-            let (y0, y1) = (px.tan_y.first()?.0, px.tan_y.last()?.1);
+            let (x0, x1) = (px.tan_x.ranges.first()?.0, px.tan_x.ranges.last()?.1);
+            let (y0, y1) = (px.tan_y.ranges.first()?.0, px.tan_y.ranges.last()?.1);
             // x / z >= x0 is x - x0 z >= 0, and so on.
             let n = [
                 Vec3::new(1.0, 0.0, -x0),
@@ -699,7 +753,7 @@ impl IgBound {
         let cols = px.tan_x.len();
         depth.clear();
         depth.resize(bundle.dirs.len(), 0.0);
-        let to_cam = rotation.inverse();
+        let to_cam = glam::Mat3::from_quat(rotation.inverse());
         let max = bundle.depth_max_m;
         let eye = Eye::new(bundle, position, rotation);
         self.for_each_visible(&eye, |k, _| {
@@ -735,8 +789,8 @@ impl IgBound {
             };
             let (x0, x1) = extent(c.x);
             let (y0, y1) = extent(c.y);
-            let us = PixelGrid::span(&px.tan_x, x0, x1);
-            for v in PixelGrid::span(&px.tan_y, y0, y1) {
+            let us = px.tan_x.span(x0, x1);
+            for v in px.tan_y.span(y0, y1) {
                 for d in &mut depth[v * cols + us.start..v * cols + us.end] {
                     *d = d.max(far);
                 }
