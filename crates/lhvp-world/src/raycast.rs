@@ -286,27 +286,23 @@ struct Axis {
 }
 
 impl Axis {
-    /// Axis `k` of a ray from `origin` along `dir` (`inv` its inverse) in
-    /// the grid `spec`, starting in voxel coordinate `c`, whose flat index
-    /// changes by `stride` per voxel along the axis.
+    /// An axis of a ray from `o` along `d` (`inv` its inverse), in a grid
+    /// starting at `gmin` with `dim` voxels of `size` along it, starting in
+    /// voxel coordinate `c`, whose flat index changes by `stride` per voxel
+    /// along the axis.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn new(
-        spec: &GridSpec,
-        k: usize,
-        origin: Vec3,
-        dir: Vec3,
-        inv: Vec3,
+        o: f32,
+        d: f32,
+        inv: f32,
+        gmin: f32,
+        size: f32,
+        dim: i32,
         c: i32,
         stride: isize,
     ) -> Self {
-        let (o, d, inv) = (origin[k], dir[k], inv[k]);
-        let (gmin, size, dim) = (spec.min[k], spec.voxel_size_m, spec.dims[k] as i32);
-        let step = if d > 0.0 {
-            1
-        } else if d < 0.0 {
-            -1
-        } else {
-            0
-        };
+        let step = (d > 0.0) as i32 - (d < 0.0) as i32;
         let (a, b) = if step == 0 {
             (0.0, f32::INFINITY)
         } else {
@@ -467,7 +463,7 @@ fn before(ta: f32, a: u8, tb: f32, b: u8) -> bool {
 impl Walk {
     /// The walk of a ray from `origin` along unit `dir` for `max_m`
     /// metres, from where it enters the grid; `None` when it never does.
-    #[inline]
+    #[inline(always)]
     fn start(spec: &GridSpec, origin: Vec3, dir: Vec3, max_m: f32) -> Option<Self> {
         let s = spec.voxel_size_m;
         let gmin = spec.min;
@@ -477,34 +473,41 @@ impl Walk {
         let t2 = (gmax - origin) * inv;
         let tmin = t1.min(t2);
         let tmax = t1.max(t2);
-        // NaN-safe (a zero direction component gives ±inf/NaN): fold by hand.
+        // NaN-safe (a zero direction component gives ±inf/NaN): by hand,
+        // axis by axis.
         let mut t_enter = 0.0f32;
         let mut t_exit = max_m;
-        for k in 0..3 {
-            if dir[k] == 0.0 {
-                if origin[k] < gmin[k] || origin[k] >= gmax[k] {
-                    return None;
+        macro_rules! clip {
+            ($k:ident) => {
+                if dir.$k == 0.0 {
+                    if origin.$k < gmin.$k || origin.$k >= gmax.$k {
+                        return None;
+                    }
+                } else {
+                    t_enter = t_enter.max(tmin.$k);
+                    t_exit = t_exit.min(tmax.$k);
                 }
-            } else {
-                t_enter = t_enter.max(tmin[k]);
-                t_exit = t_exit.min(tmax[k]);
-            }
+            };
         }
+        clip!(x);
+        clip!(y);
+        clip!(z);
         if t_enter > t_exit || t_enter.is_nan() || t_exit.is_nan() {
             return None;
         }
         let rel = (origin + dir * t_enter - gmin) / s;
-        let dims = spec.dims.map(|n| n as i32);
-        let c = [0, 1, 2].map(|k| (rel[k] as i32).clamp(0, dims[k] - 1));
-        let strides = [1, dims[0] as isize, dims[0] as isize * dims[1] as isize];
-        let axis = |k: usize| Axis::new(spec, k, origin, dir, inv, c[k], strides[k]);
+        let [nx, ny, nz] = spec.dims.map(|n| n as i32);
+        let (cx, cy, cz) = (
+            (rel.x as i32).clamp(0, nx - 1),
+            (rel.y as i32).clamp(0, ny - 1),
+            (rel.z as i32).clamp(0, nz - 1),
+        );
+        let (sy, sz) = (nx as isize, nx as isize * ny as isize);
         Some(Self {
-            x: axis(0),
-            y: axis(1),
-            z: axis(2),
-            idx: c[0] as isize * strides[0]
-                + c[1] as isize * strides[1]
-                + c[2] as isize * strides[2],
+            x: Axis::new(origin.x, dir.x, inv.x, gmin.x, s, nx, cx, 1),
+            y: Axis::new(origin.y, dir.y, inv.y, gmin.y, s, ny, cy, sy),
+            z: Axis::new(origin.z, dir.z, inv.z, gmin.z, s, nz, cz, sz),
+            idx: cx as isize + cy as isize * sy + cz as isize * sz,
             t: t_enter,
             t_exit,
         })
@@ -651,6 +654,15 @@ pub(crate) fn cast_bricked(
     let mut entered = X;
     let timed = w.within_its_times();
     let mut passed = false;
+    // The brick's flat index, and its change for a brick on along each
+    // axis.
+    let mut brick = bricks.index([bx.last, by.last, bz.last]);
+    let [sx, sy, _] = bricks.dims.map(|n| n as isize);
+    let bstep = [
+        w.x.step as isize,
+        w.y.step as isize * sx,
+        w.z.step as isize * sx * sy,
+    ];
     loop {
         // An occupied brick whose box the walk does not meet is passed over
         // as an empty one, and one whose box it has passed is left as one;
@@ -658,12 +670,13 @@ pub(crate) fn cast_bricked(
         // (not so for some rays that start on a face or at a corner of the
         // grid, rounded), which the boxes' times are.
         let mut past = f32::INFINITY;
-        let slot = if passed {
+        let raw = bricks.slot[brick];
+        let slot = if passed || raw == EMPTY {
             None
         } else if !timed {
-            bricks.slot([bx.last, by.last, bz.last])
+            Some(raw as usize)
         } else {
-            bricks.slot([bx.last, by.last, bz.last]).filter(|&s| {
+            Some(raw as usize).filter(|&s| {
                 box_exit(&w, [&bx, &by, &bz], &bricks.boxes[s]).is_some_and(|t| {
                     past = t;
                     true
@@ -682,6 +695,7 @@ pub(crate) fn cast_bricked(
                     }
                     w.t = t;
                     entered = $k;
+                    brick = brick.wrapping_add_signed(bstep[$k as usize]);
                 }};
             }
             if bx.next < by.next && bx.next < bz.next {
@@ -744,6 +758,7 @@ pub(crate) fn cast_bricked(
             BrickAxis::of(&w.y),
             BrickAxis::of(&w.z),
         );
+        brick = bricks.index([bx.last, by.last, bz.last]);
         synced = true;
     }
 }
