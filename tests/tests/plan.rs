@@ -176,12 +176,14 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
 /// The gain that casts only the rays that can meet unseen surface, each
 /// only as far as it can, finds exactly the reference's voxels: random
 /// views (some from inside the targets' boxes, some looking away), one
-/// camera and several, as the seen-set grows; and it casts fewer rays.
+/// camera and several, as the seen-set grows; and it casts fewer rays. One
+/// camera's score held to a floor is its score, or `None` below the floor.
 #[test]
 fn culled_ig_finds_exactly_the_references_voxels() {
     for layout in ["triangle", "linear"] {
         let w = world(layout);
         let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
+        let per_target = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::PerTarget);
         let mut bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
         let mut scratch = IgScratch::new(&w.grid);
         let mut seen = SeenSet::new(w.grid.surface_count());
@@ -228,6 +230,28 @@ fn culled_ig_finds_exactly_the_references_voxels() {
                 .flat_map(|(e, r)| checked_reference(&w, *e, *r, &seen))
                 .collect();
             assert_eq!(ids, reference, "{layout} view {k}");
+            if n == 1 {
+                // The score held to a floor: the score when it reaches the
+                // floor, under either weighting, and `None` when not.
+                for wt in [&weights, &per_target] {
+                    let score = wt.score(&reference.iter().copied().collect::<Vec<_>>());
+                    for floor in [0, score / 2, score, score + 1, 2 * score + 7] {
+                        let got = lhvp_plan::ig::marginal_score_culled(
+                            &w.grid,
+                            &w.bundle,
+                            &bound,
+                            wt,
+                            cams[0].0,
+                            cams[0].1,
+                            &seen,
+                            floor,
+                            &mut scratch,
+                        );
+                        let want = (score >= floor).then_some(score);
+                        assert_eq!(got, want, "{layout} view {k}, floor {floor}");
+                    }
+                }
+            }
             found += ids.len();
             for (e, r) in &cams[..n] {
                 assert!(bound.ray_depths(&w.bundle, *e, *r, &mut depths));

@@ -263,14 +263,17 @@ impl IgScratch {
         self.new_ids.clear();
     }
 
-    /// Count surface id `id`, once per evaluation.
+    /// Count surface id `id`, once per evaluation; true when it is new to
+    /// it.
     #[inline]
-    fn count(&mut self, id: u32) {
+    fn count(&mut self, id: u32) -> bool {
         let (w, b) = (id as usize / 64, 1u64 << (id % 64));
-        if self.marked[w] & b == 0 {
+        let new = self.marked[w] & b == 0;
+        if new {
             self.marked[w] |= b;
             self.new_ids.push(id);
         }
+        new
     }
 
     /// Buffers for a grid.
@@ -377,6 +380,67 @@ pub fn marginal_ig_of_all_culled(
     }
     scratch.depth = depth;
     scratch.new_ids.len() as u32
+}
+
+/// The marginal score of one camera (its new voxels, each by its weight),
+/// as [`marginal_ig_of_all_culled`] finds them, if it is at least `floor`;
+/// `None` once the rays left to cast cannot bring it there (each meets at
+/// most one voxel, worth at most the largest weight), which is what a scan
+/// for the best scores needs to know of the others. With `Some`, the ids
+/// are left in `scratch.new_ids` as [`marginal_ig_of_all_culled`] leaves
+/// them; with `None`, some of them.
+#[allow(clippy::too_many_arguments)]
+pub fn marginal_score_culled(
+    grid: &VoxelGrid,
+    bundle: &RayBundle,
+    bound: &IgBound,
+    weights: &IgWeights,
+    position: Vec3,
+    rotation: Quat,
+    seen: &SeenSet,
+    floor: u64,
+    scratch: &mut IgScratch,
+) -> Option<u64> {
+    if bundle.pixels.is_none() {
+        marginal_ig_of_all(grid, bundle, &[(position, rotation)], seen, scratch);
+        let score = weights.score(scratch.new_ids());
+        return (score >= floor).then_some(score);
+    }
+    scratch.begin();
+    let mut depth = std::mem::take(&mut scratch.depth);
+    let mut score = 0u64;
+    let mut out = false;
+    if bound.ray_depths(bundle, position, rotation, &mut depth) {
+        let mut left = depth.iter().filter(|&&f| f >= bundle.depth_min_m).count() as u64;
+        let wmax = weights.max();
+        for (d, &far) in bundle.dirs.iter().zip(&depth) {
+            if score.saturating_add(left.saturating_mul(wmax)) < floor {
+                out = true;
+                break;
+            }
+            if far < bundle.depth_min_m {
+                continue;
+            }
+            left -= 1;
+            let Some(hit) = grid.cast(position, rotation * *d, far) else {
+                continue;
+            };
+            if hit.distance_m < bundle.depth_min_m {
+                continue;
+            }
+            let Some(id) = grid.surface_id_at(hit.coords) else {
+                continue;
+            };
+            if seen.contains(id) {
+                continue;
+            }
+            if scratch.count(id) {
+                score += weights.of(id);
+            }
+        }
+    }
+    scratch.depth = depth;
+    (!out && score >= floor).then_some(score)
 }
 
 /// An upper bound on any view's marginal score, for pruning: the target

@@ -15,6 +15,7 @@ use crate::collider::SceneCollider;
 use crate::error::PlanError;
 use crate::ig::{
     IgBound, IgScratch, IgWeights, RayBundle, SeenSet, marginal_ig, marginal_ig_of_all_culled,
+    marginal_score_culled,
 };
 use crate::params::PlannerParams;
 use crate::transit::MoveFrom;
@@ -373,6 +374,33 @@ impl<'a> Planner<'a> {
         self.weights.score(scratch.new_ids())
     }
 
+    /// [`Planner::score_of`] when it is at least `floor`, else `None` (then
+    /// possibly found without casting every ray: with `cull`, a camera's
+    /// scan stops once its rays left cannot reach `floor`).
+    fn score_at_least(
+        &self,
+        c: &Candidate,
+        seen: &SeenSet,
+        cull: Option<&IgBound>,
+        floor: u64,
+        scratch: &mut IgScratch,
+    ) -> Option<u64> {
+        match cull {
+            Some(b) => marginal_score_culled(
+                self.grid,
+                self.bundle,
+                b,
+                &self.weights,
+                c.position(),
+                c.rotation(),
+                seen,
+                floor,
+                scratch,
+            ),
+            None => Some(self.score_of(c, seen, None, scratch)).filter(|&s| s >= floor),
+        }
+    }
+
     /// The view of configuration `q` from `base`, its gain counted into
     /// `seen`; with `cull` (a bound updated with `seen` or with less of it,
     /// over clusters that include the view's), casting only the rays that
@@ -521,23 +549,32 @@ impl<'a> Planner<'a> {
                 break;
             }
             scores.clear();
+            // A candidate found below the floor cannot be kept (the floor
+            // only rises along the scan), so its scan may stop there.
+            let least = if full(&top, &ties) {
+                floor(&top, best_ig)
+            } else {
+                0
+            };
             if threads > 1 {
                 part.par_iter()
                     .map_init(
                         || IgScratch::new(self.grid),
-                        |s, &(_, k)| self.score_of(&cands[k], seen, Some(&bound), s),
+                        |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(&bound), least, s),
                     )
                     .collect_into_vec(&mut scores);
             } else {
-                scores.extend(
-                    part.iter()
-                        .map(|&(_, k)| self.score_of(&cands[k], seen, Some(&bound), scratch)),
-                );
+                scores.extend(part.iter().map(|&(_, k)| {
+                    self.score_at_least(&cands[k], seen, Some(&bound), least, scratch)
+                }));
             }
             for (&(ub, k), &ig) in part.iter().zip(&scores) {
                 if full(&top, &ties) && ub < floor(&top, best_ig) {
                     break 'scan;
                 }
+                let Some(ig) = ig else {
+                    continue;
+                };
                 if keep > 1 {
                     let at = top.partition_point(|t| t.0 > ig || (t.0 == ig && t.1 < k));
                     if at < keep {
@@ -603,10 +640,15 @@ impl<'a> Planner<'a> {
         // The best `n` scores so far, descending.
         let mut top: Vec<u64> = Vec::with_capacity(n + 1);
         for (ub, k) in order {
-            if top.len() >= n.max(1) && ub < top[top.len() - 1] {
+            let full = top.len() >= n.max(1);
+            if full && ub < top[top.len() - 1] {
                 break;
             }
-            let ig = self.score_of(&cands[k], seen, Some(bound), scratch);
+            // Below the `n`-th best so far, it cannot be one of the best.
+            let least = if full { top[top.len() - 1] } else { 0 };
+            let Some(ig) = self.score_at_least(&cands[k], seen, Some(bound), least, scratch) else {
+                continue;
+            };
             out[k] = Some(ig);
             let at = top.partition_point(|&t| t >= ig);
             if at < n.max(1) {
