@@ -286,10 +286,17 @@ impl IgScratch {
     }
 }
 
-/// The surface id a ray from `origin` along unit `dir` sees, if any.
+/// The surface id a ray from `origin` along unit `dir` sees within `far`
+/// metres (and not nearer than the bundle's nearest depth), if any.
 #[inline]
-fn seen_by_ray(grid: &VoxelGrid, bundle: &RayBundle, origin: Vec3, dir: Vec3) -> Option<u32> {
-    let hit = grid.cast(origin, dir, bundle.depth_max_m)?;
+fn seen_by_ray(
+    grid: &VoxelGrid,
+    bundle: &RayBundle,
+    origin: Vec3,
+    dir: Vec3,
+    far: f32,
+) -> Option<u32> {
+    let hit = grid.cast(origin, dir, far)?;
     if hit.distance_m < bundle.depth_min_m {
         return None;
     }
@@ -324,7 +331,8 @@ pub fn marginal_ig_of_all(
     scratch.begin();
     for &(position, rotation) in cameras {
         for d in &bundle.dirs {
-            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d) else {
+            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d, bundle.depth_max_m)
+            else {
                 continue;
             };
             if seen.contains(id) {
@@ -363,18 +371,11 @@ pub fn marginal_ig_of_all_culled(
             if far < bundle.depth_min_m {
                 continue;
             }
-            let Some(hit) = grid.cast(position, rotation * *d, far) else {
+            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d, far)
+                .filter(|&id| !seen.contains(id))
+            else {
                 continue;
             };
-            if hit.distance_m < bundle.depth_min_m {
-                continue;
-            }
-            let Some(id) = grid.surface_id_at(hit.coords) else {
-                continue;
-            };
-            if seen.contains(id) {
-                continue;
-            }
             scratch.count(id);
         }
     }
@@ -422,18 +423,11 @@ pub fn marginal_score_culled(
                 continue;
             }
             left -= 1;
-            let Some(hit) = grid.cast(position, rotation * *d, far) else {
+            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d, far)
+                .filter(|&id| !seen.contains(id))
+            else {
                 continue;
             };
-            if hit.distance_m < bundle.depth_min_m {
-                continue;
-            }
-            let Some(id) = grid.surface_id_at(hit.coords) else {
-                continue;
-            };
-            if seen.contains(id) {
-                continue;
-            }
             if scratch.count(id) {
                 score += weights.of(id);
             }
@@ -891,7 +885,7 @@ pub fn marginal_ig_reference(
     bundle
         .dirs
         .iter()
-        .filter_map(|d| seen_by_ray(grid, bundle, position, rotation * *d))
+        .filter_map(|d| seen_by_ray(grid, bundle, position, rotation * *d, bundle.depth_max_m))
         .filter(|id| !seen.contains(*id))
         .collect()
 }
