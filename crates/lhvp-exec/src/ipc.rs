@@ -431,7 +431,7 @@ pub struct RunLatency {
     /// Receive errors from iceoryx2 on the tick's subscribers.
     pub receive_errors: u64,
     /// Allocations on the tick thread its pool could not serve (0 when the
-    /// binary installs `tick_alloc::TickAlloc`, as `lhvp` does).
+    /// binary installs `lhvp_tick_alloc::TickAlloc`, as `lhvp` does).
     pub tick_alloc_fallbacks: u64,
     /// Why streaming ended ([`StopCause`]).
     pub stop_cause: String,
@@ -507,7 +507,7 @@ pub fn run_executor(
     // records: they reach setpoints.csv through this ring (10 s of them;
     // the brake takes about one).
     let (mut late_tx, late_rx) =
-        crate::tick_alloc::resident_ring::<SetpointRow>((10.0 * exec_cfg.tick_hz).ceil() as usize);
+        lhvp_tick_alloc::resident_ring::<SetpointRow>((10.0 * exec_cfg.tick_hz).ceil() as usize);
     let setpoint_rows = AtomicU64::new(0);
     let rjob = RecorderJob {
         mcap: create("recording.mcap")?,
@@ -521,7 +521,7 @@ pub fn run_executor(
         expected_plans: 2 * poses.len() + 8,
     };
     let (mut tick_side, worker_side) = handoff(3, 1.0 / exec_cfg.tick_hz, max_traj_s);
-    let (mut rec_tx, rec_rx) = crate::tick_alloc::resident_ring::<TickRecord>(16_384);
+    let (mut rec_tx, rec_rx) = lhvp_tick_alloc::resident_ring::<TickRecord>(16_384);
     let (log_tx, log_rx) = std::sync::mpsc::channel();
     let stop_worker = AtomicBool::new(false);
     let stop_recorder = AtomicBool::new(false);
@@ -542,8 +542,8 @@ pub fn run_executor(
     // Reserved and resident before the start: the tick pushes into these
     // without allocating or a page fault (at most a settled and a new view
     // per base pose).
-    let mut views = crate::tick_alloc::resident_vec(2 * poses.len() + 8);
-    let mut executed = crate::tick_alloc::resident_vec(2 * poses.len() + 8);
+    let mut views = lhvp_tick_alloc::resident_vec(2 * poses.len() + 8);
+    let mut executed = lhvp_tick_alloc::resident_vec(2 * poses.len() + 8);
     let job = WorkerJob {
         planner: &planner,
         method: cfg.method,
@@ -701,7 +701,7 @@ pub fn run_executor(
             let mut stopping_since: Option<u64> = None;
             let mut last_wake: Option<u64> = None;
             let probe = cfg.tick_probe.unwrap_or(|_| {});
-            crate::tick_alloc::mark_tick_thread(true);
+            lhvp_tick_alloc::mark_tick_thread(true);
             loop {
                 probe(false);
                 deadline += period;
@@ -936,11 +936,11 @@ pub fn run_executor(
                 }
             }
         }));
-        crate::tick_alloc::mark_tick_thread(false);
+        lhvp_tick_alloc::mark_tick_thread(false);
         if let Some(probe) = cfg.tick_probe {
             probe(false);
         }
-        lat.tick_alloc_fallbacks = crate::tick_alloc::tick_fallbacks();
+        lat.tick_alloc_fallbacks = lhvp_tick_alloc::tick_fallbacks();
         if looped.is_err() {
             cause = Some(StopCause::TickPanicked);
             if let Some(m) = last_sent {

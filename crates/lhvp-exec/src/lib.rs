@@ -20,8 +20,8 @@
 //! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
 //!   the mock base and mock arm as processes.
 //! - [`soak`]: the simulated patrol again and again with random faults.
-//! - [`tick_alloc`]: the tick thread's pool in front of the global
-//!   allocator (iceoryx2 allocates a small shared state per sample).
+//!
+//! The tick thread's allocator is `lhvp-tick-alloc`'s.
 
 pub mod executor;
 pub mod ipc;
@@ -33,7 +33,6 @@ pub mod sim;
 pub mod soak;
 pub mod telemetry;
 pub mod tick;
-pub mod tick_alloc;
 pub mod wire;
 pub mod worker;
 

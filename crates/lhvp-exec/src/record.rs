@@ -369,7 +369,7 @@ pub fn run_recorder<W: Write + Seek>(
     // Plans logged and not yet written; of every plan, what the run's files
     // need; the last plan written (they are handed over in request order).
     let mut logs: BTreeMap<u64, PlanLog> = BTreeMap::new();
-    let mut done: Vec<PlanDone> = crate::tick_alloc::resident_vec(job.expected_plans);
+    let mut done: Vec<PlanDone> = lhvp_tick_alloc::resident_vec(job.expected_plans);
     let mut last_written: Option<u64> = None;
     let mut last_q: Option<JointVec> = None;
     let (mut n_ticks, mut n_plans) = (0u64, 0u32);

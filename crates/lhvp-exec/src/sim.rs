@@ -427,7 +427,7 @@ pub fn run_sim<W: Write + Seek + Send>(
     }
 
     let (mut tick_side, worker_side) = handoff(3, dt, max_traj_s);
-    let (mut rec_tx, rec_rx) = crate::tick_alloc::resident_ring::<TickRecord>(8192);
+    let (mut rec_tx, rec_rx) = lhvp_tick_alloc::resident_ring::<TickRecord>(8192);
     let (log_tx, log_rx) = std::sync::mpsc::channel();
     let stop_worker = AtomicBool::new(false);
     let stop_recorder = AtomicBool::new(false);

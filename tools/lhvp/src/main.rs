@@ -156,8 +156,8 @@ fn given(m: Option<&clap::ArgMatches>) -> std::collections::BTreeSet<String> {
 /// The tick thread's small allocations (iceoryx2's per-sample shared state)
 /// come from a pool reserved before the start; the rest from the system.
 #[global_allocator]
-static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<std::alloc::System> =
-    lhvp_exec::tick_alloc::TickAlloc::new(std::alloc::System);
+static GLOBAL: lhvp_tick_alloc::TickAlloc<std::alloc::System> =
+    lhvp_tick_alloc::TickAlloc::new(std::alloc::System);
 
 /// Every flag that takes a value takes a negative number as one, so
 /// `--max-s -1` gets the flag's own range error, not "unexpected argument
@@ -175,7 +175,7 @@ fn negative_numbers_are_values(cmd: clap::Command) -> clap::Command {
 
 fn main() -> Result<()> {
     // Resident memory flat over a long run (see the function).
-    lhvp_exec::tick_alloc::bound_allocator_retention();
+    lhvp_tick_alloc::bound_allocator_retention();
     // Run folders, recordings and iceoryx2's files: the user's own.
     lhvp_msgs::bus::owner_only();
     let matches =

@@ -44,8 +44,7 @@ static TICKS_BEGUN: AtomicU64 = AtomicU64::new(0);
 /// As the `lhvp` binary has it: the tick thread's pool in front, then what
 /// reaches the system allocator is counted.
 #[global_allocator]
-static GLOBAL: lhvp_exec::tick_alloc::TickAlloc<Counting> =
-    lhvp_exec::tick_alloc::TickAlloc::new(Counting);
+static GLOBAL: lhvp_tick_alloc::TickAlloc<Counting> = lhvp_tick_alloc::TickAlloc::new(Counting);
 
 /// The marks: getpgid of a process id beyond any `pid_max` (2^22), which
 /// the kernel answers with ESRCH, and strace shows with its argument.

@@ -1,4 +1,6 @@
-//! The tick thread's allocator front: small allocations made on the tick
+//! # lhvp-tick-alloc — the tick thread's allocator
+//!
+//! One job: small allocations made on the tick
 //! thread are served from a pool reserved before the start, so the tick
 //! never reaches the system allocator (no syscall, no lock, constant time).
 //!
