@@ -979,6 +979,58 @@ mod tests {
         assert_eq!(bound_from(behind, p - behind), 0);
     }
 
+    /// A tangent's columns are those a binary search finds, on even tables
+    /// (a pinhole camera's, where the line's guess is right) and on uneven
+    /// ones (where it is off and the table decides), for every tangent.
+    #[test]
+    fn tangent_spans_are_the_tables_on_even_and_uneven_spacing() {
+        let search = |r: &[(f32, f32)], lo: f32, hi: f32| {
+            let a = r.partition_point(|t| t.1 < lo);
+            let b = r.partition_point(|t| t.0 <= hi);
+            a..b.max(a)
+        };
+        let even: Vec<(f32, f32)> = (0..16)
+            .map(|i| (i as f32 * 0.1 - 0.8, i as f32 * 0.1 - 0.79))
+            .collect();
+        // Dense at the start and sparse at the end (the line's guess
+        // falls short), and the other way round (it overshoots).
+        let uneven = |p: f32| -> Vec<(f32, f32)> {
+            (0..16)
+                .map(|i| {
+                    let t = (i as f32 / 15.0).powf(p) * 1.6 - 0.8;
+                    (t, t + 0.001)
+                })
+                .collect()
+        };
+        for table in [
+            even,
+            uneven(3.0),
+            uneven(1.0 / 3.0),
+            vec![(0.0, 0.1)],
+            Vec::new(),
+        ] {
+            let tans = Tans::new(table.clone());
+            for i in 0..400 {
+                let lo = -1.0 + i as f32 * 0.005;
+                for w in [0.0, 0.003, 0.05, 0.3, 2.0] {
+                    assert_eq!(
+                        tans.span(lo, lo + w),
+                        search(&table, lo, lo + w),
+                        "[{lo}, {}] over {table:?}",
+                        lo + w
+                    );
+                }
+            }
+            for (lo, hi) in [
+                (f32::NEG_INFINITY, 0.0),
+                (0.0, f32::INFINITY),
+                (f32::NAN, 0.0),
+            ] {
+                assert_eq!(tans.span(lo, hi), search(&table, lo, hi), "[{lo}, {hi}]");
+            }
+        }
+    }
+
     /// With a pixel grid, the bound keeps what lies in the pyramid of the
     /// image's rays, not the cone around it: a 60° x 46.8° camera's cone
     /// reaches 35.8° off its axis (to the image's corners), its pyramid
