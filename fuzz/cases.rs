@@ -109,8 +109,8 @@ pub fn mesh(data: &[u8]) {
 
 /// Bytes as a recording, read and replayed as `lhvp replay` does.
 pub fn recording(data: &[u8]) {
-    if let Ok(rec) = lhvp_exec::record::read_recording(data) {
-        let _ = lhvp_exec::replay::replay(&rec);
+    if let Ok(rec) = lhvp_record::record::read_recording(data) {
+        let _ = lhvp_record::replay::replay(&rec);
     }
 }
 

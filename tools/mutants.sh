@@ -20,7 +20,7 @@
 #              seek_unseen in planner.rs      tests/tests/plan.rs (its tests of
 #                                              transit, the lookahead, the seen
 #                                              set and determinism)
-#   pass       crates/lhvp-exec/src/pass.rs      lhvp-exec --test pass, --test alloc
+#   pass       crates/lhvp-exec/src/pass.rs      lhvp-exec --test pass, lhvp-runtime --test alloc
 #              (the pass-through in generator.rs: its .rs scope with
 #              --re, docs/testing.md)
 # Extra arguments go to cargo-mutants (--list to see the mutants only,
@@ -60,9 +60,9 @@ transit) args=(--file crates/lhvp-plan/src/transit.rs --file crates/lhvp-plan/sr
     --re 'transit\.rs|transit_totals|pick_by_totals|toward_unseen|Planner::choose')
     baseline=(-p lhvp-tests --test plan)
     tail=(-- -- transit lookahead seen bit_identical nothing_new greedy_takes) ;;
-pass) args=(--file crates/lhvp-exec/src/pass.rs --test-package lhvp-exec
+pass) args=(--file crates/lhvp-exec/src/pass.rs --test-package lhvp-exec --test-package lhvp-runtime
     --cargo-test-arg=--test=pass --cargo-test-arg=--test=alloc)
-    baseline=(-p lhvp-exec --test pass --test alloc) ;;
+    baseline=(-p lhvp-exec -p lhvp-runtime --test pass --test alloc) ;;
 *.rs)
     [ -f "$scope" ] || { echo "no file $scope" >&2; exit 2; }
     crate=$(cd "$(dirname "$scope")" && cargo metadata --no-deps --format-version 1 |

@@ -4,11 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use lhvp_exec::record::read_recording;
-use lhvp_exec::replay::replay;
-use lhvp_exec::run_folder::sim_to_folder;
-use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
+use lhvp_record::record::read_recording;
+use lhvp_record::replay::replay;
+use lhvp_runtime::run_folder::sim_to_folder;
+use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
 
 #[path = "../support/setpoint_check.rs"]
 mod setpoint_check;
@@ -357,7 +357,7 @@ fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
 /// setpoint (at rest, so no velocity or acceleration), stamped one tick
 /// before the first row.
 fn from_measured_start(
-    rec: &lhvp_exec::record::Recording,
+    rec: &lhvp_record::record::Recording,
     rows: Vec<setpoint_check::Sample>,
 ) -> Vec<setpoint_check::Sample> {
     let mut measured = None;
@@ -406,8 +406,8 @@ fn own_pose_s(path: &[[f64; 2]], poses: &[lhvp_world::Pose2]) -> Vec<f64> {
 /// rules, and the base poses' arc lengths by its own projection, not the
 /// executor's: it must be the executor's account. Returns the outcomes.
 fn check_view_account<W>(
-    rec: &lhvp_exec::record::Recording,
-    run: &lhvp_exec::sim::SimRun<W>,
+    rec: &lhvp_record::record::Recording,
+    run: &lhvp_runtime::sim::SimRun<W>,
 ) -> Vec<ViewOutcome> {
     let path = &rec.init.path.points_m;
     let pose_s = own_pose_s(path, &run.poses);
@@ -473,7 +473,7 @@ fn arc_near(points: &[[f64; 2]], x: f64, y: f64, lo: f64, hi: f64) -> f64 {
 fn account_views(
     path: &[[f64; 2]],
     pose_s: &[f64],
-    rec: &lhvp_exec::record::Recording,
+    rec: &lhvp_record::record::Recording,
 ) -> Vec<(usize, ViewOutcome)> {
     let mut s = 0.0f64;
     let mut reach = vec![None; pose_s.len()];
@@ -505,7 +505,7 @@ fn account_views(
         // first samples (up to 3; a plan already at its view has one) on
         // consecutive ticks, from its due tick on (at it, planned at a
         // boundary; at the capture before it, pipelined).
-        let adopted_at = |p: &lhvp_exec::wire::PlanRecord| {
+        let adopted_at = |p: &lhvp_record::wire::PlanRecord| {
             let n = p.samples.len().min(3);
             rec.ticks.windows(n.max(1)).find_map(|w| {
                 let t = w[0].0.output.core.tick;
@@ -594,7 +594,7 @@ fn nearest_through_the_executor_aims_at_the_nearest_target() {
     let (s_near, near, v_near) = run(lhvp_plan::Method::Nearest, "nearest");
     let (s_lhvp, lhvp, v_lhvp) = run(lhvp_plan::Method::Lhvp, "lhvp-for-nearest");
     assert!(v_near != v_lhvp, "nearest and lhvp commit the same views");
-    let aim = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<f64> {
+    let aim = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<f64> {
         r.recorded
             .plans
             .iter()
@@ -689,7 +689,7 @@ fn the_independent_setpoint_check_finds_each_kind_of_break() {
 /// The largest joint move a committed view asks for, as a multiple of that
 /// joint's jerk-limited reach in `reach_s` (> 1: beyond the bound).
 fn reach_ratios(
-    run: &lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    run: &lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
     patrol: &Patrol,
     reach_s: f64,
 ) -> Vec<f64> {
@@ -719,8 +719,8 @@ fn sim_run(
     patrol: &Patrol,
     method: lhvp_plan::Method,
 ) -> (
-    lhvp_exec::run_folder::Summary,
-    lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    lhvp_runtime::run_folder::Summary,
+    lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
 ) {
     sim_run_with(
         patrol,
@@ -735,13 +735,13 @@ fn sim_run_with(
     patrol: &Patrol,
     cfg: SimConfig,
 ) -> (
-    lhvp_exec::run_folder::Summary,
-    lhvp_exec::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    lhvp_runtime::run_folder::Summary,
+    lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
 ) {
-    let run = lhvp_exec::sim::run_sim(
+    let run = lhvp_runtime::sim::run_sim(
         patrol,
         &cfg,
-        lhvp_exec::sim::SimSinks {
+        lhvp_runtime::sim::SimSinks {
             mcap: std::io::Cursor::new(Vec::new()),
             setpoints: None,
             camera_poses: None,
@@ -749,7 +749,7 @@ fn sim_run_with(
         },
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    let summary = lhvp_exec::run_folder::summarize(patrol, &cfg, &run);
+    let summary = lhvp_runtime::run_folder::summarize(patrol, &cfg, &run);
     (summary, run)
 }
 
@@ -788,7 +788,7 @@ fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more
         rn.iter().filter(|r| **r > 1.0).count() >= 2,
         "nofilter within the bound: {rn:?}"
     );
-    let missed = |s: &lhvp_exec::run_folder::Summary| s.views.late + s.views.overtaken;
+    let missed = |s: &lhvp_runtime::run_folder::Summary| s.views.late + s.views.overtaken;
     eprintln!(
         "late+overtaken: lhvp {}, nofilter {}",
         missed(&s_f),
@@ -812,7 +812,7 @@ fn lookahead_in_the_executor_searches_the_window_and_commits_other_views() {
     patrol.params.max_candidates = 120;
     let (_, greedy) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
     let (s_l, look) = sim_run(&patrol, lhvp_plan::Method::LhvpLookahead);
-    let committed = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<Vec<u64>> {
+    let committed = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<Vec<u64>> {
         r.recorded
             .plans
             .iter()
@@ -890,10 +890,10 @@ fn a_base_fault_across_the_end_of_the_patrol_still_ends_it() {
     ] {
         let mut cfg = SimConfig::default();
         cfg.base_faults[0] = Some((end_s - 0.5, end_s + 0.2, fault));
-        let run = lhvp_exec::sim::run_sim(
+        let run = lhvp_runtime::sim::run_sim(
             &patrol,
             &cfg,
-            lhvp_exec::sim::SimSinks {
+            lhvp_runtime::sim::SimSinks {
                 mcap: std::io::Cursor::new(Vec::new()),
                 setpoints: None,
                 camera_poses: None,
@@ -942,7 +942,7 @@ fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step()
     assert_eq!(s_b.plans.pipelined, 0);
     assert_eq!(s_p.plans.replans, 0);
     let t = patrol.params.t_step_s;
-    assert!((s_p.params.reach_time_s - (t - lhvp_exec::sim::PIPELINE_MARGIN_S)).abs() < 1e-9);
+    assert!((s_p.params.reach_time_s - (t - lhvp_exec::worker::PIPELINE_MARGIN_S)).abs() < 1e-9);
     assert!((s_b.params.reach_time_s - t * (1.0 - 0.2)).abs() < 1e-9);
     assert_eq!(
         (s_p.params.schedule.as_str(), s_b.params.schedule.as_str()),
@@ -968,7 +968,7 @@ fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step()
             .iter()
             .all(|d| d.request.ahead_of.is_none())
     );
-    let qs = |r: &lhvp_exec::sim::SimRun<_>| -> Vec<_> {
+    let qs = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<_> {
         r.recorded
             .plans
             .iter()

@@ -65,10 +65,10 @@ fn every_recording_the_fuzzer_broke_the_reader_with_is_refused_by_name() {
         // what it was broken with.
         for at in 0..bytes.len().saturating_sub(12) {
             if &bytes[at..at + 12] == b"lhvp-wire-v2" {
-                bytes[at..at + 12].copy_from_slice(lhvp_exec::record::ENCODING.as_bytes());
+                bytes[at..at + 12].copy_from_slice(lhvp_record::record::ENCODING.as_bytes());
             }
         }
-        let err = lhvp_exec::record::read_recording(&bytes)
+        let err = lhvp_record::record::read_recording(&bytes)
             .err()
             .unwrap_or_else(|| panic!("{} was read", e.path().display()))
             .to_string();

@@ -249,7 +249,8 @@ pub fn bench_plan(
 ) -> Result<PlanFigures, lhvp_plan::PlanError> {
     use lhvp_plan::{Method, Planner};
     params.collision_margin_m = robot.collision_margin_m;
-    params.reach_time_s = Some(params.t_step_s + params.stop_s - lhvp_exec::sim::PIPELINE_MARGIN_S);
+    params.reach_time_s =
+        Some(params.t_step_s + params.stop_s - lhvp_exec::worker::PIPELINE_MARGIN_S);
     params.jerk_limited_reach = true;
     let camera = robot
         .camera

@@ -100,12 +100,12 @@ pub struct CameraFrame {
 }
 
 /// The header `camera_poses.csv` starts with.
-pub use lhvp_exec::record::CAMERA_POSES_HEADER;
+pub use lhvp_record::record::CAMERA_POSES_HEADER;
 
 /// Read `camera_poses.csv` (`t_s,x_m,y_m,z_m,qw,qx,qy,qz,viewpoint`), with
-/// the recorder's own reader ([`lhvp_exec::record::read_camera_poses`]).
+/// the recorder's own reader ([`lhvp_record::record::read_camera_poses`]).
 pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CoverageError> {
-    let frames = lhvp_exec::record::read_camera_poses(text).map_err(|e| CoverageError::Csv {
+    let frames = lhvp_record::record::read_camera_poses(text).map_err(|e| CoverageError::Csv {
         line: e.line,
         why: e.why,
     })?;

@@ -9,9 +9,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use lhvp_exec::Schedule;
-use lhvp_exec::run_folder::sim_to_folder;
-use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_plan::{IgWeighting, Method, PlannerParams, Sampler};
+use lhvp_runtime::run_folder::sim_to_folder;
+use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
 use rayon::prelude::*;
 use serde::Serialize;
 

@@ -185,7 +185,7 @@ fn bad_settings_and_bad_rows_are_refused_by_name() {
 /// than all images, of every asset; and one thread or many give the same.
 #[test]
 fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matter() {
-    use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
+    use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
     let mut patrol = Patrol::load(&PatrolSpec {
         scene: "triangle".into(),
         path: "zigzag".into(),
@@ -196,7 +196,7 @@ fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matt
     patrol.path = patrol.path.truncated(4.0 * patrol.params.spacing_m());
     let dir = std::env::temp_dir().join(format!("lhvp-eval-cov-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    lhvp_exec::run_folder::sim_to_folder(&patrol, &SimConfig::default(), &dir)
+    lhvp_runtime::run_folder::sim_to_folder(&patrol, &SimConfig::default(), &dir)
         .unwrap_or_else(|e| panic!("{e}"));
     let text =
         std::fs::read_to_string(dir.join("camera_poses.csv")).unwrap_or_else(|e| panic!("{e}"));

@@ -1,6 +1,9 @@
-//! # lhvp-exec — the executor
+//! # lhvp-exec — the executor core
 //!
-//! One job: the loop that runs on the robot.
+//! One job: the loop that runs on the robot, as pure state machines that
+//! are handed the time and their inputs. No IO, no clock but the one passed
+//! in, no process or service: the runtimes (`lhvp-runtime`) drive it, and
+//! `lhvp-record` records and replays it.
 //!
 //! - [`tick::Core`]: a deterministic state machine called at a fixed rate
 //!   with the time and the latest inputs; it validates them, runs the safety
@@ -13,27 +16,13 @@
 //!   Its [`Executor::tick`] allocates nothing, locks nothing, never blocks
 //!   and never logs.
 //! - [`worker`]: the planner thread and its wait-free handoff.
-//! - [`telemetry`], [`wire`], [`record`], [`replay`]: histograms, the exact
-//!   binary encoding, MCAP recording off the tick, and bit-identical replay.
-//! - [`sim`] and [`run_folder`]: the manual-clock runtime with the mock
-//!   hardware, and the run folder it writes.
-//! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
-//!   the mock base and mock arm as processes.
-//! - [`soak`]: the simulated patrol again and again with random faults.
-//!
-//! The tick thread's allocator is `lhvp-tick-alloc`'s.
+//! - [`pass`]: the motion of a view passed through while the base walks.
+//! - [`telemetry`]: the tick's and the planner's latency histograms.
 
 pub mod executor;
-pub mod ipc;
 pub mod pass;
-pub mod record;
-pub mod replay;
-pub mod run_folder;
-pub mod sim;
-pub mod soak;
 pub mod telemetry;
 pub mod tick;
-pub mod wire;
 pub mod worker;
 
 pub use executor::{

@@ -21,6 +21,11 @@ use rtrb::{Consumer, Producer, RingBuffer};
 use crate::executor::{ExecOutput, Executor, PlanRequest, PlanResult, PlanStatus};
 use crate::tick::TickInput;
 
+/// What a pipelined view's motion leaves of the step, s: the tick from the
+/// capture to the adoption, and the odometry period by which the base's
+/// arrival at a pose is seen late (both at most 20 ms at the bounds a run
+/// accepts), with room.
+pub const PIPELINE_MARGIN_S: f64 = 0.05;
 /// How the worker's planning time is bounded.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Budget {
@@ -231,7 +236,7 @@ impl WorkerJob<'_> {
             (Some(Some(a)), Some(b)) => (b - a) / p.v_base_mps,
             _ => return None,
         };
-        let t = walk + p.stop_s - crate::sim::PIPELINE_MARGIN_S;
+        let t = walk + p.stop_s - PIPELINE_MARGIN_S;
         (t < full).then_some(t.max(0.0))
     }
 

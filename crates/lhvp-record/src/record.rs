@@ -25,10 +25,10 @@ use lhvp_plan::PlannedView;
 use lhvp_plan::candidates::base_iso;
 use rtrb::Consumer;
 
-use crate::executor::{ExecOutput, PlanRequest, Trigger};
-use crate::tick::TickInput;
 use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
-use crate::worker::PlanLog;
+use lhvp_exec::executor::{ExecOutput, PlanRequest, Trigger};
+use lhvp_exec::tick::TickInput;
+use lhvp_exec::worker::PlanLog;
 
 /// Message encoding of every topic.
 pub const ENCODING: &str = "lhvp-wire-v4";

@@ -1,9 +1,9 @@
 //! Replay: re-execute the tick on a recording's inputs and check that every
 //! output is bit-identical to the recorded one.
 
-use crate::executor::{Executor, PlanResult};
 use crate::record::{RecordError, Recording};
 use crate::wire::to_bytes;
+use lhvp_exec::executor::{Executor, PlanResult};
 
 /// The first tick whose output differs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

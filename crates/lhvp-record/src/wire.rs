@@ -13,11 +13,11 @@ use lhvp_kin::{JointDynamics, JointLimits, JointVec, MAX_DOF};
 use lhvp_motion::Setpoint;
 use lhvp_world::{BasePath, Pose2};
 
-use crate::executor::{
+use lhvp_exec::executor::{
     CommittedView, Delivery, ExecOutput, ExecutedView, PlanRequest, PlanStatus, Trigger, ViewEvent,
     ViewOutcome,
 };
-use crate::tick::{ExecConfig, FaultReason, HoldReason, Mode, Schedule, TickInput, TickOutput};
+use lhvp_exec::tick::{ExecConfig, FaultReason, HoldReason, Mode, Schedule, TickInput, TickOutput};
 
 /// A payload that does not decode.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

@@ -2,8 +2,6 @@
 //! same bytes (NaN payloads included), and a payload cut at any length, or
 //! with any byte changed, decodes to an error or a value, never a panic.
 
-use lhvp_exec::record::TickRecord;
-use lhvp_exec::wire::{ExecInit, PlanRecord, Wire, from_bytes, to_bytes};
 use lhvp_exec::{
     CommittedView, Delivery, ExecConfig, ExecOutput, ExecutedView, FaultReason, HoldReason, Mode,
     PlanRequest, PlanStatus, TickInput, TickOutput, Trigger, ViewEvent, ViewOutcome,
@@ -11,6 +9,8 @@ use lhvp_exec::{
 use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::{JointDynamics, JointLimits, JointVec};
 use lhvp_motion::Setpoint;
+use lhvp_record::record::TickRecord;
+use lhvp_record::wire::{ExecInit, PlanRecord, Wire, from_bytes, to_bytes};
 use lhvp_world::{BasePath, Pose2};
 
 fn jv(v: &[f64]) -> JointVec {

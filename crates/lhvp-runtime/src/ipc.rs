@@ -28,13 +28,13 @@ use lhvp_msgs::{
 use lhvp_plan::Method;
 use serde::Serialize;
 
-use crate::executor::{Executor, Trigger};
-use crate::record::{RecorderJob, SetpointRow, TickRecord, run_recorder, setpoints_trailer};
 use crate::run_folder::{Summary, summarize_as, write_rest};
 use crate::sim::{Patrol, Setup, SimError, setup};
-use crate::telemetry::{Latency, Percentiles, Telemetry};
-use crate::tick::{ExecConfig, FaultReason, Mode, TickInput};
-use crate::worker::{Budget, WorkerJob, handoff, run_worker};
+use lhvp_exec::executor::{Executor, Trigger};
+use lhvp_exec::telemetry::{Latency, Percentiles, Telemetry};
+use lhvp_exec::tick::{ExecConfig, FaultReason, Mode, TickInput};
+use lhvp_exec::worker::{Budget, WorkerJob, handoff, run_worker};
+use lhvp_record::record::{RecorderJob, SetpointRow, TickRecord, run_recorder, setpoints_trailer};
 
 fn ipc(e: lhvp_msgs::IpcError) -> SimError {
     SimError::Invalid(e.to_string())
@@ -558,7 +558,7 @@ pub fn run_executor(
         budget_ticks,
         pose_s: &pose_s,
         // All cores but the tick's.
-        threads: crate::worker::planner_threads(true),
+        threads: lhvp_exec::worker::planner_threads(true),
     };
     let t0 = cfg
         .start_ns

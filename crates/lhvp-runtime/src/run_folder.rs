@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use lhvp_plan::ViewPlan;
 use serde::Serialize;
 
-use crate::executor::ViewOutcome;
 use crate::sim::{Patrol, SimConfig, SimError, SimRun, SimSinks, run_sim};
-use crate::telemetry::Percentiles;
+use lhvp_exec::executor::ViewOutcome;
+use lhvp_exec::telemetry::Percentiles;
 
 /// `summary.json`.
 #[derive(Clone, Debug, Serialize)]
@@ -256,7 +256,7 @@ pub fn summarize_as(
     patrol: &Patrol,
     runtime: &str,
     method: lhvp_plan::Method,
-    exec: &crate::tick::ExecConfig,
+    exec: &lhvp_exec::tick::ExecConfig,
     rt: RealClock,
     run: &SimRun<impl Sized>,
 ) -> Summary {
@@ -606,7 +606,7 @@ pub fn write_rest<W>(
     let poses_file = dir.join("camera_poses.csv");
     let frames = std::fs::read_to_string(&poses_file)
         .map_err(|e| e.to_string())
-        .and_then(|t| crate::record::read_camera_poses(&t).map_err(|e| e.to_string()))
+        .and_then(|t| lhvp_record::record::read_camera_poses(&t).map_err(|e| e.to_string()))
         .map_err(|e| SimError::Invalid(format!("{}: {e}", poses_file.display())))?;
     let track: Vec<[f64; 2]> = frames
         .iter()

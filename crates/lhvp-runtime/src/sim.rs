@@ -24,12 +24,12 @@ use lhvp_motion::Violation;
 use lhvp_plan::{Method, PlanError, Planner, PlannerParams, RayBundle, SceneCollider};
 use lhvp_world::{BasePath, Camera, Pose2, VoxelGrid};
 
-use crate::executor::{ExecCounters, ExecutedView, Executor, ViewEvent};
-use crate::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
-use crate::telemetry::Telemetry;
-use crate::tick::{Counters, ExecConfig, FaultReason, Mode, Schedule, TickInput};
-use crate::wire::ExecInit;
-use crate::worker::{Budget, WorkerJob, handoff, run_worker};
+use lhvp_exec::executor::{ExecCounters, ExecutedView, Executor, ViewEvent};
+use lhvp_exec::telemetry::Telemetry;
+use lhvp_exec::tick::{Counters, ExecConfig, FaultReason, Mode, Schedule, TickInput};
+use lhvp_exec::worker::{Budget, PIPELINE_MARGIN_S, WorkerJob, handoff, run_worker};
+use lhvp_record::record::{RecordError, Recorded, RecorderJob, TickRecord, run_recorder};
+use lhvp_record::wire::ExecInit;
 
 /// Why a patrol could not be set up or run.
 #[derive(Debug, thiserror::Error)]
@@ -210,7 +210,7 @@ impl Default for SimConfig {
             arm: MockArmConfig::default(),
             method: Method::Lhvp,
             budget_fraction: None,
-            planner_threads: crate::worker::planner_threads(false),
+            planner_threads: lhvp_exec::worker::planner_threads(false),
             tail_s: 0.5,
             base_faults: [None; 4],
             arm_faults: [None; 4],
@@ -298,12 +298,6 @@ pub struct Setup<'a> {
     /// planner's reach time is longer (pipelined), s.
     pub boundary_reach_s: Option<f64>,
 }
-
-/// What a pipelined view's motion leaves of the step, s: the tick from the
-/// capture to the adoption, and the odometry period by which the base's
-/// arrival at a pose is seen late (both at most 20 ms at the bounds a run
-/// accepts), with room.
-pub const PIPELINE_MARGIN_S: f64 = 0.05;
 
 /// Derive a runtime's [`Setup`].
 pub fn setup<'a>(

@@ -15,8 +15,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::sim::{Patrol, SimConfig, SimError, SimSinks, run_sim};
-use crate::telemetry::{Latency, Percentiles};
-use crate::tick::{FaultReason, Mode};
+use lhvp_exec::telemetry::{Latency, Percentiles};
+use lhvp_exec::tick::{FaultReason, Mode};
 
 /// One patrol of a soak.
 #[derive(Clone, Debug, Serialize)]

@@ -124,10 +124,10 @@ fn the_tick_thread_allocates_nothing_with_pass_through_views() {
 /// Six steps of a patrol, the tick counted for allocations; the motions
 /// the worker planned that pass through their views.
 fn patrol_ticks_allocate_nothing(pass: Option<lhvp_plan::PassThrough>) -> usize {
-    use lhvp_exec::record::TickRecord;
-    use lhvp_exec::sim::{Patrol, PatrolSpec};
     use lhvp_exec::worker::{Budget, WorkerJob, handoff, run_worker};
     use lhvp_exec::{Executor, Trigger};
+    use lhvp_record::record::TickRecord;
+    use lhvp_runtime::sim::{Patrol, PatrolSpec};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     let mut patrol = Patrol::load(&PatrolSpec {

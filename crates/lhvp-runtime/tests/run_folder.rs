@@ -1,6 +1,6 @@
 //! A run folder belongs to one run at a time and never mixes two.
 
-use lhvp_exec::run_folder::{RUN_FILES, claim};
+use lhvp_runtime::run_folder::{RUN_FILES, claim};
 
 #[path = "../../../tests/support/skip.rs"]
 mod skip;

@@ -10,10 +10,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_exec::ipc::{MockConfig, RealTime, RunConfig, run_executor, run_mock_arm, run_mock_base};
-use lhvp_exec::sim::{Patrol, PatrolSpec};
 use lhvp_hw::{MockArmConfig, MockBaseConfig};
 use lhvp_plan::Method;
+use lhvp_runtime::ipc::{
+    MockConfig, RealTime, RunConfig, run_executor, run_mock_arm, run_mock_base,
+};
+use lhvp_runtime::sim::{Patrol, PatrolSpec};
 
 /// What every process of a HIL setup shares.
 #[derive(Args, Clone, Debug)]
@@ -231,10 +233,10 @@ pub struct RunArgs {
     coverage: crate::sim_cmd::CoverageArgs,
 }
 
-fn wakeup(name: &str) -> Result<lhvp_exec::ipc::Wakeup> {
+fn wakeup(name: &str) -> Result<lhvp_runtime::ipc::Wakeup> {
     match name {
-        "sleep" => Ok(lhvp_exec::ipc::Wakeup::Sleep),
-        "spin" => Ok(lhvp_exec::ipc::Wakeup::SleepThenSpin { spin_us: 200 }),
+        "sleep" => Ok(lhvp_runtime::ipc::Wakeup::Sleep),
+        "spin" => Ok(lhvp_runtime::ipc::Wakeup::SleepThenSpin { spin_us: 200 }),
         _ => bail!("--wakeup `{name}`: allowed: sleep, spin"),
     }
 }
@@ -559,7 +561,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         .unwrap_or(DEFAULT_MAX_TICK_GAP_NS),
         inject_panic: match &a.inject_panic {
             Some(site) => Some((
-                lhvp_exec::ipc::PanicSite::parse(site).context("--inject-panic")?,
+                lhvp_runtime::ipc::PanicSite::parse(site).context("--inject-panic")?,
                 a.inject_panic_after_s,
             )),
             None => None,

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_exec::run_folder::{Summary, sim_to_folder};
-use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_plan::Method;
+use lhvp_runtime::run_folder::{Summary, sim_to_folder};
+use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
 
 /// One closed-loop patrol on a manual clock: the executor, the planner
 /// worker and the mock base and arm in one process.
@@ -275,10 +275,10 @@ pub fn print_summary(s: &Summary) {
 /// Re-execute a recording's ticks and check every output is bit-identical.
 pub fn replay(file: &Path, partial: bool) -> Result<()> {
     let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
-    let rec = lhvp_exec::record::read_recording(&bytes)
+    let rec = lhvp_record::record::read_recording(&bytes)
         .with_context(|| format!("reading the recording {}", file.display()))?;
-    let report =
-        lhvp_exec::replay::replay(&rec).with_context(|| format!("replaying {}", file.display()))?;
+    let report = lhvp_record::replay::replay(&rec)
+        .with_context(|| format!("replaying {}", file.display()))?;
     let meta: Vec<String> = rec
         .metadata
         .iter()

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_exec::sim::{Patrol, PatrolSpec, SimConfig};
-use lhvp_exec::soak::soak_sim;
+use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::soak::soak_sim;
 
 /// Soak the executor: patrols with randomised faults until a number of
 /// ticks (simulated) or seconds (HIL, real clock); every fault recovered or
@@ -106,14 +106,14 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
         report.rss_baseline_kib,
         report.rss_max_after_baseline_kib,
         report.rss_growth_kib,
-        lhvp_exec::soak::FLAT_WITHIN_KIB,
+        lhvp_runtime::soak::FLAT_WITHIN_KIB,
         report.rss_end_kib
     );
     if let Some(p) = report.tick_compute {
         println!("tick compute: {p}");
     }
     println!("report {}", out.display());
-    if report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB {
+    if report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB {
         println!(
             "NOT as specified: resident memory grew {} KiB after the first full patrol",
             report.rss_growth_kib
@@ -121,7 +121,7 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
     }
     if report.unexpected > 0
         || report.violations > 0
-        || report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB
+        || report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB
     {
         bail!("the soak failed: see {}", out.display());
     }

@@ -10,10 +10,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use lhvp_exec::soak::{
+use lhvp_msgs::{StatusMsg, monotonic_ns};
+use lhvp_runtime::soak::{
     Injection, ProcessFault, SeenStatus, draw_process_faults, judge, rss_kib_of,
 };
-use lhvp_msgs::{StatusMsg, monotonic_ns};
 use rustix::process::{Pid, Signal, kill_process};
 use serde::Serialize;
 
@@ -57,7 +57,7 @@ struct RealSoakReport {
     /// percentiles, deadline misses, inputs rejected, writer restarts).
     exit_code: Option<i32>,
     latency: serde_json::Value,
-    judged: Vec<lhvp_exec::soak::Judged>,
+    judged: Vec<lhvp_runtime::soak::Judged>,
 }
 
 /// The statuses the executor publishes, as received (changes only).
@@ -315,7 +315,7 @@ pub fn soak_real(
         .map(|r| r.1)
         .collect();
     let (rss_after_first_lap_kib, rss_max_after_first_lap_kib, rss_growth_kib) =
-        lhvp_exec::soak::growth(&after_lap);
+        lhvp_runtime::soak::growth(&after_lap);
     let ok_latched = judged
         .iter()
         .filter(|j| j.ok && matches!(j.injection.fault, ProcessFault::ArmDies { .. }))
@@ -402,10 +402,10 @@ pub fn soak_real(
         report.first_lap_s,
         report.rss_max_after_first_lap_kib,
         report.rss_growth_kib,
-        lhvp_exec::soak::FLAT_WITHIN_KIB,
+        lhvp_runtime::soak::FLAT_WITHIN_KIB,
         report.rss_end_kib
     );
-    if report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB {
+    if report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB {
         println!(
             "NOT as specified: the executor's resident memory grew {} KiB after the first lap",
             report.rss_growth_kib
@@ -424,7 +424,7 @@ pub fn soak_real(
     if report.unexpected > 0
         || report.violations > 0
         || report.arm_rejected > 0
-        || report.rss_growth_kib > lhvp_exec::soak::FLAT_WITHIN_KIB
+        || report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB
     {
         bail!("the soak failed: see {}", out.display());
     }

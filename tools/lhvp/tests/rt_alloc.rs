@@ -22,9 +22,9 @@ mod kid;
 #[path = "../../../tests/support/skip.rs"]
 mod skip;
 
-use lhvp_exec::ipc::{RealTime, RunConfig, Wakeup, run_executor};
-use lhvp_exec::sim::{Patrol, PatrolSpec};
 use lhvp_msgs::monotonic_ns;
+use lhvp_runtime::ipc::{RealTime, RunConfig, Wakeup, run_executor};
+use lhvp_runtime::sim::{Patrol, PatrolSpec};
 use std::cell::Cell;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
