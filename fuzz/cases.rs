@@ -5,7 +5,8 @@
 // `msgs` reads a plain-data payload from raw bytes.
 #![allow(unsafe_code)]
 
-use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, Validator};
+use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg};
+use lhvp_runtime::Validator;
 
 /// The payload `T` from the first bytes (any bit pattern is a valid `T`:
 /// integers and floats only).
@@ -26,7 +27,7 @@ pub fn msgs(data: &[u8]) {
     };
     let dof = usize::from(dof % 10);
     let now = 1_000_000_000;
-    let mut v = Validator::new(dof, lhvp_msgs::validate::MAX_FUTURE_SKEW_NS);
+    let mut v = Validator::new(dof, lhvp_runtime::validate::MAX_FUTURE_SKEW_NS);
     for chunk in rest.chunks(size_of::<JointSetpointMsg>()) {
         if let Some(m) = payload::<OdometryMsg>(chunk)
             && let Ok(o) = v.from_source(chunk.len() as u128).odometry(&m, now)

@@ -8,7 +8,7 @@
 # SCOPE is one of the scopes below (the files, and the tests that judge
 # them), or a path to a source file, whose crate's tests judge it.
 #   motion     crates/lhvp-motion/src/**       lhvp-motion's tests
-#   validate   crates/lhvp-msgs/src/validate.rs  lhvp-msgs's tests
+#   validate   crates/lhvp-runtime/src/validate.rs  lhvp-runtime --test validate
 #   coverage   crates/lhvp-eval/src/coverage.rs  lhvp-eval --test coverage
 #   claims     the claim rules in crates/lhvp-eval/src/report.rs
 #                                              lhvp-eval --test experiments
@@ -38,7 +38,8 @@ tail=()
 baseline=()
 case "$scope" in
 motion) args=(--file 'crates/lhvp-motion/src/**' --test-package lhvp-motion) ;;
-validate) args=(--file crates/lhvp-msgs/src/validate.rs --test-package lhvp-msgs) ;;
+validate) args=(--file crates/lhvp-runtime/src/validate.rs --test-package lhvp-runtime
+    --cargo-test-arg=--lib --cargo-test-arg=--test=validate --cargo-test-arg=--test=stamps) ;;
 coverage) args=(--file crates/lhvp-eval/src/coverage.rs --test-package lhvp-eval
     --cargo-test-arg=--test=coverage) ;;
 claims) args=(--file crates/lhvp-eval/src/report.rs --test-package lhvp-eval

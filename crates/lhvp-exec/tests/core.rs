@@ -404,62 +404,13 @@ fn a_stop_request_brakes_to_rest_and_holds() {
     assert_eq!(rig.run(10).mode, Mode::Holding);
 }
 
-/// Inputs built by hand, through the validator as the real-clock runtime
-/// takes them: one stamp rule end to end.
+/// Inputs built by hand: one stamp rule end to end (through the validator
+/// as the real-clock runtime takes them: `lhvp-runtime`'s `tests/stamps.rs`).
 mod stamps {
     use super::*;
     use lhvp_hw::{JointState, Odometry};
-    use lhvp_msgs::validate::{MAX_FUTURE_SKEW_NS, to_array};
-    use lhvp_msgs::{JointStateMsg, OdometryMsg, Validator};
 
     const PERIOD: u64 = 2_000_000;
-
-    fn joints_msg(seq: u64, stamp_ns: u64) -> JointStateMsg {
-        JointStateMsg {
-            seq,
-            stamp_ns,
-            n_joints: 3,
-            q: to_array(&jv(&[0.1, -0.2, 0.3])),
-            ..JointStateMsg::default()
-        }
-    }
-
-    fn odom_msg(seq: u64, stamp_ns: u64) -> OdometryMsg {
-        OdometryMsg {
-            seq,
-            stamp_ns,
-            ..OdometryMsg::default()
-        }
-    }
-
-    #[test]
-    fn a_sample_published_between_the_clock_read_and_the_receive_is_valid_input() {
-        let mut core = Core::new(ExecConfig::default(), &limits(), 20.0);
-        let mut jv_ = Validator::new(3, MAX_FUTURE_SKEW_NS);
-        let mut ov = Validator::new(0, MAX_FUTURE_SKEW_NS);
-        for k in 1..200u64 {
-            let now = k * PERIOD;
-            // Stamped 20 µs after the tick read its clock.
-            let stamp = now + 20_000;
-            let joints = jv_.joint_state(&joints_msg(k, stamp), now).ok();
-            let odom = ov.odometry(&odom_msg(k, stamp), now).ok();
-            assert!(joints.is_some() && odom.is_some(), "rejected at tick {k}");
-            let o = core.tick(&TickInput {
-                now: TimeNs(now),
-                odom,
-                joints,
-                driver_dead: false,
-                base_dead: false,
-                stop: false,
-            });
-            assert_eq!(o.hold, HoldReason::None, "tick {k}: {o:?}");
-            assert_ne!(o.mode, Mode::Holding, "tick {k}");
-        }
-        assert_eq!(
-            core.counters().odom_rejected + core.counters().joints_rejected,
-            0
-        );
-    }
 
     #[test]
     fn an_old_stamped_joint_state_does_not_make_a_live_driver_dead() {

@@ -147,3 +147,21 @@ pub struct PingMsg {
     /// When it was published, ns.
     pub publish_ns: u64,
 }
+
+/// The payloads' type names, as iceoryx2 compares them: a peer built
+/// elsewhere (C, C++, Python) must declare its payload types under these
+/// names, with the same layout, or iceoryx2 refuses the connection.
+pub mod type_names {
+    /// [`super::OdometryMsg`].
+    pub const ODOMETRY: &str = "lhvp::OdometryMsg::v1";
+    /// [`super::JointStateMsg`].
+    pub const JOINT_STATE: &str = "lhvp::JointStateMsg::v1";
+    /// [`super::JointSetpointMsg`].
+    pub const JOINT_SETPOINT: &str = "lhvp::JointSetpointMsg::v1";
+    /// [`super::StatusMsg`].
+    pub const STATUS: &str = "lhvp::StatusMsg::v1";
+    /// [`super::TriggerMsg`].
+    pub const TRIGGER: &str = "lhvp::TriggerMsg::v1";
+    /// [`super::PingMsg`].
+    pub const PING: &str = "lhvp::PingMsg::v1";
+}

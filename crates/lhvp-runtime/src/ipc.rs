@@ -14,17 +14,15 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
+use crate::bus::{Pub, latest_from, publish};
+use crate::clock::sleep_until_ns;
+use crate::validate::MAX_FUTURE_SKEW_NS;
+use crate::validate::to_array;
+use crate::{Bus, Validator, monotonic_ns};
 use lhvp_hw::{
     ArmDriver, MockArm, MockArmConfig, MockBase, MockBaseConfig, OdometrySource, TimeNs,
 };
-use lhvp_msgs::bus::{Pub, latest_from, publish};
-use lhvp_msgs::clock::sleep_until_ns;
-use lhvp_msgs::validate::MAX_FUTURE_SKEW_NS;
-use lhvp_msgs::validate::to_array;
-use lhvp_msgs::{
-    Bus, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, TriggerMsg, Validator,
-    monotonic_ns,
-};
+use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, TriggerMsg};
 use lhvp_plan::Method;
 use serde::Serialize;
 
@@ -465,7 +463,7 @@ pub fn run_executor(
     // One executor per prefix, one writer per service: refused before the
     // run folder is touched.
     // The role first, before any node or service: one per prefix, atomically.
-    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
+    let _role = crate::bus::claim_role(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, EXECUTOR_ROLE).map_err(ipc)?;
     bus.refuse_if_alive(EXECUTOR_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
@@ -1098,7 +1096,7 @@ pub fn run_mock_base(
     stop: &AtomicUsize,
 ) -> Result<u64, SimError> {
     // The role first, before any node or service: one per prefix, atomically.
-    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
+    let _role = crate::bus::claim_role(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let p = bus
         .publisher::<OdometryMsg>(&bus.services().odometry())
@@ -1176,7 +1174,7 @@ pub fn run_mock_arm(
     stop: &AtomicUsize,
 ) -> Result<ArmReport, SimError> {
     // The role first, before any node or service: one per prefix, atomically.
-    let _role = lhvp_msgs::bus::claim_role(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
+    let _role = crate::bus::claim_role(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let s = bus.services().clone();
     let sub = bus

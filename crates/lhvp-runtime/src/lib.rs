@@ -10,8 +10,20 @@
 //! - [`run_folder`]: the run folder both write (summary, CSVs, plots, the
 //!   recording).
 //! - [`soak`]: the simulated patrol again and again with random faults.
+//! - [`bus`], [`validate`], [`clock`]: the iceoryx2 side of the real-clock
+//!   runtime on `lhvp-msgs`' contract — the node, the services opened with
+//!   their one quality of service, the role a process claims — the
+//!   validation of every payload from a peer into the executor's domain
+//!   values (the only way in), and the monotonic clock.
 
+pub mod bus;
+pub mod clock;
 pub mod ipc;
 pub mod run_folder;
 pub mod sim;
 pub mod soak;
+pub mod validate;
+
+pub use bus::Bus;
+pub use clock::monotonic_ns;
+pub use validate::{Reject, Rejected, Validator};

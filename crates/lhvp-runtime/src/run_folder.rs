@@ -466,7 +466,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
             .map_err(|e| err(&format!("making it the owner's alone (0700): {e}")))?;
     }
     let path = dir.join(".lock");
-    let mut lock = lhvp_msgs::bus::open_lock_file(&path).map_err(|e| {
+    let mut lock = crate::bus::open_lock_file(&path).map_err(|e| {
             if e.raw_os_error() == Some(rustix::io::Errno::LOOP.raw_os_error()) {
                 SimError::Invalid(format!(
                     "{} is a symbolic link: lhvp does not follow it (remove it, or give this run another --out)",

@@ -840,11 +840,11 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     // The prefix is this setup's before any process of it starts: a second
     // `hil` on it is refused here, not cross-wired with this one's.
     let _setup =
-        lhvp_msgs::bus::claim_role(&common.prefix, "hil").map_err(|e| anyhow::anyhow!("{e}"))?;
+        lhvp_runtime::bus::claim_role(&common.prefix, "hil").map_err(|e| anyhow::anyhow!("{e}"))?;
     std::fs::create_dir_all(&dir)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     // Everyone loads the scene first; the patrol starts together.
-    common.start_ns = Some(lhvp_msgs::monotonic_ns() + 2_000_000_000);
+    common.start_ns = Some(lhvp_runtime::monotonic_ns() + 2_000_000_000);
     let patrol_s = common.patrol_s(&patrol);
     println!(
         "hil `{}` on {}/{}: {:.1} m, about {:.0} s of patrol; prefix `{}`",
@@ -918,7 +918,7 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             && t0.elapsed().as_secs_f64() > 2.0 + s
         {
             if let Some(c) = procs.child("mock-arm") {
-                killed_at_ns = lhvp_msgs::monotonic_ns();
+                killed_at_ns = lhvp_runtime::monotonic_ns();
                 let _ = c.kill();
                 let _ = c.wait();
                 println!("hil: killed the mock arm with SIGKILL");
@@ -950,7 +950,7 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     };
     procs.shutdown();
     // Anything a killed process left behind goes now.
-    if let Ok(bus) = lhvp_msgs::Bus::join(&common.prefix, "hil") {
+    if let Ok(bus) = lhvp_runtime::Bus::join(&common.prefix, "hil") {
         bus.cleanup_dead();
     }
     // Killing the arm must fault the executor (exit 3); otherwise the

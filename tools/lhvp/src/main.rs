@@ -177,7 +177,7 @@ fn main() -> Result<()> {
     // Resident memory flat over a long run (see the function).
     lhvp_tick_alloc::bound_allocator_retention();
     // Run folders, recordings and iceoryx2's files: the user's own.
-    lhvp_msgs::bus::owner_only();
+    lhvp_runtime::bus::owner_only();
     let matches =
         negative_numbers_are_values(<Cli as clap::CommandFactory>::command()).get_matches();
     let cli =

@@ -10,7 +10,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use lhvp_msgs::{StatusMsg, monotonic_ns};
+use lhvp_msgs::StatusMsg;
+use lhvp_runtime::monotonic_ns;
 use lhvp_runtime::soak::{
     Injection, ProcessFault, SeenStatus, draw_process_faults, judge, rss_kib_of,
 };
@@ -69,7 +70,7 @@ fn watch_status(
 ) -> Result<std::thread::JoinHandle<()>> {
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let h = std::thread::spawn(move || {
-        let joined = lhvp_msgs::Bus::join(&prefix, "soak").and_then(|bus| {
+        let joined = lhvp_runtime::Bus::join(&prefix, "soak").and_then(|bus| {
             let sub = bus.subscriber::<StatusMsg>(&bus.services().status())?;
             Ok((bus, sub))
         });
@@ -295,7 +296,7 @@ pub fn soak_real(
     std::thread::sleep(Duration::from_millis(100));
     stop_watch.store(true, Ordering::Release);
     let _ = watch.join();
-    if let Ok(bus) = lhvp_msgs::Bus::join(&common.prefix, "soak-cleanup") {
+    if let Ok(bus) = lhvp_runtime::Bus::join(&common.prefix, "soak-cleanup") {
         bus.cleanup_dead();
     }
     let seen = std::mem::take(&mut *seen.lock().unwrap_or_else(|p| p.into_inner()));

@@ -10,7 +10,7 @@ mod mcap_chunks;
 fn lhvp_cmd() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_lhvp"));
     c.env(
-        lhvp_msgs::bus::NAMESPACE_ENV,
+        lhvp_runtime::bus::NAMESPACE_ENV,
         format!("cli-{}", std::process::id()),
     );
     c

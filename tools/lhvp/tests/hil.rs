@@ -22,10 +22,9 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use kid::Kid;
-use lhvp_msgs::bus::{NAMESPACE_ENV, Namespace};
-use lhvp_msgs::{
-    Bus, IpcError, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, monotonic_ns,
-};
+use lhvp_msgs::{IpcError, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg};
+use lhvp_runtime::bus::{NAMESPACE_ENV, Namespace};
+use lhvp_runtime::{Bus, monotonic_ns};
 use rustix::process::Signal;
 use setpoint_check::{Sample, at_rest, check, parse_csv, spot_limits};
 
@@ -889,7 +888,7 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
                     yaw_rate_rps: 0.0,
                     publish_ns: now,
                 });
-                lhvp_msgs::bus::publish(&p, m).unwrap_or_else(|e| panic!("{e}"));
+                lhvp_runtime::bus::publish(&p, m).unwrap_or_else(|e| panic!("{e}"));
                 std::thread::sleep(Duration::from_millis(20));
             }
         })

@@ -22,8 +22,8 @@ mod kid;
 #[path = "../../../tests/support/skip.rs"]
 mod skip;
 
-use lhvp_msgs::monotonic_ns;
 use lhvp_runtime::ipc::{RealTime, RunConfig, Wakeup, run_executor};
+use lhvp_runtime::monotonic_ns;
 use lhvp_runtime::sim::{Patrol, PatrolSpec};
 use std::cell::Cell;
 use std::process::{Child, Command, Stdio};

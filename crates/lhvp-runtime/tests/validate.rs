@@ -2,7 +2,8 @@
 //! each of its three ways; joint counts; the clock-skew boundary; the
 //! sequence rule; and the counters, which count each rejection once.
 
-use lhvp_msgs::{JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg, Reject, Validator};
+use lhvp_msgs::{JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg};
+use lhvp_runtime::{Reject, Validator};
 
 const BAD: [f64; 3] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
 const NOW: u64 = 1_000_000_000;
@@ -332,7 +333,7 @@ fn restarts_count_writer_changes_after_a_sample_was_taken() {
 #[test]
 fn to_array_copies_the_joints_in_use_and_zeroes_the_rest() {
     let v = lhvp_kin::JointVec::from_slice(&[0.5, -1.5, 2.0]).unwrap_or_else(|| panic!("dof"));
-    let a = lhvp_msgs::validate::to_array(&v);
+    let a = lhvp_runtime::validate::to_array(&v);
     assert_eq!(&a[..3], &[0.5, -1.5, 2.0]);
     assert!(a[3..].iter().all(|x| *x == 0.0), "{a:?}");
     assert_eq!(a.len(), MAX_JOINTS);

@@ -4,8 +4,9 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use lhvp_msgs::bus::{latest, publish};
-use lhvp_msgs::{Bus, JointStateMsg, OdometryMsg, Validator, monotonic_ns};
+use lhvp_msgs::{JointStateMsg, OdometryMsg};
+use lhvp_runtime::bus::{latest, publish};
+use lhvp_runtime::{Bus, Validator, monotonic_ns};
 
 fn prefix(tag: &str) -> String {
     format!("lhvp-test-{tag}-{}", std::process::id())

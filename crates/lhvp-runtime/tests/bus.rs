@@ -4,8 +4,9 @@
 use std::os::unix::fs::MetadataExt;
 
 use iceoryx2::prelude::*;
-use lhvp_msgs::bus::{config, root_dir};
-use lhvp_msgs::{Bus, OdometryMsg};
+use lhvp_msgs::OdometryMsg;
+use lhvp_runtime::Bus;
+use lhvp_runtime::bus::{config, root_dir};
 
 fn prefix(tag: &str) -> String {
     format!("lhvp-t-bus-{tag}-{}", std::process::id())
@@ -98,7 +99,7 @@ fn the_root_is_the_users_own_and_the_config_file_for_drivers_matches() {
 
 #[test]
 fn namespaces_are_apart_and_a_bad_name_is_refused() {
-    use lhvp_msgs::bus::{Namespace, config_in};
+    use lhvp_runtime::bus::{Namespace, config_in};
     let ns = Namespace::named(&format!("t{}-apart", std::process::id()))
         .unwrap_or_else(|e| panic!("{e}"));
     let p = prefix("ns");
@@ -143,7 +144,7 @@ fn namespaces_are_apart_and_a_bad_name_is_refused() {
 /// and asking does not create it.
 #[test]
 fn a_namespace_has_its_name_and_a_service_exists_once_opened() {
-    use lhvp_msgs::bus::Namespace;
+    use lhvp_runtime::bus::Namespace;
     let name = format!("t{}-svc", std::process::id());
     let ns = Namespace::named(&name).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(ns.name(), Some(name.as_str()));
@@ -169,7 +170,7 @@ fn a_namespace_has_its_name_and_a_service_exists_once_opened() {
 /// role is free again once its holder lets go.
 #[test]
 fn a_role_on_a_prefix_is_claimed_once_and_freed_by_its_holder() {
-    use lhvp_msgs::bus::{Namespace, claim_role_in};
+    use lhvp_runtime::bus::{Namespace, claim_role_in};
     let ns = Namespace::named(&format!("t{}-claim", std::process::id()))
         .unwrap_or_else(|e| panic!("{e}"));
     let p = prefix("claim");

@@ -18,7 +18,7 @@ use lhvp_hw::{JointState, Odometry, TimeNs};
 use lhvp_kin::JointVec;
 use lhvp_world::Pose2;
 
-use crate::types::{JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg};
+use lhvp_msgs::types::{JointSetpointMsg, JointStateMsg, MAX_JOINTS, OdometryMsg};
 
 /// Why a payload was rejected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
