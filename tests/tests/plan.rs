@@ -177,13 +177,19 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
 /// only as far as it can, finds exactly the reference's voxels: random
 /// views (some from inside the targets' boxes, some looking away), one
 /// camera and several, as the seen-set grows; and it casts fewer rays. One
-/// camera's score held to a floor is its score, or `None` below the floor.
+/// camera's score held to a floor is its score, or `None` below the floor
+/// (with a pixel grid or without, under either weighting).
 #[test]
 fn culled_ig_finds_exactly_the_references_voxels() {
     for layout in ["triangle", "linear"] {
         let w = world(layout);
         let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
         let per_target = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::PerTarget);
+        // The same rays without their pixel grid: cast all, not culled.
+        let no_pixels = lhvp_plan::RayBundle {
+            pixels: None,
+            ..w.bundle.clone()
+        };
         let mut bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
         let mut scratch = IgScratch::new(&w.grid);
         let mut seen = SeenSet::new(w.grid.surface_count());
@@ -233,12 +239,16 @@ fn culled_ig_finds_exactly_the_references_voxels() {
             if n == 1 {
                 // The score held to a floor: the score when it reaches the
                 // floor, under either weighting, and `None` when not.
-                for wt in [&weights, &per_target] {
+                for (wt, bundle) in [
+                    (&weights, &w.bundle),
+                    (&per_target, &w.bundle),
+                    (&weights, &no_pixels),
+                ] {
                     let score = wt.score(&reference.iter().copied().collect::<Vec<_>>());
                     for floor in [0, score / 2, score, score + 1, 2 * score + 7] {
                         let got = lhvp_plan::ig::marginal_score_culled(
                             &w.grid,
-                            &w.bundle,
+                            bundle,
                             &bound,
                             wt,
                             cams[0].0,
