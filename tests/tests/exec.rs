@@ -233,6 +233,25 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
         Some(zero_gain_in_views_csv(&dir_a)),
         "{json}"
     );
+    // And it reads back as the same typed summary, of this layout, naming
+    // its runtime and its enums as snake_case strings.
+    let back = lhvp_runtime::summary::read(&dir_a).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(back, summary);
+    assert_eq!(
+        json["schema_version"],
+        lhvp_runtime::summary::SCHEMA_VERSION
+    );
+    assert_eq!(json["runtime"], "sim");
+    assert_eq!(json["safety"]["fault"], "none");
+    assert!(json["lhvp_version"].as_str().is_some_and(|v| !v.is_empty()));
+    for (m, j) in summary.views.misses.iter().zip(
+        json["views"]["misses"]
+            .as_array()
+            .unwrap_or_else(|| panic!("no misses list")),
+    ) {
+        assert_eq!(j["step"].as_u64(), Some(m.step as u64));
+        assert!(j["reason"].is_string(), "{j}");
+    }
 
     // The same seed again: the same setpoints and the same recording, byte
     // for byte.
@@ -719,7 +738,7 @@ fn sim_run(
     patrol: &Patrol,
     method: lhvp_plan::Method,
 ) -> (
-    lhvp_runtime::run_folder::Summary,
+    lhvp_runtime::summary::Summary,
     lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
 ) {
     sim_run_with(
@@ -735,7 +754,7 @@ fn sim_run_with(
     patrol: &Patrol,
     cfg: SimConfig,
 ) -> (
-    lhvp_runtime::run_folder::Summary,
+    lhvp_runtime::summary::Summary,
     lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
 ) {
     let run = lhvp_runtime::sim::run_sim(
@@ -788,7 +807,7 @@ fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more
         rn.iter().filter(|r| **r > 1.0).count() >= 2,
         "nofilter within the bound: {rn:?}"
     );
-    let missed = |s: &lhvp_runtime::run_folder::Summary| s.views.late + s.views.overtaken;
+    let missed = |s: &lhvp_runtime::summary::Summary| s.views.late + s.views.overtaken;
     eprintln!(
         "late+overtaken: lhvp {}, nofilter {}",
         missed(&s_f),

@@ -22,34 +22,8 @@ use glam::{Quat, Vec3};
 use lhvp_world::{Camera, ExactScene, Scene, SurfaceSamples};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
-use serde::Serialize;
 
-/// How coverage is measured.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct CoverageSpec {
-    /// A sample is captured when an observed point lies this close, m.
-    pub registration_m: f32,
-    /// Target surface samples per square metre.
-    pub density_per_m2: f32,
-    /// Every `pixel_stride`-th pixel along both image axes is cast (1: the
-    /// full image).
-    pub pixel_stride: u32,
-    /// Seed of the sample placement.
-    pub sample_seed: u64,
-}
-
-impl Default for CoverageSpec {
-    /// The paper's 5 cm registration distance; 1000 samples per m²; the
-    /// full image.
-    fn default() -> Self {
-        Self {
-            registration_m: 0.05,
-            density_per_m2: 1000.0,
-            pixel_stride: 1,
-            sample_seed: 0,
-        }
-    }
-}
+pub use lhvp_runtime::summary::{AssetCoverage, CoverageReport, CoverageSpec, Images, RunCoverage};
 
 /// Invalid settings or input.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -122,48 +96,6 @@ pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CoverageError> 
             }
         })
         .collect())
-}
-
-/// Which images count.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Images {
-    /// Every camera frame.
-    All,
-    /// The frames taken at planned views only.
-    Viewpoints,
-}
-
-/// Coverage of one target.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct AssetCoverage {
-    /// The asset's name.
-    pub name: String,
-    /// Its surface samples.
-    pub samples: u32,
-    /// Of them, captured.
-    pub captured: u32,
-    /// `captured / samples`.
-    pub fraction: f64,
-}
-
-/// Coverage of a patrol: per target, and over targets.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct CoverageReport {
-    /// Which images were used.
-    pub images: Images,
-    /// Frames used.
-    pub frames: usize,
-    /// Rays cast.
-    pub rays: u64,
-    /// Mean over targets.
-    pub mean: f64,
-    /// Best target.
-    pub max: f64,
-    /// Worst target.
-    pub min: f64,
-    /// Every target, in scene order.
-    pub per_asset: Vec<AssetCoverage>,
 }
 
 /// The evaluator of one scene and camera.
@@ -503,24 +435,6 @@ fn cell(p: Vec3, size: f32) -> [i32; 3] {
     ]
 }
 
-/// Exact coverage of a run folder, both ways: all images and viewpoint
-/// images only.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RunCoverage {
-    /// The settings it was measured with.
-    pub spec: CoverageSpec,
-    /// Camera image the rays were cast through, pixels.
-    pub image_px: [u32; 2],
-    /// Target surface samples.
-    pub samples: usize,
-    /// Every camera frame.
-    pub all_images: CoverageReport,
-    /// The frames at planned views.
-    pub viewpoint_images: CoverageReport,
-    /// Wall time of the measurement, s.
-    pub wall_s: f64,
-}
-
 /// Measure the exact coverage of `dir/camera_poses.csv` over `scene`, and
 /// add it to `dir/summary.json` as `coverage_exact` (when that file is
 /// there).
@@ -549,13 +463,13 @@ pub fn measure_run_folder(
         viewpoint_images: vp,
         wall_s: t0.elapsed().as_secs_f64(),
     };
-    let summary = dir.join("summary.json");
-    if let Ok(text) = std::fs::read_to_string(&summary) {
-        let json = |e: serde_json::Error| file_err(&summary, e.to_string());
-        let mut v: serde_json::Value = serde_json::from_str(&text).map_err(json)?;
-        v["coverage_exact"] = serde_json::to_value(&cov).map_err(json)?;
-        let out = serde_json::to_string_pretty(&v).map_err(json)?;
-        std::fs::write(&summary, out + "\n").map_err(|e| file_err(&summary, e.to_string()))?;
+    if dir.join("summary.json").is_file() {
+        lhvp_runtime::summary::update(dir, |s| s.coverage_exact = Some(cov.clone())).map_err(
+            |e| CoverageError::File {
+                file: dir.join("summary.json").display().to_string(),
+                why: e.to_string(),
+            },
+        )?;
     }
     Ok(cov)
 }

@@ -60,7 +60,7 @@ impl Latency {
 }
 
 /// Percentiles of a latency histogram.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Percentiles {
     /// Samples.
     pub count: u64,

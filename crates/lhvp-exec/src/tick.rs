@@ -115,8 +115,10 @@ impl ExecConfig {
     }
 }
 
-/// The supervisor's mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The supervisor's mode (in a run's summary: `init`, `ready`, `running`,
+/// `holding`, `faulted`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// No valid joint state yet.
     Init,
@@ -159,8 +161,10 @@ pub enum HoldReason {
     BaseDead,
 }
 
-/// Why the executor faulted.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Why the executor faulted (in a run's summary: `none`,
+/// `limit_violation`, `driver_dead`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FaultReason {
     /// Not faulted.
     None,

@@ -26,8 +26,9 @@ use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, Trigger
 use lhvp_plan::Method;
 use serde::Serialize;
 
-use crate::run_folder::{Summary, summarize_as, write_rest};
+use crate::run_folder::{summarize_as, write_rest};
 use crate::sim::{Patrol, Setup, SimError, setup};
+use crate::summary::{Runtime, Summary};
 use lhvp_exec::executor::{Executor, Trigger};
 use lhvp_exec::telemetry::{Latency, Percentiles, Telemetry};
 use lhvp_exec::tick::{ExecConfig, FaultReason, Mode, TickInput};
@@ -176,6 +177,9 @@ impl Wakeup {
 /// How the executor process runs.
 #[derive(Clone, Debug)]
 pub struct RunConfig {
+    /// What the run is, for its summary and recording: `run`, or `hil`
+    /// when its peers are the mock base and arm started with it.
+    pub runtime: Runtime,
     /// Service prefix.
     pub prefix: String,
     /// Method.
@@ -496,7 +500,7 @@ pub fn run_executor(
             .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))
     };
     let mut metadata = BTreeMap::new();
-    metadata.insert("runtime".into(), "run".into());
+    metadata.insert("runtime".into(), cfg.runtime.name().into());
     metadata.insert("scene".into(), patrol.scene.scene.name.clone());
     metadata.insert("path".into(), patrol.path.name.clone());
     metadata.insert("method".into(), cfg.method.name().into());
@@ -1049,7 +1053,7 @@ pub fn run_executor(
     };
     let summary = summarize_as(
         patrol,
-        "run",
+        cfg.runtime,
         cfg.method,
         &exec_cfg,
         crate::run_folder::RealClock {

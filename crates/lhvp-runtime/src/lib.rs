@@ -8,7 +8,8 @@
 //! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
 //!   the mock base and mock arm as processes.
 //! - [`run_folder`]: the run folder both write (summary, CSVs, plots, the
-//!   recording).
+//!   recording); [`summary`]: its `summary.json`, typed, and its one
+//!   writer.
 //! - [`soak`]: the simulated patrol again and again with random faults.
 //! - [`bus`], [`validate`], [`clock`]: the iceoryx2 side of the real-clock
 //!   runtime on `lhvp-msgs`' contract — the node, the services opened with
@@ -22,6 +23,7 @@ pub mod ipc;
 pub mod run_folder;
 pub mod sim;
 pub mod soak;
+pub mod summary;
 pub mod validate;
 
 pub use bus::Bus;

@@ -8,230 +8,19 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use lhvp_plan::ViewPlan;
-use serde::Serialize;
 
 use crate::sim::{Patrol, SimConfig, SimError, SimRun, SimSinks, run_sim};
+use crate::summary::{
+    Miss, MissReason, Runtime, SCHEMA_VERSION, Summary, SummaryCamera, SummaryCoverage,
+    SummaryParams, SummaryPlans, SummarySafety, SummaryTiming, SummaryViews,
+};
 use lhvp_exec::executor::ViewOutcome;
-use lhvp_exec::telemetry::Percentiles;
-
-/// `summary.json`.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// `sim` (manual clock) or `hil`/`run` (real clock).
-    pub runtime: String,
-    /// Scene name.
-    pub scene: String,
-    /// Path name.
-    pub path: String,
-    /// Method.
-    pub method: String,
-    /// Planner and executor parameters.
-    pub params: SummaryParams,
-    /// The camera, full resolution.
-    pub camera: SummaryCamera,
-    /// Base poses (steps) of the patrol.
-    pub base_poses: usize,
-    /// What became of the committed views.
-    pub views: SummaryViews,
-    /// The planner handoff.
-    pub plans: SummaryPlans,
-    /// The supervisor.
-    pub safety: SummarySafety,
-    /// Coverage in the planner's own voxel model: what it optimised, not a
-    /// measurement (the exact-mesh coverage of the executed camera stream,
-    /// `coverage_exact`, is added by `lhvp-eval`).
-    #[serde(rename = "coverage_planner_voxel_model")]
-    pub coverage_voxel: SummaryCoverage,
-    /// Timing percentiles.
-    pub timing: SummaryTiming,
-    /// Ticks run.
-    pub ticks: u64,
-    /// Simulated time, s.
-    pub sim_s: f64,
-    /// Wall time, s.
-    pub wall_s: f64,
-}
-
-/// Parameters in the summary.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryParams {
-    /// M.
-    pub max_candidates: usize,
-    /// W.
-    pub window: usize,
-    /// m/s.
-    pub v_base_mps: f64,
-    /// m/s.
-    pub v_eef_mps: f64,
-    /// s.
-    pub t_step_s: f64,
-    /// Time the arm has per view, s.
-    pub reach_time_s: f64,
-    /// The base stood still this long at every base pose, s.
-    pub stop_at_poses_s: f64,
-    /// Planning budget per step, s.
-    pub budget_s: f64,
-    /// Seed.
-    pub seed: u64,
-    /// What a newly seen voxel was worth to the planner (`voxels` or
-    /// `per-target`).
-    pub ig_weighting: String,
-    /// How the planner drew its candidates (`cartesian` or `joint`;
-    /// `lhvp-nofilter` always the first).
-    pub sampler: String,
-    /// Frames predicted along each move and scored with its view (0: the
-    /// view alone, as `lhvp-nofilter` always scores).
-    pub transit_frames: usize,
-    /// The best views by their own score whose moves were scored.
-    pub transit_top_k: usize,
-    /// When each view was planned (`pipelined` or `at-boundary`).
-    pub schedule: String,
-    /// Pipelined: the capture deviation that replans, rad.
-    pub replan_deviation_rad: f64,
-    /// Pass-through views: the blur limit, the camera's speed relative to
-    /// the base at a capture, m/s (absent: the arm stops at every view,
-    /// as `lhvp-nofilter` always does).
-    pub pass_max_speed_mps: Option<f64>,
-    /// Its angular rate, rad/s.
-    pub pass_max_rate_radps: Option<f64>,
-    /// Hz.
-    pub tick_hz: f64,
-    /// Hz.
-    pub camera_rate_hz: f64,
-    /// Ray downsample of the information gain.
-    pub ray_downsample: u32,
-}
-
-/// Camera intrinsics.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryCamera {
-    /// px.
-    pub width_px: u32,
-    /// px.
-    pub height_px: u32,
-    /// px.
-    pub fx: f32,
-    /// px.
-    pub fy: f32,
-    /// px.
-    pub cx: f32,
-    /// px.
-    pub cy: f32,
-    /// m.
-    pub depth_min_m: f32,
-    /// m.
-    pub depth_max_m: f32,
-}
-
-/// Views.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryViews {
-    /// Views that fell due.
-    pub due: usize,
-    /// Reached before the base reached their pose.
-    pub on_time: u64,
-    /// Reached after the base reached their pose, before the next.
-    pub late: u64,
-    /// Never adopted.
-    pub not_adopted: u64,
-    /// The base reached the next pose first.
-    pub overtaken: u64,
-    /// Largest lateness, s.
-    pub max_late_s: f64,
-    /// Largest joint error of the measured arm at a view, rad.
-    pub max_q_err_rad: f64,
-    /// One line per view that was not on time, saying why.
-    pub misses: Vec<String>,
-    /// Committed views whose gain, in the planner's voxel model, was zero
-    /// with the predicted frames of the move to them: steps that looked at
-    /// nothing new.
-    pub zero_gain: usize,
-}
-
-/// Plans.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryPlans {
-    /// Requests.
-    pub requests: u64,
-    /// Accepted for adoption.
-    pub accepted: u64,
-    /// Adopted by the tick.
-    pub adopted: u64,
-    /// Refused at adoption (not starting where the arm was).
-    pub refused: u64,
-    /// Arrived after their adoption tick.
-    pub late: u64,
-    /// Wall-clock time over budget (on a manual clock these are waited
-    /// for; on the real clock they would be late).
-    pub over_budget: u64,
-    /// No view or no motion.
-    pub empty: u64,
-    /// Boundaries with a request still outstanding.
-    pub skipped: u64,
-    /// Pipelined plans adopted at the capture of the view before them.
-    pub pipelined: u64,
-    /// Pipelined plans dropped for a capture that deviated beyond
-    /// `params.replan_deviation_rad`, each replanned at once.
-    pub replans: u64,
-    /// Motions that pass through their view (pass-through views; the
-    /// others stop at it).
-    pub pass_through: usize,
-}
-
-/// Safety.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummarySafety {
-    /// Mode at the end.
-    pub final_mode: String,
-    /// Fault, if any.
-    pub fault: String,
-    /// Ticks spent holding.
-    pub holding_ticks: u64,
-    /// Odometry messages rejected.
-    pub odom_rejected: u64,
-    /// Joint states rejected.
-    pub joints_rejected: u64,
-    /// Setpoints checked by the mock arm.
-    pub setpoints_checked: u64,
-    /// Of them, beyond a limit.
-    pub limit_violations: usize,
-    /// Tick deadlines missed (real clock only).
-    pub deadline_misses: u64,
-    /// Odometry writers that restarted and were resynchronised (real clock
-    /// only).
-    pub odom_restarts: u64,
-    /// Joint-state writers that restarted and were resynchronised (real
-    /// clock only).
-    pub joints_restarts: u64,
-}
-
-/// Coverage.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryCoverage {
-    /// The committed views as planned.
-    pub planned: f64,
-    /// The views as executed.
-    pub executed: f64,
-}
-
-/// Timing.
-#[derive(Clone, Debug, Serialize)]
-pub struct SummaryTiming {
-    /// Tick compute.
-    pub tick_compute: Option<Percentiles>,
-    /// Tick start against its deadline (real clock only).
-    pub tick_jitter: Option<Percentiles>,
-    /// Planner (views and motion) per request.
-    pub planner: Option<Percentiles>,
-    /// Time past the budget, of the plans over it.
-    pub plan_over_budget: Option<Percentiles>,
-}
 
 /// The summary of a simulated run.
 pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> Summary {
     summarize_as(
         patrol,
-        "sim",
+        Runtime::Sim,
         cfg.method,
         &cfg.exec,
         RealClock::default(),
@@ -254,7 +43,7 @@ pub struct RealClock {
 /// The summary of a run on any runtime.
 pub fn summarize_as(
     patrol: &Patrol,
-    runtime: &str,
+    runtime: Runtime,
     method: lhvp_plan::Method,
     exec: &lhvp_exec::tick::ExecConfig,
     rt: RealClock,
@@ -269,32 +58,29 @@ pub fn summarize_as(
         if v.q_err_rad.is_finite() {
             max_q_err_rad = max_q_err_rad.max(v.q_err_rad);
         }
-        match v.outcome {
-            ViewOutcome::OnTime => {}
+        let (reason, late_s) = match v.outcome {
+            ViewOutcome::OnTime => continue,
             ViewOutcome::Late { ticks } => {
                 max_late_s = max_late_s.max(ticks as f64 * dt);
-                misses.push(format!(
-                    "view {}: the arm arrived {:.3} s after the base reached its pose",
-                    v.step,
-                    ticks as f64 * dt
-                ));
+                (MissReason::Late, Some(ticks as f64 * dt))
             }
-            ViewOutcome::NotAdopted => misses.push(format!(
-                "view {}: no motion to it was adopted (its plan was late, empty or refused, or the executor was holding)",
-                v.step
-            )),
-            ViewOutcome::Overtaken => misses.push(format!(
-                "view {}: the base reached the next pose before the arm arrived",
-                v.step
-            )),
-        }
+            ViewOutcome::NotAdopted => (MissReason::NotAdopted, None),
+            ViewOutcome::Overtaken => (MissReason::Overtaken, None),
+        };
+        misses.push(Miss {
+            step: v.step,
+            reason,
+            late_s,
+        });
     }
     let cam = &patrol.robot.camera;
     let p = &run.params;
     // The paper's ablation runs on its own sampler and gain.
     let nofilter = method == lhvp_plan::Method::LhvpNoFilter;
     Summary {
-        runtime: runtime.into(),
+        schema_version: SCHEMA_VERSION,
+        lhvp_version: env!("CARGO_PKG_VERSION").into(),
+        runtime,
         scene: patrol.scene.scene.name.clone(),
         path: patrol.path.name.clone(),
         method: method.name().into(),
@@ -376,8 +162,8 @@ pub fn summarize_as(
                 .count(),
         },
         safety: SummarySafety {
-            final_mode: format!("{:?}", run.final_mode),
-            fault: format!("{:?}", run.fault),
+            final_mode: run.final_mode,
+            fault: run.fault,
             holding_ticks: run.core.holding_ticks,
             odom_rejected: run.core.odom_rejected,
             joints_rejected: run.core.joints_rejected,
@@ -391,6 +177,7 @@ pub fn summarize_as(
             planned: run.planned_coverage,
             executed: run.executed_coverage,
         },
+        coverage_exact: None,
         timing: SummaryTiming {
             tick_compute: run.telemetry.tick_compute.percentiles(),
             tick_jitter: run.telemetry.tick_jitter.percentiles(),
@@ -534,7 +321,7 @@ pub fn sim_to_folder(
 ) -> Result<(Summary, SimRun<BufWriter<File>>, RunFiles), SimError> {
     let _claim = claim(dir)?;
     let mut metadata = BTreeMap::new();
-    metadata.insert("runtime".into(), "sim".into());
+    metadata.insert("runtime".into(), Runtime::Sim.name().into());
     metadata.insert("scene".into(), patrol.scene.scene.name.clone());
     metadata.insert("path".into(), patrol.path.name.clone());
     metadata.insert("method".into(), cfg.method.name().into());
@@ -626,9 +413,5 @@ pub fn write_rest<W>(
     }
     lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
 
-    let json = serde_json::to_string_pretty(summary)
-        .map_err(|e| SimError::Invalid(format!("summary.json: {e}")))?;
-    std::fs::write(dir.join("summary.json"), json + "\n")
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("summary.json").display())))?;
-    Ok(())
+    crate::summary::write(dir, summary).map_err(|e| SimError::Invalid(e.to_string()))
 }

@@ -135,3 +135,44 @@ fn a_run_folder_or_lock_of_another_user_is_refused() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// A summary of another layout, or not one at all, is refused with the
+/// file named; `update` changes only what it is told to.
+#[test]
+fn a_summary_of_another_layout_is_refused_and_update_keeps_the_rest() {
+    use lhvp_runtime::summary::{self, SCHEMA_VERSION};
+    let dir = std::env::temp_dir().join(format!("lhvp-summary-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let file = dir.join("summary.json");
+    let e = summary::read(&dir)
+        .err()
+        .unwrap_or_else(|| panic!("no file, read"));
+    assert!(e.to_string().contains("summary.json"), "{e}");
+    std::fs::write(&file, "{\"schema_version\": 1}").unwrap_or_else(|e| panic!("{e}"));
+    let e = summary::read(&dir)
+        .err()
+        .unwrap_or_else(|| panic!("half a summary, read"));
+    assert!(e.to_string().contains("schema version"), "{e}");
+    // A whole one, written by a sim run's summary of the layout.
+    let text = include_str!("summary_v1.json");
+    std::fs::write(&file, text).unwrap_or_else(|e| panic!("{e}"));
+    let s = summary::read(&dir).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.schema_version, SCHEMA_VERSION);
+    let u =
+        summary::update(&dir, |s| s.safety.limit_violations = 7).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(u.safety.limit_violations, 7);
+    let mut want = s.clone();
+    want.safety.limit_violations = 7;
+    assert_eq!(summary::read(&dir).unwrap_or_else(|e| panic!("{e}")), want);
+    std::fs::write(
+        &file,
+        text.replace("\"schema_version\": 1", "\"schema_version\": 2"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let e = summary::read(&dir)
+        .err()
+        .unwrap_or_else(|| panic!("version 2, read"));
+    assert!(e.to_string().contains("it says version 2"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -226,6 +226,10 @@ pub struct RunArgs {
     /// Seconds into the patrol for --inject-panic.
     #[arg(long, hide = true, default_value_t = 2.0)]
     inject_panic_after_s: f64,
+    /// Set by `lhvp hil` for the executor it starts: the run's summary and
+    /// recording then say `hil`.
+    #[arg(long, hide = true)]
+    as_hil: bool,
     /// `[supervision]` of the run file, with the file's name.
     #[arg(skip)]
     supervision: Option<(PathBuf, Supervision)>,
@@ -394,6 +398,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         lock_memory: a.lock_memory,
         cpu: a.cpu,
         fifo_priority: a.fifo_priority,
+        as_hil: a.as_hil,
         wakeup: a.wakeup.clone(),
         schedule: a.schedule.clone(),
         ping: a.ping,
@@ -539,6 +544,11 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         }
     }
     let cfg = RunConfig {
+        runtime: if a.as_hil {
+            lhvp_runtime::summary::Runtime::Hil
+        } else {
+            lhvp_runtime::summary::Runtime::Run
+        },
         prefix: a.common.prefix.clone(),
         method,
         exec,
@@ -880,6 +890,7 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         a.schedule.replan_deviation_rad.to_string(),
         // Measured here, once the run folder is complete.
         "--no-coverage".into(),
+        "--as-hil".into(),
     ]);
     if a.ping_hz.is_some() {
         run_args.push("--ping".into());
@@ -1005,17 +1016,11 @@ fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
                 v["setpoints_checked"], n, v["gaps"]
             );
             // The arm's independent check goes into the run's summary.
-            let file = dir.join("summary.json");
-            let text = std::fs::read_to_string(&file)
-                .with_context(|| format!("reading {}", file.display()))?;
-            let mut s: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("reading {}", file.display()))?;
-            s["runtime"] = "hil".into();
-            s["safety"]["setpoints_checked"] = v["setpoints_checked"].clone();
-            s["safety"]["limit_violations"] = n.into();
-            let out = serde_json::to_string_pretty(&s).context("summary.json")?;
-            std::fs::write(&file, out + "\n")
-                .with_context(|| format!("writing {}", file.display()))?;
+            let checked = v["setpoints_checked"].as_u64().unwrap_or(0);
+            lhvp_runtime::summary::update(dir, |s| {
+                s.safety.setpoints_checked = checked;
+                s.safety.limit_violations = n;
+            })?;
             if n > 0 {
                 bail!("{n} setpoints broke a limit on the mock arm");
             }

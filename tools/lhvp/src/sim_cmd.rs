@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use lhvp_plan::Method;
-use lhvp_runtime::run_folder::{Summary, sim_to_folder};
+use lhvp_runtime::run_folder::sim_to_folder;
 use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::summary::Summary;
 
 /// One closed-loop patrol on a manual clock: the executor, the planner
 /// worker and the mock base and arm in one process.
@@ -242,7 +243,7 @@ pub fn print_summary(s: &Summary) {
         p.skipped,
         p.replans
     );
-    let arm = if s.runtime == "sim" {
+    let arm = if s.runtime == lhvp_runtime::summary::Runtime::Sim {
         format!(
             "{} setpoints checked on the arm, {} beyond a limit",
             f.setpoints_checked, f.limit_violations
@@ -251,7 +252,7 @@ pub fn print_summary(s: &Summary) {
         "the arm driver checks the setpoints it receives".to_string()
     };
     println!(
-        "safety: final mode {}, fault {}, {} ticks holding, {} odometry and {} joint states rejected; {arm}",
+        "safety: final mode {:?}, fault {:?}, {} ticks holding, {} odometry and {} joint states rejected; {arm}",
         f.final_mode, f.fault, f.holding_ticks, f.odom_rejected, f.joints_rejected
     );
     let show = |name: &str, p: &Option<lhvp_exec::telemetry::Percentiles>| match p {

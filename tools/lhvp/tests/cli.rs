@@ -250,8 +250,8 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
     let f = &s["safety"];
     assert_eq!(f["limit_violations"].as_u64(), Some(0), "{f}");
     assert_eq!(f["setpoints_checked"].as_u64(), Some(checked), "{f}");
-    assert_eq!(f["final_mode"], "Running", "{f}");
-    assert_eq!(f["fault"], "None", "{f}");
+    assert_eq!(f["final_mode"], "running", "{f}");
+    assert_eq!(f["fault"], "none", "{f}");
     assert_eq!(f["odom_rejected"].as_u64(), Some(0), "{f}");
     assert_eq!(f["joints_rejected"].as_u64(), Some(0), "{f}");
     let c = &s["coverage_exact"];

@@ -600,8 +600,8 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     assert_brake_to_rest_after(&seen, faulted_at);
     check_stream(&seen);
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["safety"]["final_mode"], "Faulted", "{}", text(&o));
-    assert_eq!(s["safety"]["fault"], "DriverDead");
+    assert_eq!(s["safety"]["final_mode"], "faulted", "{}", text(&o));
+    assert_eq!(s["safety"]["fault"], "driver_dead");
     drop(impostor);
 
     // A mock base killed outright leaves its node behind; so does an
@@ -638,7 +638,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     assert!(o.status.success(), "restart after SIGKILL:\n{t}");
     assert_eq!(
         json(&again.join("summary.json"))["safety"]["final_mode"],
-        "Holding"
+        "holding"
     );
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&again);
@@ -676,7 +676,7 @@ fn a_signal_brakes_the_arm_to_rest_and_stops_cleanly(sig: Signal, tag: &str) {
         text(&o)
     );
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["safety"]["final_mode"], "Holding", "{s}");
+    assert_eq!(s["safety"]["final_mode"], "holding", "{s}");
     // Stopped mid-patrol: not every view fell due.
     assert!(s["views"]["due"].as_u64().unwrap_or(99) < 10, "{s}");
     // The recording holds every tick up to the stop, and replays.
@@ -776,8 +776,8 @@ fn a_signal_to_hil_stops_every_process(sig: Signal, tag: &str, group: bool) {
     // it braked to rest and held (no driver death), and wrote its run
     // folder.
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["safety"]["final_mode"], "Holding", "{s}");
-    assert_eq!(s["safety"]["fault"], "None", "{s}");
+    assert_eq!(s["safety"]["final_mode"], "holding", "{s}");
+    assert_eq!(s["safety"]["fault"], "none", "{s}");
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -1172,7 +1172,7 @@ fn a_panic_on_any_executor_thread_brakes_the_arm_to_rest_and_exits_non_zero() {
         }
         if site != "recorder" {
             let s = json(&out.join("summary.json"));
-            assert_eq!(s["safety"]["fault"], "None", "{site}: {s}");
+            assert_eq!(s["safety"]["fault"], "none", "{site}: {s}");
             let lat = json(&out.join("latency.json"));
             assert_eq!(lat["exit_code"], code, "{site}: {lat}");
         }
@@ -1269,7 +1269,7 @@ fn a_working_directory_iceoryx2_config_and_a_stalled_reader_cannot_block_the_tic
     let t = text(&o);
     assert_eq!(o.status.code(), Some(3), "{t}");
     let s = json(&out.join("summary.json"));
-    assert_eq!(s["safety"]["fault"], "DriverDead", "{s}");
+    assert_eq!(s["safety"]["fault"], "driver_dead", "{s}");
     let lat = json(&out.join("latency.json"));
     let max_ms = lat["tick_jitter"]["max_us"].as_f64().unwrap_or(f64::NAN) / 1e3;
     println!("tick jitter max {max_ms:.1} ms through the stall of the reader");

@@ -239,6 +239,7 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
         (spawn(&args(&arm_args)), spawn(&args(&base_args)))
     });
     let cfg = RunConfig {
+        runtime: lhvp_runtime::summary::Runtime::Run,
         prefix: prefix.clone(),
         method: lhvp_plan::Method::Lhvp,
         exec: lhvp_exec::ExecConfig {
