@@ -1,9 +1,10 @@
 //! # lhvp-exec — the executor core
 //!
-//! One job: the loop that runs on the robot, as pure state machines that
-//! are handed the time and their inputs. No IO, no clock but the one passed
-//! in, no process or service: the runtimes (`lhvp-runtime`) drive it, and
-//! `lhvp-record` records and replays it.
+//! One job: the loop that runs on the robot, as state machines that are
+//! handed the time and their inputs. No IO, no process or service: the
+//! runtimes (`lhvp-runtime`) drive it, and `lhvp-record` records and
+//! replays it. The tick runs on the time it is given; the planner worker
+//! alone reads the monotonic clock, to hold its plans to their budget.
 //!
 //! - [`tick::Core`]: a deterministic state machine called at a fixed rate
 //!   with the time and the latest inputs; it validates them, runs the safety
