@@ -26,8 +26,8 @@ pub struct EvalArgs {
     only: Vec<String>,
     /// The methods of the coverage study (default lhvp, nearest and, but
     /// for --quick, lhvp-lookahead); repeat or separate by commas.
-    #[arg(long, value_delimiter = ',')]
-    methods: Vec<String>,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    methods: Vec<crate::choices::MethodArg>,
     /// Seeds per cell (0, 1, …, N-1; from --first-seed).
     #[arg(long)]
     seeds: Option<u64>,
@@ -136,16 +136,7 @@ fn config(a: &EvalArgs) -> Result<EvalConfig> {
             .collect::<Result<_>>()?;
     }
     if !a.methods.is_empty() {
-        c.methods = a
-            .methods
-            .iter()
-            .map(|n| {
-                lhvp_plan::Method::from_name(n).with_context(|| {
-                    let names: Vec<&str> = lhvp_plan::Method::ALL.iter().map(|(n, _)| *n).collect();
-                    format!("--methods `{n}`: allowed: {}", names.join(", "))
-                })
-            })
-            .collect::<Result<_>>()?;
+        c.methods = a.methods.iter().map(|m| m.0).collect();
     }
     if let Some(n) = a.seeds {
         if n == 0 || n > 1000 {

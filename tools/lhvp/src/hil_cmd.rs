@@ -8,6 +8,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::choices::{self, MethodArg, WakeupArg};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use lhvp_hw::{MockArmConfig, MockBaseConfig};
@@ -186,9 +187,9 @@ pub struct RunArgs {
     config: Option<PathBuf>,
     #[command(flatten)]
     common: Common,
-    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
-    #[arg(long, default_value = "lhvp")]
-    method: String,
+    /// The planning method.
+    #[arg(long, value_enum, default_value = "lhvp")]
+    method: MethodArg,
     /// The run folder.
     #[arg(long, default_value = "runs/run")]
     out: PathBuf,
@@ -203,8 +204,8 @@ pub struct RunArgs {
     fifo_priority: Option<i32>,
     /// How the tick waits: `sleep` (to the absolute deadline) or `spin`
     /// (sleep to 200 µs before it, then busy poll).
-    #[arg(long, default_value = "sleep")]
-    wakeup: String,
+    #[arg(long, value_enum, default_value = "sleep")]
+    wakeup: WakeupArg,
     #[command(flatten)]
     schedule: ScheduleArgs,
     /// Busy-poll `<prefix>/bench/ping` and measure iceoryx2's raw latency.
@@ -235,24 +236,6 @@ pub struct RunArgs {
     supervision: Option<(PathBuf, Supervision)>,
     #[command(flatten)]
     coverage: crate::sim_cmd::CoverageArgs,
-}
-
-fn wakeup(name: &str) -> Result<lhvp_runtime::ipc::Wakeup> {
-    match name {
-        "sleep" => Ok(lhvp_runtime::ipc::Wakeup::Sleep),
-        "spin" => Ok(lhvp_runtime::ipc::Wakeup::SleepThenSpin { spin_us: 200 }),
-        _ => bail!("--wakeup `{name}`: allowed: sleep, spin"),
-    }
-}
-
-fn method(name: &str) -> Result<Method> {
-    Method::from_name(name).with_context(|| {
-        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
-        format!(
-            "--method `{name}` is not a method; allowed: {}",
-            names.join(", ")
-        )
-    })
 }
 
 /// A tick this long after the one before stops the run (exit 7) unless
@@ -393,13 +376,13 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     let mut r = RunArgs {
         config: None,
         common: a.common.clone(),
-        method: a.method.clone(),
+        method: a.method,
         out: a.out.clone(),
         lock_memory: a.lock_memory,
         cpu: a.cpu,
         fifo_priority: a.fifo_priority,
         as_hil: a.as_hil,
-        wakeup: a.wakeup.clone(),
+        wakeup: a.wakeup,
         schedule: a.schedule.clone(),
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
@@ -473,15 +456,16 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     {
         c.stop_at_poses = v;
     }
+    let in_file = |e: anyhow::Error| anyhow::anyhow!("{}: {e}", file.display());
     if let Some(v) = f.method
         && from_file("method")
     {
-        r.method = v;
+        r.method = choices::parse("method", &v).map_err(in_file)?;
     }
     if let Some(v) = f.wakeup
         && from_file("wakeup")
     {
-        r.wakeup = v;
+        r.wakeup = choices::parse("wakeup", &v).map_err(in_file)?;
     }
     if let Some(v) = f.schedule
         && from_file("schedule")
@@ -520,7 +504,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
     // patrol does.
     let stop = stop_flag()?;
     let a = &with_run_file(a, given)?;
-    let method = method(&a.method)?;
+    let method = a.method.0;
     let patrol = a.common.patrol()?;
     let mut exec = lhvp_exec::ExecConfig {
         tick_hz: a.common.tick_hz,
@@ -561,7 +545,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
             lock_memory: a.lock_memory,
             cpu: a.cpu,
         },
-        wakeup: wakeup(&a.wakeup)?,
+        wakeup: a.wakeup.wakeup(),
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
         max_tick_gap_ns: match &a.supervision {
@@ -720,9 +704,9 @@ pub fn mock_arm(a: &MockArgs) -> Result<()> {
 pub struct HilArgs {
     #[command(flatten)]
     common: Common,
-    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
-    #[arg(long, default_value = "lhvp")]
-    method: String,
+    /// The planning method.
+    #[arg(long, value_enum, default_value = "lhvp")]
+    method: MethodArg,
     /// The run folder (default: runs/hil-SCENE-PATH-METHOD).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -730,9 +714,9 @@ pub struct HilArgs {
     /// patrol, to see the executor fault.
     #[arg(long)]
     kill_arm_after_s: Option<f64>,
-    /// How the executor's tick waits: sleep or spin.
-    #[arg(long, default_value = "sleep")]
-    wakeup: String,
+    /// How the executor's tick waits.
+    #[arg(long, value_enum, default_value = "sleep")]
+    wakeup: WakeupArg,
     #[command(flatten)]
     schedule: ScheduleArgs,
     /// Measure iceoryx2's raw latency too: the mock arm publishes pings at
@@ -831,8 +815,7 @@ pub fn hil(a: &HilArgs) -> Result<()> {
 }
 
 fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
-    let method = method(&a.method)?;
-    wakeup(&a.wakeup)?;
+    let method = a.method.0;
     a.schedule.apply(&mut lhvp_exec::ExecConfig::default())?;
     let patrol = a.common.patrol()?;
     let dir = a.out.clone().unwrap_or_else(|| {
@@ -883,7 +866,7 @@ fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         "--out".into(),
         dir.display().to_string(),
         "--wakeup".into(),
-        a.wakeup.clone(),
+        a.wakeup.name().into(),
         "--schedule".into(),
         a.schedule.schedule.name().into(),
         "--replan-deviation-rad".into(),
@@ -1042,9 +1025,9 @@ pub struct LatencyArgs {
     /// Seconds of patrol (rounded up to whole steps).
     #[arg(long, default_value_t = 20.0)]
     seconds: f64,
-    /// How the tick waits: sleep or spin.
-    #[arg(long, default_value = "sleep")]
-    wakeup: String,
+    /// How the tick waits.
+    #[arg(long, value_enum, default_value = "sleep")]
+    wakeup: WakeupArg,
     /// The JSON file of figures (default: runs/bench-latency-RATE-WAKEUP.json).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -1060,10 +1043,9 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
     if !(a.seconds > 0.0 && a.seconds <= 3600.0) {
         bail!("--seconds {}: allowed (0, 3600]", a.seconds);
     }
-    wakeup(&a.wakeup)?;
     let t_step = lhvp_io::load_planner(None)?.params.t_step_s;
     let steps = (a.seconds / t_step).ceil().max(1.0) as usize;
-    let dir = PathBuf::from(format!("runs/bench-latency-{}-{}", a.rate, a.wakeup));
+    let dir = PathBuf::from(format!("runs/bench-latency-{}-{}", a.rate, a.wakeup.name()));
     let hil = HilArgs {
         common: Common {
             scene: "linear".into(),
@@ -1078,12 +1060,12 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
             tick_hz: a.rate,
             stop_at_poses: 0.0,
         },
-        method: "lhvp".into(),
+        method: MethodArg(Method::Lhvp),
         out: Some(dir.clone()),
         kill_arm_after_s: None,
         inject_panic: None,
         inject_panic_after_s: 1.0,
-        wakeup: a.wakeup.clone(),
+        wakeup: a.wakeup,
         schedule: ScheduleArgs {
             schedule: lhvp_exec::Schedule::Pipelined,
             replan_deviation_rad: lhvp_exec::ExecConfig::default().replan_deviation_rad,
@@ -1135,7 +1117,11 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
         period_us + 50.0
     );
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("runs/bench-latency-{}-{}.json", a.rate, a.wakeup))
+        PathBuf::from(format!(
+            "runs/bench-latency-{}-{}.json",
+            a.rate,
+            a.wakeup.name()
+        ))
     });
     std::fs::write(&out, text).with_context(|| format!("writing {}", out.display()))?;
     println!("wrote {}", out.display());

@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 mod bench_cmd;
+mod choices;
 mod eval_cmd;
 mod hil_cmd;
 mod plan_cmd;

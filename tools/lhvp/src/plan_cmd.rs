@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_plan::{Method, Planner, RayBundle, SceneCollider};
+use lhvp_plan::{Planner, RayBundle, SceneCollider};
 use lhvp_world::VoxelGrid;
 
 /// Plan views along a path and print what they see.
@@ -17,9 +17,9 @@ pub struct PlanArgs {
     /// The base path, by name.
     #[arg(long, default_value = "zigzag")]
     path: String,
-    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
-    #[arg(long, default_value = "lhvp")]
-    method: String,
+    /// The planning method.
+    #[arg(long, value_enum, default_value = "lhvp")]
+    method: crate::choices::MethodArg,
     /// Folder for views.csv (not written when omitted).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -62,14 +62,7 @@ pub struct PlanArgs {
 }
 
 pub fn plan(a: &PlanArgs) -> Result<()> {
-    let Some(method) = Method::from_name(&a.method) else {
-        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
-        bail!(
-            "--method `{}` is not a method; allowed: {}",
-            a.method,
-            names.join(", ")
-        );
-    };
+    let method = a.method.0;
     let robot = lhvp_io::load_robot(a.robot.as_deref())?;
     let planner_cfg = lhvp_io::load_planner(a.config.as_deref())?;
     let loaded = lhvp_io::load_scene(&a.scene)?;

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_plan::Method;
 use lhvp_runtime::run_folder::sim_to_folder;
 use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
 use lhvp_runtime::summary::Summary;
@@ -19,9 +18,9 @@ pub struct SimArgs {
     /// The base path, by name.
     #[arg(long, default_value = "zigzag")]
     path: String,
-    /// lhvp, nearest, lhvp-nofilter or lhvp-lookahead.
-    #[arg(long, default_value = "lhvp")]
-    method: String,
+    /// The planning method.
+    #[arg(long, value_enum, default_value = "lhvp")]
+    method: crate::choices::MethodArg,
     /// The run folder (default: runs/sim-SCENE-PATH-METHOD).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -130,14 +129,7 @@ pub fn print_coverage(c: &lhvp_eval::RunCoverage) {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
-    let Some(method) = Method::from_name(&a.method) else {
-        let names: Vec<&str> = Method::ALL.iter().map(|(n, _)| *n).collect();
-        bail!(
-            "--method `{}` is not a method; allowed: {}",
-            a.method,
-            names.join(", ")
-        );
-    };
+    let method = a.method.0;
     if !(100.0..=1000.0).contains(&a.tick_hz) {
         bail!("--tick-hz {}: allowed 100 ..= 1000", a.tick_hz);
     }

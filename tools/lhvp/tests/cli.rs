@@ -424,7 +424,7 @@ fn sim_writes_the_run_folder_and_replay_checks_it() {
 #[test]
 fn sim_rejects_bad_arguments_with_a_message() {
     for (args, needle) in [
-        (vec!["sim", "--method", "best"], "allowed: lhvp"),
+        (vec!["sim", "--method", "best"], "[possible values: lhvp,"),
         (vec!["sim", "--path", "nowhere"], "has no path `nowhere`"),
         (vec!["sim", "--tick-hz", "5000"], "allowed 100 ..= 1000"),
         (
@@ -473,7 +473,14 @@ fn run_config_errors_name_the_file_and_the_key() {
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
     for (body, needle) in [
         ("tick_rate = 5\n", "unknown field `tick_rate`"),
-        ("wakeup = \"fast\"\n", "allowed: sleep, spin"),
+        (
+            "wakeup = \"fast\"\n",
+            "wakeup = \"fast\": allowed: sleep, spin",
+        ),
+        (
+            "method = \"best\"\n",
+            "method = \"best\": allowed: lhvp, lhvp-nofilter",
+        ),
         ("tick_hz = 5000.0\n", "allowed 100 ..= 1000"),
         ("[realtime]\nlock = true\n", "unknown field `lock`"),
         (
@@ -730,7 +737,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         ),
         (
             vec!["eval", "--methods", "best"],
-            "--methods `best`: allowed: lhvp",
+            "invalid value 'best' for '--methods",
         ),
         (
             vec!["bench", "latency", "--rate", "5000"],
@@ -742,7 +749,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         ),
         (
             vec!["bench", "latency", "--wakeup", "fast"],
-            "allowed: sleep, spin",
+            "[possible values: sleep, spin]",
         ),
         (vec!["mock-arm", "--rate-hz", "0"], "allowed (0, 10000]"),
         (vec!["mock-arm", "--steps", "0"], "allowed 1 or more"),
@@ -750,8 +757,14 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         (vec!["mock-base", "--rate-hz=-5"], "allowed (0, 10000]"),
         (vec!["mock-base", "--tick-hz", "20"], "allowed 100 ..= 1000"),
         (vec!["mock-base", "--scene", "atlantis"], "atlantis"),
-        (vec!["hil", "--method", "best"], "allowed: lhvp"),
-        (vec!["hil", "--wakeup", "fast"], "allowed: sleep, spin"),
+        (
+            vec!["hil", "--method", "best"],
+            "[possible values: lhvp, lhvp-nofilter, nearest, lhvp-lookahead]",
+        ),
+        (
+            vec!["hil", "--wakeup", "fast"],
+            "[possible values: sleep, spin]",
+        ),
         (vec!["hil", "--path", "nowhere"], "no path `nowhere`"),
         (
             vec!["run", "--planner", "/no/such/planner.toml"],
@@ -842,8 +855,14 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
     // Bad flags over good keys: the flags are what is used, so refused.
     for (flag, needle) in [
         (&["--tick-hz", "5000"][..], "--tick-hz 5000: allowed"),
-        (&["--method", "best"][..], "--method `best`"),
-        (&["--wakeup", "fast"][..], "--wakeup `fast`"),
+        (
+            &["--method", "best"][..],
+            "invalid value 'best' for '--method",
+        ),
+        (
+            &["--wakeup", "fast"][..],
+            "invalid value 'fast' for '--wakeup",
+        ),
     ] {
         let mut args = vec!["run", "--config", &cfg];
         args.extend_from_slice(flag);
