@@ -9,8 +9,12 @@ mod bench_cmd;
 mod choices;
 mod eval_cmd;
 mod hil_cmd;
+mod latency_cmd;
+mod mock_cmd;
+mod patrol_args;
 mod plan_cmd;
 mod robot_cmd;
+mod run_cmd;
 mod scene_cmd;
 mod sim_cmd;
 mod soak_cmd;
@@ -37,11 +41,11 @@ enum Command {
     /// arm), written to a run folder.
     Sim(Box<sim_cmd::SimArgs>),
     /// The executor on iceoryx2 and the real clock (on the robot, or in HIL).
-    Run(Box<hil_cmd::RunArgs>),
+    Run(Box<run_cmd::RunArgs>),
     /// The mock base as a process on iceoryx2.
-    MockBase(Box<hil_cmd::MockArgs>),
+    MockBase(Box<mock_cmd::MockBaseArgs>),
     /// The mock arm as a process on iceoryx2.
-    MockArm(Box<hil_cmd::MockArgs>),
+    MockArm(Box<mock_cmd::MockArmArgs>),
     /// Hardware in the loop: the executor, the mock base and the mock arm as
     /// three processes; one run folder.
     Hil(Box<hil_cmd::HilArgs>),
@@ -77,7 +81,7 @@ enum BenchCommand {
     /// The HIL setup at a tick rate: tick jitter, tick compute, end-to-end
     /// latency from an input's publish to the setpoint that used it, and
     /// iceoryx2's raw latency between the same processes.
-    Latency(hil_cmd::LatencyArgs),
+    Latency(latency_cmd::LatencyArgs),
     /// Cast a ray set against a scene's voxel grid and print JSON: rays,
     /// hits, seconds, rays/s, voxel steps/s (one core), beside the walk
     /// through every voxel that the cast must agree with.
@@ -190,15 +194,15 @@ fn main() -> Result<()> {
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
         Command::Replay { file, partial } => sim_cmd::replay(&file, partial),
-        Command::Run(args) => hil_cmd::run(&args, &given(matches.subcommand_matches("run"))),
-        Command::MockBase(args) => hil_cmd::mock_base(&args),
-        Command::MockArm(args) => hil_cmd::mock_arm(&args),
+        Command::Run(args) => run_cmd::run(&args, &given(matches.subcommand_matches("run"))),
+        Command::MockBase(args) => mock_cmd::mock_base(&args),
+        Command::MockArm(args) => mock_cmd::mock_arm(&args),
         Command::Hil(args) => hil_cmd::hil(&args),
         Command::Eval(args) => eval_cmd::eval(&args),
         Command::Soak(args) => soak_cmd::soak(&args),
         Command::Bench {
             command: BenchCommand::Latency(args),
-        } => hil_cmd::bench_latency(&args),
+        } => latency_cmd::bench_latency(&args),
         Command::Bench {
             command: BenchCommand::Raycast(args),
         } => bench_cmd::raycast(&args),

@@ -44,7 +44,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     stop_at_poses: f64,
     #[command(flatten)]
-    schedule: crate::hil_cmd::ScheduleArgs,
+    schedule: crate::patrol_args::ScheduleArgs,
     #[command(flatten)]
     coverage: CoverageArgs,
 }

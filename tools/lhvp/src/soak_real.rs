@@ -18,7 +18,8 @@ use lhvp_runtime::soak::{
 use rustix::process::{Pid, Signal, kill_process};
 use serde::Serialize;
 
-use crate::hil_cmd::{Common, Procs, arm_report, exit_with, stop_flag};
+use crate::hil_cmd::{Procs, arm_report};
+use crate::patrol_args::{Common, exit_with, stop_flag};
 
 /// The report of a real-clock soak.
 #[derive(Serialize)]
