@@ -108,7 +108,7 @@ pub struct PlanArgs {
     /// Planner settings (config/planner.toml); the built-in defaults when
     /// omitted.
     #[arg(long)]
-    config: Option<PathBuf>,
+    planner: Option<PathBuf>,
     /// Candidates per step (M).
     #[arg(long)]
     candidates: Option<usize>,
@@ -125,7 +125,7 @@ pub struct PlanArgs {
 
 pub fn plan(a: &PlanArgs) -> Result<()> {
     let robot = lhvp_io::load_robot(a.robot.as_deref())?;
-    let cfg = lhvp_io::load_planner(a.config.as_deref())?;
+    let cfg = lhvp_io::load_planner(a.planner.as_deref())?;
     let mut params = cfg.params;
     if let Some(m) = a.candidates {
         params.max_candidates = m;

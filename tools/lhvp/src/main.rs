@@ -99,7 +99,7 @@ enum RobotCommand {
     Check {
         /// Robot config (robot.toml); the built-in Spot when omitted.
         #[arg(long)]
-        config: Option<PathBuf>,
+        robot: Option<PathBuf>,
     },
 }
 
@@ -189,8 +189,8 @@ fn main() -> Result<()> {
         <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     match cli.command {
         Command::Robot {
-            command: RobotCommand::Check { config },
-        } => robot_cmd::check(config.as_deref()),
+            command: RobotCommand::Check { robot },
+        } => robot_cmd::check(robot.as_deref()),
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
         Command::Replay { file, partial } => sim_cmd::replay(&file, partial),

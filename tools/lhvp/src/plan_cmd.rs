@@ -25,7 +25,7 @@ pub struct PlanArgs {
     out: Option<PathBuf>,
     /// Planner settings (config/planner.toml); the built-in defaults when omitted.
     #[arg(long)]
-    config: Option<PathBuf>,
+    planner: Option<PathBuf>,
     /// Robot config (robot.toml); the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -64,7 +64,7 @@ pub struct PlanArgs {
 pub fn plan(a: &PlanArgs) -> Result<()> {
     let method = a.method.0;
     let robot = lhvp_io::load_robot(a.robot.as_deref())?;
-    let planner_cfg = lhvp_io::load_planner(a.config.as_deref())?;
+    let planner_cfg = lhvp_io::load_planner(a.planner.as_deref())?;
     let loaded = lhvp_io::load_scene(&a.scene)?;
     let scene = &loaded.scene;
     let Some(path) = scene.path(&a.path) else {

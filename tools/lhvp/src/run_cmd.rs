@@ -16,7 +16,7 @@ pub struct RunArgs {
     /// Run settings (see config/run.toml); keys set there win over the
     /// flags' defaults.
     #[arg(long)]
-    pub(crate) config: Option<PathBuf>,
+    pub(crate) run_file: Option<PathBuf>,
     #[command(flatten)]
     pub(crate) common: Common,
     /// The planning method.
@@ -176,7 +176,7 @@ struct RealTimeFile {
 fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     let from_file = |id: &str| !given.contains(id);
     let mut r = RunArgs {
-        config: None,
+        run_file: None,
         common: a.common.clone(),
         method: a.method,
         out: a.out.clone(),
@@ -194,7 +194,7 @@ fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
         supervision: None,
         coverage: a.coverage.clone(),
     };
-    let Some(file) = &a.config else {
+    let Some(file) = &a.run_file else {
         return Ok(r);
     };
     let text =

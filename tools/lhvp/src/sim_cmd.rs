@@ -26,7 +26,7 @@ pub struct SimArgs {
     out: Option<PathBuf>,
     /// Planner settings (config/planner.toml); the built-in defaults when omitted.
     #[arg(long)]
-    config: Option<PathBuf>,
+    planner: Option<PathBuf>,
     /// Robot config (robot.toml); the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -137,7 +137,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         scene: a.scene.clone(),
         path: a.path.clone(),
         robot: a.robot.clone(),
-        planner: a.config.clone(),
+        planner: a.planner.clone(),
     })?;
     if let Some(m) = a.candidates {
         patrol.params.max_candidates = m;

@@ -146,7 +146,7 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
             "--spacing-m",
         ),
         (
-            &["robot", "check", "--config", "/nonexistent/robot.toml"][..],
+            &["robot", "check", "--robot", "/nonexistent/robot.toml"][..],
             "cannot read",
         ),
     ] {
@@ -533,7 +533,7 @@ fn run_config_errors_name_the_file_and_the_key() {
     ] {
         let f = dir.join("run.toml");
         std::fs::write(&f, body).unwrap_or_else(|e| panic!("{e}"));
-        let o = lhvp(&["run", "--config", &f.to_string_lossy()]);
+        let o = lhvp(&["run", "--run-file", &f.to_string_lossy()]);
         let t = text(&o);
         assert!(!o.status.success(), "{body}: {t}");
         assert!(t.contains(needle), "{body}: `{needle}` missing:\n{t}");
@@ -686,11 +686,11 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     );
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
-            vec!["sim", "--config", &half_pass],
+            vec!["sim", "--planner", &half_pass],
             "pass_max_rate_radps`: pass_max_speed_mps is set and pass_max_rate_radps is not",
         ),
         (
-            vec!["sim", "--config", &fast_pass],
+            vec!["sim", "--planner", &fast_pass],
             "`pass_max_rate_radps` = 50 is out of range; allowed (0, 20] rad/s",
         ),
         (
@@ -708,7 +708,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
             "`pass_max_speed_mps` = 0 is out of range; allowed (0, 10] m/s",
         ),
         (
-            vec!["sim", "--config", &transit],
+            vec!["sim", "--planner", &transit],
             "`transit_frames` = 500 is out of range; allowed 0 ..= 100",
         ),
         (
@@ -720,7 +720,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
             "--first-seed 18446744073709551615: allowed 0 ..=",
         ),
         (
-            vec!["sim", "--config", &sampler],
+            vec!["sim", "--planner", &sampler],
             "sampler`: `polar` is not a sampler; allowed: cartesian, joint",
         ),
         (
@@ -728,7 +728,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
             "allowed: cartesian, joint",
         ),
         (
-            vec!["sim", "--config", &weighting],
+            vec!["sim", "--planner", &weighting],
             "ig_weighting`: `pixels` is not a weighting; allowed: voxels, per-target",
         ),
         (
@@ -771,9 +771,9 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
             "/no/such/planner.toml",
         ),
         (vec!["run", "--planner", &unknown], "unknown field `windw`"),
-        (vec!["sim", "--config", &unknown], "unknown.toml"),
-        (vec!["sim", "--config", &bad], "t_step_s"),
-        (vec!["plan", "--config", &bad], "bad.toml"),
+        (vec!["sim", "--planner", &unknown], "unknown.toml"),
+        (vec!["sim", "--planner", &bad], "t_step_s"),
+        (vec!["plan", "--planner", &bad], "bad.toml"),
     ];
     for (args, needle) in cases {
         let t0 = std::time::Instant::now();
@@ -864,7 +864,7 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
             "invalid value 'fast' for '--wakeup",
         ),
     ] {
-        let mut args = vec!["run", "--config", &cfg];
+        let mut args = vec!["run", "--run-file", &cfg];
         args.extend_from_slice(flag);
         let o = lhvp(&args);
         let t = text(&o);
@@ -876,7 +876,7 @@ fn flags_given_win_over_the_run_file_and_the_file_over_defaults() {
     let mut c = lhvp_cmd()
         .args([
             "run",
-            "--config",
+            "--run-file",
             &cfg,
             "--lock-memory",
             "--prefix",
@@ -922,7 +922,7 @@ fn impossible_realtime_requests_are_refused_up_front() {
     let cfg = f.to_string_lossy().into_owned();
     for args in [
         vec!["run", "--cpu", "99999"],
-        vec!["run", "--config", &cfg],
+        vec!["run", "--run-file", &cfg],
         vec!["run", "--fifo-priority", "0"],
         vec!["run", "--fifo-priority", "150"],
     ] {

@@ -572,7 +572,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let out = dir("kill");
     let watch = Watch::new(&prefix);
     let cfg = liveness_config("kill");
-    let mut setup = Setup::start_with(&prefix, &out, "4", &["--config", &cfg.to_string_lossy()]);
+    let mut setup = Setup::start_with(&prefix, &out, "4", &["--run-file", &cfg.to_string_lossy()]);
     watch.until_moving();
     // An impostor with the driver's node name, alive throughout: the
     // liveness watch follows the node that writes joint state, by id.
@@ -1385,7 +1385,7 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
         let watch = Watch::new(&prefix);
         let cfg = liveness_config(tag);
         let mut setup =
-            Setup::start_with(&prefix, &out, "8", &["--config", &cfg.to_string_lossy()]);
+            Setup::start_with(&prefix, &out, "8", &["--run-file", &cfg.to_string_lossy()]);
         watch.until_moving();
         let at = monotonic_ns();
         let held = |hold: u8| {
@@ -1680,7 +1680,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let out = dir("counter");
     let watch = Watch::new(&prefix);
     let cfg = liveness_config("counter");
-    let setup = Setup::start_with(&prefix, &out, "6", &["--config", &cfg.to_string_lossy()]);
+    let setup = Setup::start_with(&prefix, &out, "6", &["--run-file", &cfg.to_string_lossy()]);
     watch.until_moving();
     let counter = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
