@@ -1,224 +1,121 @@
 //! `lhvp eval`: the paper's experiments on the executor, scored by the
 //! exact coverage of what was executed.
 
+use crate::eval_config::config;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_eval::experiments::{EvalConfig, Experiment, run_all, runs};
+use lhvp_eval::experiments::{run_all, runs};
 
 /// The experiments and their settings.
 #[derive(Args)]
 pub struct EvalArgs {
     /// Where report.md, results.json and every run's folder go.
     #[arg(long, default_value = "runs/eval")]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// The reduced grid (2 seeds, every 10th pixel, the sweeps' ends; the
     /// planner at the paper's settings): about 2 minutes on 2 cores.
     #[arg(long)]
-    quick: bool,
+    pub(crate) quick: bool,
     /// Run only these experiments (coverage, ablation, params, stopping,
     /// images, patrols, realworld: the paper's real-world settings; not in
     /// --quick); repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
-    only: Vec<String>,
+    pub(crate) only: Vec<String>,
     /// The methods of the coverage study (default lhvp, nearest and, but
     /// for --quick, lhvp-lookahead); repeat or separate by commas.
     #[arg(long, value_enum, value_delimiter = ',')]
-    methods: Vec<crate::choices::MethodArg>,
+    pub(crate) methods: Vec<crate::choices::MethodArg>,
     /// Seeds per cell (0, 1, …, N-1; from --first-seed).
     #[arg(long)]
-    seeds: Option<u64>,
+    pub(crate) seeds: Option<u64>,
     /// The first seed (the seeds are FIRST .. FIRST + N): choose settings
     /// on seeds other than those reported.
     #[arg(long, default_value_t = 0)]
-    first_seed: u64,
+    pub(crate) first_seed: u64,
     /// Evaluate on these scenes (a scene file, or a built-in name) instead
     /// of the two built-in layouts; repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
-    scene: Vec<String>,
+    pub(crate) scene: Vec<String>,
     /// Walk these paths of every scene instead of zigzag, straight and
     /// loop; the one-path experiments take zigzag if it is among them,
     /// else the first. Repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
-    path: Vec<String>,
+    pub(crate) path: Vec<String>,
     /// The robot (robot.toml) for every run and for the exact coverage's
     /// camera; the built-in Spot when omitted.
     #[arg(long)]
-    robot: Option<PathBuf>,
+    pub(crate) robot: Option<PathBuf>,
     /// Candidates per step (M).
     #[arg(long)]
-    candidates: Option<usize>,
+    pub(crate) candidates: Option<usize>,
     /// Base speed, m/s.
     #[arg(long)]
-    v_base: Option<f64>,
+    pub(crate) v_base: Option<f64>,
     /// Time between base poses, s.
     #[arg(long)]
-    t_step: Option<f64>,
+    pub(crate) t_step: Option<f64>,
     /// Mean end-effector speed, m/s.
     #[arg(long)]
-    v_eef: Option<f64>,
+    pub(crate) v_eef: Option<f64>,
     /// Stop this long at every base pose in the stopping experiment, s.
     #[arg(long)]
-    stop_s: Option<f64>,
+    pub(crate) stop_s: Option<f64>,
     /// Cast every Nth pixel along both image axes.
     #[arg(long)]
-    pixel_stride: Option<u32>,
+    pub(crate) pixel_stride: Option<u32>,
     /// Registration distance, m.
     #[arg(long)]
-    registration_m: Option<f32>,
+    pub(crate) registration_m: Option<f32>,
     /// Target surface samples per square metre.
     #[arg(long)]
-    sample_density: Option<f32>,
+    pub(crate) sample_density: Option<f32>,
     /// What a newly seen voxel is worth to the planner: per-target (each
     /// target's new voxels as a fraction of its surface) or voxels (the
     /// paper's count).
     #[arg(long, value_parser = lhvp_plan::IgWeighting::parse)]
-    ig_weighting: Option<lhvp_plan::IgWeighting>,
+    pub(crate) ig_weighting: Option<lhvp_plan::IgWeighting>,
     /// How the planner draws candidates: cartesian (the paper's ball of
     /// camera positions, then IK) or joint (each joint within its reach,
     /// then FK); lhvp-nofilter always samples cartesian.
     #[arg(long, value_parser = lhvp_plan::Sampler::parse)]
-    sampler: Option<lhvp_plan::Sampler>,
+    pub(crate) sampler: Option<lhvp_plan::Sampler>,
     /// Frames the planner predicts along each move to a view and scores
     /// with it (0: the view alone, the paper's gain).
     #[arg(long)]
-    transit_frames: Option<usize>,
+    pub(crate) transit_frames: Option<usize>,
     /// With --transit-frames: how many of the best views have their moves
     /// scored.
     #[arg(long)]
-    transit_top_k: Option<usize>,
+    pub(crate) transit_top_k: Option<usize>,
     /// Pass-through views: capture each view with the arm still moving, the
     /// camera's speed relative to the base under this, m/s (with
     /// --pass-max-rate-radps; lhvp-nofilter always stops at its views).
     #[arg(long)]
-    pass_max_speed_mps: Option<f64>,
+    pub(crate) pass_max_speed_mps: Option<f64>,
     /// Pass-through views: the camera's angular rate relative to the base
     /// at a capture under this, rad/s (with --pass-max-speed-mps).
     #[arg(long)]
-    pass_max_rate_radps: Option<f64>,
+    pub(crate) pass_max_rate_radps: Option<f64>,
     /// When the executor plans each view: pipelined (while the arm travels
     /// to the view before; the arm has the whole step) or at-boundary (the
     /// paper's: the arm has the step less the planning budget).
     #[arg(long, value_parser = lhvp_exec::Schedule::parse)]
-    schedule: Option<lhvp_exec::Schedule>,
+    pub(crate) schedule: Option<lhvp_exec::Schedule>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.
     #[arg(long)]
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Exit non-zero when a claim of the paper does not hold.
     #[arg(long)]
-    assert_claims: bool,
+    pub(crate) assert_claims: bool,
     /// Keep every run's recording.mcap and setpoints.csv (about 10 MB a
     /// run); by default they are removed once the run is scored.
     #[arg(long)]
-    keep_recordings: bool,
-}
-
-fn config(a: &EvalArgs) -> Result<EvalConfig> {
-    let mut c = if a.quick {
-        EvalConfig::quick()
-    } else {
-        EvalConfig::paper()
-    };
-    if !a.only.is_empty() {
-        c.only = a
-            .only
-            .iter()
-            .map(|n| {
-                Experiment::from_name(n).with_context(|| {
-                    let names: Vec<&str> = Experiment::ALL.iter().map(|(n, _)| *n).collect();
-                    format!("--only `{n}`: allowed: {}", names.join(", "))
-                })
-            })
-            .collect::<Result<_>>()?;
-    }
-    if !a.methods.is_empty() {
-        c.methods = a.methods.iter().map(|m| m.0).collect();
-    }
-    if let Some(n) = a.seeds {
-        if n == 0 || n > 1000 {
-            bail!("--seeds {n}: allowed 1 ..= 1000");
-        }
-        c.seeds = (0..n).collect();
-    }
-    if a.first_seed > 0 {
-        if a.first_seed > u64::MAX / 2 {
-            bail!(
-                "--first-seed {}: allowed 0 ..= {}",
-                a.first_seed,
-                u64::MAX / 2
-            );
-        }
-        c.seeds = c.seeds.iter().map(|s| s + a.first_seed).collect();
-    }
-    if let Some(m) = a.candidates {
-        c.max_candidates = m;
-    }
-    if let Some(v) = a.v_base {
-        c.v_base_mps = v;
-    }
-    if let Some(v) = a.t_step {
-        c.t_step_s = v;
-    }
-    if let Some(v) = a.v_eef {
-        c.v_eef_mps = v;
-    }
-    if let Some(v) = a.stop_s {
-        c.stop_s = v;
-    }
-    if let Some(v) = a.pixel_stride {
-        c.coverage.pixel_stride = v;
-    }
-    if let Some(v) = a.registration_m {
-        c.coverage.registration_m = v;
-    }
-    if let Some(v) = a.sample_density {
-        c.coverage.density_per_m2 = v;
-    }
-    if let Some(w) = a.ig_weighting {
-        c.ig_weighting = w;
-    }
-    if let Some(s) = a.sampler {
-        c.sampler = s;
-    }
-    if let Some(s) = a.schedule {
-        c.schedule = s;
-    }
-    if let Some(n) = a.transit_frames {
-        c.transit_frames = n;
-    }
-    if let Some(n) = a.transit_top_k {
-        c.transit_top_k = n;
-    }
-    c.pass_max_speed_mps = a.pass_max_speed_mps;
-    c.pass_max_rate_radps = a.pass_max_rate_radps;
-    let pass_through = c.pass_through().map_err(|e| anyhow::anyhow!("{e}"))?;
-    if !a.scene.is_empty() {
-        c.layouts = a.scene.clone();
-    }
-    if !a.path.is_empty() {
-        c.paths = a.path.clone();
-    }
-    c.robot = a.robot.clone();
-    c.check_inputs().map_err(|e| anyhow::anyhow!("{e}"))?;
-    // Every run's parameters are checked before any runs.
-    let mut p = lhvp_plan::PlannerParams {
-        max_candidates: c.max_candidates,
-        v_base_mps: c.v_base_mps,
-        t_step_s: c.t_step_s,
-        v_eef_mps: c.v_eef_mps,
-        transit_frames: c.transit_frames,
-        transit_top_k: c.transit_top_k,
-        pass_through,
-        ..lhvp_plan::PlannerParams::default()
-    };
-    p.validate().map_err(|e| anyhow::anyhow!("{e}"))?;
-    p.stop_s = c.stop_s;
-    p.validate().map_err(|e| anyhow::anyhow!("--stop-s: {e}"))?;
-    Ok(c)
+    pub(crate) keep_recordings: bool,
 }
 
 pub fn eval(a: &EvalArgs) -> Result<()> {

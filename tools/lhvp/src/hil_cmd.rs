@@ -7,6 +7,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use crate::choices::{MethodArg, WakeupArg};
+use crate::hil_report::report;
 use crate::patrol_args::{Common, PARENT_ENV, ScheduleArgs, exit_with, stop_flag};
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -277,53 +278,4 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     }
     reported?;
     a.coverage.measure(&dir, &patrol)
-}
-
-fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
-    let killed = killed_at_ns.is_some();
-    if let Some(k) = killed_at_ns {
-        let file = dir.join("latency.json");
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("reading {}", file.display()))?;
-        let v: serde_json::Value =
-            serde_json::from_str(&text).with_context(|| format!("reading {}", file.display()))?;
-        let at = v["faulted_at_ns"].as_u64().unwrap_or(0);
-        if at == 0 {
-            bail!("the mock arm was killed but the executor never faulted");
-        }
-        let ms = at.saturating_sub(k) as f64 / 1e6;
-        println!(
-            "hil: the executor went Faulted {ms:.1} ms after the mock arm's SIGKILL; then {} brake setpoints to rest in {} ms, {} after rest",
-            v["fault_brake_setpoints"], v["fault_to_rest_ms"], v["published_after_rest"]
-        );
-        let mut with = v.clone();
-        with["kill_to_fault_ms"] = ms.into();
-        let out = serde_json::to_string_pretty(&with).context("latency.json")?;
-        std::fs::write(&file, out + "\n").with_context(|| format!("writing {}", file.display()))?;
-    }
-    let arm = std::fs::read_to_string(dir.join("arm_report.json"));
-    match arm {
-        Ok(text) => {
-            let v: serde_json::Value =
-                serde_json::from_str(&text).context("reading arm_report.json")?;
-            let n = v["violations"].as_array().map(|a| a.len()).unwrap_or(0);
-            println!(
-                "hil: mock arm checked {} setpoints independently: {} beyond a limit, {} gaps in their sequence",
-                v["setpoints_checked"], n, v["gaps"]
-            );
-            // The arm's independent check goes into the run's summary.
-            let checked = v["setpoints_checked"].as_u64().unwrap_or(0);
-            lhvp_runtime::summary::update(dir, |s| {
-                s.safety.setpoints_checked = checked;
-                s.safety.limit_violations = n;
-            })?;
-            if n > 0 {
-                bail!("{n} setpoints broke a limit on the mock arm");
-            }
-        }
-        Err(_) if killed => println!("hil: the mock arm was killed, so it left no report"),
-        Err(e) => bail!("{}: {e}", dir.join("arm_report.json").display()),
-    }
-    println!("run folder {}", dir.display());
-    Ok(())
 }
