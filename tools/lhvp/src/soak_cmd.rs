@@ -39,6 +39,12 @@ pub struct SoakArgs {
     /// with --real-s, whose run folder is runs/soak-real/).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Resident memory may grow this much after the first full patrol and
+    /// still count as flat, KiB. The full soak's limit is the default; a
+    /// short soak of a few patrols measures the allocator's run-to-run
+    /// variation more than a trend (docs/testing.md), and may allow more.
+    #[arg(long, default_value_t = lhvp_runtime::soak::FLAT_WITHIN_KIB)]
+    flat_within_kib: u64,
 }
 
 pub fn soak(a: &SoakArgs) -> Result<()> {
@@ -50,6 +56,7 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
             a.candidates,
             a.seed,
             a.out.as_deref(),
+            a.flat_within_kib,
         );
     }
     let out = a.out.clone().unwrap_or_else(|| "runs/soak.json".into());
@@ -106,23 +113,20 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
         report.rss_baseline_kib,
         report.rss_max_after_baseline_kib,
         report.rss_growth_kib,
-        lhvp_runtime::soak::FLAT_WITHIN_KIB,
+        a.flat_within_kib,
         report.rss_end_kib
     );
     if let Some(p) = report.tick_compute {
         println!("tick compute: {p}");
     }
     println!("report {}", out.display());
-    if report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB {
+    if report.rss_growth_kib > a.flat_within_kib {
         println!(
             "NOT as specified: resident memory grew {} KiB after the first full patrol",
             report.rss_growth_kib
         );
     }
-    if report.unexpected > 0
-        || report.violations > 0
-        || report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB
-    {
+    if report.unexpected > 0 || report.violations > 0 || report.rss_growth_kib > a.flat_within_kib {
         bail!("the soak failed: see {}", out.display());
     }
     Ok(())

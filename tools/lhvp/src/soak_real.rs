@@ -124,6 +124,7 @@ pub fn soak_real(
     candidates: Option<usize>,
     seed: u64,
     out: Option<&Path>,
+    flat_within_kib: u64,
 ) -> Result<()> {
     if !(real_s.is_finite() && (30.0..=86_400.0).contains(&real_s)) {
         bail!("--real-s {real_s}: allowed 30 ..= 86400 seconds");
@@ -404,10 +405,10 @@ pub fn soak_real(
         report.first_lap_s,
         report.rss_max_after_first_lap_kib,
         report.rss_growth_kib,
-        lhvp_runtime::soak::FLAT_WITHIN_KIB,
+        flat_within_kib,
         report.rss_end_kib
     );
-    if report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB {
+    if report.rss_growth_kib > flat_within_kib {
         println!(
             "NOT as specified: the executor's resident memory grew {} KiB after the first lap",
             report.rss_growth_kib
@@ -426,7 +427,7 @@ pub fn soak_real(
     if report.unexpected > 0
         || report.violations > 0
         || report.arm_rejected > 0
-        || report.rss_growth_kib > lhvp_runtime::soak::FLAT_WITHIN_KIB
+        || report.rss_growth_kib > flat_within_kib
     {
         bail!("the soak failed: see {}", out.display());
     }

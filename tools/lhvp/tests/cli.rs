@@ -1122,6 +1122,11 @@ fn a_signal_during_the_setup_of_the_longest_patrol_stops_the_run() {
 #[test]
 fn a_short_soak_recovers_or_latches_every_fault() {
     let out = std::env::temp_dir().join(format!("lhvp-soak-{}.json", std::process::id()));
+    // Five patrols measure the allocator's run-to-run variation more than a
+    // trend: +260 to +1348 KiB after the first full patrol in 13 runs of
+    // this soak (three builds, docs/testing.md), against the full soak's
+    // 1024 KiB. 3072 KiB still catches the growth the limit is for (39 →
+    // 85 MiB over a 10⁶-tick soak without the allocator's bounds).
     let o = lhvp(&[
         "soak",
         "--ticks",
@@ -1130,6 +1135,8 @@ fn a_short_soak_recovers_or_latches_every_fault() {
         "100",
         "--seed",
         "7",
+        "--flat-within-kib",
+        "3072",
         "--out",
         &out.to_string_lossy(),
     ]);
