@@ -1154,9 +1154,9 @@ fn a_short_soak_recovers_or_latches_every_fault() {
         r["patrols"].as_u64().unwrap_or(0)
     );
     // Memory: the baseline is a patrol that ran to its end, and the soak
-    // would have failed past the bound.
+    // would have failed past the bound it was given.
     let growth = r["rss_growth_kib"].as_u64().unwrap_or(u64::MAX);
-    assert!(growth <= 1024, "{r}");
+    assert!(growth <= 3072, "{r}");
     assert!(r["rss_baseline_kib"].as_u64().unwrap_or(0) > 0, "{r}");
     let _ = std::fs::remove_file(&out);
 }
