@@ -23,7 +23,9 @@ pub struct Lim {
 }
 
 /// The limits of the joints named in `limits.toml`, in the URDF's order of
-/// those joints (the chain's order for a serial arm).
+/// those joints (the chain's order for a serial arm). (A test's fixture: the
+/// pure crates' fence on file IO is for their library code.)
+#[allow(clippy::disallowed_methods)]
 pub fn read_limits(urdf: &Path, limits_toml: &Path) -> Vec<Lim> {
     let urdf_text =
         std::fs::read_to_string(urdf).unwrap_or_else(|e| panic!("{}: {e}", urdf.display()));

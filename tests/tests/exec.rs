@@ -2,6 +2,9 @@
 //! simulation runtime (tick, planner worker and mock hardware on a manual
 //! clock), its run folder, its determinism and its replay.
 
+// A test reads as one story, from its setup to its last check.
+#![allow(clippy::too_many_lines)]
+
 use std::path::{Path, PathBuf};
 
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};

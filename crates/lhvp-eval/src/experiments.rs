@@ -497,14 +497,8 @@ fn run_name(s: &RunSpec) -> String {
 /// each image axis.
 const FOOTPRINT_RAYS: u32 = 16;
 
-/// Run one: its patrols in simulation, each into its run folder under
-/// `out`, and their exact coverage.
-pub fn run_one(
-    spec: &RunSpec,
-    cfg: &EvalConfig,
-    evaluator: &Evaluator,
-    out: &Path,
-) -> Result<RunResult, String> {
+/// A run's patrol and its simulation settings.
+fn patrol_of(spec: &RunSpec, cfg: &EvalConfig) -> Result<(Patrol, SimConfig), String> {
     let method =
         Method::from_name(spec.method).ok_or_else(|| format!("no method {}", spec.method))?;
     let mut patrol = Patrol::load(&PatrolSpec {
@@ -539,6 +533,18 @@ pub fn run_one(
         planner_threads: 1,
         ..SimConfig::default()
     };
+    Ok((patrol, sim))
+}
+
+/// Run one: its patrols in simulation, each into its run folder under
+/// `out`, and their exact coverage.
+pub fn run_one(
+    spec: &RunSpec,
+    cfg: &EvalConfig,
+    evaluator: &Evaluator,
+    out: &Path,
+) -> Result<RunResult, String> {
+    let (mut patrol, sim) = patrol_of(spec, cfg)?;
     let n = evaluator.sample_count();
     let mut hit_all = vec![false; n];
     let mut hit_vp = vec![false; n];

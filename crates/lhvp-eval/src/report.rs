@@ -158,56 +158,112 @@ impl Param {
 
 /// The report: markdown tables (the paper's numbers beside), and the claims.
 pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, Vec<Claim>) {
-    let p = Pick { rs: results };
-    let mut md = String::new();
-    let mut claims = Vec::new();
-    let _ = writeln!(
-        md,
-        "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`, {}. {} runs in {:.0} s.\n",
-        100.0 * cfg.coverage.registration_m,
-        cfg.coverage.density_per_m2,
-        cfg.coverage.pixel_stride,
-        640,
-        cfg.seeds.len(),
-        cfg.seeds,
-        cfg.max_candidates,
-        cfg.v_base_mps,
-        cfg.t_step_s,
-        cfg.v_eef_mps,
-        cfg.ig_weighting.name(),
-        cfg.sampler.name(),
-        if cfg.transit_frames == 0 {
-            "each scored by its view alone".to_string()
-        } else {
-            format!(
-                "the best {} by their view scored again with {} predicted frames along their moves",
-                cfg.transit_top_k, cfg.transit_frames
-            )
-        },
-        cfg.schedule.name(),
-        match (cfg.pass_max_speed_mps, cfg.pass_max_rate_radps) {
-            (Some(v), Some(w)) => format!(
-                "views passed through with the camera under {v} m/s and {w} rad/s relative to the base (lhvp-nofilter stops at its views)"
-            ),
-            _ => "the arm at rest at every view".to_string(),
-        },
-        results.len(),
-        wall_s
-    );
-    let is = |e: Experiment| move |r: &RunResult| r.spec.experiment == e;
-    // The configuration's weighting (the coverage study has a row of the
-    // paper's, `voxels`, beside it).
-    let main_w = |r: &RunResult| r.spec.ig_weighting == cfg.ig_weighting.name();
-    let default_params = |r: &RunResult| {
+    let mut r = Report {
+        cfg,
+        results,
+        md: String::new(),
+        claims: Vec::new(),
+    };
+    r.header(wall_s);
+    r.coverage();
+    r.ablation();
+    r.params();
+    r.stopping();
+    r.images();
+    r.patrols();
+    r.realworld();
+    r.claims_table();
+    (r.md, r.claims)
+}
+
+/// A report being written: its markdown so far and its claims.
+struct Report<'a> {
+    cfg: &'a EvalConfig,
+    results: &'a [RunResult],
+    md: String,
+    claims: Vec<Claim>,
+}
+
+/// Runs of experiment `e`.
+fn is(e: Experiment) -> impl Fn(&RunResult) -> bool {
+    move |r| r.spec.experiment == e
+}
+
+/// Runs with the configuration's weighting (the coverage study has a row
+/// of the paper's, `voxels`, beside it).
+fn main_weighting(cfg: &EvalConfig) -> impl Fn(&RunResult) -> bool + '_ {
+    move |r| r.spec.ig_weighting == cfg.ig_weighting.name()
+}
+
+/// Runs at the configuration's v_base, T_step and v_eef, without stops, one patrol.
+fn at_default_params(cfg: &EvalConfig) -> impl Fn(&RunResult) -> bool + '_ {
+    move |r| {
         r.spec.v_base_mps == cfg.v_base_mps
             && r.spec.t_step_s == cfg.t_step_s
             && r.spec.v_eef_mps == cfg.v_eef_mps
             && r.spec.stop_s == 0.0
             && r.spec.patrols == 1
-    };
+    }
+}
 
-    // 1. Coverage study.
-    if cfg.only.contains(&Experiment::Coverage) {
+impl Report<'_> {
+    /// What the runs were.
+    fn header(&mut self, wall_s: f64) {
+        let (cfg, results, md) = (self.cfg, self.results, &mut self.md);
+        let _ = writeln!(
+            md,
+            "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`, {}. {} runs in {:.0} s.\n",
+            100.0 * cfg.coverage.registration_m,
+            cfg.coverage.density_per_m2,
+            cfg.coverage.pixel_stride,
+            640,
+            cfg.seeds.len(),
+            cfg.seeds,
+            cfg.max_candidates,
+            cfg.v_base_mps,
+            cfg.t_step_s,
+            cfg.v_eef_mps,
+            cfg.ig_weighting.name(),
+            cfg.sampler.name(),
+            if cfg.transit_frames == 0 {
+                "each scored by its view alone".to_string()
+            } else {
+                format!(
+                    "the best {} by their view scored again with {} predicted frames along their moves",
+                    cfg.transit_top_k, cfg.transit_frames
+                )
+            },
+            cfg.schedule.name(),
+            match (cfg.pass_max_speed_mps, cfg.pass_max_rate_radps) {
+                (Some(v), Some(w)) => format!(
+                    "views passed through with the camera under {v} m/s and {w} rad/s relative to the base (lhvp-nofilter stops at its views)"
+                ),
+                _ => "the arm at rest at every view".to_string(),
+            },
+            results.len(),
+            wall_s
+        );
+    }
+
+    /// Section 1. Coverage study.
+    fn coverage(&mut self) {
+        if !self.cfg.only.contains(&Experiment::Coverage) {
+            return;
+        }
+        self.coverage_table();
+        self.execution_table();
+        self.coverage_claims();
+        self.md.push('\n');
+    }
+
+    /// Coverage per method, path and layout, and the paper's gain in a row
+    /// of its own.
+    fn coverage_table(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let main_w = main_weighting(cfg);
+        let voxels = IgWeighting::Voxels.name();
+        let md = &mut self.md;
         let _ = writeln!(
             md,
             "## 1. Coverage study (all images)\n\n| method | path | layout | lhvp: mean | (max, min) | paper: mean (max, min) |\n|---|---|---|---|---|---|"
@@ -244,7 +300,6 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
             }
         }
         // The paper's gain, a row of its own.
-        let voxels = IgWeighting::Voxels.name();
         for path in &cfg.paths {
             for layout in &cfg.layouts {
                 let sel = |r: &RunResult| {
@@ -274,6 +329,14 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 );
             }
         }
+    }
+
+    /// How each method's runs executed.
+    fn execution_table(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let voxels = IgWeighting::Voxels.name();
+        let md = &mut self.md;
         // How each method's runs executed: views on time and late, gainless
         // views, the candidates the sampler kept, the planner's time.
         let _ = writeln!(
@@ -318,7 +381,9 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                         |r| r.planner_ms.map_or(0.0, |t| t[1]),
                     );
                     let planner = match (p50, p99) {
-                        (Some(a), Some(b)) => format!("{:.0}, {:.0} ({:.0})", a.mean, b.mean, b.hi),
+                        (Some(a), Some(b)) => {
+                            format!("{:.0}, {:.0} ({:.0})", a.mean, b.mean, b.hi)
+                        }
                         _ => "—".into(),
                     };
                     let _ = writeln!(
@@ -337,6 +402,14 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 }
             }
         }
+    }
+
+    /// The coverage study's claims.
+    fn coverage_claims(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let voxels = IgWeighting::Voxels.name();
+        let claims = &mut self.claims;
         // The claim: lhvp above see-nearest in every cell, under the
         // configuration's weighting and under the paper's.
         let mut weightings = vec![(cfg.ig_weighting.name(), String::new())];
@@ -381,393 +454,431 @@ pub fn report(cfg: &EvalConfig, results: &[RunResult], wall_s: f64) -> (String, 
                 });
             }
         }
-        md.push('\n');
     }
 
-    // 2. Ablation.
-    if cfg.only.contains(&Experiment::Ablation) {
-        let _ = writeln!(
-            md,
-            "## 2. Ablation of the joint reach filter ({}, executed)\n\n| layout | method | coverage, all images | coverage, viewpoint images | views on time / late / overtaken / not adopted (mean) | paper |\n|---|---|---|---|---|---|",
-            cfg.main_path()
-        );
-        let paper = |layout: &str, m: &str| match (layout, m) {
-            ("triangle", "lhvp") => "78.25%",
-            ("triangle", _) => "47.45%",
-            ("linear", "lhvp") => "62.85%",
-            ("linear", _) => "36.32%",
-            _ => "—",
-        };
-        for layout in &cfg.layouts {
-            let mut means = BTreeMap::new();
-            for m in ["lhvp", "lhvp-nofilter"] {
-                let sel = |r: &RunResult| {
-                    is(Experiment::Ablation)(r) && r.spec.method == m && &r.spec.layout == layout
-                };
-                let (Some(c), Some(cv)) = (
-                    p.cell(sel, |r| r.all_images.mean),
-                    p.cell(sel, |r| r.viewpoint_images.mean),
-                ) else {
-                    continue;
-                };
-                let v = |k: usize| {
-                    p.cell(sel, |r| r.views[k] as f64)
-                        .map(|c| c.mean)
-                        .unwrap_or(0.0)
-                };
-                let _ = writeln!(
-                    md,
-                    "| {layout} | {m} | {} | {} | {:.1} / {:.1} / {:.1} / {:.1} | {} |",
-                    c.pct(),
-                    cv.pct(),
-                    v(1),
-                    v(2),
-                    v(3),
-                    v(4),
-                    paper(layout, m)
-                );
-                means.insert(m, (c.mean, cv.mean));
-            }
-            if let (Some(a), Some(b)) = (means.get("lhvp"), means.get("lhvp-nofilter")) {
-                claims.push(Claim {
-                    claim: format!(
-                        "{layout}: the reach filter raises executed coverage (all images)"
-                    ),
-                    holds: a.0 > b.0,
-                    detail: format!(
-                        "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
-                        100.0 * a.0,
-                        100.0 * b.0
-                    ),
-                });
-                claims.push(Claim {
-                    claim: format!(
-                        "{layout}: the reach filter raises executed coverage (viewpoint images)"
-                    ),
-                    holds: a.1 > b.1,
-                    detail: format!(
-                        "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
-                        100.0 * a.1,
-                        100.0 * b.1
-                    ),
-                });
-            }
-        }
-        md.push('\n');
-    }
-
-    // 3. Parameters.
-    if cfg.only.contains(&Experiment::Params) {
-        let _ = writeln!(
-            md,
-            "## 3. Effect of v_base, T_step and v_eef ({}, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|",
-            cfg.main_path()
-        );
-        for layout in &cfg.layouts {
-            for param in Param::ALL {
-                let name = param.names().0;
-                for (v, c, t) in param.cells(cfg, results, layout) {
-                    let _ = writeln!(md, "| {layout} | {name} | {v} | {} | {t:.0} s |", c.pct());
-                }
-            }
-            let vb = Param::VBase.cells(cfg, results, layout);
-            if let (Some(slow), Some(fast)) = (vb.first(), vb.last())
-                && slow.0 < fast.0
-            {
-                claims.push(Claim {
-                    claim: format!(
-                        "{layout}: a slower base covers at least as much (within one point)"
-                    ),
-                    holds: slow.1.mean >= fast.1.mean - 0.01,
-                    detail: format!(
-                        "v_base {} m/s: {:.1}%, {} m/s: {:.1}%",
-                        slow.0,
-                        100.0 * slow.1.mean,
-                        fast.0,
-                        100.0 * fast.1.mean
-                    ),
-                });
-            }
-            // The paper's other two trends: a shorter step covers more (more
-            // views), a faster end effector covers more (a larger region).
-            // Each between the ends of its sweep, within one point.
-            let ends = |param: Param| {
-                let cells = param.cells(cfg, results, layout);
-                let lo = cells.iter().min_by(|a, b| a.0.total_cmp(&b.0)).cloned();
-                let hi = cells.iter().max_by(|a, b| a.0.total_cmp(&b.0)).cloned();
-                lo.zip(hi).filter(|(lo, hi)| lo.0 < hi.0)
+    /// Section 2. Ablation.
+    fn ablation(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let (md, claims) = (&mut self.md, &mut self.claims);
+        if cfg.only.contains(&Experiment::Ablation) {
+            let _ = writeln!(
+                md,
+                "## 2. Ablation of the joint reach filter ({}, executed)\n\n| layout | method | coverage, all images | coverage, viewpoint images | views on time / late / overtaken / not adopted (mean) | paper |\n|---|---|---|---|---|---|",
+                cfg.main_path()
+            );
+            let paper = |layout: &str, m: &str| match (layout, m) {
+                ("triangle", "lhvp") => "78.25%",
+                ("triangle", _) => "47.45%",
+                ("linear", "lhvp") => "62.85%",
+                ("linear", _) => "36.32%",
+                _ => "—",
             };
-            if let Some((short, long)) = ends(Param::TStep) {
-                claims.push(Claim {
-                    claim: format!(
-                        "{layout}: a shorter T_step covers at least as much (within one point)"
-                    ),
-                    holds: short.1.mean >= long.1.mean - 0.01,
-                    detail: format!(
-                        "T_step {} s: {:.1}%, {} s: {:.1}%",
-                        short.0,
-                        100.0 * short.1.mean,
-                        long.0,
-                        100.0 * long.1.mean
-                    ),
-                });
-            }
-            if let Some((slow, fast)) = ends(Param::VEef) {
-                claims.push(Claim {
-                    claim: format!(
-                        "{layout}: a faster end effector covers at least as much (within one point)"
-                    ),
-                    holds: fast.1.mean >= slow.1.mean - 0.01,
-                    detail: format!(
-                        "v_eef {} m/s: {:.1}%, {} m/s: {:.1}%",
-                        fast.0,
-                        100.0 * fast.1.mean,
-                        slow.0,
-                        100.0 * slow.1.mean
-                    ),
-                });
-            }
-        }
-        md.push('\n');
-    }
-
-    // 4. Stopping.
-    if cfg.only.contains(&Experiment::Stopping) {
-        let _ = writeln!(
-            md,
-            "## 4. Stopping {} s at every base pose, or not (lhvp)\n\n| layout | path | without stopping: coverage, time, rate | with stopping: coverage, time, rate | paper (linear?): without, with |\n|---|---|---|---|---|",
-            cfg.stop_s
-        );
-        let paper = |path: &str| match path {
-            "zigzag" => "(1.49 %/s, 42 s), (1.34 %/s, 52 s)",
-            "straight" => "(2.72 %/s, 18 s), (2.34 %/s, 24 s)",
-            "loop" => "(1.27 %/s, 48 s), (1.14 %/s, 59 s)",
-            _ => "—",
-        };
-        let mut rate_holds = true;
-        let mut details = Vec::new();
-        for layout in &cfg.layouts {
-            for path in &cfg.paths {
-                let mut cols = Vec::new();
-                let mut rates = Vec::new();
-                for stop in [0.0, cfg.stop_s] {
+            for layout in &cfg.layouts {
+                let mut means = BTreeMap::new();
+                for m in ["lhvp", "lhvp-nofilter"] {
                     let sel = |r: &RunResult| {
-                        is(Experiment::Stopping)(r)
+                        is(Experiment::Ablation)(r)
+                            && r.spec.method == m
                             && &r.spec.layout == layout
-                            && &r.spec.path == path
-                            && r.spec.stop_s == stop
                     };
-                    let (Some(c), Some(t), Some(rate)) = (
+                    let (Some(c), Some(cv)) = (
                         p.cell(sel, |r| r.all_images.mean),
-                        p.cell(sel, |r| r.patrol_s),
-                        p.cell(sel, |r| 100.0 * r.all_images.mean / r.patrol_s),
+                        p.cell(sel, |r| r.viewpoint_images.mean),
                     ) else {
                         continue;
                     };
-                    cols.push(format!(
-                        "{}, {:.0} s, {:.2} %/s",
+                    let v = |k: usize| {
+                        p.cell(sel, |r| r.views[k] as f64)
+                            .map(|c| c.mean)
+                            .unwrap_or(0.0)
+                    };
+                    let _ = writeln!(
+                        md,
+                        "| {layout} | {m} | {} | {} | {:.1} / {:.1} / {:.1} / {:.1} | {} |",
                         c.pct(),
-                        t.mean,
-                        rate.mean
-                    ));
-                    rates.push(rate.mean);
-                }
-                if cols.len() == 2 {
-                    let _ = writeln!(
-                        md,
-                        "| {layout} | {path} | {} | {} | {} |",
-                        cols[0],
-                        cols[1],
-                        paper(path)
+                        cv.pct(),
+                        v(1),
+                        v(2),
+                        v(3),
+                        v(4),
+                        paper(layout, m)
                     );
-                    rate_holds &= rates[0] > rates[1];
-                    details.push(format!(
-                        "{layout}/{path} {:.2} vs {:.2} %/s",
-                        rates[0], rates[1]
-                    ));
+                    means.insert(m, (c.mean, cv.mean));
+                }
+                if let (Some(a), Some(b)) = (means.get("lhvp"), means.get("lhvp-nofilter")) {
+                    claims.push(Claim {
+                        claim: format!(
+                            "{layout}: the reach filter raises executed coverage (all images)"
+                        ),
+                        holds: a.0 > b.0,
+                        detail: format!(
+                            "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
+                            100.0 * a.0,
+                            100.0 * b.0
+                        ),
+                    });
+                    claims.push(Claim {
+                        claim: format!(
+                            "{layout}: the reach filter raises executed coverage (viewpoint images)"
+                        ),
+                        holds: a.1 > b.1,
+                        detail: format!(
+                            "lhvp {:.1}% vs lhvp-nofilter {:.1}%",
+                            100.0 * a.1,
+                            100.0 * b.1
+                        ),
+                    });
                 }
             }
+            md.push('\n');
         }
-        if !details.is_empty() {
-            claims.push(Claim {
-                claim: "not stopping covers faster (higher coverage rate)".into(),
-                holds: rate_holds,
-                detail: details.join("; "),
-            });
-        }
-        md.push('\n');
     }
 
-    // 5. All images against viewpoint images.
-    if cfg.only.contains(&Experiment::Images) || cfg.only.contains(&Experiment::Coverage) {
-        let _ = writeln!(
-            md,
-            "## 5. All images against viewpoint images only (lhvp)\n\n| layout | path | all images | viewpoint images | paper (triangle): all, viewpoint |\n|---|---|---|---|---|"
-        );
-        let paper = |path: &str| match path {
-            "zigzag" => "78.25%, 69.8%",
-            "straight" => "40.1%, 23.41%",
-            "loop" => "59.7%, 47.3%",
-            _ => "—",
-        };
-        for layout in &cfg.layouts {
-            for path in &cfg.paths {
-                let sel = |r: &RunResult| {
-                    is(Experiment::Coverage)(r)
-                        && main_w(r)
-                        && r.spec.method == "lhvp"
-                        && &r.spec.layout == layout
-                        && &r.spec.path == path
-                        && default_params(r)
+    /// Section 3. Parameters.
+    fn params(&mut self) {
+        let cfg = self.cfg;
+        let results = self.results;
+        let (md, claims) = (&mut self.md, &mut self.claims);
+        if cfg.only.contains(&Experiment::Params) {
+            let _ = writeln!(
+                md,
+                "## 3. Effect of v_base, T_step and v_eef ({}, lhvp)\n\n| layout | varied | value | coverage | patrol time |\n|---|---|---|---|---|",
+                cfg.main_path()
+            );
+            for layout in &cfg.layouts {
+                for param in Param::ALL {
+                    let name = param.names().0;
+                    for (v, c, t) in param.cells(cfg, results, layout) {
+                        let _ =
+                            writeln!(md, "| {layout} | {name} | {v} | {} | {t:.0} s |", c.pct());
+                    }
+                }
+                let vb = Param::VBase.cells(cfg, results, layout);
+                if let (Some(slow), Some(fast)) = (vb.first(), vb.last())
+                    && slow.0 < fast.0
+                {
+                    claims.push(Claim {
+                        claim: format!(
+                            "{layout}: a slower base covers at least as much (within one point)"
+                        ),
+                        holds: slow.1.mean >= fast.1.mean - 0.01,
+                        detail: format!(
+                            "v_base {} m/s: {:.1}%, {} m/s: {:.1}%",
+                            slow.0,
+                            100.0 * slow.1.mean,
+                            fast.0,
+                            100.0 * fast.1.mean
+                        ),
+                    });
+                }
+                // The paper's other two trends: a shorter step covers more (more
+                // views), a faster end effector covers more (a larger region).
+                // Each between the ends of its sweep, within one point.
+                let ends = |param: Param| {
+                    let cells = param.cells(cfg, results, layout);
+                    let lo = cells.iter().min_by(|a, b| a.0.total_cmp(&b.0)).cloned();
+                    let hi = cells.iter().max_by(|a, b| a.0.total_cmp(&b.0)).cloned();
+                    lo.zip(hi).filter(|(lo, hi)| lo.0 < hi.0)
                 };
-                if let (Some(a), Some(v)) = (
-                    p.cell(sel, |r| r.all_images.mean),
-                    p.cell(sel, |r| r.viewpoint_images.mean),
-                ) {
-                    let _ = writeln!(
-                        md,
-                        "| {layout} | {path} | {} | {} | {} |",
-                        a.pct(),
-                        v.pct(),
-                        paper(path)
-                    );
+                if let Some((short, long)) = ends(Param::TStep) {
+                    claims.push(Claim {
+                        claim: format!(
+                            "{layout}: a shorter T_step covers at least as much (within one point)"
+                        ),
+                        holds: short.1.mean >= long.1.mean - 0.01,
+                        detail: format!(
+                            "T_step {} s: {:.1}%, {} s: {:.1}%",
+                            short.0,
+                            100.0 * short.1.mean,
+                            long.0,
+                            100.0 * long.1.mean
+                        ),
+                    });
+                }
+                if let Some((slow, fast)) = ends(Param::VEef) {
+                    claims.push(Claim {
+                        claim: format!(
+                            "{layout}: a faster end effector covers at least as much (within one point)"
+                        ),
+                        holds: fast.1.mean >= slow.1.mean - 0.01,
+                        detail: format!(
+                            "v_eef {} m/s: {:.1}%, {} m/s: {:.1}%",
+                            fast.0,
+                            100.0 * fast.1.mean,
+                            slow.0,
+                            100.0 * slow.1.mean
+                        ),
+                    });
                 }
             }
+            md.push('\n');
         }
-        // Viewpoint frames are a subset of all frames, so this holds by
-        // construction: a sanity check of the evaluator, not a claim of
-        // the paper.
-        let below = results
-            .iter()
-            .filter(|r| r.all_images.mean < r.viewpoint_images.mean)
-            .count();
-        let _ = writeln!(
-            md,
-            "\nSanity check (true by construction, no claim of the paper): all images cover at least as much as viewpoint images only in {} of {} runs.",
-            results.len() - below,
-            results.len()
-        );
-        md.push('\n');
     }
 
-    // 6. Multiple patrols.
-    if cfg.only.contains(&Experiment::Patrols) {
-        let _ = writeln!(
-            md,
-            "## 6. Multiple patrols, the seen state carried over ({}, lhvp)\n\n| layout | {} |\n|---|{}",
-            cfg.main_path(),
-            (1..=cfg.patrols)
-                .map(|k| format!("after patrol {k}"))
-                .collect::<Vec<_>>()
-                .join(" | "),
-            "---|".repeat(cfg.patrols)
-        );
-        for layout in &cfg.layouts {
-            let sel = |r: &RunResult| is(Experiment::Patrols)(r) && &r.spec.layout == layout;
-            let cols: Vec<String> = (0..cfg.patrols)
-                .filter_map(|k| p.cell(sel, |r| r.after_patrol.get(k).copied().unwrap_or(0.0)))
-                .map(|c| c.pct())
-                .collect();
-            let _ = writeln!(md, "| {layout} | {} |", cols.join(" | "));
-        }
-        md.push('\n');
-    }
-
-    // 7. The paper's real-world settings.
-    if cfg.only.contains(&Experiment::Realworld) {
-        let [t1, t2] = REALWORLD.t_steps_s;
-        let _ = writeln!(
-            md,
-            "## 7. The paper's real-world settings (v_base {} m/s, v_eef {} m/s, {:.0} cm registration)\n\n| layout | path | lhvp, T_step {t1} s | lhvp, T_step {t2} s | nearest, T_step {t1} s | nearest, T_step {t2} s | views on time / due, mean (lhvp, {t1} s; {t2} s) | paper (its lab): lhvp, nearest |\n|---|---|---|---|---|---|---|---|",
-            REALWORLD.v_base_mps,
-            REALWORLD.v_eef_mps,
-            100.0 * REALWORLD.registration_m
-        );
-        let paper = |path: &str| match path {
-            "zigzag" => "57.8 / 50.6 %, 32.4 / 29.9 %",
-            "straight" => "20.48 / 19.32 %, 16.7 / 18.2 %",
-            "loop" => "47.4 / 48.5 %, 30.2 / 31.4 %",
-            _ => "—",
-        };
-        let mut holds = true;
-        let mut details = Vec::new();
-        for layout in &cfg.layouts {
-            for path in &cfg.paths {
-                let sel = |m: &'static str, t: f64| {
-                    move |r: &RunResult| {
-                        is(Experiment::Realworld)(r)
-                            && r.spec.method == m
-                            && &r.spec.layout == layout
-                            && &r.spec.path == path
-                            && r.spec.t_step_s == t
+    /// Section 4. Stopping.
+    fn stopping(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let (md, claims) = (&mut self.md, &mut self.claims);
+        if cfg.only.contains(&Experiment::Stopping) {
+            let _ = writeln!(
+                md,
+                "## 4. Stopping {} s at every base pose, or not (lhvp)\n\n| layout | path | without stopping: coverage, time, rate | with stopping: coverage, time, rate | paper (linear?): without, with |\n|---|---|---|---|---|",
+                cfg.stop_s
+            );
+            let paper = |path: &str| match path {
+                "zigzag" => "(1.49 %/s, 42 s), (1.34 %/s, 52 s)",
+                "straight" => "(2.72 %/s, 18 s), (2.34 %/s, 24 s)",
+                "loop" => "(1.27 %/s, 48 s), (1.14 %/s, 59 s)",
+                _ => "—",
+            };
+            let mut rate_holds = true;
+            let mut details = Vec::new();
+            for layout in &cfg.layouts {
+                for path in &cfg.paths {
+                    let mut cols = Vec::new();
+                    let mut rates = Vec::new();
+                    for stop in [0.0, cfg.stop_s] {
+                        let sel = |r: &RunResult| {
+                            is(Experiment::Stopping)(r)
+                                && &r.spec.layout == layout
+                                && &r.spec.path == path
+                                && r.spec.stop_s == stop
+                        };
+                        let (Some(c), Some(t), Some(rate)) = (
+                            p.cell(sel, |r| r.all_images.mean),
+                            p.cell(sel, |r| r.patrol_s),
+                            p.cell(sel, |r| 100.0 * r.all_images.mean / r.patrol_s),
+                        ) else {
+                            continue;
+                        };
+                        cols.push(format!(
+                            "{}, {:.0} s, {:.2} %/s",
+                            c.pct(),
+                            t.mean,
+                            rate.mean
+                        ));
+                        rates.push(rate.mean);
                     }
-                };
-                let cov = |m, t| p.cell(sel(m, t), |r| r.all_images.mean);
-                let on_time = |t| {
-                    let due = p.cell(sel("lhvp", t), |r| r.views[0] as f64);
-                    let on = p.cell(sel("lhvp", t), |r| r.views[1] as f64);
-                    match (on, due) {
-                        (Some(on), Some(due)) => format!("{:.1} / {:.1}", on.mean, due.mean),
-                        _ => "—".into(),
-                    }
-                };
-                let cells = [
-                    cov("lhvp", t1),
-                    cov("lhvp", t2),
-                    cov("nearest", t1),
-                    cov("nearest", t2),
-                ];
-                if cells.iter().all(|c| c.is_none()) {
-                    continue;
-                }
-                let text: Vec<String> = cells
-                    .iter()
-                    .map(|c| c.as_ref().map_or("—".into(), |c| c.pct()))
-                    .collect();
-                let _ = writeln!(
-                    md,
-                    "| {layout} | {path} | {} | {}; {} | {} |",
-                    text.join(" | "),
-                    on_time(t1),
-                    on_time(t2),
-                    paper(path)
-                );
-                for (k, t) in [t1, t2].into_iter().enumerate() {
-                    if let (Some(a), Some(b)) = (&cells[k], &cells[k + 2]) {
-                        holds &= a.mean > b.mean;
+                    if cols.len() == 2 {
+                        let _ = writeln!(
+                            md,
+                            "| {layout} | {path} | {} | {} | {} |",
+                            cols[0],
+                            cols[1],
+                            paper(path)
+                        );
+                        rate_holds &= rates[0] > rates[1];
                         details.push(format!(
-                            "{layout}/{path} {t} s {:.1} vs {:.1}",
-                            100.0 * a.mean,
-                            100.0 * b.mean
+                            "{layout}/{path} {:.2} vs {:.2} %/s",
+                            rates[0], rates[1]
                         ));
                     }
                 }
             }
+            if !details.is_empty() {
+                claims.push(Claim {
+                    claim: "not stopping covers faster (higher coverage rate)".into(),
+                    holds: rate_holds,
+                    detail: details.join("; "),
+                });
+            }
+            md.push('\n');
         }
-        if !details.is_empty() {
-            claims.push(Claim {
-                claim: "real-world settings: LHVP covers more than see-nearest on every layout, path and T_step".into(),
-                holds,
-                detail: details.join("; "),
-            });
-        }
-        md.push('\n');
     }
 
-    let _ = writeln!(
-        md,
-        "## Claims\n\n| claim | holds | numbers |\n|---|---|---|"
-    );
-    for c in &claims {
+    /// Section 5. All images against viewpoint images.
+    fn images(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let results = self.results;
+        let md = &mut self.md;
+        let main_w = main_weighting(cfg);
+        let default_params = at_default_params(cfg);
+        if cfg.only.contains(&Experiment::Images) || cfg.only.contains(&Experiment::Coverage) {
+            let _ = writeln!(
+                md,
+                "## 5. All images against viewpoint images only (lhvp)\n\n| layout | path | all images | viewpoint images | paper (triangle): all, viewpoint |\n|---|---|---|---|---|"
+            );
+            let paper = |path: &str| match path {
+                "zigzag" => "78.25%, 69.8%",
+                "straight" => "40.1%, 23.41%",
+                "loop" => "59.7%, 47.3%",
+                _ => "—",
+            };
+            for layout in &cfg.layouts {
+                for path in &cfg.paths {
+                    let sel = |r: &RunResult| {
+                        is(Experiment::Coverage)(r)
+                            && main_w(r)
+                            && r.spec.method == "lhvp"
+                            && &r.spec.layout == layout
+                            && &r.spec.path == path
+                            && default_params(r)
+                    };
+                    if let (Some(a), Some(v)) = (
+                        p.cell(sel, |r| r.all_images.mean),
+                        p.cell(sel, |r| r.viewpoint_images.mean),
+                    ) {
+                        let _ = writeln!(
+                            md,
+                            "| {layout} | {path} | {} | {} | {} |",
+                            a.pct(),
+                            v.pct(),
+                            paper(path)
+                        );
+                    }
+                }
+            }
+            // Viewpoint frames are a subset of all frames, so this holds by
+            // construction: a sanity check of the evaluator, not a claim of
+            // the paper.
+            let below = results
+                .iter()
+                .filter(|r| r.all_images.mean < r.viewpoint_images.mean)
+                .count();
+            let _ = writeln!(
+                md,
+                "\nSanity check (true by construction, no claim of the paper): all images cover at least as much as viewpoint images only in {} of {} runs.",
+                results.len() - below,
+                results.len()
+            );
+            md.push('\n');
+        }
+    }
+
+    /// Section 6. Multiple patrols.
+    fn patrols(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let md = &mut self.md;
+        if cfg.only.contains(&Experiment::Patrols) {
+            let _ = writeln!(
+                md,
+                "## 6. Multiple patrols, the seen state carried over ({}, lhvp)\n\n| layout | {} |\n|---|{}",
+                cfg.main_path(),
+                (1..=cfg.patrols)
+                    .map(|k| format!("after patrol {k}"))
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                "---|".repeat(cfg.patrols)
+            );
+            for layout in &cfg.layouts {
+                let sel = |r: &RunResult| is(Experiment::Patrols)(r) && &r.spec.layout == layout;
+                let cols: Vec<String> = (0..cfg.patrols)
+                    .filter_map(|k| p.cell(sel, |r| r.after_patrol.get(k).copied().unwrap_or(0.0)))
+                    .map(|c| c.pct())
+                    .collect();
+                let _ = writeln!(md, "| {layout} | {} |", cols.join(" | "));
+            }
+            md.push('\n');
+        }
+    }
+
+    /// Section 7. The paper's real-world settings.
+    fn realworld(&mut self) {
+        let cfg = self.cfg;
+        let p = Pick { rs: self.results };
+        let (md, claims) = (&mut self.md, &mut self.claims);
+        if cfg.only.contains(&Experiment::Realworld) {
+            let [t1, t2] = REALWORLD.t_steps_s;
+            let _ = writeln!(
+                md,
+                "## 7. The paper's real-world settings (v_base {} m/s, v_eef {} m/s, {:.0} cm registration)\n\n| layout | path | lhvp, T_step {t1} s | lhvp, T_step {t2} s | nearest, T_step {t1} s | nearest, T_step {t2} s | views on time / due, mean (lhvp, {t1} s; {t2} s) | paper (its lab): lhvp, nearest |\n|---|---|---|---|---|---|---|---|",
+                REALWORLD.v_base_mps,
+                REALWORLD.v_eef_mps,
+                100.0 * REALWORLD.registration_m
+            );
+            let paper = |path: &str| match path {
+                "zigzag" => "57.8 / 50.6 %, 32.4 / 29.9 %",
+                "straight" => "20.48 / 19.32 %, 16.7 / 18.2 %",
+                "loop" => "47.4 / 48.5 %, 30.2 / 31.4 %",
+                _ => "—",
+            };
+            let mut holds = true;
+            let mut details = Vec::new();
+            for layout in &cfg.layouts {
+                for path in &cfg.paths {
+                    let sel = |m: &'static str, t: f64| {
+                        move |r: &RunResult| {
+                            is(Experiment::Realworld)(r)
+                                && r.spec.method == m
+                                && &r.spec.layout == layout
+                                && &r.spec.path == path
+                                && r.spec.t_step_s == t
+                        }
+                    };
+                    let cov = |m, t| p.cell(sel(m, t), |r| r.all_images.mean);
+                    let on_time = |t| {
+                        let due = p.cell(sel("lhvp", t), |r| r.views[0] as f64);
+                        let on = p.cell(sel("lhvp", t), |r| r.views[1] as f64);
+                        match (on, due) {
+                            (Some(on), Some(due)) => format!("{:.1} / {:.1}", on.mean, due.mean),
+                            _ => "—".into(),
+                        }
+                    };
+                    let cells = [
+                        cov("lhvp", t1),
+                        cov("lhvp", t2),
+                        cov("nearest", t1),
+                        cov("nearest", t2),
+                    ];
+                    if cells.iter().all(|c| c.is_none()) {
+                        continue;
+                    }
+                    let text: Vec<String> = cells
+                        .iter()
+                        .map(|c| c.as_ref().map_or("—".into(), |c| c.pct()))
+                        .collect();
+                    let _ = writeln!(
+                        md,
+                        "| {layout} | {path} | {} | {}; {} | {} |",
+                        text.join(" | "),
+                        on_time(t1),
+                        on_time(t2),
+                        paper(path)
+                    );
+                    for (k, t) in [t1, t2].into_iter().enumerate() {
+                        if let (Some(a), Some(b)) = (&cells[k], &cells[k + 2]) {
+                            holds &= a.mean > b.mean;
+                            details.push(format!(
+                                "{layout}/{path} {t} s {:.1} vs {:.1}",
+                                100.0 * a.mean,
+                                100.0 * b.mean
+                            ));
+                        }
+                    }
+                }
+            }
+            if !details.is_empty() {
+                claims.push(Claim {
+                    claim: "real-world settings: LHVP covers more than see-nearest on every layout, path and T_step".into(),
+                    holds,
+                    detail: details.join("; "),
+                });
+            }
+            md.push('\n');
+        }
+    }
+
+    /// The claims, decided.
+    fn claims_table(&mut self) {
+        let (md, claims) = (&mut self.md, &self.claims);
         let _ = writeln!(
             md,
-            "| {} | {} | {} |",
-            c.claim,
-            if c.holds { "yes" } else { "**no**" },
-            c.detail
+            "## Claims\n\n| claim | holds | numbers |\n|---|---|---|"
         );
+        for c in claims {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} |",
+                c.claim,
+                if c.holds { "yes" } else { "**no**" },
+                c.detail
+            );
+        }
     }
-    (md, claims)
 }
 
 /// The curves of the params and patrols experiments, as SVG and PNG under

@@ -1,6 +1,9 @@
 //! The experiment grid, the determinism of a run (for any thread count)
 //! and the claims the report decides.
 
+// A test reads as one story, from its setup to its last check.
+#![allow(clippy::too_many_lines)]
+
 use lhvp_eval::experiments::{
     EvalConfig, Experiment, Over, RunResult, RunSpec, distinct_runs, evaluators, run_all, run_one,
     runs,

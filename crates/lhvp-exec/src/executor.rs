@@ -284,6 +284,18 @@ pub struct ExecCounters {
 }
 
 /// The base pose of this tick's odometry (NaN without one).
+/// What the phases of one tick share.
+struct Now<'a> {
+    tick: u64,
+    input: &'a TickInput,
+    /// The core's output this tick.
+    core: TickOutput,
+    /// The arm's measured joints (the last finite ones).
+    q_meas: Option<JointVec>,
+    /// The measured base pose (NaN without odometry).
+    base: Pose2,
+}
+
 fn measured_base(input: &TickInput) -> Pose2 {
     input.odom.map(|o| o.pose).unwrap_or(Pose2 {
         x_m: f64::NAN,
@@ -518,6 +530,51 @@ impl Executor {
         };
         self.core.set_base_check(base);
         let core = self.core.tick(input);
+        let mut request = self.on_adoption(tick, input, adopted_before);
+        if let Some(j) = input.joints.filter(|j| j.q.is_finite()) {
+            self.last_joints = Some(j.q);
+        }
+        let n = Now {
+            tick,
+            input,
+            core,
+            q_meas: self.measured_q(&input.joints),
+            base: measured_base(input),
+        };
+        let mut settled = self.settle_due(&n, delivered);
+        let view = self.at_boundary(&n, &mut settled, &mut request);
+        self.after_capture(&n, [view, settled], delivered, &mut request);
+        let taken = |v: Option<ViewEvent>| {
+            v.is_some_and(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
+        };
+        let trigger = if taken(view) || taken(settled) {
+            Trigger::View
+        } else if core.stream_trigger {
+            Trigger::Stream
+        } else {
+            Trigger::None
+        };
+        ExecOutput {
+            core,
+            progress_m: self.progress_m,
+            step: self.step.unwrap_or(0),
+            request,
+            delivery: delivered,
+            view,
+            settled,
+            trigger,
+        }
+    }
+
+    /// A trajectory the core adopted this tick: its view is committed and,
+    /// pipelined, the view after it requested. A prepared trajectory the
+    /// core refused at its tick is dropped.
+    fn on_adoption(
+        &mut self,
+        tick: u64,
+        input: &TickInput,
+        adopted_before: u64,
+    ) -> Option<PlanRequest> {
         let mut request = None;
         if self.core.counters().adopted > adopted_before
             && let Some((_, c)) = self.prepared.take()
@@ -553,12 +610,13 @@ impl Executor {
             // Refused at its tick (the core counts it): it is gone.
             self.prepared = None;
         }
-        if let Some(j) = input.joints.filter(|j| j.q.is_finite()) {
-            self.last_joints = Some(j.q);
-        }
-        let q_meas = self.measured_q(&input.joints);
-        let base = measured_base(input);
-        let mut view = None;
+        request
+    }
+
+    /// A view that fell due and is still outstanding: settled when its plan
+    /// came late or empty, when the arm arrives late, or when a hold cut
+    /// the last view's trajectory short.
+    fn settle_due(&mut self, n: &Now<'_>, delivered: Delivery) -> Option<ViewEvent> {
         let mut settled = None;
 
         // The plan a view that fell due was waiting for came late or empty:
@@ -569,22 +627,22 @@ impl Executor {
             && self.commit.is_none_or(|c| c.step != k)
         {
             self.due = None;
-            settled = Some(self.settle(k, ViewOutcome::NotAdopted, q_meas, base));
+            settled = Some(self.settle(k, ViewOutcome::NotAdopted, n.q_meas, n.base));
         }
 
         // A late view arrives.
         if let Some((k, since)) = self.due
-            && core.arrived
+            && n.core.arrived
             && self.commit.is_some_and(|c| c.step == k)
         {
             self.due = None;
             settled = Some(self.settle(
                 k,
                 ViewOutcome::Late {
-                    ticks: tick - since,
+                    ticks: n.tick - since,
                 },
-                q_meas,
-                base,
+                n.q_meas,
+                n.base,
             ));
         }
 
@@ -593,17 +651,30 @@ impl Executor {
         // the last pose): it will never be reached.
         if let Some((k, _)) = self.due
             && k + 1 >= self.pose_s.len()
-            && core.mode == Mode::Holding
+            && n.core.mode == Mode::Holding
             && !self.core.at_end()
         {
             self.due = None;
-            settled = Some(self.settle(k, ViewOutcome::Overtaken, q_meas, base));
+            settled = Some(self.settle(k, ViewOutcome::Overtaken, n.q_meas, n.base));
         }
+        settled
+    }
 
+    /// A step boundary reached this tick: its view falls due (one still
+    /// outstanding is overtaken, into `settled`), and the plan for the next
+    /// is requested unless one is on its way. Returns the view settled at
+    /// once.
+    fn at_boundary(
+        &mut self,
+        n: &Now<'_>,
+        settled: &mut Option<ViewEvent>,
+        request: &mut Option<PlanRequest>,
+    ) -> Option<ViewEvent> {
+        let mut view = None;
         // Step boundaries. The first is reached as soon as the executor is
         // ready with fresh inputs.
-        let ready = matches!(core.mode, Mode::Ready | Mode::Running | Mode::Holding)
-            && matches!(core.hold, HoldReason::None | HoldReason::NoPlan);
+        let ready = matches!(n.core.mode, Mode::Ready | Mode::Running | Mode::Holding)
+            && matches!(n.core.hold, HoldReason::None | HoldReason::NoPlan);
         let mut reached = None;
         match self.step {
             None if ready => {
@@ -622,7 +693,7 @@ impl Executor {
             if k > 0 {
                 // The view for k falls due; one still outstanding is overtaken.
                 if let Some((late_k, _)) = self.due.take() {
-                    settled = Some(self.settle(late_k, ViewOutcome::Overtaken, q_meas, base));
+                    *settled = Some(self.settle(late_k, ViewOutcome::Overtaken, n.q_meas, n.base));
                 }
                 let committed = self.commit.is_some_and(|c| c.step == k);
                 // Its plan may still be on its way (a pose that came sooner
@@ -631,13 +702,13 @@ impl Executor {
                 let coming =
                     self.pending.is_some() || self.prepared.is_some_and(|(_, c)| c.step == k);
                 if !committed && !coming {
-                    view = Some(self.settle(k, ViewOutcome::NotAdopted, q_meas, base));
+                    view = Some(self.settle(k, ViewOutcome::NotAdopted, n.q_meas, n.base));
                 } else if !committed {
-                    self.due = Some((k, tick));
+                    self.due = Some((k, n.tick));
                 } else if self.core.at_end() {
-                    view = Some(self.settle(k, ViewOutcome::OnTime, q_meas, base));
+                    view = Some(self.settle(k, ViewOutcome::OnTime, n.q_meas, n.base));
                 } else {
-                    self.due = Some((k, tick));
+                    self.due = Some((k, n.tick));
                 }
             }
             // Pipelined, a plan for the next view already on its way
@@ -652,16 +723,29 @@ impl Executor {
                 self.staged = None;
             }
             if k + 1 < self.pose_s.len() && !covered {
-                if self.pending.is_none() && request.is_none() && core.mode != Mode::Faulted {
-                    request = Some(self.boundary_request(tick, k, input));
+                if self.pending.is_none() && request.is_none() && n.core.mode != Mode::Faulted {
+                    *request = Some(self.boundary_request(n.tick, k, n.input));
                 } else {
                     self.counters.requests_skipped += 1;
                 }
             }
         }
+        view
+    }
 
+    /// Pipelined: the capture of a view this tick starts the motion to the
+    /// next, planned from the committed view if the arm is there, or
+    /// replanned; a plan a captured view waited for that came late or empty
+    /// is requested again.
+    fn after_capture(
+        &mut self,
+        n: &Now<'_>,
+        events: [Option<ViewEvent>; 2],
+        delivered: Delivery,
+        request: &mut Option<PlanRequest>,
+    ) {
         // Pipelined: the capture of a view starts the motion to the next.
-        let taken_now = [view, settled]
+        let taken_now = events
             .into_iter()
             .flatten()
             .filter(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
@@ -670,11 +754,11 @@ impl Executor {
         if self.pipeline
             && let Some(k) = taken_now
             && k + 1 < self.pose_s.len()
-            && core.mode != Mode::Faulted
+            && n.core.mode != Mode::Faulted
         {
             // Against the setpoint the arm was commanded to: at rest at the
             // committed view, or past it on the stop after a pass-through.
-            let deviation = match (q_meas, self.commit) {
+            let deviation = match (n.q_meas, self.commit) {
                 (Some(q), Some(c)) if c.step == k => q.max_abs_diff(&self.core.setpoint().q),
                 _ => f64::NAN,
             };
@@ -691,7 +775,7 @@ impl Executor {
             } else if let Some(c) = staged {
                 // Planned from where the arm comes to rest: after a
                 // pass-through's stop, which may still be under way.
-                let at = (tick + 1).max(self.core.rest_tick());
+                let at = (n.tick + 1).max(self.core.rest_tick());
                 self.staged = None;
                 self.core.adopt_at(at);
                 self.prepared = Some((at, c));
@@ -709,7 +793,7 @@ impl Executor {
                     self.pending = None;
                 }
                 if self.pending.is_none() && request.is_none() {
-                    request = Some(self.boundary_request(tick, k, input));
+                    *request = Some(self.boundary_request(n.tick, k, n.input));
                 } else {
                     self.counters.requests_skipped += 1;
                 }
@@ -720,30 +804,9 @@ impl Executor {
             && let Some(k) = self.waiting.take()
             && self.pending.is_none()
             && request.is_none()
-            && core.mode != Mode::Faulted
+            && n.core.mode != Mode::Faulted
         {
-            request = Some(self.boundary_request(tick, k, input));
-        }
-
-        let taken = |v: Option<ViewEvent>| {
-            v.is_some_and(|v| matches!(v.outcome, ViewOutcome::OnTime | ViewOutcome::Late { .. }))
-        };
-        let trigger = if taken(view) || taken(settled) {
-            Trigger::View
-        } else if core.stream_trigger {
-            Trigger::Stream
-        } else {
-            Trigger::None
-        };
-        ExecOutput {
-            core,
-            progress_m: self.progress_m,
-            step: self.step.unwrap_or(0),
-            request,
-            delivery: delivered,
-            view,
-            settled,
-            trigger,
+            *request = Some(self.boundary_request(n.tick, k, n.input));
         }
     }
 

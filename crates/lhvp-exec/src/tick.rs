@@ -44,14 +44,6 @@ impl Schedule {
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|s| s.name() == name)
     }
-
-    /// Parse a name of [`Schedule::name`]; the error says what is allowed.
-    pub fn parse(s: &str) -> Result<Self, String> {
-        Self::from_name(s).ok_or_else(|| {
-            let names: Vec<_> = Self::ALL.iter().map(|v| v.name()).collect();
-            format!("`{s}` is not a schedule; allowed: {}", names.join(", "))
-        })
-    }
 }
 
 /// Executor settings.

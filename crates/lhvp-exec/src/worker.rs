@@ -10,7 +10,6 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
-use std::time::{Duration, Instant};
 
 use lhvp_kin::JointLimits;
 use lhvp_motion::{MotionError, MotionGenerator, Setpoint};
@@ -209,6 +208,20 @@ pub struct WorkerJob<'a> {
     /// Threads that score a step's candidates: a pool of the worker's own
     /// (1: the worker thread alone). The plans do not depend on it.
     pub threads: usize,
+    /// The worker's clock and wait.
+    pub clock: WorkerClock,
+}
+
+/// The worker's time and its wait, given by the runtime: the core reads no
+/// clock and sleeps on none of its own.
+#[derive(Clone, Copy, Debug)]
+pub struct WorkerClock {
+    /// Monotonic now, ns: a plan's time against its wall budget, and the
+    /// planner's and the motion's times in the log.
+    pub now_ns: fn() -> u64,
+    /// Wait a little while there is nothing to do (no request yet, no room
+    /// for a result).
+    pub idle: fn(),
 }
 
 /// The planner's threads for a runtime: every core when the planner may
@@ -328,10 +341,11 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
     let mut last_pass: Option<(usize, usize)> = None;
     while !stop.load(Ordering::Acquire) {
         let Ok(req) = side.requests.pop() else {
-            std::thread::sleep(Duration::from_micros(100));
+            (job.clock.idle)();
             continue;
         };
-        let t0 = Instant::now();
+        let now = job.clock.now_ns;
+        let t0 = now();
         let mut observed = 0;
         if let Some(e) = req.executed
             && e.q.is_finite()
@@ -347,9 +361,9 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
         }
         let deadline = match job.budget {
             Budget::Work => None,
-            Budget::Wall { ns } => Some(t0 + Duration::from_nanos(ns)),
+            Budget::Wall { ns } => Some(t0.saturating_add(ns)),
         };
-        let mut out_of_time = || deadline.is_some_and(|d| Instant::now() >= d);
+        let mut out_of_time = || deadline.is_some_and(|d| now() >= d);
         // Pipelined: the view the arm is on its way to counts as seen, as
         // planned, and the view after it is planned with the whole step.
         let ahead = req
@@ -394,14 +408,14 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
             ahead_seen.as_ref().unwrap_or(&seen),
             &mut out_of_time,
         );
-        let plan_ns = t0.elapsed().as_nanos() as u64;
+        let plan_ns = now().saturating_sub(t0);
 
         // A buffer: the pool's, or (should the pool be empty) a new one,
         // since the worker may allocate.
         let mut buf = side.free.pop().unwrap_or_else(|_| {
             Box::new(PlanResult::with_capacity(side.dt_s, side.max_trajectory_s))
         });
-        let t1 = Instant::now();
+        let t1 = now();
         buf.request = req.id;
         buf.at_tick = req.at_tick;
         let mut motion_error = None;
@@ -430,7 +444,7 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
                 }
             }
         };
-        let motion_ns = t1.elapsed().as_nanos() as u64;
+        let motion_ns = now().saturating_sub(t1);
         let entry = PlanLog {
             request: req,
             status: buf.status,
@@ -459,7 +473,7 @@ fn serve(job: WorkerJob<'_>, mut side: WorkerSide, log: Sender<PlanLog>, stop: &
                 return;
             }
             buf = b;
-            std::thread::sleep(Duration::from_micros(100));
+            (job.clock.idle)();
         }
     }
 }

@@ -213,6 +213,16 @@ const GROUP_VOXELS: u32 = 8;
 
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
 
+/// A child of a beam member: its parent, its candidate (none: held), and
+/// its total so far.
+struct Child {
+    total: u64,
+    beam: usize,
+    cand: Option<Candidate>,
+    counts: FilterCounts,
+    stopped: bool,
+}
+
 struct Beam {
     q: JointVec,
     seen: SeenSet,
@@ -1019,13 +1029,6 @@ impl<'a> Planner<'a> {
         let mut scratch = IgScratch::new(self.grid);
         let mut beams = vec![begin];
         let mut cands = Vec::with_capacity(m);
-        struct Child {
-            total: u64,
-            beam: usize,
-            cand: Option<Candidate>,
-            counts: FilterCounts,
-            stopped: bool,
-        }
         let transit = self.params.transit_frames > 0;
         let keep = self.params.transit_top_k.max(1);
         let mut buf = Vec::new();
@@ -1113,21 +1116,7 @@ impl<'a> Planner<'a> {
                     }
                     scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
                 } else if b == 0 {
-                    // Greedy's choice, exactly as `choose` makes it: the
-                    // first maximum, ties broken by the same RNG draw.
-                    let max = igs.iter().copied().flatten().max();
-                    let ties: Vec<usize> = (0..igs.len())
-                        .filter(|&k| igs[k].is_some() && igs[k] == max)
-                        .collect();
-                    let toward = (max == Some(0))
-                        .then(|| self.toward_unseen(&cands, &beam.seen))
-                        .flatten();
-                    let pick = match ties.len() {
-                        _ if toward.is_some() => toward,
-                        0 => None,
-                        1 => Some(ties[0]),
-                        n => Some(ties[greedy_rng.random_range(0..n)]),
-                    };
+                    let pick = self.greedy_pick(&igs, &cands, &beam.seen, &mut greedy_rng);
                     anchor = Some(Child {
                         total: before + pick.and_then(|k| igs[k]).unwrap_or(0),
                         beam: 0,
@@ -1166,37 +1155,16 @@ impl<'a> Planner<'a> {
                 bounds.push((!self.reference).then_some(bound));
             }
             children.sort_by(|a, b| b.total.cmp(&a.total).then(a.beam.cmp(&b.beam)));
-            let mut next = Vec::with_capacity(width);
-            for child in anchor
+            let members = anchor
                 .into_iter()
-                .chain(children.into_iter().take(width.saturating_sub(1)))
-            {
-                let parent = &beams[child.beam];
-                let mut seen = parent.seen.clone();
-                let q = child.cand.map(|c| c.q).unwrap_or(parent.q);
-                let from = MoveFrom {
-                    base: from_base,
-                    q: parent.q,
-                };
-                let cull = bounds[child.beam].as_ref();
-                let transit_ig =
-                    self.observe_transit(&from, base, &q, &mut seen, cull, &mut scratch);
-                let transit_score = self.weights.score(scratch.new_ids());
-                let mut v = self.view_at(i, base, &q, &mut seen, cull, &mut scratch);
-                v.transit_ig = transit_ig;
-                let score = parent.score + transit_score + self.weights.score(scratch.new_ids());
-                v.counts = child.counts;
-                v.held = child.cand.is_none();
-                v.out_of_time = child.stopped;
-                let mut views = parent.views.clone();
-                views.push(v);
-                next.push(Beam {
-                    q,
-                    seen,
-                    score,
-                    views,
-                });
-            }
+                .chain(children.into_iter().take(width.saturating_sub(1)));
+            let next = self.next_beams(
+                &beams,
+                members,
+                &bounds,
+                (i, &from_base, base),
+                &mut scratch,
+            );
             beams = next;
             from_base = *base;
             if let Some(v) = beams.first().and_then(|b| b.views.last()) {
@@ -1211,6 +1179,72 @@ impl<'a> Planner<'a> {
             }
         }
         beams.swap_remove(best)
+    }
+
+    /// Greedy's choice without transit, exactly as `choose` makes it: the
+    /// first maximum, ties broken by the same RNG draw; with no gain
+    /// anywhere, the candidate toward the unseen.
+    fn greedy_pick(
+        &self,
+        igs: &[Option<u64>],
+        cands: &[Candidate],
+        seen: &SeenSet,
+        rng: &mut ChaCha8Rng,
+    ) -> Option<usize> {
+        let max = igs.iter().copied().flatten().max();
+        let ties: Vec<usize> = (0..igs.len())
+            .filter(|&k| igs[k].is_some() && igs[k] == max)
+            .collect();
+        let toward = (max == Some(0))
+            .then(|| self.toward_unseen(cands, seen))
+            .flatten();
+        match ties.len() {
+            _ if toward.is_some() => toward,
+            0 => None,
+            1 => Some(ties[0]),
+            n => Some(ties[rng.random_range(0..n)]),
+        }
+    }
+
+    /// The beam's next members: each kept child is its parent with the
+    /// child's view (or held) at step `i`, its move from `from_base` to
+    /// `base` observed first, scored as greedy scores.
+    fn next_beams(
+        &self,
+        beams: &[Beam],
+        members: impl Iterator<Item = Child>,
+        bounds: &[Option<IgBound>],
+        (i, from_base, base): (usize, &Pose2, &Pose2),
+        scratch: &mut IgScratch,
+    ) -> Vec<Beam> {
+        let mut next = Vec::with_capacity(self.params.beam_width);
+        for child in members {
+            let parent = &beams[child.beam];
+            let mut seen = parent.seen.clone();
+            let q = child.cand.map(|c| c.q).unwrap_or(parent.q);
+            let from = MoveFrom {
+                base: *from_base,
+                q: parent.q,
+            };
+            let cull = bounds[child.beam].as_ref();
+            let transit_ig = self.observe_transit(&from, base, &q, &mut seen, cull, scratch);
+            let transit_score = self.weights.score(scratch.new_ids());
+            let mut v = self.view_at(i, base, &q, &mut seen, cull, scratch);
+            v.transit_ig = transit_ig;
+            let score = parent.score + transit_score + self.weights.score(scratch.new_ids());
+            v.counts = child.counts;
+            v.held = child.cand.is_none();
+            v.out_of_time = child.stopped;
+            let mut views = parent.views.clone();
+            views.push(v);
+            next.push(Beam {
+                q,
+                seen,
+                score,
+                views,
+            });
+        }
+        next
     }
 
     /// For `lhvp-nofilter`, this planner without the joint reach filter

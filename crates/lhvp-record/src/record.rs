@@ -408,26 +408,7 @@ pub fn run_recorder<W: Write + Seek>(
                 }
             }
             if let Some(mut l) = logs.remove(&id) {
-                // The plan goes into the recording and nowhere else: kept
-                // here, its trajectory grew the process by ~200 kB a plan
-                // (60 MB over a 10-minute real-clock soak), and its window
-                // by ~1 kB.
-                let samples = std::mem::take(&mut l.samples);
-                let p = PlanRecord {
-                    request: id,
-                    at_tick: l.request.at_tick,
-                    status: l.status,
-                    step: l.window.views.first().map(|v| v.step).unwrap_or(0),
-                    target: l
-                        .window
-                        .views
-                        .first()
-                        .map(|v| v.q)
-                        .unwrap_or(JointVec::zeros(0)),
-                    duration_s: l.duration_s,
-                    samples,
-                    pass_index: l.pass_index as u64,
-                };
+                let p = plan_record(&mut l);
                 buf.clear();
                 p.put(&mut Enc(&mut buf));
                 if let Err(e) = mcap.write_to_known_channel(&header(ch_plan, n_plans, t), &buf) {
@@ -462,23 +443,11 @@ pub fn run_recorder<W: Write + Seek>(
         if let Some(j) = rec.input.joints.filter(|j| j.q.is_finite()) {
             last_q = Some(j.q);
         }
-        if rec.output.trigger != Trigger::None
-            && let (Some(o), Some(q)) = (rec.input.odom, last_q)
-            && o.pose.x_m.is_finite()
-            && o.pose.y_m.is_finite()
-            && o.pose.yaw_rad.is_finite()
+        if let Some(row) = camera_row(&rec, last_q.as_ref(), job.robot)
+            && let Err(e) = cameras.line(&row)
         {
-            let pose = base_iso(&o.pose) * job.robot.chain.fk(&q);
-            let viewpoint = rec.output.trigger == Trigger::View;
-            let (p, r) = (pose.translation.vector, pose.rotation);
-            let row = format!(
-                "{t_s:.6},{},{},{},{},{},{},{},{}",
-                p.x, p.y, p.z, r.w, r.i, r.j, r.k, viewpoint as u8
-            );
-            if let Err(e) = cameras.line(&row) {
-                result = Err(e);
-                break;
-            }
+            result = Err(e);
+            break;
         }
     }
     // The setpoints sent after the last tick, in order, after its.
@@ -512,6 +481,53 @@ pub fn run_recorder<W: Write + Seek>(
         ticks: n_ticks,
         plans: done,
     })
+}
+
+/// A plan's record in the recording. Its trajectory is taken out of the
+/// log: the plan goes into the recording and nowhere else (kept in the log,
+/// its trajectory grew the process by ~200 kB a plan, 60 MB over a
+/// 10-minute real-clock soak, and its window by ~1 kB).
+fn plan_record(l: &mut PlanLog) -> PlanRecord {
+    let first = l.window.views.first();
+    PlanRecord {
+        request: l.request.id,
+        at_tick: l.request.at_tick,
+        status: l.status,
+        step: first.map(|v| v.step).unwrap_or(0),
+        target: first.map(|v| v.q).unwrap_or(JointVec::zeros(0)),
+        duration_s: l.duration_s,
+        samples: std::mem::take(&mut l.samples),
+        pass_index: l.pass_index as u64,
+    }
+}
+
+/// The `camera_poses.csv` row of a tick that triggered the camera: the
+/// camera's pose from the odometry and the last finite joint state `q`
+/// (none without both, or with a non-finite base pose).
+fn camera_row(rec: &TickRecord, q: Option<&JointVec>, robot: &Robot) -> Option<String> {
+    let (Some(o), Some(q)) = (rec.input.odom, q) else {
+        return None;
+    };
+    if rec.output.trigger == Trigger::None
+        || !(o.pose.x_m.is_finite() && o.pose.y_m.is_finite() && o.pose.yaw_rad.is_finite())
+    {
+        return None;
+    }
+    let pose = base_iso(&o.pose) * robot.chain.fk(q);
+    let viewpoint = rec.output.trigger == Trigger::View;
+    let (p, r) = (pose.translation.vector, pose.rotation);
+    Some(format!(
+        "{:.6},{},{},{},{},{},{},{},{}",
+        rec.input.now.secs(),
+        p.x,
+        p.y,
+        p.z,
+        r.w,
+        r.i,
+        r.j,
+        r.k,
+        viewpoint as u8
+    ))
 }
 
 fn plan_done(l: &PlanLog) -> PlanDone {

@@ -24,6 +24,13 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// The planner worker's clock: this one, and a 100 µs sleep while it
+/// waits.
+pub const WORKER_CLOCK: lhvp_exec::worker::WorkerClock = lhvp_exec::worker::WorkerClock {
+    now_ns: monotonic_ns,
+    idle: || std::thread::sleep(std::time::Duration::from_micros(100)),
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,12 @@
 //! - [`run_folder`]: the run folder both write (summary, CSVs, plots, the
 //!   recording); [`summary`]: its `summary.json`, typed, and its one
 //!   writer.
+//! - [`run_file`]: `run.toml`, typed and checked, and the rule that lays
+//!   it over a command line's flags.
 //! - [`soak`]: the simulated patrol again and again with random faults.
+//! - [`supervise`]: the processes of a real-clock setup started and stopped
+//!   in the order that keeps the arm safe, and an outside observer on the
+//!   bus.
 //! - [`bus`], [`validate`], [`clock`]: the iceoryx2 side of the real-clock
 //!   runtime on `lhvp-msgs`' contract — the node, the services opened with
 //!   their one quality of service, the role a process claims — the
@@ -20,10 +25,12 @@
 pub mod bus;
 pub mod clock;
 pub mod ipc;
+pub mod run_file;
 pub mod run_folder;
 pub mod sim;
 pub mod soak;
 pub mod summary;
+pub mod supervise;
 pub mod validate;
 
 pub use bus::Bus;

@@ -377,6 +377,94 @@ pub fn setup<'a>(
     })
 }
 
+/// The mock base and arm of a simulated patrol, with their faults.
+fn mocks(
+    patrol: &Patrol,
+    cfg: &SimConfig,
+    limits: &[lhvp_kin::JointLimits],
+    dt: f64,
+) -> (MockBase, MockArm) {
+    let mut base = MockBase::new(patrol.path.clone(), patrol.base_config(cfg.base));
+    let arm_cfg = MockArmConfig {
+        setpoint_dt_s: dt,
+        ..cfg.arm
+    };
+    let mut arm = MockArm::new(limits, patrol.q_start, arm_cfg);
+    for (from, until, f) in cfg.base_faults.iter().flatten() {
+        base.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
+    }
+    for (from, until, f) in cfg.arm_faults.iter().flatten() {
+        arm.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
+    }
+    (base, arm)
+}
+
+/// A hard stop, in ticks: the walk, plus slack for stops and a late arm.
+fn tick_limit(patrol: &Patrol, cfg: &SimConfig, params: &PlannerParams, tick_hz: f64) -> u64 {
+    let total = patrol.path.length_m();
+    let base_cfg = patrol.base_config(cfg.base);
+    let walk_s = total / params.v_base_mps
+        + if base_cfg.stop_every_m > 0.0 {
+            (total / base_cfg.stop_every_m + 1.0) * base_cfg.stop_s
+        } else {
+            0.0
+        };
+    ((walk_s + 4.0 * params.t_step_s + 10.0) * tick_hz) as u64
+}
+
+/// The tick after which a simulated run ends, once known after tick `k`:
+/// `tail_ticks` after the patrol is `done` (or a fault), but not before a
+/// fault's brake has run to rest.
+fn run_end(
+    end_at: Option<u64>,
+    k: u64,
+    tail_ticks: u64,
+    done: bool,
+    out: &lhvp_exec::executor::ExecOutput,
+) -> Option<u64> {
+    let faulted = out.core.mode == Mode::Faulted;
+    let mut end_at = match end_at {
+        None if done || faulted => Some(k + 1 + tail_ticks),
+        e => e,
+    };
+    // A fault's brake runs to rest before the run ends.
+    if faulted && out.core.publish && end_at.is_some_and(|e| e <= k + 1) {
+        end_at = Some(k + 2);
+    }
+    end_at
+}
+
+/// The manual clock waits for a plan due now, unless the worker has ended.
+fn wait_for_plan(
+    side: &lhvp_exec::worker::TickSide,
+    worker_ended: &dyn Fn() -> bool,
+) -> Result<(), SimError> {
+    while !side.ready() {
+        if worker_ended() {
+            return Err(SimError::Thread("planner worker"));
+        }
+        std::thread::sleep(Duration::from_micros(20));
+    }
+    Ok(())
+}
+
+/// Hand `rec` to the recorder, waiting while its ring is full, unless the
+/// recorder has ended.
+fn push_waiting(
+    tx: &mut rtrb::Producer<TickRecord>,
+    mut rec: TickRecord,
+    recorder_ended: &dyn Fn() -> bool,
+) -> Result<(), SimError> {
+    while let Err(rtrb::PushError::Full(r)) = tx.push(rec) {
+        if recorder_ended() {
+            return Err(SimError::Thread("recorder"));
+        }
+        rec = r;
+        std::thread::sleep(Duration::from_micros(50));
+    }
+    Ok(())
+}
+
 /// Run one closed-loop patrol.
 pub fn run_sim<W: Write + Seek + Send>(
     patrol: &Patrol,
@@ -395,7 +483,6 @@ pub fn run_sim<W: Write + Seek + Send>(
         boundary_reach_s,
     } = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
     let pose_s = init.pose_s.clone();
-    let total = patrol.path.length_m();
     let period = exec_cfg.period_ns();
     let dt = 1.0 / exec_cfg.tick_hz;
     let mut exec = Executor::new(
@@ -406,19 +493,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         init.pose_s.clone(),
         init.budget_ticks,
     );
-    let base_cfg = patrol.base_config(cfg.base);
-    let mut base = MockBase::new(patrol.path.clone(), base_cfg);
-    let arm_cfg = MockArmConfig {
-        setpoint_dt_s: dt,
-        ..cfg.arm
-    };
-    let mut arm = MockArm::new(&limits, patrol.q_start, arm_cfg);
-    for (from, until, f) in cfg.base_faults.iter().flatten() {
-        base.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
-    }
-    for (from, until, f) in cfg.arm_faults.iter().flatten() {
-        arm.inject_for(TimeNs::from_secs(*from), TimeNs::from_secs(*until), *f);
-    }
+    let (mut base, mut arm) = mocks(patrol, cfg, &limits, dt);
 
     let (mut tick_side, worker_side) = handoff(3, dt, max_traj_s);
     let (mut rec_tx, rec_rx) = lhvp_tick_alloc::resident_ring::<TickRecord>(8192);
@@ -430,14 +505,7 @@ pub fn run_sim<W: Write + Seek + Send>(
     let mut executed = Vec::new();
     let wall = Instant::now();
     let tail_ticks = (cfg.tail_s * exec_cfg.tick_hz).ceil() as u64;
-    // A hard stop: the walk, plus slack for stops and a late arm.
-    let walk_s = total / params.v_base_mps
-        + if base_cfg.stop_every_m > 0.0 {
-            (total / base_cfg.stop_every_m + 1.0) * base_cfg.stop_s
-        } else {
-            0.0
-        };
-    let max_ticks = ((walk_s + 4.0 * params.t_step_s + 10.0) * exec_cfg.tick_hz) as u64;
+    let max_ticks = tick_limit(patrol, cfg, &params, exec_cfg.tick_hz);
 
     let job = WorkerJob {
         planner: &planner,
@@ -451,6 +519,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         budget_ticks: init.budget_ticks,
         pose_s: &pose_s,
         threads: cfg.planner_threads,
+        clock: crate::clock::WORKER_CLOCK,
     };
     let rjob = RecorderJob {
         mcap: sinks.mcap,
@@ -475,17 +544,11 @@ pub fn run_sim<W: Write + Seek + Send>(
         while k < max_ticks && end_at.is_none_or(|e| k < e) {
             let now = TimeNs(k * period);
             // A plan due now: the manual clock waits for it.
-            if exec.plan_due() {
-                while !tick_side.ready() {
-                    if worker.is_finished() {
-                        thread_err = Some(SimError::Thread("planner worker"));
-                        break;
-                    }
-                    std::thread::sleep(Duration::from_micros(20));
-                }
-                if thread_err.is_some() {
-                    break;
-                }
+            if exec.plan_due()
+                && let Err(e) = wait_for_plan(&tick_side, &|| worker.is_finished())
+            {
+                thread_err = Some(e);
+                break;
             }
             let input = TickInput {
                 now,
@@ -504,49 +567,33 @@ pub fn run_sim<W: Write + Seek + Send>(
                 .tick_compute
                 .record(t0.elapsed().as_nanos() as u64);
 
-            let mut rec = TickRecord {
+            let rec = TickRecord {
                 input,
                 delivered,
                 output: out,
             };
             // The manual clock may wait for the recorder too.
-            while let Err(rtrb::PushError::Full(r)) = rec_tx.push(rec) {
-                if recorder.is_finished() {
-                    thread_err = Some(SimError::Thread("recorder"));
-                    break;
-                }
-                rec = r;
-                std::thread::sleep(Duration::from_micros(50));
-            }
-            if thread_err.is_some() {
+            if let Err(e) = push_waiting(&mut rec_tx, rec, &|| recorder.is_finished()) {
+                thread_err = Some(e);
                 break;
             }
             views.extend(out.settled);
             views.extend(out.view);
             executed.extend(out.executed(&input));
-            if end_at.is_none()
-                && ((exec.finished() && base.finished(now)) || out.core.mode == Mode::Faulted)
-            {
-                end_at = Some(k + 1 + tail_ticks);
-            }
-            // A fault's brake runs to rest before the run ends.
-            let braking = out.core.mode == Mode::Faulted && out.core.publish;
-            if braking && end_at.is_some_and(|e| e <= k + 1) {
-                end_at = Some(k + 2);
-            }
+            let done = exec.finished() && base.finished(now);
+            end_at = run_end(end_at, k, tail_ticks, done, &out);
             k += 1;
         }
         stop_worker.store(true, Ordering::Release);
         stop_recorder.store(true, Ordering::Release);
-        let w = worker.join();
-        let r = recorder.join();
-        if w.is_err() && thread_err.is_none() {
+        if worker.join().is_err() && thread_err.is_none() {
             thread_err = Some(SimError::Thread("planner worker"));
         }
-        let recorded = match r {
-            Ok(r) => r.map_err(SimError::from),
-            Err(_) => Err(SimError::Thread("recorder")),
-        };
+        let recorded = recorder
+            .join()
+            .map_or(Err(SimError::Thread("recorder")), |r| {
+                r.map_err(SimError::from)
+            });
         (k, recorded, thread_err)
     });
     let recorded = recorded?;

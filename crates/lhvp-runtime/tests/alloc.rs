@@ -179,6 +179,7 @@ fn patrol_ticks_allocate_nothing(pass: Option<lhvp_plan::PassThrough>) -> usize 
             budget_ticks,
             pose_s: &pose_s,
             threads: 1,
+            clock: lhvp_runtime::clock::WORKER_CLOCK,
         };
         s.spawn(|| run_worker(job, worker_side, log_tx, &stop));
         for k in 0..6000u64 {

@@ -181,6 +181,175 @@ fn finite(key: &str, v: f64) -> Result<f64, SceneError> {
     }
 }
 
+/// The `[grid]` table, validated.
+fn grid_of(g: RawGrid) -> Result<GridFile, SceneError> {
+    let v = finite("grid.voxel_size_m", g.voxel_size_m)?;
+    if !(0.005..=1.0).contains(&v) {
+        return Err(invalid(
+            "grid.voxel_size_m",
+            format!("{v} is out of range; allowed 0.005 ..= 1.0 m"),
+        ));
+    }
+    for k in 0..2 {
+        finite("grid.min_m", g.min_m[k])?;
+        finite("grid.max_m", g.max_m[k])?;
+        if g.max_m[k] <= g.min_m[k] {
+            return Err(invalid(
+                "grid.max_m",
+                "must be greater than grid.min_m on both axes",
+            ));
+        }
+    }
+    let h = finite("grid.height_m", g.height_m)?;
+    if !(h > 0.0 && h <= 50.0) {
+        return Err(invalid(
+            "grid.height_m",
+            format!("{h} is out of range; allowed (0, 50] m"),
+        ));
+    }
+    Ok(GridFile {
+        voxel_size_m: v as f32,
+        min_m: [g.min_m[0] as f32, g.min_m[1] as f32],
+        max_m: [g.max_m[0] as f32, g.max_m[1] as f32],
+        height_m: h as f32,
+    })
+}
+
+/// The `i`-th `[[asset]]`, validated; its name must differ from the
+/// `earlier` assets'.
+fn asset_of(i: usize, a: RawAsset, earlier: &[AssetSpec]) -> Result<AssetSpec, SceneError> {
+    let key = |f: &str| format!("asset[{i}].{f}");
+    if a.name.trim().is_empty() {
+        return Err(invalid(key("name"), "must not be empty"));
+    }
+    if earlier.iter().any(|b| b.name == a.name) {
+        return Err(invalid(
+            key("name"),
+            format!(
+                "`{}` is used by another asset; names must be unique",
+                a.name
+            ),
+        ));
+    }
+    let role = match a.role.as_str() {
+        "target" => Role::Target,
+        "obstacle" => Role::Obstacle,
+        other => {
+            return Err(invalid(
+                key("role"),
+                format!("`{other}` is not a role; allowed: target, obstacle"),
+            ));
+        }
+    };
+    let source = if a.kind == "mesh" {
+        let Some(file) = a.file else {
+            return Err(invalid(
+                key("file"),
+                "kind = \"mesh\" needs `file` (an .obj or .stl path relative to the scene file)",
+            ));
+        };
+        let lower = file.to_ascii_lowercase();
+        if !(lower.ends_with(".obj") || lower.ends_with(".stl")) {
+            return Err(invalid(
+                key("file"),
+                format!("`{file}`: allowed mesh formats are .obj and .stl"),
+            ));
+        }
+        AssetSource::Mesh { file }
+    } else {
+        let Some(kind) = ProceduralKind::from_name(&a.kind) else {
+            let allowed: Vec<&str> = ProceduralKind::ALL.iter().map(|(n, _)| *n).collect();
+            return Err(invalid(
+                key("kind"),
+                format!(
+                    "`{}` is not an asset kind; allowed: mesh, {}",
+                    a.kind,
+                    allowed.join(", ")
+                ),
+            ));
+        };
+        if a.file.is_some() {
+            return Err(invalid(key("file"), "only kind = \"mesh\" takes a file"));
+        }
+        AssetSource::Procedural(kind)
+    };
+    let p = &a.position_m;
+    if !(p.len() == 2 || p.len() == 3) {
+        return Err(invalid(
+            key("position_m"),
+            format!("has {} values; give [x, y] or [x, y, z] in metres", p.len()),
+        ));
+    }
+    for v in p {
+        finite(&key("position_m"), *v)?;
+    }
+    let position_m = Vec3::new(
+        p[0] as f32,
+        p[1] as f32,
+        p.get(2).copied().unwrap_or(0.0) as f32,
+    );
+    let yaw = finite(&key("yaw_deg"), a.yaw_deg)?;
+    let scale = match a.scale {
+        None => Vec3::ONE,
+        Some(RawScale::Uniform(s)) => Vec3::splat(s as f32),
+        Some(RawScale::PerAxis(s)) => Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32),
+    };
+    if !(scale.is_finite()
+        && scale.cmpgt(Vec3::splat(1e-3)).all()
+        && scale.cmplt(Vec3::splat(1e3)).all())
+    {
+        return Err(invalid(
+            key("scale"),
+            "each scale factor must be within 0.001 .. 1000 (a number, or [sx, sy, sz])",
+        ));
+    }
+    Ok(AssetSpec {
+        name: a.name,
+        role,
+        source,
+        position_m,
+        yaw_rad: yaw.to_radians() as f32,
+        scale,
+    })
+}
+
+/// The `i`-th `[[path]]`, validated (a closed path ends at its first
+/// point); its name must differ from the `earlier` paths'.
+fn path_of(i: usize, p: RawPath, earlier: &[BasePath]) -> Result<BasePath, SceneError> {
+    let key = |f: &str| format!("path[{i}].{f}");
+    if earlier.iter().any(|q| q.name == p.name) {
+        return Err(invalid(
+            key("name"),
+            format!("`{}` is used by another path; names must be unique", p.name),
+        ));
+    }
+    let mut pts = p.points_m;
+    if pts.len() < 2 {
+        return Err(invalid(key("points_m"), "needs at least two points [x, y]"));
+    }
+    for (j, q) in pts.iter().enumerate() {
+        finite(&format!("path[{i}].points_m[{j}]"), q[0])?;
+        finite(&format!("path[{i}].points_m[{j}]"), q[1])?;
+        if j > 0 {
+            let prev = pts[j - 1];
+            if (q[0] - prev[0]).hypot(q[1] - prev[1]) < 1e-6 {
+                return Err(invalid(
+                    format!("path[{i}].points_m[{j}]"),
+                    "repeats the point before it; consecutive points must differ",
+                ));
+            }
+        }
+    }
+    if p.closed {
+        let first = pts[0];
+        pts.push(first);
+    }
+    Ok(BasePath {
+        name: p.name,
+        points_m: pts,
+    })
+}
+
 impl SceneSpec {
     /// Parse and validate a scene file's text.
     pub fn from_toml_str(text: &str) -> Result<Self, SceneError> {
@@ -190,175 +359,17 @@ impl SceneSpec {
         if raw.name.trim().is_empty() {
             return Err(invalid("name", "must not be empty"));
         }
-        let grid = match raw.grid {
-            None => None,
-            Some(g) => {
-                let v = finite("grid.voxel_size_m", g.voxel_size_m)?;
-                if !(0.005..=1.0).contains(&v) {
-                    return Err(invalid(
-                        "grid.voxel_size_m",
-                        format!("{v} is out of range; allowed 0.005 ..= 1.0 m"),
-                    ));
-                }
-                for k in 0..2 {
-                    finite("grid.min_m", g.min_m[k])?;
-                    finite("grid.max_m", g.max_m[k])?;
-                    if g.max_m[k] <= g.min_m[k] {
-                        return Err(invalid(
-                            "grid.max_m",
-                            "must be greater than grid.min_m on both axes",
-                        ));
-                    }
-                }
-                let h = finite("grid.height_m", g.height_m)?;
-                if !(h > 0.0 && h <= 50.0) {
-                    return Err(invalid(
-                        "grid.height_m",
-                        format!("{h} is out of range; allowed (0, 50] m"),
-                    ));
-                }
-                Some(GridFile {
-                    voxel_size_m: v as f32,
-                    min_m: [g.min_m[0] as f32, g.min_m[1] as f32],
-                    max_m: [g.max_m[0] as f32, g.max_m[1] as f32],
-                    height_m: h as f32,
-                })
-            }
-        };
-
+        let grid = raw.grid.map(grid_of).transpose()?;
         let mut assets: Vec<AssetSpec> = Vec::new();
         for (i, a) in raw.asset.into_iter().enumerate() {
-            let key = |f: &str| format!("asset[{i}].{f}");
-            if a.name.trim().is_empty() {
-                return Err(invalid(key("name"), "must not be empty"));
-            }
-            if assets.iter().any(|b| b.name == a.name) {
-                return Err(invalid(
-                    key("name"),
-                    format!(
-                        "`{}` is used by another asset; names must be unique",
-                        a.name
-                    ),
-                ));
-            }
-            let role = match a.role.as_str() {
-                "target" => Role::Target,
-                "obstacle" => Role::Obstacle,
-                other => {
-                    return Err(invalid(
-                        key("role"),
-                        format!("`{other}` is not a role; allowed: target, obstacle"),
-                    ));
-                }
-            };
-            let source = if a.kind == "mesh" {
-                let Some(file) = a.file else {
-                    return Err(invalid(
-                        key("file"),
-                        "kind = \"mesh\" needs `file` (an .obj or .stl path relative to the scene file)",
-                    ));
-                };
-                let lower = file.to_ascii_lowercase();
-                if !(lower.ends_with(".obj") || lower.ends_with(".stl")) {
-                    return Err(invalid(
-                        key("file"),
-                        format!("`{file}`: allowed mesh formats are .obj and .stl"),
-                    ));
-                }
-                AssetSource::Mesh { file }
-            } else {
-                let Some(kind) = ProceduralKind::from_name(&a.kind) else {
-                    let allowed: Vec<&str> = ProceduralKind::ALL.iter().map(|(n, _)| *n).collect();
-                    return Err(invalid(
-                        key("kind"),
-                        format!(
-                            "`{}` is not an asset kind; allowed: mesh, {}",
-                            a.kind,
-                            allowed.join(", ")
-                        ),
-                    ));
-                };
-                if a.file.is_some() {
-                    return Err(invalid(key("file"), "only kind = \"mesh\" takes a file"));
-                }
-                AssetSource::Procedural(kind)
-            };
-            let p = &a.position_m;
-            if !(p.len() == 2 || p.len() == 3) {
-                return Err(invalid(
-                    key("position_m"),
-                    format!("has {} values; give [x, y] or [x, y, z] in metres", p.len()),
-                ));
-            }
-            for v in p {
-                finite(&key("position_m"), *v)?;
-            }
-            let position_m = Vec3::new(
-                p[0] as f32,
-                p[1] as f32,
-                p.get(2).copied().unwrap_or(0.0) as f32,
-            );
-            let yaw = finite(&key("yaw_deg"), a.yaw_deg)?;
-            let scale = match a.scale {
-                None => Vec3::ONE,
-                Some(RawScale::Uniform(s)) => Vec3::splat(s as f32),
-                Some(RawScale::PerAxis(s)) => Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32),
-            };
-            if !(scale.is_finite()
-                && scale.cmpgt(Vec3::splat(1e-3)).all()
-                && scale.cmplt(Vec3::splat(1e3)).all())
-            {
-                return Err(invalid(
-                    key("scale"),
-                    "each scale factor must be within 0.001 .. 1000 (a number, or [sx, sy, sz])",
-                ));
-            }
-            assets.push(AssetSpec {
-                name: a.name,
-                role,
-                source,
-                position_m,
-                yaw_rad: yaw.to_radians() as f32,
-                scale,
-            });
+            let a = asset_of(i, a, &assets)?;
+            assets.push(a);
         }
-
         let mut paths: Vec<BasePath> = Vec::new();
         for (i, p) in raw.path.into_iter().enumerate() {
-            let key = |f: &str| format!("path[{i}].{f}");
-            if paths.iter().any(|q| q.name == p.name) {
-                return Err(invalid(
-                    key("name"),
-                    format!("`{}` is used by another path; names must be unique", p.name),
-                ));
-            }
-            let mut pts = p.points_m;
-            if pts.len() < 2 {
-                return Err(invalid(key("points_m"), "needs at least two points [x, y]"));
-            }
-            for (j, q) in pts.iter().enumerate() {
-                finite(&format!("path[{i}].points_m[{j}]"), q[0])?;
-                finite(&format!("path[{i}].points_m[{j}]"), q[1])?;
-                if j > 0 {
-                    let prev = pts[j - 1];
-                    if (q[0] - prev[0]).hypot(q[1] - prev[1]) < 1e-6 {
-                        return Err(invalid(
-                            format!("path[{i}].points_m[{j}]"),
-                            "repeats the point before it; consecutive points must differ",
-                        ));
-                    }
-                }
-            }
-            if p.closed {
-                let first = pts[0];
-                pts.push(first);
-            }
-            paths.push(BasePath {
-                name: p.name,
-                points_m: pts,
-            });
+            let p = path_of(i, p, &paths)?;
+            paths.push(p);
         }
-
         Ok(Self {
             name: raw.name,
             description: raw.description,

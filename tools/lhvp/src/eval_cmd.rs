@@ -23,8 +23,8 @@ pub struct EvalArgs {
     /// Run only these experiments (coverage, ablation, params, stopping,
     /// images, patrols, realworld: the paper's real-world settings; not in
     /// --quick); repeat or separate by commas.
-    #[arg(long, value_delimiter = ',')]
-    pub(crate) only: Vec<String>,
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub(crate) only: Vec<crate::choices::ExperimentArg>,
     /// The methods of the coverage study (default lhvp, nearest and, but
     /// for --quick, lhvp-lookahead); repeat or separate by commas.
     #[arg(long, value_enum, value_delimiter = ',')]
@@ -76,12 +76,12 @@ pub struct EvalArgs {
     /// What a newly seen voxel is worth to the planner: per-target (each
     /// target's new voxels as a fraction of its surface) or voxels (the
     /// paper's count).
-    #[arg(long, value_parser = lhvp_plan::IgWeighting::parse)]
+    #[arg(long, value_parser = crate::choices::WeightingArg::parser())]
     pub(crate) ig_weighting: Option<lhvp_plan::IgWeighting>,
     /// How the planner draws candidates: cartesian (the paper's ball of
     /// camera positions, then IK) or joint (each joint within its reach,
     /// then FK); lhvp-nofilter always samples cartesian.
-    #[arg(long, value_parser = lhvp_plan::Sampler::parse)]
+    #[arg(long, value_parser = crate::choices::SamplerArg::parser())]
     pub(crate) sampler: Option<lhvp_plan::Sampler>,
     /// Frames the planner predicts along each move to a view and scores
     /// with it (0: the view alone, the paper's gain).
@@ -103,7 +103,7 @@ pub struct EvalArgs {
     /// When the executor plans each view: pipelined (while the arm travels
     /// to the view before; the arm has the whole step) or at-boundary (the
     /// paper's: the arm has the step less the planning budget).
-    #[arg(long, value_parser = lhvp_exec::Schedule::parse)]
+    #[arg(long, value_parser = crate::choices::ScheduleArg::parser())]
     pub(crate) schedule: Option<lhvp_exec::Schedule>,
     /// Worker threads (default: one per core); the results do not depend
     /// on it.

@@ -1,7 +1,7 @@
 //! `lhvp eval`'s flags into the experiments' settings, each checked.
 
-use anyhow::{Context, Result, bail};
-use lhvp_eval::experiments::{EvalConfig, Experiment};
+use anyhow::{Result, bail};
+use lhvp_eval::experiments::EvalConfig;
 
 use crate::eval_cmd::EvalArgs;
 
@@ -13,16 +13,7 @@ pub(crate) fn config(a: &EvalArgs) -> Result<EvalConfig> {
         EvalConfig::paper()
     };
     if !a.only.is_empty() {
-        c.only = a
-            .only
-            .iter()
-            .map(|n| {
-                Experiment::from_name(n).with_context(|| {
-                    let names: Vec<&str> = Experiment::ALL.iter().map(|(n, _)| *n).collect();
-                    format!("--only `{n}`: allowed: {}", names.join(", "))
-                })
-            })
-            .collect::<Result<_>>()?;
+        c.only = a.only.iter().map(|e| e.0).collect();
     }
     if !a.methods.is_empty() {
         c.methods = a.methods.iter().map(|m| m.0).collect();

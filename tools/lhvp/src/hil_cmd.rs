@@ -2,7 +2,6 @@
 //! processes, started, watched and stopped together; one run folder.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -11,6 +10,7 @@ use crate::hil_report::report;
 use crate::patrol_args::{Common, PARENT_ENV, ScheduleArgs, exit_with, stop_flag};
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use lhvp_runtime::supervise::{EXECUTOR, Procs};
 
 /// Hardware in the loop: the executor, the mock base and the mock arm as
 /// three processes on iceoryx2 and the real clock.
@@ -52,68 +52,15 @@ pub struct HilArgs {
     pub(crate) coverage: crate::sim_cmd::CoverageArgs,
 }
 
-pub(crate) struct Procs {
-    pub(crate) children: Vec<(&'static str, Child)>,
-}
-
-impl Procs {
-    pub(crate) fn spawn(&mut self, name: &'static str, args: &[String]) -> Result<()> {
-        use std::os::unix::process::CommandExt;
-        let exe = std::env::current_exe().context("finding the lhvp binary")?;
-        // A process group of their own: a Ctrl-C at the terminal reaches
-        // `hil` alone, which stops the executor first and the mocks after
-        // (the mocks dying with it would cut the executor's brake short).
-        // Should `hil` die outright, each child gets SIGTERM.
-        let child = Command::new(exe)
-            .args(args)
-            .process_group(0)
-            .env(PARENT_ENV, std::process::id().to_string())
-            .spawn()
-            .with_context(|| format!("starting {name}"))?;
-        self.children.push((name, child));
-        Ok(())
-    }
-
-    pub(crate) fn child(&mut self, name: &str) -> Option<&mut Child> {
-        self.children
-            .iter_mut()
-            .find(|(n, _)| *n == name)
-            .map(|(_, c)| c)
-    }
-
-    /// Stop everyone still running: the executor first, so it brakes the
-    /// arm to rest while the mock arm still follows and flushes its run
-    /// folder; then the mocks. Each gets SIGTERM, then SIGKILL after a
-    /// grace period.
-    pub(crate) fn shutdown(&mut self) {
-        for group in [&["executor"][..], &["mock-arm", "mock-base"][..]] {
-            for (name, c) in &mut self.children {
-                if group.contains(name) && matches!(c.try_wait(), Ok(None)) {
-                    let pid = rustix::process::Pid::from_raw(c.id() as i32);
-                    if let Some(pid) = pid {
-                        let _ = rustix::process::kill_process(pid, rustix::process::Signal::TERM);
-                    }
-                }
-            }
-            let t0 = Instant::now();
-            for (name, c) in &mut self.children {
-                if !group.contains(name) {
-                    continue;
-                }
-                while matches!(c.try_wait(), Ok(None)) && t0.elapsed() < Duration::from_secs(5) {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-        }
-    }
-}
-
-impl Drop for Procs {
-    fn drop(&mut self) {
-        self.shutdown();
-    }
+/// The processes of a setup, started from this binary: each in a process
+/// group of its own (a terminal's Ctrl-C reaches the supervisor alone,
+/// which stops the executor first and the mocks after) and told to ask for
+/// SIGTERM should the supervisor die.
+pub(crate) fn procs() -> Result<Procs> {
+    let exe = std::env::current_exe().context("finding the lhvp binary")?;
+    Ok(Procs::new(exe)
+        .env(PARENT_ENV, &std::process::id().to_string())
+        .own_groups())
 }
 
 /// The mock arm's flags for its report in the run folder `dir`.
@@ -163,9 +110,7 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         common.prefix
     );
     let stop = stop_flag()?;
-    let mut procs = Procs {
-        children: Vec::new(),
-    };
+    let mut procs = procs()?;
     let mut arm_args = common.command("mock-arm");
     arm_args.extend(arm_report(&dir));
     if let Some(h) = a.ping_hz {
@@ -207,7 +152,7 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             a.inject_panic_after_s.to_string(),
         ]);
     }
-    procs.spawn("executor", &run_args)?;
+    procs.spawn(EXECUTOR, &run_args)?;
 
     let t0 = Instant::now();
     let mut killed = false;
@@ -233,7 +178,7 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             }
             killed = true;
         }
-        let Some(exec) = procs.child("executor") else {
+        let Some(exec) = procs.child(EXECUTOR) else {
             bail!("no executor process");
         };
         if let Ok(Some(st)) = exec.try_wait() {

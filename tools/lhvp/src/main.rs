@@ -15,6 +15,7 @@ mod latency_cmd;
 mod mock_cmd;
 mod patrol_args;
 mod plan_cmd;
+mod plan_report;
 mod printing;
 mod robot_cmd;
 mod run_cmd;
@@ -22,7 +23,9 @@ mod run_file;
 mod scene_cmd;
 mod sim_cmd;
 mod soak_cmd;
+mod soak_faults;
 mod soak_real;
+mod soak_report;
 
 /// lhvp: long-horizon view planning for a camera on a walking robot's arm.
 #[derive(Parser)]

@@ -175,7 +175,7 @@ pub struct ScheduleArgs {
     /// When each view is planned: pipelined (while the arm travels to the
     /// view before; the arm has the whole step) or at-boundary (when the
     /// base reaches a pose; the arm has the step less the planning budget).
-    #[arg(long, default_value = "pipelined", value_parser = lhvp_exec::Schedule::parse)]
+    #[arg(long, default_value = "pipelined", value_parser = crate::choices::ScheduleArg::parser())]
     pub schedule: lhvp_exec::Schedule,
     /// Pipelined: a view captured with the measured arm farther than this
     /// from its committed configuration (largest joint difference) is

@@ -8,6 +8,8 @@ use clap::Args;
 use lhvp_plan::{Planner, RayBundle, SceneCollider};
 use lhvp_world::VoxelGrid;
 
+use crate::plan_report::{print_summary, write_views};
+
 /// Plan views along a path and print what they see.
 #[derive(Args)]
 pub struct PlanArgs {
@@ -76,32 +78,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
             names.join(", ")
         );
     };
-    let mut params = planner_cfg.params;
-    params.collision_margin_m = robot.collision_margin_m;
-    if let Some(v) = a.candidates {
-        params.max_candidates = v;
-    }
-    if let Some(v) = a.window {
-        params.window = v;
-    }
-    if let Some(v) = a.v_base {
-        params.v_base_mps = v;
-    }
-    if let Some(v) = a.v_eef {
-        params.v_eef_mps = v;
-    }
-    if let Some(v) = a.t_step {
-        params.t_step_s = v;
-    }
-    if a.omega_max.is_some() {
-        params.omega_max_rps = a.omega_max;
-    }
-    if a.alpha_max.is_some() {
-        params.alpha_max_rps2 = a.alpha_max;
-    }
-    if let Some(v) = a.seed {
-        params.seed = v;
-    }
+    let params = params_of(a, &planner_cfg, &robot);
     let downsample = a.downsample.unwrap_or(robot.ray_downsample);
     let camera = robot
         .camera
@@ -209,73 +186,45 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     )?;
     let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
 
-    let mut totals = lhvp_plan::FilterCounts::default();
-    for v in &plan.views {
-        totals.add(&v.counts);
-    }
-    step_ms.sort_by(f64::total_cmp);
-    let med = step_ms.get(step_ms.len() / 2).copied().unwrap_or(0.0);
-    let max = step_ms.last().copied().unwrap_or(0.0);
-    println!(
-        "planned coverage {:.2}% of {} target surface voxels; {} views, {} held; step time median {:.0} ms, max {:.0} ms; setup {:.2} s, plan {:.2} s",
-        100.0 * plan.coverage(),
-        grid.surface_count(),
-        plan.views.len(),
-        plan.views.iter().filter(|v| v.held).count(),
-        med,
-        max,
-        setup_s,
-        plan_s
-    );
-    let per_target: Vec<String> = scene
-        .targets()
-        .map(|t| {
-            let r = grid.target_surface(t.target_id.unwrap_or(0));
-            let seen = r.clone().filter(|&id| plan.seen.contains(id)).count();
-            format!(
-                "{} {:.1}%",
-                t.name,
-                100.0 * seen as f64 / (r.end - r.start).max(1) as f64
-            )
-        })
-        .collect();
-    println!("per target: {}", per_target.join(", "));
-    println!(
-        "filters over the patrol: sampled {}, camera in occupied space {}, looking outside the elevation band {}, IK failed {}, beyond TVP reach {}, joint limits {}, collision {}, kept {}",
-        totals.sampled,
-        totals.occupied,
-        totals.elevation,
-        totals.ik_failed,
-        totals.reach,
-        totals.limits,
-        totals.collision,
-        totals.kept
-    );
-    println!("golden hash {:016x}", plan.golden_hash());
+    print_summary(scene, &grid, &plan, step_ms, setup_s, plan_s);
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
-        let file = dir.join("views.csv");
-        lhvp_io::views::write_views_csv(&file, &plan, params.t_step_s)?;
-        println!("wrote {}", file.display());
-        // The views from above: the path and its poses, each camera position
-        // with a short stroke along its gaze.
-        let mut overlay = lhvp_io::Overlay::default();
-        if let Some(pi) = scene.paths.iter().position(|p| p.name == path.name) {
-            overlay.paths.push((pi, poses.clone()));
-        }
-        for v in &plan.views {
-            let t = v.camera.translation.vector;
-            let g = v.camera.rotation * lhvp_kin::Vec3::z();
-            let colour = if v.held { (200, 0, 0) } else { (20, 20, 20) };
-            overlay.points.push(([t.x, t.y], colour));
-            overlay
-                .polylines
-                .push((vec![[t.x, t.y], [t.x + 0.6 * g.x, t.y + 0.6 * g.y]], colour));
-        }
-        let picture = dir.join("views.png");
-        lhvp_io::render_top_down(scene, &overlay, &picture)?;
-        println!("wrote {}", picture.display());
+        write_views(dir, scene, path, &poses, &plan, params.t_step_s)?;
     }
     Ok(())
+}
+
+/// The planner's parameters: planner.toml's, with the robot's collision
+/// margin and each flag given over them.
+fn params_of(
+    a: &PlanArgs,
+    planner_cfg: &lhvp_io::LoadedPlanner,
+    robot: &lhvp_io::LoadedRobot,
+) -> lhvp_plan::PlannerParams {
+    let mut params = planner_cfg.params;
+    params.collision_margin_m = robot.collision_margin_m;
+    if let Some(v) = a.candidates {
+        params.max_candidates = v;
+    }
+    if let Some(v) = a.window {
+        params.window = v;
+    }
+    if let Some(v) = a.v_base {
+        params.v_base_mps = v;
+    }
+    if let Some(v) = a.v_eef {
+        params.v_eef_mps = v;
+    }
+    if let Some(v) = a.t_step {
+        params.t_step_s = v;
+    }
+    if a.omega_max.is_some() {
+        params.omega_max_rps = a.omega_max;
+    }
+    if a.alpha_max.is_some() {
+        params.alpha_max_rps2 = a.alpha_max;
+    }
+    if let Some(v) = a.seed {
+        params.seed = v;
+    }
+    params
 }

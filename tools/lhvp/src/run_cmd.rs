@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use crate::choices::{MethodArg, WakeupArg};
 use crate::patrol_args::{Common, ScheduleArgs, exit_with, stop_flag};
-use crate::run_file::{DEFAULT_MAX_TICK_GAP_NS, Supervision, with_run_file};
+use crate::run_file::{DEFAULT_MAX_TICK_GAP_NS, with_run_file};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use lhvp_runtime::ipc::{RealTime, RunConfig, run_executor};
+use lhvp_runtime::run_file::Supervision;
 
 /// The executor on iceoryx2 and the real clock.
 #[derive(Args)]
@@ -85,9 +86,9 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
     };
     a.schedule.apply(&mut exec)?;
     if let Some((file, sv)) = &a.supervision {
-        sv.apply(file, &mut exec)?;
+        sv.apply(&mut exec);
         // A gap of a tick or two is jitter, not a stall.
-        if let Some(gap) = sv.max_tick_gap_ns(file)?
+        if let Some(gap) = sv.max_tick_gap_ns
             && gap < 2 * exec.period_ns()
         {
             bail!(
@@ -120,11 +121,11 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         wakeup: a.wakeup.wakeup(),
         ping: a.ping,
         init_timeout_s: a.init_timeout_s,
-        max_tick_gap_ns: match &a.supervision {
-            Some((file, sv)) => sv.max_tick_gap_ns(file)?,
-            None => None,
-        }
-        .unwrap_or(DEFAULT_MAX_TICK_GAP_NS),
+        max_tick_gap_ns: a
+            .supervision
+            .as_ref()
+            .and_then(|(_, sv)| sv.max_tick_gap_ns)
+            .unwrap_or(DEFAULT_MAX_TICK_GAP_NS),
         inject_panic: match &a.inject_panic {
             Some(site) => Some((
                 lhvp_runtime::ipc::PanicSite::parse(site).context("--inject-panic")?,

@@ -1,5 +1,8 @@
 //! The `lhvp` binary as a user runs it.
 
+// A test reads as one story, from its setup to its last check.
+#![allow(clippy::too_many_lines)]
+
 use std::process::{Command, Output};
 
 #[path = "../../../tests/support/mcap_chunks.rs"]
@@ -429,7 +432,7 @@ fn sim_rejects_bad_arguments_with_a_message() {
         (vec!["sim", "--tick-hz", "5000"], "allowed 100 ..= 1000"),
         (
             vec!["sim", "--schedule", "eventually"],
-            "`eventually` is not a schedule; allowed: pipelined, at-boundary",
+            "invalid value 'eventually' for '--schedule <SCHEDULE>'\n  [possible values: pipelined, at-boundary]",
         ),
         (
             vec!["sim", "--replan-deviation-rad", "4"],
@@ -441,7 +444,7 @@ fn sim_rejects_bad_arguments_with_a_message() {
         ),
         (
             vec!["eval", "--schedule", "later"],
-            "`later` is not a schedule",
+            "invalid value 'later' for '--schedule <SCHEDULE>'\n  [possible values: pipelined, at-boundary]",
         ),
         (
             vec!["soak", "--real-s", "5"],
@@ -524,7 +527,7 @@ fn run_config_errors_name_the_file_and_the_key() {
         ("laps = 0\n", "--laps 0: allowed 1 ..= 10000"),
         (
             "schedule = \"soon\"\n",
-            "schedule = \"soon\": `soon` is not a schedule; allowed: pipelined, at-boundary",
+            "schedule = \"soon\": allowed: pipelined, at-boundary",
         ),
         (
             "replan_deviation_rad = 7.0\n",
@@ -725,7 +728,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         ),
         (
             vec!["eval", "--sampler", "polar"],
-            "allowed: cartesian, joint",
+            "invalid value 'polar' for '--sampler <SAMPLER>'\n  [possible values: cartesian, joint]",
         ),
         (
             vec!["sim", "--planner", &weighting],
@@ -733,7 +736,11 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         ),
         (
             vec!["eval", "--ig-weighting", "pixels"],
-            "allowed: voxels, per-target",
+            "invalid value 'pixels' for '--ig-weighting <IG_WEIGHTING>'\n  [possible values: voxels, per-target]",
+        ),
+        (
+            vec!["eval", "--only", "everything"],
+            "invalid value 'everything' for '--only <ONLY>'\n  [possible values: coverage, ablation, params, stopping, images, patrols, realworld]",
         ),
         (
             vec!["eval", "--methods", "best"],

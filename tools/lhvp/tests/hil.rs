@@ -7,6 +7,9 @@
 //! instead of sleeping for fixed times or trusting the figures the tools
 //! under test report about themselves.
 
+// A test reads as one story, from its setup to its last check.
+#![allow(clippy::too_many_lines)]
+
 #[path = "../../../tests/support/setpoint_check.rs"]
 mod setpoint_check;
 
@@ -24,6 +27,7 @@ use std::time::{Duration, Instant};
 use kid::Kid;
 use lhvp_msgs::{IpcError, JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg};
 use lhvp_runtime::bus::{NAMESPACE_ENV, Namespace};
+use lhvp_runtime::supervise::{BusWatch, EXECUTOR, Observed, Procs};
 use lhvp_runtime::{Bus, monotonic_ns};
 use rustix::process::Signal;
 use setpoint_check::{Sample, at_rest, check, parse_csv, spot_limits};
@@ -234,66 +238,34 @@ fn assert_faulted_by_liveness(seen: &Seen, what: &str) -> u64 {
 }
 
 /// A subscriber of the test's own on every service of a prefix, on its own
-/// thread, polling every millisecond (the services buffer 64 samples).
+/// thread, polling every millisecond (the services buffer 64 samples): the
+/// library's outside observer, recording everything into a [`Seen`].
 struct Watch {
     seen: Arc<Mutex<Seen>>,
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+    watch: Option<BusWatch>,
 }
 
 impl Watch {
     fn new(prefix: &str) -> Self {
         let seen = Arc::new(Mutex::new(Seen::default()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let thread = {
-            let (seen, stop, prefix) = (Arc::clone(&seen), Arc::clone(&stop), prefix.to_string());
-            let ns = ns();
-            std::thread::spawn(move || {
-                let bus = Bus::join_in(&ns, &prefix, "watch").unwrap_or_else(|e| panic!("{e}"));
-                let s = bus.services();
-                let sp = bus
-                    .subscriber::<JointSetpointMsg>(&s.joint_setpoint())
-                    .unwrap_or_else(|e| panic!("{e}"));
-                let st = bus
-                    .subscriber::<StatusMsg>(&s.status())
-                    .unwrap_or_else(|e| panic!("{e}"));
-                let od = bus
-                    .subscriber::<OdometryMsg>(&s.odometry())
-                    .unwrap_or_else(|e| panic!("{e}"));
-                let js = bus
-                    .subscriber::<JointStateMsg>(&s.joint_state())
-                    .unwrap_or_else(|e| panic!("{e}"));
-                let _ = ready_tx.send(());
-                while !stop.load(Ordering::Acquire) {
-                    {
-                        let mut g = seen.lock().unwrap_or_else(|p| p.into_inner());
-                        while let Ok(Some(m)) = sp.receive() {
-                            g.setpoints.push((monotonic_ns(), *m));
-                        }
-                        while let Ok(Some(m)) = st.receive() {
-                            g.status.push((monotonic_ns(), *m));
-                        }
-                        while let Ok(Some(_)) = od.receive() {
-                            g.odometry += 1;
-                        }
-                        while let Ok(Some(m)) = js.receive() {
-                            g.joint_states += 1;
-                            g.last_joint_state_ns = monotonic_ns();
-                            g.last_joint_state_stamp_ns = m.stamp_ns;
-                        }
-                    }
-                    std::thread::sleep(Duration::from_millis(1));
+        let into = Arc::clone(&seen);
+        let watch = BusWatch::start(ns(), prefix, "watch", Duration::from_millis(1), move |o| {
+            let mut g = into.lock().unwrap_or_else(|p| p.into_inner());
+            match o {
+                Observed::Setpoint(t, m) => g.setpoints.push((t, m)),
+                Observed::Status(t, m) => g.status.push((t, m)),
+                Observed::Odometry(..) => g.odometry += 1,
+                Observed::JointState(t, m) => {
+                    g.joint_states += 1;
+                    g.last_joint_state_ns = t;
+                    g.last_joint_state_stamp_ns = m.stamp_ns;
                 }
-            })
-        };
-        ready_rx
-            .recv_timeout(Duration::from_secs(10))
-            .unwrap_or_else(|e| panic!("watch never joined the bus: {e}"));
+            }
+        })
+        .unwrap_or_else(|e| panic!("watch never joined the bus: {e}"));
         Self {
             seen,
-            stop,
-            thread: Some(thread),
+            watch: Some(watch),
         }
     }
 
@@ -317,20 +289,10 @@ impl Watch {
     }
 
     fn finish(mut self) -> Seen {
-        self.stop.store(true, Ordering::Release);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
+        if let Some(w) = self.watch.take() {
+            w.stop();
         }
         std::mem::take(&mut *self.seen.lock().unwrap_or_else(|p| p.into_inner()))
-    }
-}
-
-impl Drop for Watch {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Release);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 
@@ -412,14 +374,14 @@ fn check_csv(dir: &Path) -> Vec<Sample> {
     rows
 }
 
-/// The three processes of a HIL setup, started by the test itself.
+/// The three processes of a HIL setup, started by the test itself through
+/// the library's supervisor (the one `lhvp hil` and the real-clock soak
+/// use), their output piped.
 struct Setup {
     prefix: String,
     /// The flags all three share (the patrol and its start).
     common: Vec<String>,
-    arm: Kid,
-    base: Kid,
-    exec: Kid,
+    procs: Procs,
 }
 
 impl Setup {
@@ -430,7 +392,7 @@ impl Setup {
     /// With `extra` flags for `lhvp run`.
     fn start_with(prefix: &str, out: &Path, steps: &str, extra: &[&str]) -> Self {
         let start = (monotonic_ns() + 1_500_000_000).to_string();
-        let common = [
+        let common: Vec<String> = [
             "--steps",
             steps,
             "--candidates",
@@ -439,60 +401,82 @@ impl Setup {
             prefix,
             "--start-ns",
             &start,
-        ];
-        let with = |what: &str, extra: &[&str]| {
-            let mut args = vec![what];
-            args.extend_from_slice(&common);
-            args.extend_from_slice(extra);
-            spawn(&args)
-        };
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect();
+        let mut procs = Procs::new(env!("CARGO_BIN_EXE_lhvp"))
+            .env(NAMESPACE_ENV, ns().name().unwrap_or(""))
+            .piped();
         let o = out.to_string_lossy().into_owned();
+        let run = [&["--out", &o, "--pixel-stride", "8"][..], extra].concat();
+        for (name, what, extra) in [
+            ("mock-arm", "mock-arm", &[][..]),
+            ("mock-base", "mock-base", &[][..]),
+            (EXECUTOR, "run", &run[..]),
+        ] {
+            let mut args = vec![what.to_string()];
+            args.extend(common.iter().cloned());
+            args.extend(extra.iter().map(|a| a.to_string()));
+            procs
+                .spawn(name, &args)
+                .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"));
+        }
         Self {
             prefix: prefix.into(),
-            common: common.iter().map(|a| a.to_string()).collect(),
-            arm: with("mock-arm", &[]),
-            base: with("mock-base", &[]),
-            exec: with(
-                "run",
-                &[&["--out", &o, "--pixel-stride", "8"][..], extra].concat(),
-            ),
+            common,
+            procs,
         }
     }
 
-    /// Wait for the executor to exit (at most `limit`), then stop the mocks.
-    fn wait(self, limit: Duration, what: &str) -> Output {
-        let Setup {
-            mut arm,
-            mut base,
-            exec,
-            ..
-        } = self;
-        let o = wait_exit(exec, limit, what);
-        for c in [&mut arm, &mut base] {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+    /// The process `name` (`mock-arm`, `mock-base` or the executor).
+    fn get(&mut self, name: &str) -> &mut Child {
+        self.procs
+            .child(name)
+            .unwrap_or_else(|| panic!("no {name} process"))
+    }
+
+    /// Take the process `name` out of the setup: the test's own, killed
+    /// when dropped.
+    fn take(&mut self, name: &str) -> Kid {
+        Kid::new(
+            self.procs
+                .take(name)
+                .unwrap_or_else(|| panic!("no {name} process")),
+        )
+    }
+
+    /// Wait for the executor to exit (at most `limit`), then kill the mocks.
+    fn wait(mut self, limit: Duration, what: &str) -> Output {
+        let o = wait_exit(self.take(EXECUTOR), limit, what);
+        self.kill_mocks();
         o
+    }
+
+    /// Kill the mocks (SIGKILL) and reap them.
+    fn kill_mocks(&mut self) {
+        for name in ["mock-arm", "mock-base"] {
+            drop(self.procs.take(name).map(Kid::new));
+        }
     }
 
     /// A new mock base for the same patrol (the last one gone).
     fn restart_base(&mut self) {
-        let _ = self.base.kill();
-        let _ = self.base.wait();
-        let mut args = vec!["mock-base"];
-        args.extend(self.common.iter().map(String::as_str));
-        self.base = spawn(&args);
+        let mut args = vec!["mock-base".to_string()];
+        args.extend(self.common.iter().cloned());
+        self.procs
+            .spawn("mock-base", &args)
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"));
     }
 
+    /// Kill the mocks, clean up what they left on the bus, and hand over the
+    /// executor.
     fn stop_mocks(mut self) -> Kid {
-        for c in [&mut self.arm, &mut self.base] {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        self.kill_mocks();
         if let Ok(bus) = bus(&self.prefix, "cleanup") {
             bus.cleanup_dead();
         }
-        self.exec
+        self.take(EXECUTOR)
     }
 }
 
@@ -577,8 +561,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     // An impostor with the driver's node name, alive throughout: the
     // liveness watch follows the node that writes joint state, by id.
     let impostor = bus(&prefix, "arm").unwrap_or_else(|e| panic!("{e}"));
-    let _ = setup.arm.kill();
-    let _ = setup.arm.wait();
+    drop(setup.take("mock-arm"));
     // Faulted, as the executor's own status says on the bus.
     watch.until(Duration::from_secs(5), "a Faulted status", |s| {
         s.status.iter().any(|(_, m)| m.mode == 4)
@@ -652,18 +635,18 @@ fn a_signal_brakes_the_arm_to_rest_and_stops_cleanly(sig: Signal, tag: &str) {
     let prefix = format!("lhvp-t-{tag}-{}", std::process::id());
     let out = dir(tag);
     let watch = Watch::new(&prefix);
-    let setup = Setup::start(&prefix, &out, "10");
+    let mut setup = Setup::start(&prefix, &out, "10");
     watch.until_moving();
     // Mid-motion, as the test's own subscriber sees it.
     watch.until(Duration::from_secs(30), "the arm moving now", |s| {
         s.setpoints.last().is_some_and(|(_, m)| moving(m))
     });
-    let exec = setup.exec;
+    let exec = setup.take(EXECUTOR);
     signal(&exec, sig);
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
     let seen = watch.finish();
-    let mut arm = setup.arm;
-    let mut base = setup.base;
+    let mut arm = setup.take("mock-arm");
+    let mut base = setup.take("mock-base");
     for c in [&mut arm, &mut base] {
         let _ = c.kill();
         let _ = c.wait();
@@ -1085,17 +1068,17 @@ fn a_panic_on_any_executor_thread_brakes_the_arm_to_rest_and_exits_non_zero() {
         let prefix = format!("lhvp-t-panic-{site}-{}", std::process::id());
         let out = dir(&format!("panic-{site}"));
         let watch = Watch::new(&prefix);
-        let setup = Setup::start_with(
+        let mut setup = Setup::start_with(
             &prefix,
             &out,
             "10",
             &["--inject-panic", site, "--inject-panic-after-s", "2.5"],
         );
-        let exec = setup.exec;
+        let exec = setup.take(EXECUTOR);
         let o = wait_exit(exec, Duration::from_secs(40), "the executor");
         let seen = watch.finish();
-        let mut arm = setup.arm;
-        let mut base = setup.base;
+        let mut arm = setup.take("mock-arm");
+        let mut base = setup.take("mock-base");
         for c in [&mut arm, &mut base] {
             let _ = c.kill();
             let _ = c.wait();
@@ -1396,10 +1379,10 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             }
         };
         if sig == Signal::STOP || who == "base" {
-            let victim = if who == "arm" {
-                &setup.arm
+            let victim: &Child = if who == "arm" {
+                setup.get("mock-arm")
             } else {
-                &setup.base
+                setup.get("mock-base")
             };
             signal(victim, sig);
             if who == "arm" {
@@ -1407,13 +1390,16 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
                 // 5 s driver-dead timeout: a hold on stale joint state,
                 // not a fault.
                 watch.until(Duration::from_secs(30), "a stale-joints hold", held(2));
-                signal(&setup.arm, Signal::CONT);
+                signal(setup.get("mock-arm"), Signal::CONT);
             } else if sig == Signal::STOP {
                 watch.until(Duration::from_secs(30), "a stale-odometry hold", held(1));
-                signal(&setup.base, Signal::CONT);
+                signal(setup.get("mock-base"), Signal::CONT);
             } else {
                 watch.until(Duration::from_secs(30), "a BaseDead hold", held(8));
-                let gone = setup.base.wait().unwrap_or_else(|e| panic!("{e}"));
+                let gone = setup
+                    .get("mock-base")
+                    .wait()
+                    .unwrap_or_else(|e| panic!("{e}"));
                 assert!(
                     gone.code().is_some(),
                     "{tag}: the base did not exit cleanly"
@@ -1430,12 +1416,9 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
                         .any(|(t, m)| *t > back + 200_000_000 && moving(m))
                 },
             );
-            let Setup {
-                arm,
-                mut base,
-                exec,
-                ..
-            } = setup;
+            let exec = setup.take(EXECUTOR);
+            let arm = setup.take("mock-arm");
+            let mut base = setup.take("mock-base");
             signal(&exec, Signal::TERM);
             let r = wait_exit(exec, Duration::from_secs(20), "the executor");
             let _ = base.kill();
@@ -1456,13 +1439,10 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
             check_stream(&seen);
             println!("{tag}: held, then moving again once the {who} was back");
         } else {
-            signal(&setup.arm, sig);
-            let Setup {
-                mut arm,
-                mut base,
-                exec,
-                ..
-            } = setup;
+            signal(setup.get("mock-arm"), sig);
+            let exec = setup.take(EXECUTOR);
+            let mut arm = setup.take("mock-arm");
+            let mut base = setup.take("mock-base");
             let r = wait_exit(exec, Duration::from_secs(20), "the executor");
             let _ = arm.wait();
             let _ = base.kill();
@@ -1532,12 +1512,10 @@ fn a_stopped_executor_brakes_when_continued_and_exits_7() {
     let prefix = format!("lhvp-t-estop-{}", std::process::id());
     let out = dir("estop");
     let watch = Watch::new(&prefix);
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = Setup::start(&prefix, &out, "8");
+    let mut setup = Setup::start(&prefix, &out, "8");
+    let exec = setup.take(EXECUTOR);
+    let mut arm = setup.take("mock-arm");
+    let mut base = setup.take("mock-base");
     watch.until_moving();
     signal(&exec, Signal::STOP);
     std::thread::sleep(Duration::from_millis(1000));
@@ -1589,7 +1567,7 @@ fn every_file_a_run_creates_is_the_owners_alone() {
     let since = std::time::SystemTime::now() - Duration::from_secs(1);
     let uid = rustix::process::getuid().as_raw();
     // Listed while the run is on (the segments go when it ends).
-    let setup = Setup::start(&prefix, &out, "3");
+    let mut setup = Setup::start(&prefix, &out, "3");
     let watch = Watch::new(&prefix);
     watch.until_moving();
     let mut files = Vec::new();
@@ -1615,12 +1593,9 @@ fn every_file_a_run_creates_is_the_owners_alone() {
         .collect();
     let segments = shm.len();
     files.extend(shm);
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = setup;
+    let exec = setup.take(EXECUTOR);
+    let mut arm = setup.take("mock-arm");
+    let mut base = setup.take("mock-base");
     signal(&exec, Signal::TERM);
     let _ = wait_exit(exec, Duration::from_secs(20), "the executor");
     drop(watch);
@@ -1680,7 +1655,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let out = dir("counter");
     let watch = Watch::new(&prefix);
     let cfg = liveness_config("counter");
-    let setup = Setup::start_with(&prefix, &out, "6", &["--run-file", &cfg.to_string_lossy()]);
+    let mut setup = Setup::start_with(&prefix, &out, "6", &["--run-file", &cfg.to_string_lossy()]);
     watch.until_moving();
     let counter = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
@@ -1726,12 +1701,9 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
         );
         assert!(bus.publisher::<OdometryMsg>(&s.odometry()).is_err());
     }
-    let Setup {
-        mut arm,
-        mut base,
-        exec,
-        ..
-    } = setup;
+    let exec = setup.take(EXECUTOR);
+    let mut arm = setup.take("mock-arm");
+    let mut base = setup.take("mock-base");
     let _ = arm.kill();
     let _ = arm.wait();
     let o = wait_exit(exec, Duration::from_secs(20), "the executor");
@@ -1925,9 +1897,12 @@ fn a_failing_test_leaves_no_process_of_its_setup_running() {
     let pids = std::sync::Mutex::new(Vec::new());
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let watch = Watch::new(&prefix);
-        let setup = Setup::start(&prefix, &out, "8");
-        *pids.lock().unwrap_or_else(|p| p.into_inner()) =
-            vec![setup.arm.id(), setup.base.id(), setup.exec.id()];
+        let mut setup = Setup::start(&prefix, &out, "8");
+        *pids.lock().unwrap_or_else(|p| p.into_inner()) = vec![
+            setup.get("mock-arm").id(),
+            setup.get("mock-base").id(),
+            setup.get(EXECUTOR).id(),
+        ];
         watch.until(Duration::from_secs(60), "an executor status", |s| {
             !s.status.is_empty()
         });
