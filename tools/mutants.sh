@@ -44,9 +44,10 @@ coverage) args=(--file crates/lhvp-eval/src/coverage.rs --test-package lhvp-eval
     --cargo-test-arg=--test=coverage) ;;
 claims) args=(--file crates/lhvp-eval/src/report.rs --test-package lhvp-eval
     --cargo-test-arg=--test=experiments
-    # The claim rules: report() and what it decides with (Cell, Pick,
-    # Param's selection); not the plots.
-    --re 'report\.rs.*(in report\b|Cell::|Pick::|Param::(order|cells|values))')
+    # The claim rules: report() and its sections (Report's methods), and
+    # what it decides with (the selections, Cell, Pick, Param's); not the
+    # plots.
+    --re 'report\.rs.*(in report\b|Report::|main_weighting|at_default_params|in is\b|Cell::|Pick::|Param::(order|cells|values))')
     # The report's and the claims' tests, not the patrols.
     tail=(-- -- claim report checker) ;;
 executor) args=(--file crates/lhvp-exec/src/executor.rs --test-package lhvp-exec

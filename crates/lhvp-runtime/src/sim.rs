@@ -49,6 +49,26 @@ pub enum SimError {
     /// A thread of the runtime died.
     #[error("the {0} thread stopped unexpectedly")]
     Thread(&'static str),
+    /// iceoryx2 refused a node, a service, a port or a role.
+    #[error(transparent)]
+    Ipc(#[from] lhvp_msgs::IpcError),
+    /// A file of the run could not be written or read.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl SimError {
+    /// An IO error on `file`.
+    pub fn io(file: impl std::fmt::Display) -> impl FnOnce(std::io::Error) -> Self {
+        let file = file.to_string();
+        move |source| Self::Io { file, source }
+    }
 }
 
 /// What to load for a patrol.

@@ -181,7 +181,7 @@ pub fn run_executor(
     recorded
         .mcap
         .flush()
-        .map_err(|e| SimError::Invalid(format!("recording.mcap: {e}")))?;
+        .map_err(SimError::io(cfg.out.join("recording.mcap").display()))?;
     write_outputs(patrol, cfg, st, &exec, rt, recorded, t0)
 }
 
@@ -197,7 +197,7 @@ fn recorder_job<'a>(
         let f = cfg.out.join(name);
         File::create(&f)
             .map(BufWriter::new)
-            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))
+            .map_err(SimError::io(f.display()))
     };
     let mut metadata = BTreeMap::new();
     metadata.insert("runtime".into(), cfg.runtime.name().into());
@@ -303,8 +303,8 @@ fn write_outputs(
     write_rest(patrol, cfg.method, &run, &summary, &cfg.out)?;
     let lj = serde_json::to_string_pretty(&lat)
         .map_err(|e| SimError::Invalid(format!("latency.json: {e}")))?;
-    std::fs::write(cfg.out.join("latency.json"), lj + "\n")
-        .map_err(|e| SimError::Invalid(format!("latency.json: {e}")))?;
+    let f = cfg.out.join("latency.json");
+    std::fs::write(&f, lj + "\n").map_err(SimError::io(f.display()))?;
     Ok((summary, lat))
 }
 

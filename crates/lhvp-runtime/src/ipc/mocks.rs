@@ -239,8 +239,7 @@ pub fn run_mock_arm(
     if let Some(f) = &cfg.report {
         let json = serde_json::to_string_pretty(&report)
             .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))?;
-        std::fs::write(f, json + "\n")
-            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))?;
+        std::fs::write(f, json + "\n").map_err(SimError::io(f.display()))?;
     }
     if let Some(e) = report_err {
         return Err(SimError::Invalid(format!("receiving setpoints: {e}")));

@@ -30,7 +30,7 @@ pub use realtime::{RealTime, apply_realtime};
 pub use stop::StopCause;
 
 pub(crate) fn ipc(e: lhvp_msgs::IpcError) -> SimError {
-    SimError::Invalid(e.to_string())
+    SimError::Ipc(e)
 }
 
 /// The role name of the arm driver's node, watched for liveness.
