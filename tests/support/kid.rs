@@ -5,7 +5,8 @@
 #![allow(dead_code)]
 
 use std::ops::{Deref, DerefMut};
-use std::process::Child;
+use std::process::{Child, Output};
+use std::time::{Duration, Instant};
 
 /// A [`Child`] that is killed on drop unless it was taken back with
 /// [`Kid::into_inner`].
@@ -20,6 +21,26 @@ impl Kid {
     /// The child, no longer killed on drop (for `wait_with_output`).
     pub fn into_inner(mut self) -> Child {
         self.0.take().unwrap_or_else(|| panic!("child taken twice"))
+    }
+
+    /// Wait for the child to exit, at most `limit`; after that, kill it and
+    /// panic with its output, naming it `what`.
+    pub fn wait_for(self, limit: Duration, what: &str) -> Output {
+        let mut c = self.into_inner();
+        let t0 = Instant::now();
+        while matches!(c.try_wait(), Ok(None)) {
+            if t0.elapsed() > limit {
+                let _ = c.kill();
+                let o = c.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
+                panic!(
+                    "{what} still running after {limit:?}:\n{}{}",
+                    String::from_utf8_lossy(&o.stdout),
+                    String::from_utf8_lossy(&o.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        c.wait_with_output().unwrap_or_else(|e| panic!("{e}"))
     }
 }
 

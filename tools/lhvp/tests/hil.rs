@@ -116,17 +116,7 @@ fn signal(c: &Child, sig: Signal) {
 
 /// Wait for `c` to exit, at most `limit`; kill it (and fail) after that.
 fn wait_exit(c: Kid, limit: Duration, what: &str) -> Output {
-    let mut c = c.into_inner();
-    let t0 = Instant::now();
-    while matches!(c.try_wait(), Ok(None)) {
-        if t0.elapsed() > limit {
-            let _ = c.kill();
-            let o = c.wait_with_output().unwrap_or_else(|e| panic!("{e}"));
-            panic!("{what} still running after {limit:?}:\n{}", text(&o));
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    c.wait_with_output().unwrap_or_else(|e| panic!("{e}"))
+    c.wait_for(limit, what)
 }
 
 fn hil(prefix: &str, out: &Path, extra: &[&str]) -> Output {
