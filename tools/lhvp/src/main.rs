@@ -185,7 +185,22 @@ fn negative_numbers_are_values(cmd: clap::Command) -> clap::Command {
     .mut_subcommands(negative_numbers_are_values)
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // A user's error is its message and its causes: never a
+            // backtrace, whatever RUST_BACKTRACE says.
+            eprintln!("Error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     // Resident memory flat over a long run (see the function).
     lhvp_tick_alloc::bound_allocator_retention();
     // Run folders, recordings and iceoryx2's files: the user's own.

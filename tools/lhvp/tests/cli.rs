@@ -162,6 +162,29 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
 }
 
 #[test]
+fn a_users_error_is_its_message_and_causes_never_a_backtrace() {
+    // A file that is not there: the error, its cause, exit 1; no
+    // backtrace even when RUST_BACKTRACE asks for one.
+    for bt in ["0", "1", "full"] {
+        let o = lhvp_cmd()
+            .env("RUST_BACKTRACE", bt)
+            .args(["sim", "--planner", "/nonexistent/planner.toml"])
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "RUST_BACKTRACE={bt}: {err}");
+        assert!(
+            err.starts_with("Error: ") && err.contains("/nonexistent/planner.toml"),
+            "RUST_BACKTRACE={bt}: {err}"
+        );
+        assert!(
+            !err.contains("backtrace") && !err.contains(" at ") && err.lines().count() <= 4,
+            "RUST_BACKTRACE={bt}: {err}"
+        );
+    }
+}
+
+#[test]
 fn plan_prints_steps_and_writes_views_csv() {
     let dir = std::env::temp_dir().join(format!("lhvp-cli-plan-{}", std::process::id()));
     let o = lhvp(&[
