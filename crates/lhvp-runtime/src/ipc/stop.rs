@@ -204,6 +204,119 @@ mod tests {
         }
     }
 
+    fn limits(dof: usize) -> Vec<lhvp_kin::JointLimits> {
+        let d = lhvp_kin::JointDynamics {
+            max_velocity: 2.0,
+            max_acceleration: 8.0,
+            max_jerk: 40.0,
+        };
+        vec![
+            lhvp_kin::JointLimits {
+                lower: -3.0,
+                upper: 3.0,
+                dynamics: d,
+            };
+            dof
+        ]
+    }
+
+    #[test]
+    fn the_brake_after_a_tick_panic_streams_a_checked_stop_to_rest() {
+        // From a moving setpoint: every setpoint it publishes is received,
+        // in sequence, on the tick's period, within the limits step to
+        // step (the independent checker), and the last is at rest; each is
+        // also a row for setpoints.csv, timed from the patrol's start.
+        let ns = crate::bus::Namespace::named(&format!("brake-{}", std::process::id()))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let bus = crate::Bus::join_in(&ns, "brake", "t").unwrap_or_else(|e| panic!("{e}"));
+        let name = bus.services().joint_setpoint();
+        let p = bus
+            .publisher::<JointSetpointMsg>(&name)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let sub = bus
+            .subscriber::<JointSetpointMsg>(&name)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let dof = 3;
+        let lim = limits(dof);
+        let mut last = JointSetpointMsg {
+            seq: 41,
+            n_joints: dof as u32,
+            ..JointSetpointMsg::default()
+        };
+        last.qd[..dof].copy_from_slice(&[1.0, -0.5, 0.25]);
+        last.q[..dof].copy_from_slice(&[0.1, 0.2, 0.3]);
+        let period = 2_000_000; // 500 Hz
+        let t0 = monotonic_ns().saturating_sub(1_000_000_000);
+        let (mut rows, mut read) = rtrb::RingBuffer::new(4096);
+        let sent = brake_out(&lim, last, &p, (period, t0), dof, &mut rows);
+        assert!(sent > 10 && sent < 2000, "{sent}");
+        let mut got = Vec::new();
+        while let Ok(Some(m)) = sub.receive() {
+            got.push(*m);
+        }
+        // The service buffers 64: the last of them were received.
+        let n = got.len();
+        assert!(n > 0 && n <= sent as usize, "{n} of {sent}");
+        assert_eq!(
+            got[n - 1].seq,
+            last.seq + sent,
+            "the sequence goes on from the last"
+        );
+        for w in got.windows(2) {
+            assert_eq!(w[1].seq, w[0].seq + 1);
+        }
+        let at_rest = |m: &JointSetpointMsg| m.qd[..dof].iter().all(|v| *v == 0.0);
+        assert!(at_rest(&got[n - 1]), "{:?}", got[n - 1]);
+        let mut rowv = Vec::new();
+        while let Ok(r) = read.pop() {
+            rowv.push(r);
+        }
+        assert_eq!(rowv.len() as u64, sent);
+        let mut check = lhvp_motion::SetpointChecker::new(&lim, period as f64 * 1e-9, 1e-6);
+        let mut prev = None;
+        for r in &rowv {
+            assert!(r.t_s >= 1.0, "timed from t0: {}", r.t_s);
+            if let Some(p) = prev {
+                let dt = r.t_s - p;
+                assert!(dt > 0.0, "rows in time order");
+            }
+            prev = Some(r.t_s);
+            assert!(check.check(&r.sp).is_none(), "{:?}", r.sp);
+        }
+        assert!(
+            rowv.last()
+                .is_some_and(|r| r.sp.qd.as_slice().iter().all(|v| *v == 0.0))
+        );
+        // The first row is one braking step from the last setpoint sent.
+        let first = &rowv[0].sp;
+        assert!(first.qd[0] < 1.0 && first.qd[0] > 0.9, "{:?}", first.qd);
+    }
+
+    #[test]
+    fn each_stop_cause_has_its_documented_exit_status() {
+        // README, "On the robot": 0 done, 128 + the signal, 3 faulted, 4 a
+        // thread died, 5 no driver, 6 the time limit, 7 stalled.
+        for (cause, code, panic) in [
+            (StopCause::Finished, 0, false),
+            (StopCause::Signal(2), 130, false),
+            (StopCause::Signal(15), 143, false),
+            (StopCause::Faulted(FaultReason::DriverDead), 3, false),
+            (StopCause::ThreadDied("recorder"), 4, true),
+            (StopCause::TickPanicked, 4, true),
+            (StopCause::NoDriver, 5, false),
+            (StopCause::TimeLimit, 6, false),
+            (StopCause::Stalled(900), 7, false),
+        ] {
+            assert_eq!(cause.exit_code(), code, "{cause:?}");
+            assert_eq!(cause.is_panic(), panic, "{cause:?}");
+        }
+        assert_eq!(StopCause::Signal(15).describe(), "stopped by SIGTERM");
+        assert_eq!(StopCause::Signal(1).describe(), "stopped by SIGHUP");
+        assert_eq!(StopCause::Signal(3).describe(), "stopped by SIGQUIT");
+        assert_eq!(StopCause::Signal(2).describe(), "stopped by SIGINT");
+        assert_eq!(StopCause::Signal(10).describe(), "stopped by signal 10");
+    }
+
     #[test]
     fn a_running_patrol_has_no_stop_cause() {
         assert_eq!(stop_cause(&running()), None);
