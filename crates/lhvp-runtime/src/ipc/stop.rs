@@ -287,6 +287,13 @@ mod tests {
             rowv.last()
                 .is_some_and(|r| r.sp.qd.as_slice().iter().all(|v| *v == 0.0))
         );
+        // Paced on the tick's period, not sent in a burst: an absolute
+        // deadline per setpoint (a sleep may end late, never early).
+        let span = rowv[rowv.len() - 1].t_s - rowv[0].t_s;
+        assert!(
+            span >= (sent - 1) as f64 * period as f64 * 1e-9 * 0.999,
+            "{sent} setpoints in {span} s"
+        );
         // The first row is one braking step from the last setpoint sent.
         let first = &rowv[0].sp;
         assert!(first.qd[0] < 1.0 && first.qd[0] > 0.9, "{:?}", first.qd);
