@@ -247,7 +247,8 @@ fn executor_bench(c: &mut Criterion) {
 /// over a full simulated patrol, with the planner worker and the recorder
 /// busy on the other core.
 fn patrol_figure(_c: &mut Criterion) {
-    use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig, SimSinks, run_sim};
+    use lhvp_runtime::patrol::{Patrol, PatrolSpec};
+    use lhvp_runtime::sim::{SimConfig, SimSinks, run_sim};
     let patrol = Patrol::load(&PatrolSpec {
         scene: "triangle".into(),
         path: "zigzag".into(),

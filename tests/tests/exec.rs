@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
 use lhvp_record::record::read_recording;
 use lhvp_record::replay::replay;
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 use lhvp_runtime::run_folder::sim_to_folder;
-use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::sim::SimConfig;
 
 #[path = "../support/setpoint_check.rs"]
 mod setpoint_check;
@@ -429,7 +430,7 @@ fn own_pose_s(path: &[[f64; 2]], poses: &[lhvp_world::Pose2]) -> Vec<f64> {
 /// executor's: it must be the executor's account. Returns the outcomes.
 fn check_view_account<W>(
     rec: &lhvp_record::record::Recording,
-    run: &lhvp_runtime::sim::SimRun<W>,
+    run: &lhvp_runtime::patrol::PatrolRun<W>,
 ) -> Vec<ViewOutcome> {
     let path = &rec.init.path.points_m;
     let pose_s = own_pose_s(path, &run.poses);
@@ -616,7 +617,7 @@ fn nearest_through_the_executor_aims_at_the_nearest_target() {
     let (s_near, near, v_near) = run(lhvp_plan::Method::Nearest, "nearest");
     let (s_lhvp, lhvp, v_lhvp) = run(lhvp_plan::Method::Lhvp, "lhvp-for-nearest");
     assert!(v_near != v_lhvp, "nearest and lhvp commit the same views");
-    let aim = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<f64> {
+    let aim = |r: &lhvp_runtime::patrol::PatrolRun<_>| -> Vec<f64> {
         r.recorded
             .plans
             .iter()
@@ -711,7 +712,7 @@ fn the_independent_setpoint_check_finds_each_kind_of_break() {
 /// The largest joint move a committed view asks for, as a multiple of that
 /// joint's jerk-limited reach in `reach_s` (> 1: beyond the bound).
 fn reach_ratios(
-    run: &lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    run: &lhvp_runtime::patrol::PatrolRun<std::io::Cursor<Vec<u8>>>,
     patrol: &Patrol,
     reach_s: f64,
 ) -> Vec<f64> {
@@ -742,7 +743,7 @@ fn sim_run(
     method: lhvp_plan::Method,
 ) -> (
     lhvp_runtime::summary::Summary,
-    lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    lhvp_runtime::patrol::PatrolRun<std::io::Cursor<Vec<u8>>>,
 ) {
     sim_run_with(
         patrol,
@@ -758,7 +759,7 @@ fn sim_run_with(
     cfg: SimConfig,
 ) -> (
     lhvp_runtime::summary::Summary,
-    lhvp_runtime::sim::SimRun<std::io::Cursor<Vec<u8>>>,
+    lhvp_runtime::patrol::PatrolRun<std::io::Cursor<Vec<u8>>>,
 ) {
     let run = lhvp_runtime::sim::run_sim(
         patrol,
@@ -834,7 +835,7 @@ fn lookahead_in_the_executor_searches_the_window_and_commits_other_views() {
     patrol.params.max_candidates = 120;
     let (_, greedy) = sim_run(&patrol, lhvp_plan::Method::Lhvp);
     let (s_l, look) = sim_run(&patrol, lhvp_plan::Method::LhvpLookahead);
-    let committed = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<Vec<u64>> {
+    let committed = |r: &lhvp_runtime::patrol::PatrolRun<_>| -> Vec<Vec<u64>> {
         r.recorded
             .plans
             .iter()
@@ -990,7 +991,7 @@ fn pipelined_plans_are_adopted_at_the_captures_and_give_the_arm_the_whole_step()
             .iter()
             .all(|d| d.request.ahead_of.is_none())
     );
-    let qs = |r: &lhvp_runtime::sim::SimRun<_>| -> Vec<_> {
+    let qs = |r: &lhvp_runtime::patrol::PatrolRun<_>| -> Vec<_> {
         r.recorded
             .plans
             .iter()

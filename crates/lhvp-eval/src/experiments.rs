@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 
 use lhvp_exec::Schedule;
 use lhvp_plan::{IgWeighting, Method, PlannerParams, Sampler};
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 use lhvp_runtime::run_folder::sim_to_folder;
-use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::sim::SimConfig;
 use rayon::prelude::*;
 use serde::Serialize;
 

@@ -185,7 +185,8 @@ fn bad_settings_and_bad_rows_are_refused_by_name() {
 /// than all images, of every asset; and one thread or many give the same.
 #[test]
 fn on_a_patrol_viewpoint_images_capture_no_more_than_all_and_threads_do_not_matter() {
-    use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+    use lhvp_runtime::patrol::{Patrol, PatrolSpec};
+    use lhvp_runtime::sim::SimConfig;
     let mut patrol = Patrol::load(&PatrolSpec {
         scene: "triangle".into(),
         path: "zigzag".into(),

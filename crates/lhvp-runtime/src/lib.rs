@@ -3,6 +3,8 @@
 //! One job: run the executor core (`lhvp-exec`) against hardware, real or
 //! mock, and leave a run folder.
 //!
+//! - [`patrol`]: what both runtimes share — the patrol, the executor's
+//!   setup from it, what a run did, why a run could not be set up or run.
 //! - [`sim`]: the manual-clock runtime with the mock hardware in one
 //!   process, faster than real time and bit-for-bit repeatable.
 //! - [`ipc`]: the real-clock runtime on iceoryx2 (through `lhvp-msgs`), and
@@ -25,6 +27,7 @@
 pub mod bus;
 pub mod clock;
 pub mod ipc;
+pub mod patrol;
 pub mod run_file;
 pub mod run_folder;
 pub mod sim;

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use lhvp_plan::ViewPlan;
 
-use crate::sim::{Patrol, SimConfig, SimError, SimRun, SimSinks, run_sim};
+use crate::patrol::{Patrol, PatrolRun, RunError};
+use crate::sim::{SimConfig, SimSinks, run_sim};
 use crate::summary::{
     Miss, MissReason, Runtime, SCHEMA_VERSION, Summary, SummaryCamera, SummaryCoverage,
     SummaryParams, SummaryPlans, SummarySafety, SummaryTiming, SummaryViews,
@@ -17,7 +18,7 @@ use crate::summary::{
 use lhvp_exec::executor::ViewOutcome;
 
 /// The summary of a simulated run.
-pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &SimRun<impl Sized>) -> Summary {
+pub fn summarize(patrol: &Patrol, cfg: &SimConfig, run: &PatrolRun<impl Sized>) -> Summary {
     summarize_as(
         patrol,
         Runtime::Sim,
@@ -47,7 +48,7 @@ pub fn summarize_as(
     method: lhvp_plan::Method,
     exec: &lhvp_exec::tick::ExecConfig,
     rt: RealClock,
-    run: &SimRun<impl Sized>,
+    run: &PatrolRun<impl Sized>,
 ) -> Summary {
     let c = &run.counters;
     let dt = 1.0 / exec.tick_hz;
@@ -221,16 +222,16 @@ pub struct FolderClaim {
 /// one is, and
 /// the lock is opened without following a link (a `.lock` that is one is
 /// refused, its target left alone).
-pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
+pub fn claim(dir: &Path) -> Result<FolderClaim, RunError> {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
-    let err = |e: &dyn std::fmt::Display| SimError::Invalid(format!("{}: {e}", dir.display()));
+    let err = |e: &dyn std::fmt::Display| RunError::Invalid(format!("{}: {e}", dir.display()));
     std::fs::create_dir_all(dir).map_err(|e| err(&e))?;
     let me = rustix::process::geteuid().as_raw();
     let owned = |what: &Path, md: &std::fs::Metadata| {
         if md.uid() == me {
             Ok(())
         } else {
-            Err(SimError::Invalid(format!(
+            Err(RunError::Invalid(format!(
                 "{} belongs to user {}, not to this run's user {me}: give this run a folder of your own (--out)",
                 what.display(),
                 md.uid()
@@ -242,7 +243,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
     if md.mode() & 0o022 != 0 {
         // Others may have put links in it already (and chmod on a shared
         // folder such as /tmp would take it from everyone).
-        return Err(SimError::Invalid(format!(
+        return Err(RunError::Invalid(format!(
             "{} can be written by others (mode {:o}): lhvp writes a run only into a folder no one else can write to; give it a folder of its own (--out)",
             dir.display(),
             md.mode() & 0o7777
@@ -255,7 +256,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
     let path = dir.join(".lock");
     let mut lock = crate::bus::open_lock_file(&path).map_err(|e| {
             if e.raw_os_error() == Some(rustix::io::Errno::LOOP.raw_os_error()) {
-                SimError::Invalid(format!(
+                RunError::Invalid(format!(
                     "{} is a symbolic link: lhvp does not follow it (remove it, or give this run another --out)",
                     path.display()
                 ))
@@ -266,7 +267,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
     let md = lock.metadata().map_err(|e| err(&e))?;
     owned(&path, &md)?;
     if !md.is_file() {
-        return Err(SimError::Invalid(format!(
+        return Err(RunError::Invalid(format!(
             "{} is not a regular file: remove it, or give this run another --out",
             path.display()
         )));
@@ -277,7 +278,7 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
     }
     if rustix::fs::flock(&lock, rustix::fs::FlockOperation::NonBlockingLockExclusive).is_err() {
         let holder = std::fs::read_to_string(&path).unwrap_or_default();
-        return Err(SimError::Invalid(format!(
+        return Err(RunError::Invalid(format!(
             "run folder {} is in use by another run (process {}): give this run another --out",
             dir.display(),
             holder.trim()
@@ -295,11 +296,11 @@ pub fn claim(dir: &Path) -> Result<FolderClaim, SimError> {
     Ok(FolderClaim { _lock: lock })
 }
 
-fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, SimError> {
+fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, RunError> {
     let file = dir.join(name);
     File::create(&file)
         .map(BufWriter::new)
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", file.display())))
+        .map_err(|e| RunError::Invalid(format!("{}: {e}", file.display())))
 }
 
 /// The files of a run folder.
@@ -318,7 +319,7 @@ pub fn sim_to_folder(
     patrol: &Patrol,
     cfg: &SimConfig,
     dir: &Path,
-) -> Result<(Summary, SimRun<BufWriter<File>>, RunFiles), SimError> {
+) -> Result<(Summary, PatrolRun<BufWriter<File>>, RunFiles), RunError> {
     let _claim = claim(dir)?;
     let mut metadata = BTreeMap::new();
     metadata.insert("runtime".into(), Runtime::Sim.name().into());
@@ -336,7 +337,7 @@ pub fn sim_to_folder(
     run.recorded
         .mcap
         .flush()
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", dir.join("recording.mcap").display())))?;
+        .map_err(|e| RunError::Invalid(format!("{}: {e}", dir.join("recording.mcap").display())))?;
     let summary = summarize(patrol, cfg, &run);
 
     write_rest(patrol, cfg.method, &run, &summary, dir)?;
@@ -367,10 +368,10 @@ pub fn sim_to_folder(
 pub fn write_rest<W>(
     patrol: &Patrol,
     method: lhvp_plan::Method,
-    run: &SimRun<W>,
+    run: &PatrolRun<W>,
     summary: &Summary,
     dir: &Path,
-) -> Result<(), SimError> {
+) -> Result<(), RunError> {
     // views.csv: the committed view of every plan.
     let views: Vec<_> = run.recorded.plans.iter().filter_map(|p| p.view).collect();
     let plan = ViewPlan {
@@ -394,7 +395,7 @@ pub fn write_rest<W>(
     let frames = std::fs::read_to_string(&poses_file)
         .map_err(|e| e.to_string())
         .and_then(|t| lhvp_record::record::read_camera_poses(&t).map_err(|e| e.to_string()))
-        .map_err(|e| SimError::Invalid(format!("{}: {e}", poses_file.display())))?;
+        .map_err(|e| RunError::Invalid(format!("{}: {e}", poses_file.display())))?;
     let track: Vec<[f64; 2]> = frames
         .iter()
         .map(|f| [f.pose.translation.vector.x, f.pose.translation.vector.y])
@@ -413,5 +414,5 @@ pub fn write_rest<W>(
     }
     lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
 
-    crate::summary::write(dir, summary).map_err(|e| SimError::Invalid(e.to_string()))
+    crate::summary::write(dir, summary).map_err(|e| RunError::Invalid(e.to_string()))
 }

@@ -14,7 +14,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::sim::{Patrol, SimConfig, SimError, SimSinks, run_sim};
+use crate::patrol::{Patrol, RunError};
+use crate::sim::{SimConfig, SimSinks, run_sim};
 use lhvp_exec::telemetry::{Latency, Percentiles};
 use lhvp_exec::tick::{FaultReason, Mode};
 
@@ -145,7 +146,7 @@ pub fn soak_sim(
     ticks: u64,
     seed: u64,
     each: &mut dyn FnMut(&SoakPatrol),
-) -> Result<SoakReport, SimError> {
+) -> Result<SoakReport, RunError> {
     let t0 = std::time::Instant::now();
     let span_s = patrol.path.length_m() / patrol.params.v_base_mps;
     let mut report = SoakReport {

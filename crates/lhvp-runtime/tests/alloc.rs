@@ -127,7 +127,7 @@ fn patrol_ticks_allocate_nothing(pass: Option<lhvp_plan::PassThrough>) -> usize 
     use lhvp_exec::worker::{Budget, WorkerJob, handoff, run_worker};
     use lhvp_exec::{Executor, Trigger};
     use lhvp_record::record::TickRecord;
-    use lhvp_runtime::sim::{Patrol, PatrolSpec};
+    use lhvp_runtime::patrol::{Patrol, PatrolSpec};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     let mut patrol = Patrol::load(&PatrolSpec {

@@ -7,7 +7,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 use lhvp_hw::{MockArmConfig, MockBaseConfig};
 use lhvp_runtime::ipc::{MockConfig, run_mock_arm, run_mock_base};
-use lhvp_runtime::sim::Patrol;
+use lhvp_runtime::patrol::Patrol;
 
 use crate::patrol_args::{Common, stop_flag};
 

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_runtime::sim::{Patrol, PatrolSpec};
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 
 /// What every process of a HIL setup shares.
 #[derive(Args, Clone, Debug)]

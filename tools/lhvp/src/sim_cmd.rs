@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 use lhvp_runtime::run_folder::sim_to_folder;
-use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::sim::SimConfig;
 
 /// One closed-loop patrol on a manual clock: the executor, the planner
 /// worker and the mock base and arm in one process.

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lhvp_runtime::sim::{Patrol, PatrolSpec, SimConfig};
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
+use lhvp_runtime::sim::SimConfig;
 use lhvp_runtime::soak::soak_sim;
 
 /// Soak the executor: patrols with randomised faults until a number of

@@ -826,7 +826,7 @@ fn bad_payloads_published_into_a_running_executor_are_rejected_and_counted() {
     let prefix = format!("lhvp-t-inject-{}", std::process::id());
     let out = dir("inject");
     let watch = Watch::new(&prefix);
-    let start = lhvp_runtime::sim::Patrol::load(&lhvp_runtime::sim::PatrolSpec {
+    let start = lhvp_runtime::patrol::Patrol::load(&lhvp_runtime::patrol::PatrolSpec {
         scene: "triangle".into(),
         path: "zigzag".into(),
         robot: None,

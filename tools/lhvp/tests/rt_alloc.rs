@@ -24,7 +24,7 @@ mod skip;
 
 use lhvp_runtime::ipc::{RealTime, RunConfig, Wakeup, run_executor};
 use lhvp_runtime::monotonic_ns;
-use lhvp_runtime::sim::{Patrol, PatrolSpec};
+use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 use std::cell::Cell;
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};

@@ -10,7 +10,7 @@ use lhvp_motion::Setpoint;
 use lhvp_msgs::{JointSetpointMsg, JointStateMsg, OdometryMsg, StatusMsg, TriggerMsg};
 
 use crate::bus::{Pub, Sub, latest_from, publish};
-use crate::sim::SimError;
+use crate::patrol::RunError;
 use crate::validate::{MAX_FUTURE_SKEW_NS, to_array};
 use crate::{Bus, Validator, monotonic_ns};
 
@@ -96,7 +96,7 @@ pub(super) struct Bridge {
 
 impl Bridge {
     /// Open the executor's publishers and subscribers on `bus`.
-    pub fn open(bus: &Bus, dof: usize) -> Result<Self, SimError> {
+    pub fn open(bus: &Bus, dof: usize) -> Result<Self, RunError> {
         let s = bus.services();
         Ok(Self {
             setpoint: bus

@@ -25,8 +25,8 @@ use super::{
     EXECUTOR_ROLE, PanicSite, RunConfig, RunLatency, StopCause, Wakeup, apply_realtime, ipc,
 };
 use crate::clock::sleep_until_ns;
+use crate::patrol::{Patrol, PatrolRun, RunError, Setup, setup};
 use crate::run_folder::{RealClock, summarize_as, write_rest};
-use crate::sim::{Patrol, Setup, SimError, SimRun, setup};
 use crate::summary::Summary;
 use crate::{Bus, monotonic_ns};
 
@@ -42,7 +42,7 @@ pub fn run_executor(
     cfg: &RunConfig,
     stop: &AtomicUsize,
     log: &mut dyn FnMut(&str),
-) -> Result<(Summary, RunLatency), SimError> {
+) -> Result<(Summary, RunLatency), RunError> {
     cfg.realtime.validate()?;
     let st = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
     // One executor per prefix, one writer per service: refused before the
@@ -154,8 +154,8 @@ pub fn run_executor(
         sh.stop_all();
         let worker_ok = worker.join().is_ok();
         let recorded = match recorder.join() {
-            Ok(r) => r.map_err(SimError::from),
-            Err(_) => Err(SimError::Thread("recorder")),
+            Ok(r) => r.map_err(RunError::from),
+            Err(_) => Err(RunError::Thread("recorder")),
         };
         let watch_ok = watch.join().is_ok();
         for (ok, name) in [(worker_ok, "planner worker"), (watch_ok, "liveness watch")] {
@@ -173,7 +173,7 @@ pub fn run_executor(
     rt.report(cause);
     append_trailer(cfg, &rt.lat, &recorded, cause);
     let mut recorded = recorded.map_err(|e| {
-        SimError::Invalid(format!(
+        RunError::Invalid(format!(
             "{e}; streaming ended with the arm braked to rest ({})",
             cause.describe()
         ))
@@ -181,7 +181,7 @@ pub fn run_executor(
     recorded
         .mcap
         .flush()
-        .map_err(SimError::io(cfg.out.join("recording.mcap").display()))?;
+        .map_err(RunError::io(cfg.out.join("recording.mcap").display()))?;
     write_outputs(patrol, cfg, st, &exec, rt, recorded, t0)
 }
 
@@ -192,12 +192,12 @@ fn recorder_job<'a>(
     st: &Setup<'_>,
     late_setpoints: rtrb::Consumer<SetpointRow>,
     setpoint_rows: &'a AtomicU64,
-) -> Result<RecorderJob<'a, Mcap>, SimError> {
+) -> Result<RecorderJob<'a, Mcap>, RunError> {
     let create = |name: &str| {
         let f = cfg.out.join(name);
         File::create(&f)
             .map(BufWriter::new)
-            .map_err(SimError::io(f.display()))
+            .map_err(RunError::io(f.display()))
     };
     let mut metadata = BTreeMap::new();
     metadata.insert("runtime".into(), cfg.runtime.name().into());
@@ -224,7 +224,7 @@ fn recorder_job<'a>(
 fn append_trailer<T>(
     cfg: &RunConfig,
     lat: &RunLatency,
-    recorded: &Result<T, SimError>,
+    recorded: &Result<T, RunError>,
     cause: StopCause,
 ) {
     let (rows, sent) = (lat.setpoints_in_file, lat.setpoints_sent);
@@ -258,8 +258,8 @@ fn write_outputs(
     mut rt: RtLoop<'_>,
     recorded: Recorded<Mcap>,
     t0: u64,
-) -> Result<(Summary, RunLatency), SimError> {
-    let (over_budget, planned_coverage, executed_coverage) = crate::sim::account(
+) -> Result<(Summary, RunLatency), RunError> {
+    let (over_budget, planned_coverage, executed_coverage) = crate::patrol::account(
         patrol,
         &st.planner,
         st.budget_s,
@@ -273,7 +273,7 @@ fn write_outputs(
     core.odom_rejected += rt.lat.rejected_odometry;
     core.joints_rejected += rt.lat.rejected_joint_state;
     let lat = rt.lat;
-    let run = SimRun {
+    let run = PatrolRun {
         recorded,
         telemetry: rt.telemetry,
         counters: exec.counters(),
@@ -302,9 +302,9 @@ fn write_outputs(
     let summary = summarize_as(patrol, cfg.runtime, cfg.method, &st.exec_cfg, clock, &run);
     write_rest(patrol, cfg.method, &run, &summary, &cfg.out)?;
     let lj = serde_json::to_string_pretty(&lat)
-        .map_err(|e| SimError::Invalid(format!("latency.json: {e}")))?;
+        .map_err(|e| RunError::Invalid(format!("latency.json: {e}")))?;
     let f = cfg.out.join("latency.json");
-    std::fs::write(&f, lj + "\n").map_err(SimError::io(f.display()))?;
+    std::fs::write(&f, lj + "\n").map_err(RunError::io(f.display()))?;
     Ok((summary, lat))
 }
 

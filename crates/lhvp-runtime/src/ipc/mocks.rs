@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::{ARM_ROLE, BASE_ROLE, ipc};
 use crate::bus::publish;
 use crate::clock::sleep_until_ns;
-use crate::sim::{Patrol, SimError};
+use crate::patrol::{Patrol, RunError};
 use crate::validate::{MAX_FUTURE_SKEW_NS, to_array};
 use crate::{Bus, Validator, monotonic_ns};
 
@@ -45,7 +45,7 @@ pub fn run_mock_base(
     base_cfg: MockBaseConfig,
     cfg: &MockConfig,
     stop: &AtomicUsize,
-) -> Result<u64, SimError> {
+) -> Result<u64, RunError> {
     // The role first, before any node or service: one per prefix, atomically.
     let _role = crate::bus::claim_role(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, BASE_ROLE).map_err(ipc)?;
@@ -123,7 +123,7 @@ pub fn run_mock_arm(
     arm_cfg: MockArmConfig,
     cfg: &MockConfig,
     stop: &AtomicUsize,
-) -> Result<ArmReport, SimError> {
+) -> Result<ArmReport, RunError> {
     // The role first, before any node or service: one per prefix, atomically.
     let _role = crate::bus::claim_role(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
     let bus = Bus::join(&cfg.prefix, ARM_ROLE).map_err(ipc)?;
@@ -238,11 +238,11 @@ pub fn run_mock_arm(
     };
     if let Some(f) = &cfg.report {
         let json = serde_json::to_string_pretty(&report)
-            .map_err(|e| SimError::Invalid(format!("{}: {e}", f.display())))?;
-        std::fs::write(f, json + "\n").map_err(SimError::io(f.display()))?;
+            .map_err(|e| RunError::Invalid(format!("{}: {e}", f.display())))?;
+        std::fs::write(f, json + "\n").map_err(RunError::io(f.display()))?;
     }
     if let Some(e) = report_err {
-        return Err(SimError::Invalid(format!("receiving setpoints: {e}")));
+        return Err(RunError::Invalid(format!("receiving setpoints: {e}")));
     }
     Ok(report)
 }

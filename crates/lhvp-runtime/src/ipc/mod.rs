@@ -20,7 +20,7 @@ use std::path::PathBuf;
 use lhvp_exec::tick::ExecConfig;
 use lhvp_plan::Method;
 
-use crate::sim::SimError;
+use crate::patrol::RunError;
 use crate::summary::Runtime;
 
 pub use executor::run_executor;
@@ -29,8 +29,8 @@ pub use mocks::{ArmReport, MockConfig, run_mock_arm, run_mock_base};
 pub use realtime::{RealTime, apply_realtime};
 pub use stop::StopCause;
 
-pub(crate) fn ipc(e: lhvp_msgs::IpcError) -> SimError {
-    SimError::Ipc(e)
+pub(crate) fn ipc(e: lhvp_msgs::IpcError) -> RunError {
+    RunError::Ipc(e)
 }
 
 /// The role name of the arm driver's node, watched for liveness.
@@ -149,13 +149,13 @@ impl PanicSite {
     }
 
     /// By name: tick, worker, recorder or watch.
-    pub fn parse(name: &str) -> Result<Self, SimError> {
+    pub fn parse(name: &str) -> Result<Self, RunError> {
         match name {
             "tick" => Ok(Self::Tick),
             "worker" => Ok(Self::Worker),
             "recorder" => Ok(Self::Recorder),
             "watch" => Ok(Self::Watch),
-            _ => Err(SimError::Invalid(format!(
+            _ => Err(RunError::Invalid(format!(
                 "panic site `{name}`: allowed tick, worker, recorder, watch"
             ))),
         }

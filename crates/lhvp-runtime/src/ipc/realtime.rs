@@ -1,6 +1,6 @@
 //! The tick thread's real-time requests, and what the OS granted.
 
-use crate::sim::SimError;
+use crate::patrol::RunError;
 
 /// Real-time requests; what the OS grants is reported, not assumed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -17,7 +17,7 @@ impl RealTime {
     /// Check the requests before any thread starts: a CPU the process may
     /// run on, a SCHED_FIFO priority in 1 ..= 99. What the OS then grants
     /// is reported, not assumed; what is asked for must make sense.
-    pub fn validate(&self) -> Result<(), SimError> {
+    pub fn validate(&self) -> Result<(), RunError> {
         if let Some(cpu) = self.cpu {
             let allowed = rustix::thread::sched_getaffinity(None)
                 .map(|set| {
@@ -28,7 +28,7 @@ impl RealTime {
                 .unwrap_or_default();
             if !allowed.contains(&cpu) {
                 let list: Vec<String> = allowed.iter().map(|c| c.to_string()).collect();
-                return Err(SimError::Invalid(format!(
+                return Err(RunError::Invalid(format!(
                     "realtime cpu {cpu}: allowed: a CPU this process may run on ({})",
                     list.join(", ")
                 )));
@@ -37,7 +37,7 @@ impl RealTime {
         if let Some(p) = self.fifo_priority
             && !(1..=99).contains(&p)
         {
-            return Err(SimError::Invalid(format!(
+            return Err(RunError::Invalid(format!(
                 "realtime fifo_priority {p}: allowed 1 ..= 99"
             )));
         }
