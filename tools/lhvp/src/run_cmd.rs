@@ -13,7 +13,7 @@ use lhvp_runtime::ipc::{RealTime, RunConfig, run_executor};
 use lhvp_runtime::run_file::Supervision;
 
 /// The executor on iceoryx2 and the real clock.
-#[derive(Args)]
+#[derive(Args, Clone)]
 pub struct RunArgs {
     /// Run settings (see config/run.toml); keys set there win over the
     /// flags' defaults.

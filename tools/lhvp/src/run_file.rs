@@ -21,22 +21,8 @@ pub(crate) const DEFAULT_MAX_TICK_GAP_NS: u64 = 250_000_000;
 pub(crate) fn with_run_file(a: &RunArgs, given: &BTreeSet<String>) -> Result<RunArgs> {
     let mut r = RunArgs {
         run_file: None,
-        common: a.common.clone(),
-        method: a.method,
-        out: a.out.clone(),
-        lock_memory: a.lock_memory,
-        cpu: a.cpu,
-        fifo_priority: a.fifo_priority,
-        as_hil: a.as_hil,
-        wakeup: a.wakeup,
-        schedule: a.schedule.clone(),
-        ping: a.ping,
-        init_timeout_s: a.init_timeout_s,
-        max_s: a.max_s,
-        inject_panic: a.inject_panic.clone(),
-        inject_panic_after_s: a.inject_panic_after_s,
         supervision: None,
-        coverage: a.coverage.clone(),
+        ..a.clone()
     };
     let Some(file) = &a.run_file else {
         return Ok(r);

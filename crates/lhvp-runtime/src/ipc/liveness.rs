@@ -39,31 +39,35 @@ pub(super) struct Shared {
 }
 
 impl Shared {
+    /// `site`'s injection flag, and the stop flag set with it (none for
+    /// the tick, whose own panic is the caller's).
+    fn injection(&self, site: PanicSite) -> Option<(&AtomicBool, Option<&AtomicBool>)> {
+        match site {
+            PanicSite::Tick => None,
+            PanicSite::Worker => Some((&self.inject_worker, Some(&self.stop_worker))),
+            PanicSite::Recorder => Some((&self.inject_recorder, Some(&self.stop_recorder))),
+            PanicSite::Watch => Some((&self.inject_watch, None)),
+        }
+    }
+
     /// Make `site`'s thread panic (the tick's own panic is the caller's).
     /// A worker or recorder told to panic is also told to stop, so it
     /// panics as it leaves its loop.
     pub fn inject(&self, site: PanicSite) {
-        let (flag, stop) = match site {
-            PanicSite::Tick => return,
-            PanicSite::Worker => (&self.inject_worker, Some(&self.stop_worker)),
-            PanicSite::Recorder => (&self.inject_recorder, Some(&self.stop_recorder)),
-            PanicSite::Watch => (&self.inject_watch, None),
-        };
-        flag.store(true, Ordering::Release);
-        if let Some(s) = stop {
-            s.store(true, Ordering::Release);
+        if let Some((flag, stop)) = self.injection(site) {
+            flag.store(true, Ordering::Release);
+            if let Some(s) = stop {
+                s.store(true, Ordering::Release);
+            }
         }
     }
 
     /// Panic if the tick asked `site`'s thread to.
     pub fn panic_if_injected(&self, site: PanicSite) {
-        let flag = match site {
-            PanicSite::Tick => return,
-            PanicSite::Worker => &self.inject_worker,
-            PanicSite::Recorder => &self.inject_recorder,
-            PanicSite::Watch => &self.inject_watch,
-        };
-        if flag.load(Ordering::Acquire) {
+        if self
+            .injection(site)
+            .is_some_and(|(flag, _)| flag.load(Ordering::Acquire))
+        {
             panic!("injected panic (--inject-panic {})", site.name());
         }
     }
