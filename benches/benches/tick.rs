@@ -260,6 +260,8 @@ fn patrol_figure(_c: &mut Criterion) {
         setpoints: None,
         camera_poses: None,
         metadata: Default::default(),
+        start_unix_ns: 0,
+        foxglove: None,
     };
     let run = run_sim(&patrol, &SimConfig::default(), sinks).unwrap_or_else(|e| panic!("{e}"));
     if let Some(p) = run.telemetry.tick_compute.percentiles() {

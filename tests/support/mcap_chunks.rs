@@ -5,20 +5,22 @@
 // Each test binary uses what it needs of it.
 #![allow(dead_code)]
 
-/// One chunk: where its record starts (the opcode), and where its records
-/// start and how many bytes of them it declares.
+/// One chunk: where its record starts (the opcode), where its records
+/// start and how many bytes of them it declares (as stored: compressed,
+/// if it is).
 #[derive(Clone, Copy, Debug)]
 pub struct Chunk {
     pub at: usize,
     pub records_at: usize,
     pub records_len: usize,
+    pub compressed: bool,
 }
 
 fn u64_at(b: &[u8], i: usize) -> u64 {
     u64::from_le_bytes(b[i..i + 8].try_into().unwrap_or([0; 8]))
 }
 
-/// Every uncompressed chunk of `mcap`, in order.
+/// Every chunk of `mcap`, in order.
 pub fn chunks(mcap: &[u8]) -> Vec<Chunk> {
     let mut at = 8; // the magic
     let mut out = Vec::new();
@@ -28,11 +30,12 @@ pub fn chunks(mcap: &[u8]) -> Vec<Chunk> {
             let header = at + 9;
             let cl =
                 u32::from_le_bytes(mcap[header + 28..header + 32].try_into().unwrap_or([0; 4]));
-            assert_eq!(cl, 0, "lhvp writes uncompressed chunks");
+            let records_at = header + 32 + cl as usize + 8;
             out.push(Chunk {
                 at,
-                records_at: header + 40,
-                records_len: u64_at(mcap, header + 32) as usize,
+                records_at,
+                records_len: u64_at(mcap, records_at - 8) as usize,
+                compressed: cl != 0,
             });
         }
         at += 9 + u64_at(mcap, at + 1) as usize;

@@ -77,7 +77,14 @@ fn read(p: &Path) -> Vec<u8> {
 #[test]
 fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identically() {
     let patrol = patrol();
-    let cfg = SimConfig::default();
+    // The start's wall time fixed, and the Foxglove channels off: they
+    // hold the planner's measured times, the one thing that differs
+    // between two runs (the replay channels never hold a clock's reading).
+    let cfg = SimConfig {
+        start_unix_ns: Some(1_800_000_000_000_000_000),
+        foxglove: false,
+        ..SimConfig::default()
+    };
     let dir_a = out_dir("a");
     let (summary, run, files) =
         sim_to_folder(&patrol, &cfg, &dir_a).unwrap_or_else(|e| panic!("{e}"));
@@ -288,12 +295,14 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
     assert_eq!(report.mismatches, 1);
     assert_eq!(report.first_mismatch.map(|m| m.tick), Some(k as u64));
 
-    // A byte flipped anywhere in a chunk's records, even where the replay
-    // would not see it (a message's sequence or publish time), is refused
-    // by the chunk's CRC: 60 flips spread over every chunk.
+    // A byte flipped anywhere in a chunk's records (zstd-compressed), even
+    // where the replay would not see it (a message's sequence or publish
+    // time), is refused: by the zstd frame, or by the chunk's CRC of what
+    // it decompresses to. 60 flips spread over every chunk.
     let chunks = mcap_chunks::chunks(&bytes);
     let total: usize = chunks.iter().map(|c| c.records_len).sum();
     assert!(chunks.len() > 1 && total > 0, "{chunks:?}");
+    assert!(chunks.iter().all(|c| c.compressed), "{chunks:?}");
     for n in 0..60 {
         let mut at = n * total / 60 + 7;
         let c = chunks
@@ -309,7 +318,12 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
         let mut flipped = bytes.clone();
         flipped[c.records_at + at] ^= 0x10;
         match read_recording(&flipped) {
-            Err(e) => assert!(e.to_string().contains("CRC"), "flip {n}: {e}"),
+            Err(e) => assert!(
+                ["CRC", "zstd", "sizes disagree"]
+                    .iter()
+                    .any(|w| e.to_string().contains(w)),
+                "flip {n}: {e}"
+            ),
             Ok(_) => panic!(
                 "flip {n} at byte {} read as a sound recording",
                 c.records_at + at
@@ -769,6 +783,8 @@ fn sim_run_with(
             setpoints: None,
             camera_poses: None,
             metadata: Default::default(),
+            start_unix_ns: 0,
+            foxglove: None,
         },
     )
     .unwrap_or_else(|e| panic!("{e}"));
@@ -921,6 +937,8 @@ fn a_base_fault_across_the_end_of_the_patrol_still_ends_it() {
                 setpoints: None,
                 camera_poses: None,
                 metadata: Default::default(),
+                start_unix_ns: 0,
+                foxglove: None,
             },
         )
         .unwrap_or_else(|e| panic!("{e}"));

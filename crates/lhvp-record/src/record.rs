@@ -25,6 +25,7 @@ use lhvp_plan::PlannedView;
 use lhvp_plan::candidates::base_iso;
 use rtrb::Consumer;
 
+use crate::foxglove::FoxgloveOut;
 use crate::wire::{Dec, Enc, ExecInit, PlanRecord, Wire, WireError};
 use lhvp_exec::executor::{ExecOutput, PlanRequest, Trigger};
 use lhvp_exec::tick::TickInput;
@@ -96,7 +97,7 @@ pub enum RecordError {
 
 /// The MCAP error with its causes: `McapError::Io` says only "I/O error",
 /// and the OS's reason (e.g. "No space left on device") is its source.
-fn mcap_err(e: mcap::McapError) -> RecordError {
+pub(crate) fn mcap_err(e: mcap::McapError) -> RecordError {
     let mut why = e.to_string();
     let mut cause = std::error::Error::source(&e);
     while let Some(c) = cause {
@@ -152,6 +153,11 @@ pub struct RecorderJob<'a, W: Write + Seek> {
     /// Plans to reserve room for, resident before the start (more are
     /// taken, with an allocation each).
     pub expected_plans: usize,
+    /// The run's start on the wall clock, ns since the epoch: every log
+    /// time is this plus the tick's time.
+    pub start_unix_ns: u64,
+    /// The Foxglove channels, if wanted.
+    pub foxglove: Option<crate::foxglove::FoxgloveJob<'a>>,
 }
 
 /// What the run's files need of a plan once it is recorded: its times and
@@ -313,6 +319,46 @@ pub fn read_camera_poses(text: &str) -> Result<Vec<CameraFrame>, CameraPosesErro
     Ok(out)
 }
 
+/// The MCAP writer (zstd chunks), the replay channels, the run's metadata
+/// and the executor's settings as the first message; the plan and tick
+/// channels' ids.
+fn open_mcap<W: Write + Seek>(
+    w: W,
+    metadata: &BTreeMap<String, String>,
+    init: &ExecInit,
+    start_unix_ns: u64,
+) -> Result<(mcap::Writer<W>, [u16; 2]), RecordError> {
+    let mut mcap = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .library("lhvp")
+        .profile("")
+        .create(w)
+        .map_err(mcap_err)?;
+    let no_meta = BTreeMap::new();
+    let mut channel = |topic| {
+        mcap.add_channel(0, topic, ENCODING, &no_meta)
+            .map_err(mcap_err)
+    };
+    let ch_init = channel(TOPIC_INIT)?;
+    let ids = [channel(TOPIC_PLAN)?, channel(TOPIC_TICK)?];
+    mcap.write_metadata(&mcap::records::Metadata {
+        name: "lhvp".into(),
+        metadata: metadata.clone(),
+    })
+    .map_err(mcap_err)?;
+    let mut buf = Vec::with_capacity(4096);
+    init.put(&mut Enc(&mut buf));
+    let header = mcap::records::MessageHeader {
+        channel_id: ch_init,
+        sequence: 0,
+        log_time: start_unix_ns,
+        publish_time: start_unix_ns,
+    };
+    mcap.write_to_known_channel(&header, &buf)
+        .map_err(mcap_err)?;
+    Ok((mcap, ids))
+}
+
 /// Run the recorder until `stop` is set and the ring is empty. Every write
 /// is flushed at the end, also when a write fails midway: what was written
 /// up to the fault stays readable.
@@ -322,39 +368,26 @@ pub fn run_recorder<W: Write + Seek>(
     plans: Receiver<PlanLog>,
     stop: &AtomicBool,
 ) -> Result<Recorded<W>, RecordError> {
-    let mut mcap = mcap::WriteOptions::new()
-        .compression(None)
-        .library("lhvp")
-        .profile("")
-        .create(job.mcap)
-        .map_err(mcap_err)?;
-    let no_meta = BTreeMap::new();
-    let ch_init = mcap
-        .add_channel(0, TOPIC_INIT, ENCODING, &no_meta)
-        .map_err(mcap_err)?;
-    let ch_plan = mcap
-        .add_channel(0, TOPIC_PLAN, ENCODING, &no_meta)
-        .map_err(mcap_err)?;
-    let ch_tick = mcap
-        .add_channel(0, TOPIC_TICK, ENCODING, &no_meta)
-        .map_err(mcap_err)?;
-    mcap.write_metadata(&mcap::records::Metadata {
-        name: "lhvp".into(),
-        metadata: job.metadata.clone(),
-    })
-    .map_err(mcap_err)?;
+    let start = job.start_unix_ns;
+    let (mut mcap, [ch_plan, ch_tick]) = open_mcap(job.mcap, &job.metadata, &job.init, start)?;
     let mut buf = Vec::with_capacity(4096);
-    job.init.put(&mut Enc(&mut buf));
-    let header = |channel_id, sequence, t| mcap::records::MessageHeader {
+    let header = |channel_id, sequence, t: u64| mcap::records::MessageHeader {
         channel_id,
         sequence,
-        log_time: t,
-        publish_time: t,
+        log_time: start.saturating_add(t),
+        publish_time: start.saturating_add(t),
     };
-    mcap.write_to_known_channel(&header(ch_init, 0, 0), &buf)
-        .map_err(mcap_err)?;
 
     let dof = job.init.limits.len();
+    let mut fox = match job.foxglove {
+        Some(f) => {
+            let mut out = FoxgloveOut::new(&mut mcap, f, job.robot, job.init.cfg.tick_hz, start)?;
+            out.set_camera_rate(job.init.cfg.camera_rate_hz);
+            out.start(&mut mcap)?;
+            Some(out)
+        }
+        None => None,
+    };
     let mut setpoints = Sink {
         file: "setpoints.csv",
         w: job.setpoints,
@@ -408,6 +441,12 @@ pub fn run_recorder<W: Write + Seek>(
                 }
             }
             if let Some(mut l) = logs.remove(&id) {
+                if let Some(f) = fox.as_mut()
+                    && let Err(e) = f.plan(&mut mcap, t, &l)
+                {
+                    result = Err(e);
+                    break;
+                }
                 let p = plan_record(&mut l);
                 buf.clear();
                 p.put(&mut Enc(&mut buf));
@@ -442,6 +481,12 @@ pub fn run_recorder<W: Write + Seek>(
         }
         if let Some(j) = rec.input.joints.filter(|j| j.q.is_finite()) {
             last_q = Some(j.q);
+        }
+        if let Some(f) = fox.as_mut()
+            && let Err(e) = f.tick(&mut mcap, &rec, last_q.as_ref(), job.robot)
+        {
+            result = Err(e);
+            break;
         }
         if let Some(row) = camera_row(&rec, last_q.as_ref(), job.robot)
             && let Err(e) = cameras.line(&row)
@@ -685,25 +730,21 @@ fn check_records(mut b: &[u8], top: bool) -> Result<(), String> {
                 return Err("a chunk inside a chunk".into());
             }
             // parts: compression, records.
-            if parts.first().is_some_and(|c| !c.is_empty()) {
-                return Err(format!(
-                    "a compressed chunk (`{}`): lhvp writes and reads uncompressed recordings",
-                    String::from_utf8_lossy(parts[0])
-                ));
-            }
-            let uncompressed = u64::from_le_bytes(body[16..24].try_into().unwrap_or([0; 8]));
-            let records = parts.get(1).copied().unwrap_or(&[]);
-            if uncompressed != records.len() as u64 {
-                return Err("an uncompressed chunk whose sizes disagree".into());
+            let compression = parts.first().copied().unwrap_or(&[]);
+            let declared = u64::from_le_bytes(body[16..24].try_into().unwrap_or([0; 8]));
+            let stored = parts.get(1).copied().unwrap_or(&[]);
+            let records = inflate(compression, stored, declared, false)?;
+            if declared != records.len() as u64 {
+                return Err("a chunk whose sizes disagree".into());
             }
             // The writer's CRC-32 of the records (0: none, as MCAP allows).
             let crc = u32::from_le_bytes(body[24..28].try_into().unwrap_or([0; 4]));
-            if crc != 0 && crc != crc32fast::hash(records) {
+            if crc != 0 && crc != crc32fast::hash(&records) {
                 return Err(format!(
                     "a chunk whose records do not match its CRC (0x{crc:08x}): the file is corrupt"
                 ));
             }
-            check_chunk_records(records, records.len() as u64)?;
+            check_chunk_records(&records, records.len() as u64)?;
         }
         b = &rest[body.len()..];
         if top && opcode == op::FOOTER {
@@ -730,17 +771,79 @@ fn check_partial_chunk(avail: &[u8]) -> Result<(), String> {
     let Some(comp) = avail.get(32..32usize.saturating_add(cl)) else {
         return Ok(());
     };
-    if !comp.is_empty() {
-        return Err("a compressed chunk: lhvp writes and reads uncompressed recordings".into());
-    }
-    let at = 32 + cl;
     let Some(declared) = avail
-        .get(at..at + 8)
+        .get(16..24)
         .map(|v| u64::from_le_bytes(v.try_into().unwrap_or([0; 8])))
     else {
         return Ok(());
     };
-    check_chunk_records(&avail[at + 8..], declared)
+    let at = 32 + cl;
+    let Some(stored) = avail.get(at + 8..) else {
+        return Ok(());
+    };
+    if comp.is_empty() {
+        let Some(records_len) = avail
+            .get(at..at + 8)
+            .map(|v| u64::from_le_bytes(v.try_into().unwrap_or([0; 8])))
+        else {
+            return Ok(());
+        };
+        return check_chunk_records(stored, records_len);
+    }
+    // Compressed: the records its whole blocks hold (a chunk still open
+    // declares all ones until it closes).
+    let records = inflate(comp, stored, declared, true)?;
+    check_chunk_records(&records, declared)
+}
+
+/// Largest chunk a recording may declare, uncompressed, bytes: lhvp's
+/// chunks are well under it, and a hostile file's claim is refused before
+/// anything is allocated for it.
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
+/// A chunk's records as stored (`compression` "" or "zstd"), uncompressed:
+/// never more than `declared` bytes nor [`MAX_CHUNK_BYTES`]. `partial`: the
+/// file ends inside the chunk, and the records of its whole blocks are
+/// what there is.
+fn inflate<'b>(
+    compression: &[u8],
+    stored: &'b [u8],
+    declared: u64,
+    partial: bool,
+) -> Result<std::borrow::Cow<'b, [u8]>, String> {
+    use std::io::Read;
+    match compression {
+        b"" => Ok(std::borrow::Cow::Borrowed(stored)),
+        b"zstd" => {
+            let cap = if partial {
+                MAX_CHUNK_BYTES
+            } else if declared > MAX_CHUNK_BYTES {
+                return Err(format!(
+                    "a chunk of {declared} bytes uncompressed, beyond the {MAX_CHUNK_BYTES} allowed"
+                ));
+            } else {
+                declared
+            };
+            let mut out = Vec::new();
+            let dec = zstd::stream::read::Decoder::new(stored)
+                .map_err(|e| format!("a zstd chunk: {e}"))?;
+            // One byte past the cap tells a chunk that holds more than it
+            // declares.
+            let got = dec.take(cap + 1).read_to_end(&mut out);
+            match got {
+                Ok(_) if out.len() as u64 > cap => {
+                    Err("a zstd chunk that holds more than it declares".into())
+                }
+                Ok(_) => Ok(std::borrow::Cow::Owned(out)),
+                Err(_) if partial => Ok(std::borrow::Cow::Owned(out)),
+                Err(e) => Err(format!("a zstd chunk that does not decompress: {e}")),
+            }
+        }
+        other => Err(format!(
+            "a chunk compressed with `{}`: lhvp reads zstd and uncompressed chunks",
+            String::from_utf8_lossy(other)
+        )),
+    }
 }
 
 /// The records of a chunk that declares `declared` bytes of them, of which
@@ -778,7 +881,8 @@ fn check_chunk_records(mut b: &[u8], declared: u64) -> Result<(), String> {
 /// The copy returned ends with that chunk closed after its last whole
 /// record: the lengths and sizes those records make, no CRC (0, as MCAP
 /// allows), their log times as the chunk's bounds. Any file whose last
-/// record is whole (or is not an uncompressed chunk) is returned as it is.
+/// record is whole (or is not a chunk) is returned as it is. A compressed
+/// chunk is closed uncompressed, with the records its whole blocks hold.
 pub fn close_open_chunk(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
     use std::borrow::Cow;
     let le64 = |b: &[u8], i: usize| {
@@ -805,16 +909,28 @@ pub fn close_open_chunk(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
     // A chunk: opcode, length, then start and end times, uncompressed size,
     // CRC, compression (u32 length and name), records (u64 length and them).
     let header = open + 9;
-    let compression = bytes
+    let Some(cl) = bytes
         .get(header + 28..header + 32)
-        .map(|v| u32::from_le_bytes(v.try_into().unwrap_or([0; 4])));
-    if bytes[open] != mcap::records::op::CHUNK || compression != Some(0) {
-        return Cow::Borrowed(bytes);
-    }
-    let records_at = header + 40;
-    let Some(records) = bytes.get(records_at..) else {
+        .map(|v| u32::from_le_bytes(v.try_into().unwrap_or([0; 4])) as usize)
+    else {
         return Cow::Borrowed(bytes);
     };
+    let records_at = header + 32 + cl + 8;
+    if bytes[open] != mcap::records::op::CHUNK {
+        return Cow::Borrowed(bytes);
+    }
+    let (Some(compression), Some(stored)) = (
+        bytes.get(header + 32..header + 32 + cl),
+        bytes.get(records_at..),
+    ) else {
+        return Cow::Borrowed(bytes);
+    };
+    // A zstd chunk: the records of its whole blocks (what the reader's
+    // checks then refuse, if it is not one).
+    let Ok(records) = inflate(compression, stored, u64::MAX, true) else {
+        return Cow::Borrowed(bytes);
+    };
+    let records = &records[..];
     let (mut whole, mut times) = (0usize, None::<(u64, u64)>);
     while let Some(len) = le64(records, whole + 1) {
         let Some(end) = usize::try_from(len)
@@ -833,7 +949,7 @@ pub fn close_open_chunk(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
         whole = end;
     }
     let (start, end) = times.unwrap_or((0, 0));
-    let mut out = Vec::with_capacity(records_at + whole);
+    let mut out = Vec::with_capacity(open + 49 + whole);
     out.extend_from_slice(&bytes[..open]);
     out.push(mcap::records::op::CHUNK);
     out.extend_from_slice(&((40 + whole) as u64).to_le_bytes());
@@ -887,6 +1003,10 @@ pub fn read_recording(bytes: &[u8]) -> Result<Recording, RecordError> {
     let mut ticks = Vec::new();
     let (mut n_plan, mut n_tick) = (0u64, 0u64);
     for m in messages {
+        // The Foxglove channels (and any other) are for other readers.
+        if ![TOPIC_INIT, TOPIC_PLAN, TOPIC_TICK].contains(&m.channel.topic.as_str()) {
+            continue;
+        }
         if m.channel.message_encoding != ENCODING {
             return Err(RecordError::Missing(format!(
                 "topic {}: message encoding `{}`; this lhvp reads `{ENCODING}` (a recording from another version)",

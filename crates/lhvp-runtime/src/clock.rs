@@ -9,6 +9,14 @@ pub fn monotonic_ns() -> u64 {
         .saturating_add(t.tv_nsec as u64)
 }
 
+/// Now on the wall clock, ns since the Unix epoch (0 before it): the
+/// recording's log times start here.
+pub fn unix_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
 /// Sleep until the absolute monotonic time `deadline_ns` (no drift: a late
 /// wake-up does not push the next deadline).
 pub fn sleep_until_ns(deadline_ns: u64) {

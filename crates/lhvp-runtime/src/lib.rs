@@ -26,6 +26,7 @@
 
 pub mod bus;
 pub mod clock;
+pub mod foxglove;
 pub mod ipc;
 pub mod patrol;
 pub mod run_file;

@@ -327,11 +327,18 @@ pub fn sim_to_folder(
     metadata.insert("path".into(), patrol.path.name.clone());
     metadata.insert("method".into(), cfg.method.name().into());
     metadata.insert("seed".into(), patrol.params.seed.to_string());
+    let start_unix_ns = cfg.start_unix_ns.unwrap_or_else(crate::clock::unix_now_ns);
+    metadata.insert("start_unix_ns".into(), start_unix_ns.to_string());
+    // The simulated clock starts at 0.
+    metadata.insert("start_monotonic_ns".into(), "0".into());
+    let fox = crate::foxglove::FoxgloveParts::new(patrol, cfg.foxglove, cfg.foxglove_live)?;
     let sinks = SimSinks {
         mcap: create(dir, "recording.mcap")?,
         setpoints: Some(Box::new(create(dir, "setpoints.csv")?)),
         camera_poses: Some(Box::new(create(dir, "camera_poses.csv")?)),
         metadata,
+        start_unix_ns,
+        foxglove: fox.job(patrol),
     };
     let mut run = run_sim(patrol, cfg, sinks)?;
     run.recorded

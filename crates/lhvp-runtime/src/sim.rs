@@ -52,6 +52,14 @@ pub struct SimConfig {
     pub base_faults: [Option<(f64, f64, lhvp_hw::BaseFault)>; 4],
     /// Faults injected into the mock arm: from, until (s), what.
     pub arm_faults: [Option<(f64, f64, lhvp_hw::ArmFault)>; 4],
+    /// Write the Foxglove channels into a run folder's recording.
+    pub foxglove: bool,
+    /// Serve them live on this address too (needs `foxglove`).
+    pub foxglove_live: Option<std::net::SocketAddr>,
+    /// The run's start on the wall clock, ns since the epoch, for the
+    /// recording's log times (now when `None`; tests fix it so that two
+    /// runs write the same bytes).
+    pub start_unix_ns: Option<u64>,
 }
 
 impl Default for SimConfig {
@@ -66,6 +74,9 @@ impl Default for SimConfig {
             tail_s: 0.5,
             base_faults: [None; 4],
             arm_faults: [None; 4],
+            foxglove: true,
+            foxglove_live: None,
+            start_unix_ns: None,
         }
     }
 }
@@ -80,6 +91,34 @@ pub struct SimSinks<'a, W: Write + Seek> {
     pub camera_poses: Option<Box<dyn Write + Send + 'a>>,
     /// Metadata for the recording.
     pub metadata: std::collections::BTreeMap<String, String>,
+    /// The run's start on the wall clock, ns since the epoch (the
+    /// recording's log times are this plus the simulated time).
+    pub start_unix_ns: u64,
+    /// The recording's Foxglove channels, if wanted.
+    pub foxglove: Option<lhvp_record::foxglove::FoxgloveJob<'a>>,
+}
+
+/// The recorder's job: the sinks, and no setpoints but the tick's (the
+/// simulated tick never panics past its loop).
+fn recorder_job<'a, W: Write + Seek>(
+    patrol: &'a Patrol,
+    sinks: SimSinks<'a, W>,
+    init: lhvp_record::wire::ExecInit,
+    expected_plans: usize,
+) -> RecorderJob<'a, W> {
+    RecorderJob {
+        mcap: sinks.mcap,
+        setpoints: sinks.setpoints,
+        late_setpoints: None,
+        setpoint_rows: None,
+        camera_poses: sinks.camera_poses,
+        robot: &patrol.robot.robot,
+        init,
+        metadata: sinks.metadata,
+        expected_plans,
+        start_unix_ns: sinks.start_unix_ns,
+        foxglove: sinks.foxglove,
+    }
 }
 
 /// The mock base and arm of a simulated patrol, with their faults.
@@ -226,19 +265,7 @@ pub fn run_sim<W: Write + Seek + Send>(
         threads: cfg.planner_threads,
         clock: crate::clock::WORKER_CLOCK,
     };
-    let rjob = RecorderJob {
-        mcap: sinks.mcap,
-        setpoints: sinks.setpoints,
-        // The simulated tick never panics past its loop: every setpoint is
-        // a tick's.
-        late_setpoints: None,
-        setpoint_rows: None,
-        camera_poses: sinks.camera_poses,
-        robot: &patrol.robot.robot,
-        init,
-        metadata: sinks.metadata,
-        expected_plans: 2 * poses.len() + 8,
-    };
+    let rjob = recorder_job(patrol, sinks, init, 2 * poses.len() + 8);
 
     let (ticks, recorded, thread_err) = std::thread::scope(|s| {
         let worker = s.spawn(|| run_worker(job, worker_side, log_tx, &stop_worker));

@@ -182,6 +182,8 @@ pub fn soak_sim(
             setpoints: None,
             camera_poses: None,
             metadata: Default::default(),
+            start_unix_ns: 0,
+            foxglove: None,
         };
         let run = run_sim(patrol, &cfg, sinks)?;
         compute.merge(&run.telemetry.tick_compute);

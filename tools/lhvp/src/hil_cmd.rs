@@ -50,6 +50,8 @@ pub struct HilArgs {
     pub(crate) inject_panic_after_s: f64,
     #[command(flatten)]
     pub(crate) coverage: crate::sim_cmd::CoverageArgs,
+    #[command(flatten)]
+    pub(crate) foxglove: crate::patrol_args::FoxgloveArgs,
 }
 
 /// The processes of a setup, started from this binary: each in a process
@@ -134,6 +136,7 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         "--no-coverage".into(),
         "--as-hil".into(),
     ]);
+    run_args.extend(a.foxglove.command());
     if a.ping_hz.is_some() {
         run_args.push("--ping".into());
     }

@@ -73,6 +73,10 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
             pixel_stride: 2,
             no_coverage: true,
         },
+        foxglove: crate::patrol_args::FoxgloveArgs {
+            foxglove: None,
+            no_foxglove_channels: false,
+        },
     };
     hil_cmd_inner(&hil)?;
     let lat_file = dir.join("latency.json");

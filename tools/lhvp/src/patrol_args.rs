@@ -209,3 +209,33 @@ pub(crate) fn exit_with(code: i32) -> Result<()> {
     let _ = std::io::stderr().flush();
     std::process::exit(code)
 }
+
+/// The recording's Foxglove channels, and serving them live (`run`, `hil`
+/// and `sim`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct FoxgloveArgs {
+    /// Also serve the Foxglove channels live on a local WebSocket, from
+    /// the recorder's thread (never the tick): open the address in
+    /// Foxglove (Open connection → Foxglove WebSocket).
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1,
+          default_missing_value = "127.0.0.1:8765")]
+    pub foxglove: Option<std::net::SocketAddr>,
+    /// Leave the Foxglove channels out of recording.mcap (only the replay
+    /// channels: a smaller file, which Foxglove cannot show).
+    #[arg(long, conflicts_with = "foxglove")]
+    pub no_foxglove_channels: bool,
+}
+
+impl FoxgloveArgs {
+    /// The same flags for a process this one starts.
+    pub fn command(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if let Some(a) = self.foxglove {
+            v.push(format!("--foxglove={a}"));
+        }
+        if self.no_foxglove_channels {
+            v.push("--no-foxglove-channels".into());
+        }
+        v
+    }
+}

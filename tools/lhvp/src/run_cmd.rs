@@ -70,6 +70,8 @@ pub struct RunArgs {
     pub(crate) supervision: Option<(PathBuf, Supervision)>,
     #[command(flatten)]
     pub(crate) coverage: crate::sim_cmd::CoverageArgs,
+    #[command(flatten)]
+    pub(crate) foxglove: crate::patrol_args::FoxgloveArgs,
 }
 
 pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
@@ -134,6 +136,8 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
             None => None,
         },
         tick_probe: None,
+        foxglove: !a.foxglove.no_foxglove_channels,
+        foxglove_live: a.foxglove.foxglove,
     };
     if let Some(v) = a.max_s
         && !(v.is_finite() && v > 0.0)

@@ -48,6 +48,8 @@ pub struct SimArgs {
     schedule: crate::patrol_args::ScheduleArgs,
     #[command(flatten)]
     coverage: CoverageArgs,
+    #[command(flatten)]
+    foxglove: crate::patrol_args::FoxgloveArgs,
 }
 
 /// How the exact coverage of a run is measured.
@@ -111,6 +113,8 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     patrol.set_stop_at_poses(a.stop_at_poses)?;
     let mut cfg = SimConfig {
         method,
+        foxglove: !a.foxglove.no_foxglove_channels,
+        foxglove_live: a.foxglove.foxglove,
         ..SimConfig::default()
     };
     cfg.exec.tick_hz = a.tick_hz;

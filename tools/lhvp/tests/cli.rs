@@ -649,15 +649,35 @@ fn two_sim_processes_write_the_same_run_but_for_wall_clock_figures() {
     assert!(sa["views"]["due"].as_u64().unwrap_or(0) > 10, "{sa}");
     assert!(sa["plans"]["adopted"].as_u64().unwrap_or(0) > 10, "{sa}");
     assert_eq!(sa, sb);
-    for f in [
-        "setpoints.csv",
-        "views.csv",
-        "camera_poses.csv",
-        "recording.mcap",
-    ] {
+    for f in ["setpoints.csv", "views.csv", "camera_poses.csv"] {
         let (x, y) = (std::fs::read(a.join(f)), std::fs::read(b.join(f)));
         assert!(x.is_ok() && x.ok() == y.ok(), "{f} differs");
     }
+    // The recordings: every replay message the same, in the same order,
+    // and as many of each Foxglove channel's (those hold the wall clock:
+    // stamps from each run's wall start, the plans' measured times).
+    let messages = |d: &std::path::Path| {
+        let bytes = std::fs::read(d.join("recording.mcap")).unwrap_or_else(|e| panic!("{e}"));
+        let mut out = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{e}")) {
+            let m = m.unwrap_or_else(|e| panic!("{e}"));
+            let replay = m.channel.message_encoding.starts_with("lhvp-wire");
+            let data = if replay {
+                m.data.into_owned()
+            } else {
+                Vec::new()
+            };
+            out.push((m.channel.topic.clone(), data));
+        }
+        out
+    };
+    let (ma, mb) = (messages(&a), messages(&b));
+    assert!(
+        ma.len() > 1000 && ma.iter().any(|m| m.0 == "/tf"),
+        "{}",
+        ma.len()
+    );
+    assert!(ma == mb, "the recordings' messages differ");
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -257,6 +257,10 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
         max_tick_gap_ns: 250_000_000,
         inject_panic: None,
         tick_probe: Some(probe),
+        // The Foxglove channels on, as a run has them: the recorder's
+        // thread encodes them, and the tick still allocates nothing.
+        foxglove: true,
+        foxglove_live: None,
     };
     let stop = AtomicUsize::new(0);
     let trace = Trace::attach(

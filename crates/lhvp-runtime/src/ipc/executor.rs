@@ -69,7 +69,14 @@ pub fn run_executor(
     let (mut late_tx, late_rx) =
         lhvp_tick_alloc::resident_ring::<SetpointRow>((10.0 * tick_hz).ceil() as usize);
     let setpoint_rows = AtomicU64::new(0);
-    let rjob = recorder_job(patrol, cfg, &st, late_rx, &setpoint_rows)?;
+    let fox = crate::foxglove::FoxgloveParts::new(patrol, cfg.foxglove, cfg.foxglove_live)?;
+    if let Some(port) = fox.live_port() {
+        log(&format!(
+            "Foxglove: ws://127.0.0.1:{port} (open it in Foxglove)"
+        ));
+    }
+    let mut rjob = recorder_job(patrol, cfg, &st, late_rx, &setpoint_rows)?;
+    rjob.foxglove = fox.job(patrol);
     let (mut tick_side, worker_side) = handoff(3, 1.0 / tick_hz, st.max_traj_s);
     let (mut rec_tx, rec_rx) = lhvp_tick_alloc::resident_ring::<TickRecord>(16_384);
     let (log_tx, log_rx) = std::sync::mpsc::channel();
@@ -96,6 +103,13 @@ pub fn run_executor(
         .unwrap_or_else(monotonic_ns)
         .max(monotonic_ns());
     rt.bridge.t0 = t0;
+    // The wall clock at t0: the recording's log times are on the epoch.
+    let start_unix_ns = (crate::clock::unix_now_ns() + t0).saturating_sub(monotonic_ns());
+    rjob.start_unix_ns = start_unix_ns;
+    rjob.metadata
+        .insert("start_unix_ns".into(), start_unix_ns.to_string());
+    rjob.metadata
+        .insert("start_monotonic_ns".into(), t0.to_string());
     let mut ipc_raw = Latency::new();
     let recorded = std::thread::scope(|sc| {
         if cfg.ping {
@@ -215,6 +229,8 @@ fn recorder_job<'a>(
         init: st.init.clone(),
         metadata,
         expected_plans: 2 * st.poses.len() + 8,
+        start_unix_ns: 0,
+        foxglove: None,
     })
 }
 

@@ -115,6 +115,10 @@ pub struct RunConfig {
     /// ([`StopCause::Stalled`]): the process was stopped or starved, and the
     /// arm driver went that long without a setpoint, ns.
     pub max_tick_gap_ns: u64,
+    /// Write the Foxglove channels into the recording.
+    pub foxglove: bool,
+    /// Serve them live on this address too (needs `foxglove`).
+    pub foxglove_live: Option<std::net::SocketAddr>,
     /// Fault injection for tests: panic on this thread this many seconds
     /// into the patrol.
     pub inject_panic: Option<(PanicSite, f64)>,
