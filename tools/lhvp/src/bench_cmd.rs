@@ -83,7 +83,9 @@ pub fn raycast(a: &RaycastArgs) -> Result<()> {
     json["scene"] = serde_json::Value::String(scene.name.clone());
     println!("{}", serde_json::to_string_pretty(&json)?);
     if !figures.agree {
-        bail!("the cast and the walk through every voxel disagree on some ray: a defect");
+        crate::output::check_failed!(
+            "the cast and the walk through every voxel disagree on some ray: a defect"
+        );
     }
     Ok(())
 }
@@ -184,7 +186,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     }
     if let Some(f) = rows.iter().find(|f| !f.identical) {
-        bail!(
+        crate::output::check_failed!(
             "{}/{}: the planner chose other views than the reference: a defect",
             f.scene,
             f.path

@@ -2,6 +2,7 @@
 //! exact coverage of what was executed.
 
 use crate::eval_config::config;
+use crate::output::out;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -13,6 +14,11 @@ use lhvp_eval::experiments::{run_all, runs};
 /// The experiments and their settings.
 #[derive(Args)]
 pub struct EvalArgs {
+    /// Print one JSON document on stdout (results.json's figures and the claims); the text goes to
+    /// stderr.
+    #[arg(long)]
+    pub(crate) json: bool,
+
     /// Where report.md, results.json and every run's folder go.
     #[arg(long, default_value = "runs/eval")]
     pub(crate) out: PathBuf,
@@ -119,6 +125,7 @@ pub struct EvalArgs {
 }
 
 pub fn eval(a: &EvalArgs) -> Result<()> {
+    crate::output::set_json(a.json);
     let cfg = config(a)?;
     if let Some(n) = a.threads {
         if n == 0 {
@@ -129,11 +136,15 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
             .build_global()
             .context("starting the worker threads")?;
     }
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| {
+        crate::output::coded(
+            crate::output::Status::Failure,
+            format!("creating {}: {e}", a.out.display()),
+        )
+    })?;
     let specs = runs(&cfg);
     let total = specs.len();
-    println!(
+    out!(
         "lhvp eval{}: {total} runs, {} distinct ({} seeds, M = {}, every {} px), into {}",
         if a.quick { " --quick" } else { "" },
         lhvp_eval::experiments::distinct_runs(&specs),
@@ -153,7 +164,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     let lock = Mutex::new(());
     let say = |line: String| {
         if bar.is_hidden() {
-            println!("{line}");
+            out!("{line}");
         } else {
             bar.println(line);
         }
@@ -181,7 +192,7 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         }
         bar.inc(1);
     })
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    .map_err(|e| crate::output::coded(crate::output::Status::Failure, e.to_string()))?;
     bar.finish_and_clear();
     let wall_s = t0.elapsed().as_secs_f64();
     let (md, claims) = lhvp_eval::report::report(&cfg, &results, wall_s);
@@ -217,8 +228,8 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
     }
     let rm = a.out.join("report.md");
     std::fs::write(&rm, &md).with_context(|| format!("writing {}", rm.display()))?;
-    println!("{md}");
-    println!(
+    out!("{md}");
+    out!(
         "{total} runs in {wall_s:.0} s; wrote {} and {}",
         rm.display(),
         rj.display()
@@ -228,8 +239,18 @@ pub fn eval(a: &EvalArgs) -> Result<()> {
         .filter(|c| !c.holds)
         .map(|c| c.claim.as_str())
         .collect();
+    let results: serde_json::Value = std::fs::read_to_string(&rj)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    crate::output::json(&serde_json::json!({
+        "report": rm.display().to_string(),
+        "results_file": rj.display().to_string(),
+        "claims_failed": failed,
+        "results": results,
+    }));
     if a.assert_claims && !failed.is_empty() {
-        bail!("claims that do not hold: {}", failed.join("; "));
+        crate::output::check_failed!("claims that do not hold: {}", failed.join("; "));
     }
     Ok(())
 }

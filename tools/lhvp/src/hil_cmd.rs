@@ -1,6 +1,7 @@
 //! `lhvp hil`: the executor, the mock base and the mock arm as three
 //! processes, started, watched and stopped together; one run folder.
 
+use crate::output::out;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -8,7 +9,7 @@ use std::time::{Duration, Instant};
 use crate::choices::{MethodArg, WakeupArg};
 use crate::hil_report::report;
 use crate::patrol_args::{Common, PARENT_ENV, ScheduleArgs, exit_with, stop_flag};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use lhvp_runtime::supervise::{EXECUTOR, Procs};
 
@@ -52,6 +53,10 @@ pub struct HilArgs {
     pub(crate) coverage: crate::sim_cmd::CoverageArgs,
     #[command(flatten)]
     pub(crate) foxglove: crate::patrol_args::FoxgloveArgs,
+    /// Print one JSON document on stdout (the run folder and its summary.json); the text goes to
+    /// stderr.
+    #[arg(long)]
+    pub(crate) json: bool,
 }
 
 /// The processes of a setup, started from this binary: each in a process
@@ -78,6 +83,7 @@ pub fn hil(a: &HilArgs) -> Result<()> {
 }
 
 pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
+    crate::output::set_json(a.json);
     let method = a.method.0;
     a.schedule.apply(&mut lhvp_exec::ExecConfig::default())?;
     let patrol = a.common.patrol()?;
@@ -97,12 +103,16 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     // `hil` on it is refused here, not cross-wired with this one's.
     let _setup =
         lhvp_runtime::bus::claim_role(&common.prefix, "hil").map_err(|e| anyhow::anyhow!("{e}"))?;
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        crate::output::coded(
+            crate::output::Status::Failure,
+            format!("creating {}: {e}", dir.display()),
+        )
+    })?;
     // Everyone loads the scene first; the patrol starts together.
     common.start_ns = Some(lhvp_runtime::monotonic_ns() + 2_000_000_000);
     let patrol_s = common.patrol_s(&patrol);
-    println!(
+    out!(
         "hil `{}` on {}/{}: {:.1} m, about {:.0} s of patrol; prefix `{}`",
         method.name(),
         patrol.scene.scene.name,
@@ -177,12 +187,12 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
                 killed_at_ns = lhvp_runtime::monotonic_ns();
                 let _ = c.kill();
                 let _ = c.wait();
-                println!("hil: killed the mock arm with SIGKILL");
+                out!("hil: killed the mock arm with SIGKILL");
             }
             killed = true;
         }
         let Some(exec) = procs.child(EXECUTOR) else {
-            bail!("no executor process");
+            crate::output::failed!("no executor process");
         };
         if let Ok(Some(st)) = exec.try_wait() {
             break st;
@@ -195,12 +205,14 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
                 && let Ok(Some(st)) = c.try_wait()
             {
                 procs.shutdown();
-                bail!("{name} exited early ({st}); the other processes were stopped");
+                crate::output::failed!(
+                    "{name} exited early ({st}); the other processes were stopped"
+                );
             }
         }
         if t0.elapsed().as_secs_f64() > patrol_s + 120.0 {
             procs.shutdown();
-            bail!("the patrol did not finish in {:.0} s", patrol_s + 120.0);
+            crate::output::failed!("the patrol did not finish in {:.0} s", patrol_s + 120.0);
         }
         std::thread::sleep(Duration::from_millis(20));
     };
@@ -215,15 +227,34 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
     // The arm's independent check goes into the summary whatever the
     // executor's end: a failed run is the one whose figures matter most.
     let reported = report(&dir, killed.then_some(killed_at_ns));
-    if status.code() != Some(expected) {
-        bail!(
-            "the executor failed ({status}; expected exit {expected}){}",
-            reported
-                .err()
-                .map(|e| format!("; and {e:#}"))
-                .unwrap_or_default()
-        );
-    }
+    executor_status(status, expected, reported.as_ref().err())?;
     reported?;
-    a.coverage.measure(&dir, &patrol)
+    a.coverage.measure(&dir, &patrol)?;
+    crate::output::json(&crate::sim_cmd::run_folder_json(&dir)?);
+    Ok(())
+}
+
+/// The executor's exit against the one expected: its own status passes
+/// through (its stop causes are `lhvp run --help`'s); a patrol that should
+/// have faulted and did not is a check that failed; a signal is a failure.
+fn executor_status(
+    status: std::process::ExitStatus,
+    expected: i32,
+    reported: Option<&anyhow::Error>,
+) -> Result<()> {
+    if status.code() == Some(expected) {
+        return Ok(());
+    }
+    let code = match status.code() {
+        Some(0) => crate::output::Status::CheckFailed as i32,
+        Some(c) => c,
+        None => crate::output::Status::Failure as i32,
+    };
+    Err(crate::output::with_code(
+        code,
+        format!(
+            "the executor failed ({status}; expected exit {expected}){}",
+            reported.map(|e| format!("; and {e:#}")).unwrap_or_default()
+        ),
+    ))
 }

@@ -2,9 +2,10 @@
 //! timing when the arm was killed, and the mock arm's own check, merged into
 //! the run's summary.
 
+use crate::output::out;
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
 /// Report the run in `dir`: the fault's timing when the mock arm was
 /// killed (`killed_at_ns`), and the mock arm's own check of every setpoint.
@@ -18,12 +19,14 @@ pub(crate) fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
             serde_json::from_str(&text).with_context(|| format!("reading {}", file.display()))?;
         let at = v["faulted_at_ns"].as_u64().unwrap_or(0);
         if at == 0 {
-            bail!("the mock arm was killed but the executor never faulted");
+            crate::output::check_failed!("the mock arm was killed but the executor never faulted");
         }
         let ms = at.saturating_sub(k) as f64 / 1e6;
-        println!(
+        out!(
             "hil: the executor went Faulted {ms:.1} ms after the mock arm's SIGKILL; then {} brake setpoints to rest in {} ms, {} after rest",
-            v["fault_brake_setpoints"], v["fault_to_rest_ms"], v["published_after_rest"]
+            v["fault_brake_setpoints"],
+            v["fault_to_rest_ms"],
+            v["published_after_rest"]
         );
         let mut with = v.clone();
         with["kill_to_fault_ms"] = ms.into();
@@ -36,9 +39,11 @@ pub(crate) fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
             let v: serde_json::Value =
                 serde_json::from_str(&text).context("reading arm_report.json")?;
             let n = v["violations"].as_array().map(|a| a.len()).unwrap_or(0);
-            println!(
+            out!(
                 "hil: mock arm checked {} setpoints independently: {} beyond a limit, {} gaps in their sequence",
-                v["setpoints_checked"], n, v["gaps"]
+                v["setpoints_checked"],
+                n,
+                v["gaps"]
             );
             // The arm's independent check goes into the run's summary.
             let checked = v["setpoints_checked"].as_u64().unwrap_or(0);
@@ -47,12 +52,12 @@ pub(crate) fn report(dir: &Path, killed_at_ns: Option<u64>) -> Result<()> {
                 s.safety.limit_violations = n;
             })?;
             if n > 0 {
-                bail!("{n} setpoints broke a limit on the mock arm");
+                crate::output::check_failed!("{n} setpoints broke a limit on the mock arm");
             }
         }
-        Err(_) if killed => println!("hil: the mock arm was killed, so it left no report"),
-        Err(e) => bail!("{}: {e}", dir.join("arm_report.json").display()),
+        Err(_) if killed => out!("hil: the mock arm was killed, so it left no report"),
+        Err(e) => crate::output::failed!("{}: {e}", dir.join("arm_report.json").display()),
     }
-    println!("run folder {}", dir.display());
+    out!("run folder {}", dir.display());
     Ok(())
 }

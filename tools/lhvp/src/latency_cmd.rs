@@ -73,6 +73,7 @@ pub fn bench_latency(a: &LatencyArgs) -> Result<()> {
             pixel_stride: 2,
             no_coverage: true,
         },
+        json: false,
         foxglove: crate::patrol_args::FoxgloveArgs {
             foxglove: None,
             no_foxglove_channels: false,

@@ -13,6 +13,7 @@ mod hil_cmd;
 mod hil_report;
 mod latency_cmd;
 mod mock_cmd;
+mod output;
 mod patrol_args;
 mod plan_cmd;
 mod plan_report;
@@ -33,6 +34,13 @@ mod soak_report;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// More diagnostics on stderr (-v info, -vv debug, -vvv trace);
+    /// RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Errors only on stderr: no warnings, no progress.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -107,6 +115,10 @@ enum RobotCommand {
         /// Robot config (robot.toml); the built-in Spot when omitted.
         #[arg(long)]
         robot: Option<PathBuf>,
+        /// Print one JSON document on stdout (files, chain, limits,
+        /// collision shapes, camera, poses); the text goes to stderr.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -119,6 +131,10 @@ enum SceneCommand {
         /// Spacing of the discretized base poses, metres (v_base · T_step).
         #[arg(long, default_value_t = 1.0)]
         spacing_m: f64,
+        /// Print one JSON document on stdout (assets, grid, targets,
+        /// paths); the text goes to stderr.
+        #[arg(long)]
+        json: bool,
     },
     /// Write a generated site: equipment in bands between aisles and a
     /// serpentine patrol along every aisle, its clearance checked.
@@ -171,6 +187,28 @@ fn given(m: Option<&clap::ArgMatches>) -> std::collections::BTreeSet<String> {
 static GLOBAL: lhvp_tick_alloc::TickAlloc<std::alloc::System> =
     lhvp_tick_alloc::TickAlloc::new(std::alloc::System);
 
+/// The exit statuses, in every command's `--help`.
+const EXIT_STATUS: &str = "\
+Exit status:
+  0      success
+  1      the run failed: IO, IPC, a process that died, a patrol that did not finish
+  2      usage or bad input: a flag, a file, a config key (the error names it)
+  3      a check failed: a setpoint beyond a limit, a replay not bit-identical,
+         a claim that does not hold (eval --assert-claims), a failed soak;
+         `run`: the executor faulted (the arm braked to rest)
+  4      `run`: a thread of the executor died or the tick panicked (arm braked)
+  5      `run`: no valid joint state from the arm driver within --init-timeout-s
+  6      `run`: the patrol did not finish within --max-s (arm braked)
+  7      `run`: a tick woke too late, the process was stalled (arm braked)
+  128+N  interrupted by signal N (130: Ctrl-C), after the arm was braked
+`hil` passes the executor's status through.";
+
+/// Every command's `--help` ends with the exit statuses.
+fn with_exit_status(cmd: clap::Command) -> clap::Command {
+    cmd.after_help(EXIT_STATUS)
+        .mut_subcommands(with_exit_status)
+}
+
 /// Every flag that takes a value takes a negative number as one, so
 /// `--max-s -1` gets the flag's own range error, not "unexpected argument
 /// '-1'".
@@ -195,7 +233,7 @@ fn main() -> std::process::ExitCode {
             for cause in e.chain().skip(1) {
                 eprintln!("  caused by: {cause}");
             }
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(output::status_of(&e).clamp(1, 255) as u8)
         }
     }
 }
@@ -205,14 +243,17 @@ fn run() -> Result<()> {
     lhvp_tick_alloc::bound_allocator_retention();
     // Run folders, recordings and iceoryx2's files: the user's own.
     lhvp_runtime::bus::owner_only();
-    let matches =
-        negative_numbers_are_values(<Cli as clap::CommandFactory>::command()).get_matches();
+    let matches = with_exit_status(negative_numbers_are_values(
+        <Cli as clap::CommandFactory>::command(),
+    ))
+    .get_matches();
     let cli =
         <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    output::init_tracing(cli.verbose, cli.quiet);
     match cli.command {
         Command::Robot {
-            command: RobotCommand::Check { robot },
-        } => robot_cmd::check(robot.as_deref()),
+            command: RobotCommand::Check { robot, json },
+        } => robot_cmd::check(robot.as_deref(), json),
         Command::Plan(args) => plan_cmd::plan(&args),
         Command::Sim(args) => sim_cmd::sim(&args),
         Command::Replay { file, partial } => sim_cmd::replay(&file, partial),
@@ -232,10 +273,15 @@ fn run() -> Result<()> {
             command: BenchCommand::Plan(args),
         } => bench_cmd::plan(&args),
         Command::Scene {
-            command: SceneCommand::Info { scene, spacing_m },
+            command:
+                SceneCommand::Info {
+                    scene,
+                    spacing_m,
+                    json,
+                },
         } => {
             check_spacing(spacing_m)?;
-            scene_cmd::info(&scene, spacing_m)
+            scene_cmd::info(&scene, spacing_m, json)
         }
         Command::Scene {
             command:

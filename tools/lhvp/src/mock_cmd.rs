@@ -83,7 +83,7 @@ pub fn mock_arm(a: &MockArmArgs) -> Result<()> {
         r.joint_states
     );
     if !r.violations.is_empty() {
-        bail!("{} setpoints broke a limit", r.violations.len());
+        crate::output::check_failed!("{} setpoints broke a limit", r.violations.len());
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `lhvp plan`.
 
+use crate::output::out;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -58,12 +59,17 @@ pub struct PlanArgs {
     /// Ray downsample factor of the information gain camera.
     #[arg(long)]
     downsample: Option<u32>,
-    /// Print only the summary.
+    /// Print only the summary, not the table of steps.
     #[arg(long)]
-    quiet: bool,
+    summary_only: bool,
+    /// Print one JSON document on stdout (every view and the summary); the text goes to
+    /// stderr.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn plan(a: &PlanArgs) -> Result<()> {
+    crate::output::set_json(a.json);
     let method = a.method.0;
     let robot = lhvp_io::load_robot(a.robot.as_deref())?;
     let planner_cfg = lhvp_io::load_planner(a.planner.as_deref())?;
@@ -101,7 +107,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     let poses = planner.poses(path)?;
     let setup_s = t0.elapsed().as_secs_f64();
 
-    println!(
+    out!(
         "plan `{}` on {}/{}: {} base poses {:.2} m apart, M = {}, v_eef = {} m/s, T_step = {} s, {}x{} rays, seed {}",
         method.name(),
         scene.name,
@@ -115,7 +121,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         camera.height_px,
         params.seed
     );
-    println!(
+    out!(
         "TVP reach per step (rad): {:?}",
         planner
             .tvp_bound()
@@ -123,8 +129,8 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
             .map(|v| (v * 1000.0).round() / 1000.0)
             .collect::<Vec<_>>()
     );
-    if !a.quiet {
-        println!(
+    if !a.summary_only {
+        out!(
             "{:>4} {:>7} {:>7} {:>6} {:>7} {:>8} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}",
             "step",
             "x_m",
@@ -144,16 +150,18 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     let total = grid.surface_count() as f64;
     let mut last = Instant::now();
     let mut step_ms = Vec::new();
-    let quiet = a.quiet;
+    let quiet = a.summary_only;
+    let mut views_json = Vec::new();
     let mut on_view = |v: &lhvp_plan::PlannedView| {
         let ms = last.elapsed().as_secs_f64() * 1e3;
         last = Instant::now();
         if v.step > 0 {
             step_ms.push(ms);
         }
+        views_json.push(view_json(v, total, ms));
         if !quiet {
             let c = &v.counts;
-            println!(
+            out!(
                 "{:>4} {:>7.2} {:>7.2} {:>6} {:>7.2} {:>8.1} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}{}",
                 v.step,
                 v.base.x_m,
@@ -186,6 +194,20 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     )?;
     let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
 
+    crate::output::json(&serde_json::json!({
+        "method": method.name(),
+        "scene": scene.name,
+        "path": path.name,
+        "base_poses": poses.len(),
+        "candidates": params.max_candidates,
+        "seed": params.seed,
+        "coverage_pct_planner_model": 100.0 * plan.coverage(),
+        "target_surface_voxels": grid.surface_count(),
+        "step_ms": step_ms,
+        "setup_s": setup_s,
+        "plan_s": plan_s,
+        "views": views_json,
+    }));
     print_summary(scene, &grid, &plan, step_ms, setup_s, plan_s);
     if let Some(dir) = &a.out {
         write_views(dir, scene, path, &poses, &plan, params.t_step_s)?;
@@ -227,4 +249,22 @@ fn params_of(
         params.seed = v;
     }
     params
+}
+
+/// A view of the plan, for `--json`.
+fn view_json(v: &lhvp_plan::PlannedView, surface: f64, ms: f64) -> serde_json::Value {
+    let c = &v.counts;
+    serde_json::json!({
+        "step": v.step,
+        "base": {"x_m": v.base.x_m, "y_m": v.base.y_m, "yaw_rad": v.base.yaw_rad},
+        "q_rad": v.q.as_slice(),
+        "ig": v.ig,
+        "seen_total": v.seen_total,
+        "coverage_pct": 100.0 * v.seen_total as f64 / surface,
+        "ms": ms,
+        "held": v.held,
+        "filters": {"sampled": c.sampled, "kept": c.kept, "occupied": c.occupied,
+            "ik_failed": c.ik_failed, "reach": c.reach, "limits": c.limits,
+            "collision": c.collision},
+    })
 }

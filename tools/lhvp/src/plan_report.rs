@@ -1,6 +1,7 @@
 //! What `lhvp plan` prints and writes once the patrol is planned: its
 //! figures, and `views.csv` and `views.png`.
 
+use crate::output::out;
 use anyhow::Result;
 use lhvp_world::VoxelGrid;
 
@@ -20,7 +21,7 @@ pub(crate) fn print_summary(
     step_ms.sort_by(f64::total_cmp);
     let med = step_ms.get(step_ms.len() / 2).copied().unwrap_or(0.0);
     let max = step_ms.last().copied().unwrap_or(0.0);
-    println!(
+    out!(
         "planned coverage {:.2}% of {} target surface voxels; {} views, {} held; step time median {:.0} ms, max {:.0} ms; setup {:.2} s, plan {:.2} s",
         100.0 * plan.coverage(),
         grid.surface_count(),
@@ -43,8 +44,8 @@ pub(crate) fn print_summary(
             )
         })
         .collect();
-    println!("per target: {}", per_target.join(", "));
-    println!(
+    out!("per target: {}", per_target.join(", "));
+    out!(
         "filters over the patrol: sampled {}, camera in occupied space {}, looking outside the elevation band {}, IK failed {}, beyond TVP reach {}, joint limits {}, collision {}, kept {}",
         totals.sampled,
         totals.occupied,
@@ -55,7 +56,7 @@ pub(crate) fn print_summary(
         totals.collision,
         totals.kept
     );
-    println!("golden hash {:016x}", plan.golden_hash());
+    out!("golden hash {:016x}", plan.golden_hash());
 }
 
 /// `views.csv` and `views.png` (the views from above: the path and its
@@ -69,10 +70,15 @@ pub(crate) fn write_views(
     plan: &lhvp_plan::ViewPlan,
     t_step_s: f64,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        crate::output::coded(
+            crate::output::Status::Failure,
+            format!("creating {}: {e}", dir.display()),
+        )
+    })?;
     let file = dir.join("views.csv");
     lhvp_io::views::write_views_csv(&file, plan, t_step_s)?;
-    println!("wrote {}", file.display());
+    out!("wrote {}", file.display());
     // The views from above: the path and its poses, each camera position
     // with a short stroke along its gaze.
     let mut overlay = lhvp_io::Overlay::default();
@@ -90,6 +96,6 @@ pub(crate) fn write_views(
     }
     let picture = dir.join("views.png");
     lhvp_io::render_top_down(scene, &overlay, &picture)?;
-    println!("wrote {}", picture.display());
+    out!("wrote {}", picture.display());
     Ok(())
 }

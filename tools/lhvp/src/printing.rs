@@ -1,12 +1,13 @@
 //! What the patrol commands print of a run: its summary and its exact
 //! coverage.
 
+use crate::output::out;
 use lhvp_runtime::summary::Summary;
 
 /// Print a run's exact coverage.
 pub fn print_coverage(c: &lhvp_eval::RunCoverage) {
     let s = &c.spec;
-    println!(
+    out!(
         "coverage (exact meshes, executed camera): registration {:.3} m, {} samples ({} per m^2), {}x{} px image{}, {:.1} s",
         s.registration_m,
         c.samples,
@@ -30,7 +31,7 @@ pub fn print_coverage(c: &lhvp_eval::RunCoverage) {
             .iter()
             .map(|a| format!("{} {:.1}%", a.name, 100.0 * a.fraction))
             .collect();
-        println!(
+        out!(
             "  {name:>16} ({} frames): mean {:.2}% (max {:.2}%, min {:.2}%): {}",
             r.frames,
             100.0 * r.mean,
@@ -46,7 +47,7 @@ pub fn print_summary(s: &Summary) {
     let v = &s.views;
     let p = &s.plans;
     let f = &s.safety;
-    println!(
+    out!(
         "{} base poses; views: {} due, {} on time, {} late (max {:.3} s), {} not adopted, {} overtaken; max joint error at a view {:.4} rad",
         s.base_poses,
         v.due,
@@ -58,9 +59,9 @@ pub fn print_summary(s: &Summary) {
         v.max_q_err_rad
     );
     for m in &v.misses {
-        println!("  {m}");
+        out!("  {m}");
     }
-    println!(
+    out!(
         "plans: {} requested, {} adopted ({} pipelined), {} refused, {} late, {} over the {:.0} ms budget (wall clock), {} empty, {} skipped, {} replanned for a deviation",
         p.requests,
         p.adopted,
@@ -81,19 +82,23 @@ pub fn print_summary(s: &Summary) {
     } else {
         "the arm driver checks the setpoints it receives".to_string()
     };
-    println!(
+    out!(
         "safety: final mode {:?}, fault {:?}, {} ticks holding, {} odometry and {} joint states rejected; {arm}",
-        f.final_mode, f.fault, f.holding_ticks, f.odom_rejected, f.joints_rejected
+        f.final_mode,
+        f.fault,
+        f.holding_ticks,
+        f.odom_rejected,
+        f.joints_rejected
     );
     let show = |name: &str, p: &Option<lhvp_exec::telemetry::Percentiles>| match p {
-        Some(p) => println!("{name:>16}: {p}"),
-        None => println!("{name:>16}: none"),
+        Some(p) => out!("{name:>16}: {p}"),
+        None => out!("{name:>16}: none"),
     };
     show("tick compute", &s.timing.tick_compute);
     show("tick jitter", &s.timing.tick_jitter);
     show("planner", &s.timing.planner);
     show("over budget by", &s.timing.plan_over_budget);
-    println!(
+    out!(
         "coverage (the planner's own voxel model): planned {:.2}%, executed {:.2}%; {} ticks, {:.1} s simulated in {:.1} s",
         100.0 * s.coverage_voxel.planned,
         100.0 * s.coverage_voxel.executed,

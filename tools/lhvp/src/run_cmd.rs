@@ -1,6 +1,7 @@
 //! `lhvp run`: the executor on iceoryx2 and the real clock, its flags with
 //! a run file laid over them.
 
+use crate::output::out;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
@@ -150,7 +151,7 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
             a.init_timeout_s
         );
     }
-    println!(
+    out!(
         "run `{}` on {}/{} over iceoryx2 (prefix `{}`), {} Hz tick",
         method.name(),
         patrol.scene.scene.name,
@@ -158,19 +159,24 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         cfg.prefix,
         cfg.exec.tick_hz
     );
-    let (summary, lat) = run_executor(&patrol, &cfg, &stop, &mut |l| println!("{l}"))?;
+    let (summary, lat) = run_executor(&patrol, &cfg, &stop, &mut |sev, l| match sev {
+        lhvp_runtime::ipc::Severity::Warning => tracing::warn!("{l}"),
+        lhvp_runtime::ipc::Severity::Info => out!("{l}"),
+    })?;
     crate::printing::print_summary(&summary);
     if let Some(p) = lat.e2e_joint_state {
-        println!("{:>16}: {p}", "e2e joint state");
+        out!("{:>16}: {p}", "e2e joint state");
     }
     if let Some(p) = lat.e2e_odometry {
-        println!("{:>16}: {p}", "e2e odometry");
+        out!("{:>16}: {p}", "e2e odometry");
     }
-    println!(
+    out!(
         "wake-up: {}; {} deadline misses; {} tick records dropped",
-        lat.wakeup, lat.deadline_misses, lat.recording_dropped
+        lat.wakeup,
+        lat.deadline_misses,
+        lat.recording_dropped
     );
-    println!(
+    out!(
         "inputs: {} odometry and {} joint states rejected before the tick; writer restarts (resynchronised): odometry {}, joint state {}; {} receive errors",
         lat.rejected_odometry,
         lat.rejected_joint_state,
@@ -179,10 +185,10 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
         lat.receive_errors
     );
     if let Some(ms) = lat.driver_death_to_fault_ms {
-        println!("the arm driver died: Faulted {ms:.1} ms later");
+        out!("the arm driver died: Faulted {ms:.1} ms later");
     }
     if lat.faulted_at_ns > 0 {
-        println!(
+        out!(
             "fault brake: {} setpoints to rest in {} ms, {} after rest",
             lat.fault_brake_setpoints,
             lat.fault_to_rest_ms
@@ -194,10 +200,11 @@ pub fn run(a: &RunArgs, given: &BTreeSet<String>) -> Result<()> {
     if lat.exit_code == 0 {
         a.coverage.measure(&cfg.out, &patrol)?;
     }
-    println!("run folder {}", cfg.out.display());
-    println!(
+    out!("run folder {}", cfg.out.display());
+    out!(
         "stopped: {}; the arm braked to rest; exit {}",
-        lat.stop_cause, lat.exit_code
+        lat.stop_cause,
+        lat.exit_code
     );
     exit_with(lat.exit_code)
 }

@@ -1,5 +1,6 @@
 //! `lhvp scene info` and `lhvp scene render`.
 
+use crate::output::out;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
@@ -7,15 +8,22 @@ use lhvp_io::{Overlay, load_robot, load_scene, render_top_down};
 use lhvp_world::clearance::Occupancy2d;
 use lhvp_world::{AssetSource, Role, SurfaceSamples, VoxelGrid};
 
-pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
+pub fn info(scene_arg: &str, spacing_m: f64, json: bool) -> Result<()> {
+    crate::output::set_json(json);
     let loaded = load_scene(scene_arg)?;
     let scene = &loaded.scene;
-    println!("scene `{}` from {}", scene.name, loaded.file);
+    let mut doc = serde_json::json!({
+        "scene": scene.name,
+        "file": loaded.file,
+        "description": scene.description,
+    });
+    let (mut assets, mut targets, mut paths) = (Vec::new(), Vec::new(), Vec::new());
+    out!("scene `{}` from {}", scene.name, loaded.file);
     if !scene.description.is_empty() {
-        println!("  {}", scene.description);
+        out!("  {}", scene.description);
     }
-    println!();
-    println!("assets:");
+    out!();
+    out!("assets:");
     for a in &scene.assets {
         let kind = match &a.source {
             AssetSource::Procedural(k) => k.name().to_string(),
@@ -27,7 +35,19 @@ pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
         };
         let b = a.aabb();
         let open = a.open_parts();
-        println!(
+        if open > 0 {
+            tracing::warn!(
+                "{}: asset `{}` has {open} open parts (voxelized as shells)",
+                loaded.file,
+                a.name
+            );
+        }
+        assets.push(serde_json::json!({
+            "name": a.name, "role": role, "source": kind, "parts": a.parts.len(),
+            "triangles": a.triangle_count(), "open_parts": open,
+            "aabb_min": [b.min.x, b.min.y, b.min.z], "aabb_max": [b.max.x, b.max.y, b.max.z],
+        }));
+        out!(
             "  {:<14} {:<10} {:<20} {:>3} parts {:>6} tris  x {:>5.2}..{:>5.2} y {:>5.2}..{:>5.2} z {:>4.2}..{:>4.2}{}",
             a.name,
             role,
@@ -49,8 +69,8 @@ pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
     }
     let g = scene.grid;
     let gmax = g.max();
-    println!();
-    println!(
+    out!();
+    out!(
         "voxel grid: {} x {} x {} = {} voxels of {:.3} m over x {:.2}..{:.2} y {:.2}..{:.2} z {:.2}..{:.2}",
         g.dims[0],
         g.dims[1],
@@ -66,15 +86,24 @@ pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
     );
     let grid = VoxelGrid::from_scene(scene);
     let (free, obstacle, target) = grid.census();
-    println!("  free {free}, obstacle (floor included) {obstacle}, target {target}");
+    out!("  free {free}, obstacle (floor included) {obstacle}, target {target}");
+    doc["grid"] = serde_json::json!({
+        "dims": g.dims, "voxels": g.voxel_count(), "voxel_size_m": g.voxel_size_m,
+        "min": [g.min.x, g.min.y, g.min.z], "max": [gmax.x, gmax.y, gmax.z],
+        "free": free, "obstacle": obstacle, "target": target,
+    });
     let samples = SurfaceSamples::new(scene, 400.0, 0);
-    println!("target surfaces:");
+    out!("target surfaces:");
     for a in scene.targets() {
         let Some(id) = a.target_id else { continue };
         let r = grid.target_surface(id);
         let sr = &samples.target_ranges[id as usize];
         let area: f32 = a.parts.iter().map(|p| p.area()).sum();
-        println!(
+        targets.push(serde_json::json!({
+            "name": a.name, "target_id": id, "surface_voxels": r.end - r.start,
+            "surface_samples": sr.end - sr.start, "area_m2": area,
+        }));
+        out!(
             "  {:<14} {:>6} surface voxels  {:>6} surface samples (400 / m^2)  mesh area {:>6.2} m^2",
             a.name,
             r.end - r.start,
@@ -82,21 +111,36 @@ pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
             area
         );
     }
-    println!();
+    out!();
     let robot = load_robot(None)?;
     let half = [
         robot.base_footprint_m[0] / 2.0,
         robot.base_footprint_m[1] / 2.0,
     ];
     let occ = Occupancy2d::new(&grid, 0.05, robot.base_height_m as f32);
-    println!(
+    out!(
         "paths (poses every {spacing_m} m; clearance of a {:.2} x {:.2} m body up to {:.2} m):",
-        robot.base_footprint_m[0], robot.base_footprint_m[1], robot.base_height_m
+        robot.base_footprint_m[0],
+        robot.base_footprint_m[1],
+        robot.base_height_m
     );
     for p in &scene.paths {
         let poses = p.discretize(spacing_m);
         let (c, at) = occ.path_clearance(p, half, 0.05);
-        println!(
+        if c < 0.0 {
+            tracing::warn!(
+                "{}: path `{}`: the body collides at ({:.2}, {:.2})",
+                loaded.file,
+                p.name,
+                at.x_m,
+                at.y_m
+            );
+        }
+        paths.push(serde_json::json!({
+            "name": p.name, "length_m": p.length_m(), "poses": poses.len(),
+            "spacing_m": spacing_m, "clearance_m": c, "clearance_at": [at.x_m, at.y_m],
+        }));
+        out!(
             "  {:<10} {:>6.2} m, {:>3} poses, clearance {:>5.2} m at ({:.2}, {:.2}){}",
             p.name,
             p.length_m(),
@@ -107,6 +151,10 @@ pub fn info(scene_arg: &str, spacing_m: f64) -> Result<()> {
             if c < 0.0 { "  COLLIDES" } else { "" }
         );
     }
+    doc["assets"] = assets.into();
+    doc["targets"] = targets.into();
+    doc["paths"] = paths.into();
+    crate::output::json(&doc);
     Ok(())
 }
 
@@ -130,7 +178,7 @@ pub fn render(scene_arg: &str, out: &Path, path: Option<&str>, spacing_m: f64) -
         );
     }
     render_top_down(scene, &overlay, out)?;
-    println!("wrote {}", out.display());
+    out!("wrote {}", out.display());
     Ok(())
 }
 
@@ -159,8 +207,12 @@ pub fn generate(size_m: &[f32], assets: usize, seed: u64, out: &Path) -> Result<
             site.min_clearance_m
         );
     }
-    std::fs::write(out, &site.toml)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.display()))?;
+    std::fs::write(out, &site.toml).map_err(|e| {
+        crate::output::coded(
+            crate::output::Status::Failure,
+            format!("cannot write {}: {e}", out.display()),
+        )
+    })?;
     let loaded = load_scene(&out.to_string_lossy()).with_context(|| {
         format!(
             "wrote {}, but it does not load as a scene (voxel grids are dense today: a site this large needs a sparse one)",
@@ -185,7 +237,7 @@ pub fn generate(size_m: &[f32], assets: usize, seed: u64, out: &Path) -> Result<
     } else {
         format!("not checked on the voxel grid ({voxels} voxels)")
     };
-    println!(
+    out!(
         "wrote {}: {} assets in {} bands of {} cells, a {:.0} m serpentine patrol; clearance {:.2} m from the footprints (body half-diagonal {body:.2} m), {voxel_check}",
         out.display(),
         scene.assets.len(),

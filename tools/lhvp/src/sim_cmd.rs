@@ -1,5 +1,6 @@
 //! `lhvp sim` and `lhvp replay`.
 
+use crate::output::out;
 use crate::printing::{print_coverage, print_summary};
 use std::path::{Path, PathBuf};
 
@@ -50,6 +51,10 @@ pub struct SimArgs {
     coverage: CoverageArgs,
     #[command(flatten)]
     foxglove: crate::patrol_args::FoxgloveArgs,
+    /// Print one JSON document on stdout (the run folder and its summary.json); the text goes to
+    /// stderr.
+    #[arg(long)]
+    json: bool,
 }
 
 /// How the exact coverage of a run is measured.
@@ -87,13 +92,19 @@ impl CoverageArgs {
             sample_seed: 0,
         };
         let c = lhvp_eval::measure_run_folder(dir, &patrol.scene.scene, &patrol.robot.camera, spec)
-            .map_err(|e| anyhow::anyhow!("exact coverage: {e}"))?;
+            .map_err(|e| {
+                crate::output::coded(
+                    crate::output::Status::Failure,
+                    format!("exact coverage: {e}"),
+                )
+            })?;
         print_coverage(&c);
         Ok(())
     }
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
+    crate::output::set_json(a.json);
     let method = a.method.0;
     if !(100.0..=1000.0).contains(&a.tick_hz) {
         bail!("--tick-hz {}: allowed 100 ..= 1000", a.tick_hz);
@@ -128,7 +139,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
             method.name()
         ))
     });
-    println!(
+    out!(
         "sim `{}` on {}/{}: {} Hz tick, M = {}, W = {}, T_step = {} s, seed {}, {} sampler, {} transit frames, {} schedule, {}",
         method.name(),
         patrol.scene.scene.name,
@@ -152,22 +163,41 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
     print_summary(&summary);
     a.coverage.measure(&dir, &patrol)?;
-    println!("run folder {}", files.dir.display());
+    out!("run folder {}", files.dir.display());
     for f in &files.files {
-        println!(
+        out!(
             "  {}",
             f.file_name()
                 .map(|n| n.to_string_lossy())
                 .unwrap_or_default()
         );
     }
+    crate::output::json(&run_folder_json(&files.dir)?);
     if summary.safety.limit_violations > 0 {
-        bail!(
+        crate::output::check_failed!(
             "{} setpoints broke a limit on the mock arm",
             summary.safety.limit_violations
         );
     }
     Ok(())
+}
+
+/// A run folder for `--json`: where it is, its files, its summary.json.
+pub(crate) fn run_folder_json(dir: &Path) -> Result<serde_json::Value> {
+    let f = dir.join("summary.json");
+    let text = std::fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("reading {}", f.display()))?;
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .collect();
+    files.sort();
+    Ok(serde_json::json!({
+        "run_folder": dir.display().to_string(),
+        "files": files,
+        "summary": summary,
+    }))
 }
 
 /// Re-execute a recording's ticks and check every output is bit-identical.
@@ -182,28 +212,30 @@ pub fn replay(file: &Path, partial: bool) -> Result<()> {
         .iter()
         .map(|(k, v)| format!("{k}={v}"))
         .collect();
-    println!("{}: {}", file.display(), meta.join(" "));
+    out!("{}: {}", file.display(), meta.join(" "));
     if let Some(t) = &report.truncated {
-        println!("the recording ends early ({t}); the ticks before were replayed");
+        out!("the recording ends early ({t}); the ticks before were replayed");
     }
-    println!(
+    out!(
         "replayed {} ticks with {} plans: {} outputs differ",
-        report.ticks, report.plans, report.mismatches
+        report.ticks,
+        report.plans,
+        report.mismatches
     );
     if let Some(m) = report.first_mismatch {
-        bail!(
+        crate::output::check_failed!(
             "not bit-identical: first difference at tick {}, byte {} of its output",
             m.tick,
             m.byte
         );
     }
     if report.truncated.is_some() && !partial {
-        bail!(
+        crate::output::check_failed!(
             "{} ends early: the {} ticks before the cut are bit-identical, but the run is not all there (--partial accepts that)",
             file.display(),
             report.ticks
         );
     }
-    println!("bit-identical");
+    out!("bit-identical");
     Ok(())
 }

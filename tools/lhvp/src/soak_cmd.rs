@@ -128,7 +128,7 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
         );
     }
     if report.unexpected > 0 || report.violations > 0 || report.rss_growth_kib > a.flat_within_kib {
-        bail!("the soak failed: see {}", out.display());
+        crate::output::check_failed!("the soak failed: see {}", out.display());
     }
     Ok(())
 }

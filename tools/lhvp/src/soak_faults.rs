@@ -4,7 +4,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use lhvp_runtime::monotonic_ns;
 use lhvp_runtime::soak::{Injection, ProcessFault, rss_kib_of};
 use lhvp_runtime::supervise::{EXECUTOR, Procs};
@@ -50,7 +50,10 @@ pub(crate) fn run_faults(
             procs.shutdown();
             eprintln!("soak: interrupted by signal {sig}; the executor was stopped first");
             exit_with(128 + sig as i32)?;
-            bail!("interrupted by signal {sig}");
+            return Err(crate::output::with_code(
+                128 + sig as i32,
+                format!("interrupted by signal {sig}"),
+            ));
         }
         let now = t();
         if now >= next_rss && now < dead_from {
@@ -105,7 +108,7 @@ pub(crate) fn run_faults(
             {
                 procs.signal("mock-arm", Signal::CONT);
                 procs.shutdown();
-                bail!("{name} exited early ({st}) {now:.1} s into the soak");
+                crate::output::failed!("{name} exited early ({st}) {now:.1} s into the soak");
             }
         }
         if now > plan.span_s + 60.0 {

@@ -127,8 +127,12 @@ pub fn soak_real(
     let plan = plan_soak(real_s, scene, path, candidates, seed)?;
     let common = &plan.common;
     let dir = PathBuf::from("runs/soak-real");
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        crate::output::coded(
+            crate::output::Status::Failure,
+            format!("creating {}: {e}", dir.display()),
+        )
+    })?;
     let out = out.map_or_else(|| PathBuf::from("runs/soak-real.json"), Path::to_path_buf);
     let stop = stop_flag()?;
     let (watch, seen) = watch_status(&common.prefix, plan.start_ns)?;
@@ -180,7 +184,7 @@ pub fn soak_real(
         || report.arm_rejected > 0
         || report.rss_growth_kib > flat_within_kib
     {
-        bail!("the soak failed: see {}", out.display());
+        crate::output::check_failed!("the soak failed: see {}", out.display());
     }
     Ok(())
 }

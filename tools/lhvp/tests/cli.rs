@@ -163,8 +163,8 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
 
 #[test]
 fn a_users_error_is_its_message_and_causes_never_a_backtrace() {
-    // A file that is not there: the error, its cause, exit 1; no
-    // backtrace even when RUST_BACKTRACE asks for one.
+    // A file that is not there: the error, its cause, exit 2 (bad
+    // input); no backtrace even when RUST_BACKTRACE asks for one.
     for bt in ["0", "1", "full"] {
         let o = lhvp_cmd()
             .env("RUST_BACKTRACE", bt)
@@ -172,7 +172,7 @@ fn a_users_error_is_its_message_and_causes_never_a_backtrace() {
             .output()
             .unwrap_or_else(|e| panic!("cannot run lhvp: {e}"));
         let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "RUST_BACKTRACE={bt}: {err}");
+        assert_eq!(o.status.code(), Some(2), "RUST_BACKTRACE={bt}: {err}");
         assert!(
             err.starts_with("Error: ") && err.contains("/nonexistent/planner.toml"),
             "RUST_BACKTRACE={bt}: {err}"
@@ -1480,5 +1480,69 @@ fn scene_generate_writes_a_site_that_loads_with_a_clear_patrol() {
         );
         assert!(t.contains(needle), "`{needle}` missing: {t}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The exit statuses `--help` documents, each from a command that should
+/// give it; and `--json`: stdout is one JSON document, nothing else.
+#[test]
+fn each_exit_status_means_what_the_help_says_and_json_is_all_of_stdout() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-status-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let code = |args: &[&str]| lhvp(args).status.code();
+    // 2: usage, and input that is not what is allowed.
+    assert_eq!(code(&["sim", "--method", "nope"]), Some(2));
+    assert_eq!(code(&["sim", "--tick-hz", "5"]), Some(2));
+    assert_eq!(code(&["scene", "info", "/no/such/scene.toml"]), Some(2));
+    // 0, and one JSON document on stdout.
+    let run = dir.join("run");
+    let o = lhvp(&[
+        "sim",
+        "--candidates",
+        "100",
+        "--no-coverage",
+        "--json",
+        "--out",
+        &run.to_string_lossy(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("sim --json: {e}: {}", String::from_utf8_lossy(&o.stdout)));
+    assert_eq!(v["summary"]["runtime"], "sim", "{v}");
+    assert!(v["files"].as_array().is_some_and(|f| f.len() >= 7), "{v}");
+    for args in [
+        &["robot", "check", "--json"][..],
+        &["scene", "info", "triangle", "--json"][..],
+        &["plan", "--candidates", "50", "--json"][..],
+    ] {
+        let o = lhvp(args);
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&o.stdout)));
+        assert!(v.as_object().is_some_and(|m| m.len() >= 5), "{args:?}: {v}");
+    }
+    // 3: a check failed (a replay that is not bit-identical).
+    let rec = std::fs::read(run.join("recording.mcap")).unwrap_or_else(|e| panic!("{e}"));
+    let f = dir.join("tampered.mcap");
+    // The last byte of the 1000th tick's recorded output flipped.
+    rewrite_mcap(
+        &rec,
+        &f,
+        Box::new(|topic: &str, i: usize, data: &mut Vec<u8>| {
+            if topic == "/lhvp/tick"
+                && i == 1000
+                && let Some(b) = data.last_mut()
+            {
+                *b ^= 1;
+            }
+            true
+        }),
+    );
+    let o = lhvp(&["replay", &f.to_string_lossy()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(text(&o).contains("not bit-identical"), "{}", text(&o));
+    // A recording that is not one is bad input.
+    std::fs::write(&f, b"not an mcap file").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(code(&["replay", &f.to_string_lossy()]), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -280,7 +280,7 @@ fn the_real_clock_tick_allocates_nothing_and_makes_no_syscall_but_connecting_ove
         }
     };
     reset();
-    let r = run_executor(&patrol, &cfg, &stop, &mut |_| {});
+    let r = run_executor(&patrol, &cfg, &stop, &mut |_, _| {});
     let traced = trace.map(Trace::finish);
     let (arm, base) = mocks
         .join()

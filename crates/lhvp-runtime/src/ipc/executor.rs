@@ -22,7 +22,8 @@ use super::bridge::Bridge;
 use super::liveness::{self, Shared};
 use super::stop::{StopCheck, brake_out, stop_cause};
 use super::{
-    EXECUTOR_ROLE, PanicSite, RunConfig, RunLatency, StopCause, Wakeup, apply_realtime, ipc,
+    EXECUTOR_ROLE, PanicSite, RunConfig, RunLatency, Severity, StopCause, Wakeup, apply_realtime,
+    ipc,
 };
 use crate::clock::sleep_until_ns;
 use crate::patrol::{Patrol, PatrolRun, RunError, Setup, setup};
@@ -41,7 +42,7 @@ pub fn run_executor(
     patrol: &Patrol,
     cfg: &RunConfig,
     stop: &AtomicUsize,
-    log: &mut dyn FnMut(&str),
+    log: &mut dyn FnMut(Severity, &str),
 ) -> Result<(Summary, RunLatency), RunError> {
     cfg.realtime.validate()?;
     let st = setup(patrol, &cfg.exec, cfg.budget_fraction)?;
@@ -71,9 +72,10 @@ pub fn run_executor(
     let setpoint_rows = AtomicU64::new(0);
     let fox = crate::foxglove::FoxgloveParts::new(patrol, cfg.foxglove, cfg.foxglove_live)?;
     if let Some(port) = fox.live_port() {
-        log(&format!(
-            "Foxglove: ws://127.0.0.1:{port} (open it in Foxglove)"
-        ));
+        log(
+            Severity::Info,
+            &format!("Foxglove: ws://127.0.0.1:{port} (open it in Foxglove)"),
+        );
     }
     let mut rjob = recorder_job(patrol, cfg, &st, late_rx, &setpoint_rows)?;
     rjob.foxglove = fox.job(patrol);
@@ -129,16 +131,19 @@ pub fn run_executor(
 
         // Only the tick thread: the worker, recorder and watch threads were
         // started before, so they keep the default scheduler.
-        for line in apply_realtime(&cfg.realtime) {
-            log(&line);
+        for (sev, line) in apply_realtime(&cfg.realtime) {
+            log(sev, &line);
         }
         let s = bus.services();
-        log(&format!(
-            "waiting for the arm driver on `{}` (up to {} s) and the base on `{}`",
-            s.joint_state(),
-            cfg.init_timeout_s,
-            s.odometry()
-        ));
+        log(
+            Severity::Info,
+            &format!(
+                "waiting for the arm driver on `{}` (up to {} s) and the base on `{}`",
+                s.joint_state(),
+                cfg.init_timeout_s,
+                s.odometry()
+            ),
+        );
         // The loop, with anything that panics on the tick caught: the arm is
         // then braked from the last setpoint sent, without the state the
         // panic may have left half-updated.

@@ -26,7 +26,7 @@ use crate::summary::Runtime;
 pub use executor::run_executor;
 pub use latency::RunLatency;
 pub use mocks::{ArmReport, MockConfig, run_mock_arm, run_mock_base};
-pub use realtime::{RealTime, apply_realtime};
+pub use realtime::{RealTime, Severity, apply_realtime};
 pub use stop::StopCause;
 
 pub(crate) fn ipc(e: lhvp_msgs::IpcError) -> RunError {

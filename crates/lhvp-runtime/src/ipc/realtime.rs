@@ -45,30 +45,60 @@ impl RealTime {
     }
 }
 
+/// How much a line the runtime reports matters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Severity {
+    /// What it did.
+    Info,
+    /// Something asked for that it could not do, and went on without.
+    Warning,
+}
+
 /// Apply to the calling thread (memory locking to the process) what can be
-/// granted; what was asked and what was granted, one line each.
-pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
+/// granted; what was asked and what was granted, one line each, a warning
+/// where it was not.
+pub fn apply_realtime(rt: &RealTime) -> Vec<(Severity, String)> {
+    apply_realtime_lines(rt)
+        .into_iter()
+        .map(|(granted, l)| {
+            let sev = if granted {
+                Severity::Info
+            } else {
+                Severity::Warning
+            };
+            (sev, l)
+        })
+        .collect()
+}
+
+fn apply_realtime_lines(rt: &RealTime) -> Vec<(bool, String)> {
     let mut out = Vec::new();
     if rt.lock_memory {
         let r = rustix::mm::mlockall(
             rustix::mm::MlockAllFlags::CURRENT | rustix::mm::MlockAllFlags::FUTURE,
         );
         out.push(match r {
-            Ok(()) => "memory locking: granted".into(),
-            Err(e) => format!("memory locking: NOT granted ({e}); going on without it"),
+            Ok(()) => (true, "memory locking: granted".into()),
+            Err(e) => (
+                false,
+                format!("memory locking: NOT granted ({e}); going on without it"),
+            ),
         });
     } else {
-        out.push("memory locking: not requested".into());
+        out.push((true, "memory locking: not requested".into()));
     }
     if let Some(cpu) = rt.cpu {
         let mut set = rustix::thread::CpuSet::new();
         set.set(cpu);
         out.push(match rustix::thread::sched_setaffinity(None, &set) {
-            Ok(()) => format!("CPU pinning to {cpu}: granted"),
-            Err(e) => format!("CPU pinning to {cpu}: NOT granted ({e}); going on without it"),
+            Ok(()) => (true, format!("CPU pinning to {cpu}: granted")),
+            Err(e) => (
+                false,
+                format!("CPU pinning to {cpu}: NOT granted ({e}); going on without it"),
+            ),
         });
     } else {
-        out.push("CPU pinning: not requested".into());
+        out.push((true, "CPU pinning: not requested".into()));
     }
     match rt.fifo_priority {
         Some(p) => {
@@ -87,19 +117,25 @@ pub fn apply_realtime(rt: &RealTime) -> Vec<String> {
                     .map_err(|e| format!("{e:?}"))
                 });
             out.push(match r {
-                Ok(()) => format!("SCHED_FIFO priority {p} for the tick thread: granted"),
-                Err(e) => format!(
-                    "SCHED_FIFO priority {p}: NOT granted ({e}); going on with the default scheduler"
+                Ok(()) => (
+                    true,
+                    format!("SCHED_FIFO priority {p} for the tick thread: granted"),
+                ),
+                Err(e) => (
+                    false,
+                    format!(
+                        "SCHED_FIFO priority {p}: NOT granted ({e}); going on with the default scheduler"
+                    ),
                 ),
             });
         }
-        None => out.push("real-time scheduling: not requested".into()),
+        None => out.push((true, "real-time scheduling: not requested".into())),
     }
     // The tick's timer: no slack (the default lets a sleep end 50 µs late).
     out.push(
         match rustix::thread::set_current_timer_slack(std::num::NonZeroU64::new(1)) {
-            Ok(()) => "timer slack 1 ns: granted".into(),
-            Err(e) => format!("timer slack: NOT granted ({e})"),
+            Ok(()) => (true, "timer slack 1 ns: granted".into()),
+            Err(e) => (false, format!("timer slack: NOT granted ({e})")),
         },
     );
     out
