@@ -350,7 +350,144 @@ fn bad_poses_and_capsules() {
             "<geometry><mesh filename=\"upper_arm.stl\"/></geometry>",
         )],
     );
-    robot_err(&p, "robot.urdf", &["arm_link_sh1", "<mesh>", "capsule"]);
+    // A mesh the URDF names and no file holds: the link, the file, why.
+    robot_err(
+        &p,
+        "robot.urdf",
+        &[
+            "arm_link_sh1",
+            "collision mesh `upper_arm.stl`",
+            "cannot read",
+        ],
+    );
+    let mesh = |tag: &str, name: &str, extra: &str| {
+        spot_with(
+            tag,
+            &[
+                (
+                    "robot.urdf",
+                    "<geometry><cylinder radius=\"0.045\" length=\"0.34\"/></geometry>",
+                    &format!("<geometry><mesh filename=\"{name}\"/></geometry>"),
+                ),
+                ("robot.toml", "[base]", &format!("{extra}\n[base]")),
+            ],
+        )
+    };
+    let p = mesh("mesh-pkg", "package://nope/arm.stl", "");
+    robot_err(
+        &p,
+        "robot.urdf",
+        &[
+            "arm_link_sh1",
+            "package `nope`",
+            "[packages]",
+            "ROS_PACKAGE_PATH",
+        ],
+    );
+    let p = mesh("mesh-ply", "arm.ply", "");
+    std::fs::write(p.with_file_name("arm.ply"), "ply").unwrap_or_else(|e| panic!("{e}"));
+    robot_err(
+        &p,
+        "robot.urdf",
+        &["arm_link_sh1", "arm.ply", "STL, OBJ and DAE"],
+    );
+    let p = mesh("mesh-flat", "flat.obj", "");
+    std::fs::write(
+        p.with_file_name("flat.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    robot_err(
+        &p,
+        "robot.urdf",
+        &["arm_link_sh1", "flat.obj", "no solid convex hull"],
+    );
+    let p = mesh("mesh-garbage", "bad.stl", "");
+    std::fs::write(p.with_file_name("bad.stl"), [0u8; 90]).unwrap_or_else(|e| panic!("{e}"));
+    robot_err(&p, "robot.urdf", &["arm_link_sh1", "bad.stl"]);
+    // And one that resolves through [packages]: the link's shape is the
+    // mesh's convex hull, scaled as the URDF says.
+    let p = mesh(
+        "mesh-ok",
+        "package://mine/meshes/box.obj\" scale=\"0.5 0.5 0.5",
+        "[packages]\nmine = \"pkg\"\n",
+    );
+    let dir = p.with_file_name("pkg").join("meshes");
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let mut obj = String::new();
+    for i in 0..8 {
+        let c = |b: usize| if i >> b & 1 == 1 { 0.2 } else { -0.2 };
+        obj.push_str(&format!("v {} {} {}\n", c(0), c(1), c(2)));
+    }
+    obj.push_str("f 1 2 4\nf 5 6 8\nf 1 5 7\nf 3 4 8\n");
+    std::fs::write(dir.join("box.obj"), obj).unwrap_or_else(|e| panic!("{e}"));
+    let r = lhvp_io::load_robot(Some(&p)).unwrap_or_else(|e| panic!("{e}"));
+    let shapes = r.robot.collision.shapes();
+    let sh1 = r
+        .robot
+        .chain
+        .link_index("arm_link_sh1")
+        .unwrap_or_else(|| panic!("no arm_link_sh1"));
+    let hull = shapes
+        .iter()
+        .find(|s| s.link == sh1)
+        .unwrap_or_else(|| panic!("no shape for arm_link_sh1"));
+    match &hull.shape {
+        lhvp_kin::CollisionShape::ConvexHull { points, .. } => {
+            assert_eq!(points.len(), 8);
+            assert!(
+                points.iter().all(|p| p.amax() > 0.099 && p.amax() < 0.101),
+                "{points:?}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_bad_mount_is_named() {
+    let p = spot_with(
+        "mount-clash",
+        &[(
+            "robot.toml",
+            "[base]",
+            "[mount]\nframe = \"body\"\nxyz = [0.0, 0.0, 0.5]\n\n[base]",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["mount", "`body`", "already a link"]);
+    let p = spot_with(
+        "mount-range",
+        &[(
+            "robot.toml",
+            "[base]",
+            "[mount]\nframe = \"cart\"\nxyz = [0.0, 0.0, 50.0]\n\n[base]",
+        )],
+    );
+    robot_err(&p, "robot.toml", &["mount.xyz/rpy", "±10"]);
+}
+
+/// A vendor's description as published: example-robot-data's UR5 (its
+/// STL collision meshes named `package://example-robot-data/...`) loads
+/// by its robot.toml alone, every moving link a convex hull.
+#[test]
+fn a_vendor_urdf_with_mesh_collisions_loads_by_config_alone() {
+    let r = lhvp_io::load_robot(Some(&repo_root().join("hw/ur5/robot.toml")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.robot.dof(), 6);
+    assert_eq!(r.robot.chain.base_link(), "mobile_base");
+    let shapes = r.robot.collision.shapes();
+    assert_eq!(shapes.len(), 6);
+    for s in shapes {
+        let lhvp_kin::CollisionShape::ConvexHull { points, file } = &s.shape else {
+            panic!("{:?}", s.shape)
+        };
+        assert!(file.starts_with("package://example-robot-data/"), "{file}");
+        assert!(points.len() > 20, "{file}: {}", points.len());
+    }
+    // The mount: the URDF's base_link 0.5 m up on the mobile base.
+    let q = lhvp_kin::JointVec::zeros(6);
+    let poses = r.robot.chain.link_poses(&q);
+    assert!((poses[1].translation.vector.z - 0.5).abs() < 1e-12);
 }
 
 // ---------------------------------------------------------------- scenes

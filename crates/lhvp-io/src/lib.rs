@@ -11,6 +11,7 @@
 
 pub mod embedded;
 pub mod error;
+pub mod meshes;
 pub mod obj;
 pub mod planner;
 pub mod render;

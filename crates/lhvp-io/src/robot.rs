@@ -26,6 +26,24 @@ struct RawRobot {
     base: RawBase,
     #[serde(default)]
     collision: RawCollision,
+    /// `package://` names → directories, relative to this file.
+    #[serde(default)]
+    packages: BTreeMap<String, String>,
+    #[serde(default)]
+    mount: Option<RawMount>,
+}
+
+/// Where the URDF's `base_link` sits on the mobile base (a vendor's arm).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMount {
+    /// The mobile base's frame: base poses are given in it.
+    frame: String,
+    /// The URDF's `base_link` in it, metres.
+    xyz: [f64; 3],
+    /// ... and its roll, pitch, yaw, radians.
+    #[serde(default)]
+    rpy: [f64; 3],
 }
 
 #[derive(Deserialize)]
@@ -146,13 +164,11 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             },
         )
     };
-    if !(raw.collision.margin_m.is_finite() && (0.0..=1.0).contains(&raw.collision.margin_m)) {
+    let margin = raw.collision.margin_m;
+    if !(margin.is_finite() && (0.0..=1.0).contains(&margin)) {
         return Err(invalid(
             "collision.margin_m",
-            format!(
-                "{} is out of range; allowed 0 ..= 1 m",
-                raw.collision.margin_m
-            ),
+            format!("{margin} is out of range; allowed 0 ..= 1 m"),
         ));
     }
 
@@ -189,7 +205,7 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             )
         })
         .collect();
-    let spec = RobotSpec {
+    let mut spec = RobotSpec {
         base_link: raw.base_link,
         tip_link: raw.tip_link,
         dynamics,
@@ -205,8 +221,22 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             })
             .collect(),
         poses: raw.poses.into_iter().collect(),
+        meshes: Vec::new(),
+        mount: None,
     };
     let urdf = urdf_src.read_text()?;
+    spec.meshes = meshes_of(&urdf, &spec, src, &urdf_src, &raw.packages)?;
+    if let Some(m) = &raw.mount {
+        if !m
+            .xyz
+            .iter()
+            .chain(&m.rpy)
+            .all(|v| v.is_finite() && v.abs() <= 10.0)
+        {
+            return Err(invalid("mount.xyz/rpy", mount_range(m)));
+        }
+        spec.mount = Some((m.frame.clone(), lhvp_kin::iso_from_xyz_rpy(m.xyz, m.rpy)));
+    }
     let robot = Robot::from_urdf_str(&urdf, &spec).map_err(|e| {
         // Errors about limits belong to limits.toml, about the chain to the
         // URDF, about poses and capsules to the robot config.
@@ -223,13 +253,15 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             | M::BadOrigin { .. }
             | M::BadLimits { .. }
             | M::TooManyJoints { .. }
-            | M::MeshCollisionNeedsCapsule { .. } => urdf_src.display(),
+            | M::MeshCollisionNeedsCapsule { .. }
+            | M::DegenerateMesh { .. } => urdf_src.display(),
             // Which links make the chain, its capsules and poses: the robot config.
             M::UnknownLink { .. }
             | M::NoPath { .. }
             | M::NoJoints { .. }
             | M::NotInChain { .. }
             | M::BadCapsule { .. }
+            | M::MountClash { .. }
             | M::BadPose { .. } => file.clone(),
         };
         LoadError::new(owner, e)
@@ -273,4 +305,42 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
             camera_src.display(),
         ],
     })
+}
+
+fn mount_range(m: &RawMount) -> String {
+    format!(
+        "{:?} {:?}: allowed finite values within ±10 (m, rad)",
+        m.xyz, m.rpy
+    )
+}
+
+/// The collision meshes of the arm's moving links that no capsule
+/// replaces, read from the files the URDF names.
+fn meshes_of(
+    urdf: &str,
+    spec: &RobotSpec,
+    src: &Source,
+    urdf_src: &Source,
+    packages: &BTreeMap<String, String>,
+) -> Result<lhvp_kin::MeshVertices, LoadError> {
+    // A URDF that does not parse or has no such chain: the model's own
+    // error says so when the robot is built.
+    let Ok(parsed) = urdf_rs::read_from_string(urdf) else {
+        return Ok(Vec::new());
+    };
+    let Ok(chain) = lhvp_kin::Chain::from_urdf(&parsed, &spec.base_link, &spec.tip_link) else {
+        return Ok(Vec::new());
+    };
+    let links: Vec<&str> = chain
+        .links()
+        .iter()
+        .filter(|l| l.after_joint.is_some() && !spec.capsules.iter().any(|c| c.link == l.name))
+        .map(|l| l.name.as_str())
+        .collect();
+    let dir = match src {
+        Source::File(p) => p.parent(),
+        Source::Embedded(_) => None,
+    };
+    let packages = crate::meshes::Packages::new(packages, dir);
+    crate::meshes::collision_meshes(&parsed, &links, urdf_src, &packages)
 }

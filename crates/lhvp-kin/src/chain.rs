@@ -181,13 +181,37 @@ pub enum ModelError {
         /// What is allowed.
         allowed: &'static str,
     },
-    /// An arm link has only mesh collision geometry and no capsule in config.
+    /// An arm link's collision is a mesh whose vertices were not given
+    /// (lhvp-io loads them from the file the URDF names).
     #[error(
-        "link `{link}` has only <mesh> collision geometry, which lhvp-kin does not load; give it a capsule in the robot config ([[collision.capsule]] link = \"{link}\")"
+        "link `{link}`: collision mesh `{file}` was not loaded; make it resolvable (robot config [packages], ROS_PACKAGE_PATH, a path relative to the URDF) or give the link a capsule ([[collision.capsule]] link = \"{link}\")"
     )]
     MeshCollisionNeedsCapsule {
         /// Link name.
         link: String,
+        /// The mesh file, as the URDF names it.
+        file: String,
+    },
+    /// The mount's frame is a link of the URDF already.
+    #[error(
+        "mount: its frame `{root}` is already a link of the URDF; name the mobile base's frame otherwise"
+    )]
+    MountClash {
+        /// The frame.
+        root: String,
+    },
+    /// A collision mesh whose convex hull is degenerate (flat, or fewer
+    /// than four points).
+    #[error(
+        "link `{link}`: collision mesh `{file}` has no solid convex hull ({vertices} vertices)"
+    )]
+    DegenerateMesh {
+        /// Link name.
+        link: String,
+        /// The mesh file.
+        file: String,
+        /// Its vertex count.
+        vertices: usize,
     },
     /// A named configuration is malformed.
     #[error("pose `{name}`: {reason}")]
@@ -391,6 +415,28 @@ impl Chain {
             tail: acc,
             links,
         })
+    }
+
+    /// The chain mounted on another frame: `root` is its new base link,
+    /// and the old base sits at `mount` in it (a vendor's arm URDF on a
+    /// mobile base, the base poses given in `root`).
+    pub fn mounted(mut self, root: &str, mount: Iso3) -> Self {
+        self.pre[0] = mount * self.pre[0];
+        for l in &mut self.links {
+            if l.after_joint.is_none() {
+                l.offset = mount * l.offset;
+            }
+        }
+        self.links.insert(
+            0,
+            ChainLink {
+                name: root.to_string(),
+                after_joint: None,
+                offset: Iso3::identity(),
+            },
+        );
+        self.base_link = root.to_string();
+        self
     }
 
     /// Number of movable joints.

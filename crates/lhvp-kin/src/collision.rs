@@ -36,6 +36,17 @@ pub enum CollisionShape {
         /// Radius, metres.
         radius: f64,
     },
+    /// The convex hull of a collision mesh.
+    ConvexHull {
+        /// The hull's vertices, metres (the URDF's scale applied).
+        points: Vec<Vec3>,
+        /// The mesh file, as the URDF names it.
+        file: String,
+    },
+}
+
+fn parry_points(points: &[Vec3]) -> Vec<parry3d::math::Vector> {
+    points.iter().map(crate::math::to_parry_vec).collect()
 }
 
 impl CollisionShape {
@@ -85,6 +96,13 @@ impl CollisionShape {
                         Iso3::identity(),
                     );
                 }
+                Self::ConvexHull { points, .. } => {
+                    // Checked solid when built (ArmCollision::new).
+                    let pts = parry_points(points);
+                    let s = SharedShape::round_convex_hull(&pts, m)
+                        .unwrap_or_else(|| SharedShape::ball(m));
+                    return (s, Iso3::identity());
+                }
             }
         }
         match self {
@@ -110,6 +128,11 @@ impl CollisionShape {
                     crate::math::to_parry_vec(b),
                     *radius as f32,
                 ),
+                Iso3::identity(),
+            ),
+            Self::ConvexHull { points, .. } => (
+                SharedShape::convex_hull(&parry_points(points))
+                    .unwrap_or_else(|| SharedShape::ball(1e-6)),
                 Iso3::identity(),
             ),
         }
@@ -139,6 +162,81 @@ pub struct CapsuleSpec {
     /// Radius, metres.
     pub radius_m: f64,
 }
+
+/// The convex hull of the mesh `file` (its vertices in `meshes`) scaled by
+/// `scale`, for link `link`.
+fn hull(
+    link: &str,
+    file: &str,
+    scale: Option<[f64; 3]>,
+    meshes: &[(String, Vec<[f64; 3]>)],
+) -> Result<CollisionShape, ModelError> {
+    let Some((_, vertices)) = meshes.iter().find(|(f, _)| f == file) else {
+        return Err(ModelError::MeshCollisionNeedsCapsule {
+            link: link.to_string(),
+            file: file.to_string(),
+        });
+    };
+    let s = scale.unwrap_or([1.0; 3]);
+    if !s.iter().all(|v| v.is_finite() && *v != 0.0) {
+        return Err(ModelError::BadShape {
+            link: link.to_string(),
+            field: "mesh scale",
+            value: s
+                .iter()
+                .copied()
+                .find(|v| !(v.is_finite() && *v != 0.0))
+                .unwrap_or(0.0),
+        });
+    }
+    let pts: Vec<parry3d::math::Vector> = vertices
+        .iter()
+        .filter(|v| v.iter().all(|c| c.is_finite()))
+        .map(|v| {
+            parry3d::math::Vector::new(
+                (v[0] * s[0]) as f32,
+                (v[1] * s[1]) as f32,
+                (v[2] * s[2]) as f32,
+            )
+        })
+        .collect();
+    let degenerate = || ModelError::DegenerateMesh {
+        link: link.to_string(),
+        file: file.to_string(),
+        vertices: vertices.len(),
+    };
+    if pts.len() < 4 {
+        return Err(degenerate());
+    }
+    let (hull, tris) = parry3d::transformation::convex_hull(&pts);
+    let points: Vec<Vec3> = hull
+        .iter()
+        .map(|p| Vec3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
+        .collect();
+    // Its volume, from its triangles (a flat mesh has none: under a cubic
+    // millimetre is no solid).
+    let volume: f64 = tris
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| points[i as usize]);
+            a.dot(&b.cross(&c)) / 6.0
+        })
+        .sum();
+    if points.len() < 4
+        || volume.abs() < 1e-9
+        || SharedShape::convex_hull(&parry_points(&points)).is_none()
+    {
+        return Err(degenerate());
+    }
+    Ok(CollisionShape::ConvexHull {
+        points,
+        file: file.to_string(),
+    })
+}
+
+/// Vertices of collision meshes, by the file name the URDF gives, in the
+/// mesh's own units.
+pub type MeshVertices = Vec<(String, Vec<[f64; 3]>)>;
 
 /// The collision geometry of every link that a joint of the chain moves.
 #[derive(Clone)]
@@ -171,10 +269,14 @@ impl ArmCollision {
     /// Shapes of the moving links of `chain`: the link's URDF `<collision>`
     /// primitives, replaced by the config capsules where config gives any for
     /// that link (so a user can override coarse or mesh geometry).
+    ///
+    /// A `<mesh>` becomes the convex hull of its vertices (`meshes`, by the
+    /// file name the URDF gives, scaled as the URDF says).
     pub fn new(
         robot: &urdf_rs::Robot,
         chain: &Chain,
         capsules: &[CapsuleSpec],
+        meshes: &[(String, Vec<[f64; 3]>)],
     ) -> Result<Self, ModelError> {
         let moving: Vec<usize> = chain
             .links()
@@ -238,7 +340,6 @@ impl ArmCollision {
             let Some(link) = robot.links.iter().find(|l| &l.name == name) else {
                 continue;
             };
-            let mut saw_mesh = false;
             for col in &link.collision {
                 let local = iso_from_xyz_rpy(col.origin.xyz.0, col.origin.rpy.0);
                 use urdf_rs::Geometry as G;
@@ -266,9 +367,8 @@ impl ArmCollision {
                             radius: positive(name, "capsule radius", *radius)?,
                         }
                     }
-                    G::Mesh { .. } => {
-                        saw_mesh = true;
-                        continue;
+                    G::Mesh { filename, scale } => {
+                        hull(name, filename, scale.map(|s| s.0), meshes)?
                     }
                 };
                 shapes.push(LinkCollision {
@@ -276,9 +376,6 @@ impl ArmCollision {
                     local,
                     shape,
                 });
-            }
-            if saw_mesh && !shapes.iter().any(|s| s.link == li) {
-                return Err(ModelError::MeshCollisionNeedsCapsule { link: name.clone() });
             }
         }
         let parry = shapes
@@ -361,7 +458,7 @@ mod tests {
         let chain = Chain::from_urdf(&robot, "base", "hand").unwrap_or_else(|e| panic!("{e}"));
         // The hand's collision is a mesh: without a capsule it is an error.
         assert!(matches!(
-            ArmCollision::new(&robot, &chain, &[]),
+            ArmCollision::new(&robot, &chain, &[], &[]),
             Err(ModelError::MeshCollisionNeedsCapsule { .. })
         ));
         let capsule = CapsuleSpec {
@@ -370,7 +467,27 @@ mod tests {
             b: [0.1, 0.0, 0.0],
             radius_m: 0.03,
         };
-        let arm = ArmCollision::new(&robot, &chain, &[capsule]).unwrap_or_else(|e| panic!("{e}"));
+        // The same mesh, loaded: its convex hull, scaled as the URDF says
+        // (1 here), in the hand's frame; a flat one is refused.
+        let cube: Vec<[f64; 3]> = (0..8)
+            .map(|i| {
+                let c = |b: usize| if i >> b & 1 == 1 { 0.04 } else { -0.04 };
+                [c(0) + 0.04, c(1), c(2)]
+            })
+            .collect();
+        let meshed = ArmCollision::new(&robot, &chain, &[], &[("hand.stl".into(), cube)])
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(matches!(
+            &meshed.shapes()[1].shape,
+            CollisionShape::ConvexHull { points, file } if points.len() == 8 && file == "hand.stl"
+        ));
+        let flat = vec![[0.0; 3], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]];
+        assert!(matches!(
+            ArmCollision::new(&robot, &chain, &[], &[("hand.stl".into(), flat)]),
+            Err(ModelError::DegenerateMesh { .. })
+        ));
+        let arm =
+            ArmCollision::new(&robot, &chain, &[capsule], &[]).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(arm.shapes().len(), 2);
 
         let obstacle = parry3d::shape::Cuboid::new(parry3d::math::Vector::new(0.05, 0.05, 0.05));
@@ -397,6 +514,26 @@ mod tests {
             !collides_at(0.0, [0.25, 0.0, 0.2]),
             "cylinder must lie along x, not z"
         );
+        // The hull: the hand's 8 cm cube at 0.5 .. 0.58 m along x.
+        let hull_hits = |at: [f32; 3]| {
+            let q = JointVec::from_slice(&[0.0]).unwrap_or(JointVec::zeros(1));
+            let mut frames = [Iso3::identity(); MAX_DOF];
+            chain.joint_frames(&q, &mut frames);
+            let p = parry3d::math::Pose::from_translation(parry3d::math::Vector::new(
+                at[0], at[1], at[2],
+            ));
+            let small = parry3d::shape::Ball::new(0.005);
+            let mut any = false;
+            meshed.for_each_in_world(&chain, &frames, &Iso3::identity(), |i, shape, pose| {
+                any |= i == 1
+                    && query::intersection_test(pose, shape.as_ref(), &p, &small)
+                        .is_ok_and(|r| r.intersecting);
+            });
+            any
+        };
+        assert!(hull_hits([0.55, 0.03, 0.03]));
+        assert!(!hull_hits([0.55, 0.06, 0.0]));
+        assert!(!hull_hits([0.62, 0.0, 0.0]));
         // Turned 90°, the arm lies along +y.
         assert!(collides_at(std::f64::consts::FRAC_PI_2, [0.0, 0.3, 0.0]));
         assert!(!collides_at(std::f64::consts::FRAC_PI_2, [0.3, 0.0, 0.0]));

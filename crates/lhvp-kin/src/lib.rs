@@ -23,9 +23,9 @@ pub mod robot;
 pub mod tvp;
 
 pub use chain::{Chain, ChainLink, Joint, JointKind, ModelError};
-pub use collision::{ArmCollision, CapsuleSpec, CollisionShape, LinkCollision};
+pub use collision::{ArmCollision, CapsuleSpec, CollisionShape, LinkCollision, MeshVertices};
 pub use ik::{IkError, IkParams, IkSolution, IkSolver};
 pub use limits::{JointDynamics, JointLimits};
-pub use math::{Iso3, JointVec, MAX_DOF, UnitQuat, Vec3};
+pub use math::{Iso3, JointVec, MAX_DOF, UnitQuat, Vec3, iso_from_xyz_rpy};
 pub use robot::{Robot, RobotSpec};
 pub use tvp::{jerk_reach_rad, tvp_reach_rad};

@@ -5,7 +5,7 @@ use crate::chain::{Chain, ModelError};
 use crate::collision::{ArmCollision, CapsuleSpec};
 use crate::ik::IkSolver;
 use crate::limits::{JointDynamics, JointLimits};
-use crate::math::JointVec;
+use crate::math::{Iso3, JointVec};
 
 /// What the robot config adds to the URDF.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -20,6 +20,13 @@ pub struct RobotSpec {
     pub capsules: Vec<CapsuleSpec>,
     /// Named configurations (e.g. `stow`), joint values in chain order.
     pub poses: Vec<(String, Vec<f64>)>,
+    /// Vertices of the collision meshes the URDF names, by the file name
+    /// as the URDF writes it, in the mesh's own units (before the URDF's
+    /// scale).
+    pub meshes: crate::collision::MeshVertices,
+    /// Where the URDF's `base_link` sits on the frame base poses are given
+    /// in, and that frame's name (a vendor's arm on a mobile base).
+    pub mount: Option<(String, Iso3)>,
 }
 
 /// The robot model lhvp plans and moves with.
@@ -41,7 +48,13 @@ impl Robot {
         let parsed = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf {
             message: e.to_string(),
         })?;
-        let chain = Chain::from_urdf(&parsed, &spec.base_link, &spec.tip_link)?;
+        let mut chain = Chain::from_urdf(&parsed, &spec.base_link, &spec.tip_link)?;
+        if let Some((root, mount)) = &spec.mount {
+            if parsed.links.iter().any(|l| &l.name == root) {
+                return Err(ModelError::MountClash { root: root.clone() });
+            }
+            chain = chain.mounted(root, *mount);
+        }
         let joint_names = || {
             chain
                 .joints()
@@ -85,7 +98,7 @@ impl Robot {
                 dynamics: *d,
             });
         }
-        let collision = ArmCollision::new(&parsed, &chain, &spec.capsules)?;
+        let collision = ArmCollision::new(&parsed, &chain, &spec.capsules, &spec.meshes)?;
         let mut poses = Vec::new();
         for (name, values) in &spec.poses {
             if values.len() != chain.dof() {

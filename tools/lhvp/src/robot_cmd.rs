@@ -92,10 +92,11 @@ pub fn check(config: Option<&Path>, json: bool) -> Result<()> {
     );
     let mut collision = Vec::new();
     for s in shapes {
-        out!("  {:<22} {:?}", chain.links()[s.link].name, s.shape);
+        let shape = shape_text(&s.shape);
+        out!("  {:<22} {shape}", chain.links()[s.link].name);
         collision.push(serde_json::json!({
             "link": chain.links()[s.link].name,
-            "shape": format!("{:?}", s.shape),
+            "shape": shape,
         }));
     }
     doc["joints"] = joints.into();
@@ -193,4 +194,29 @@ fn print_poses(robot: &lhvp_kin::Robot) -> Vec<serde_json::Value> {
         );
     }
     poses_json
+}
+
+/// A collision shape in a line: a primitive's fields, a hull's size.
+fn shape_text(s: &lhvp_kin::CollisionShape) -> String {
+    match s {
+        lhvp_kin::CollisionShape::ConvexHull { points, file } => {
+            let (mut lo, mut hi) = (
+                lhvp_kin::Vec3::repeat(f64::MAX),
+                lhvp_kin::Vec3::repeat(f64::MIN),
+            );
+            for p in points {
+                lo = lo.inf(p);
+                hi = hi.sup(p);
+            }
+            let e = hi - lo;
+            format!(
+                "convex hull of {} vertices, {:.3} x {:.3} x {:.3} m, from {file}",
+                points.len(),
+                e.x,
+                e.y,
+                e.z
+            )
+        }
+        other => format!("{other:?}"),
+    }
 }

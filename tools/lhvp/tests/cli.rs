@@ -1546,3 +1546,50 @@ fn each_exit_status_means_what_the_help_says_and_json_is_all_of_stdout() {
     assert_eq!(code(&["replay", &f.to_string_lossy()]), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A vendor's arm description with mesh collisions (hw/ur5: example-robot-
+/// data's UR5) by its config alone: `robot check` prints its convex
+/// hulls, and `plan` and `sim` run with it.
+#[test]
+fn a_vendor_urdf_with_mesh_collisions_plans_and_runs() {
+    let robot = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../hw/ur5/robot.toml");
+    let robot = robot.to_string_lossy();
+    let o = lhvp(&["robot", "check", "--robot", &robot]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let hulls = text(&o)
+        .lines()
+        .filter(|l| l.contains("convex hull of") && l.contains("package://example-robot-data/"))
+        .count();
+    assert_eq!(hulls, 6, "{}", text(&o));
+    let o = lhvp(&["plan", "--robot", &robot, "--candidates", "200", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let views = v["views"].as_array().map_or(0, Vec::len);
+    assert!(views > 10, "{v}");
+    assert!(
+        v["coverage_pct_planner_model"].as_f64().unwrap_or(0.0) > 10.0,
+        "{v}"
+    );
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-ur5-{}", std::process::id()));
+    let o = lhvp(&[
+        "sim",
+        "--robot",
+        &robot,
+        "--candidates",
+        "200",
+        "--no-coverage",
+        "--json",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: serde_json::Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    assert_eq!(v["summary"]["safety"]["limit_violations"], 0, "{v}");
+    assert!(
+        v["summary"]["views"]["due"].as_u64().unwrap_or(0) > 10,
+        "{v}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
