@@ -2,7 +2,6 @@
 //! embedded, so a machine without fonts draws the same picture).
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
 use plotters::prelude::*;
 
@@ -15,14 +14,7 @@ pub struct Series {
 }
 
 fn fonts() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
-    });
+    lhvp_io::render::register_fonts();
 }
 
 fn draw<DB: DrawingBackend>(

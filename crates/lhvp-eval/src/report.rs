@@ -1014,6 +1014,9 @@ pub fn study_plots(
             }
             for r in &runs {
                 let c = method_colour(r.spec.method);
+                overlay
+                    .legend
+                    .push((format!("{} (footprint, gaze)", r.spec.method), c));
                 for f in &r.footprints {
                     overlay.polygons.push((f.clone(), c));
                 }

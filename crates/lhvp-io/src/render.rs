@@ -1,6 +1,7 @@
 //! Top-down pictures of a scene (PNG or SVG): asset footprints shaded by
 //! height, base paths, their discretized poses, and overlays such as an
-//! executed camera path.
+//! executed camera path; axes in metres, a scale bar, and a legend of the
+//! targets, the paths and the overlay's entries.
 
 use std::path::Path;
 
@@ -11,17 +12,34 @@ use lhvp_world::{Pose2, Role, Scene};
 
 use crate::error::{LoadError, LoadErrorKind};
 
-/// Colour of path `i`, and of target `i`.
+/// Colour of target `i`: light, so that the saturated colours drawn over
+/// the scene (paths, methods) stand out from every one of them.
 const PALETTE: [Rgb; 8] = [
-    (31, 119, 180),
-    (255, 127, 14),
-    (44, 160, 44),
-    (214, 39, 40),
-    (148, 103, 189),
-    (140, 86, 75),
-    (227, 119, 194),
-    (23, 190, 207),
+    (141, 211, 199),
+    (237, 201, 72),
+    (190, 186, 218),
+    (251, 128, 114),
+    (128, 177, 211),
+    (253, 180, 98),
+    (179, 222, 105),
+    (252, 205, 229),
 ];
+
+/// Colour of path `i`: dark, unlike any target's.
+const PATH_PALETTE: [Rgb; 4] = [(40, 40, 40), (128, 0, 128), (0, 100, 100), (140, 70, 0)];
+
+/// Register the font the pictures' text is drawn in (DejaVu Sans, built
+/// in), once.
+pub fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
 
 /// An sRGB colour.
 pub type Rgb = (u8, u8, u8);
@@ -32,8 +50,8 @@ pub type Polyline = Vec<[f64; 2]>;
 /// Extra things to draw over the scene.
 #[derive(Clone, Debug, Default)]
 pub struct Overlay {
-    /// Base paths to draw with their discretized poses (the path index picks
-    /// the colour).
+    /// Base paths to draw with their discretized poses (each its own
+    /// colour, in order).
     pub paths: Vec<(usize, Vec<Pose2>)>,
     /// Filled polygons in the floor plane, metres, with a colour: drawn
     /// translucent, under the polylines and points.
@@ -42,22 +60,40 @@ pub struct Overlay {
     pub polylines: Vec<(Polyline, Rgb)>,
     /// Points, metres, with a colour.
     pub points: Vec<([f64; 2], Rgb)>,
+    /// What the overlay's colours mean, for the legend.
+    pub legend: Vec<(String, Rgb)>,
 }
+
+/// Left and bottom margins (axis labels), top margin, legend width, px.
+const LEFT: i32 = 56;
+const BOTTOM: i32 = 40;
+const TOP: i32 = 16;
+const LEGEND_W: i32 = 260;
 
 struct View {
     min: [f32; 2],
     scale: f32,
     height: i32,
-    margin: i32,
 }
 
 impl View {
     fn px(&self, x: f32, y: f32) -> (i32, i32) {
         (
-            self.margin + ((x - self.min[0]) * self.scale) as i32,
-            self.height - self.margin - ((y - self.min[1]) * self.scale) as i32,
+            LEFT + ((x - self.min[0]) * self.scale) as i32,
+            self.height - BOTTOM - ((y - self.min[1]) * self.scale) as i32,
         )
     }
+}
+
+/// A round step for ticks and the scale bar: about a tenth of `span_m`.
+fn nice_step(span_m: f32) -> f32 {
+    let raw = (span_m / 8.0).max(1e-3);
+    let p = 10f32.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|k| k * p)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * p)
 }
 
 fn io_err(out: &Path, e: impl std::fmt::Display) -> LoadError {
@@ -70,16 +106,16 @@ pub fn render_top_down(scene: &Scene, overlay: &Overlay, out: &Path) -> Result<(
     let gmax = g.max();
     let w_m = gmax.x - g.min.x;
     let h_m = gmax.y - g.min.y;
-    let width = 1000u32;
-    let margin = 20i32;
-    let scale = (width as f32 - 2.0 * margin as f32) / w_m;
-    let height = (h_m * scale) as u32 + 2 * margin as u32;
+    let plot_w = 1000u32;
+    let scale = (plot_w as f32 - LEFT as f32 - 16.0) / w_m;
+    let width = plot_w + LEGEND_W as u32;
+    let height = ((h_m * scale) as u32 + (TOP + BOTTOM) as u32).max(360);
     let view = View {
         min: [g.min.x, g.min.y],
         scale,
         height: height as i32,
-        margin,
     };
+    register_fonts();
     let ext = out
         .extension()
         .and_then(|e| e.to_str())
@@ -137,6 +173,7 @@ fn draw<DB: DrawingBackend>(
         [v.px(g.min.x, gmax.y), v.px(gmax.x, g.min.y)],
         RGBColor(120, 120, 120),
     ))?;
+    axes(area, scene, v)?;
 
     // Asset triangles, low first, lighter when higher.
     struct Tri {
@@ -178,11 +215,11 @@ fn draw<DB: DrawingBackend>(
     }
 
     // Paths and poses.
-    for (pi, poses) in &overlay.paths {
+    for (k, (pi, poses)) in overlay.paths.iter().enumerate() {
         let Some(path) = scene.paths.get(*pi) else {
             continue;
         };
-        let c = PALETTE[*pi % PALETTE.len()];
+        let c = PATH_PALETTE[k % PATH_PALETTE.len()];
         let color = RGBColor(c.0, c.1, c.2);
         let pts: Vec<(i32, i32)> = path
             .points_m
@@ -224,6 +261,121 @@ fn draw<DB: DrawingBackend>(
             2,
             RGBColor(c.0, c.1, c.2).filled(),
         ))?;
+    }
+    scale_bar(area, scene, v)?;
+    legend(area, scene, overlay, v)
+}
+
+/// Ticks and labels in metres along the bottom and the left edge.
+fn axes<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scene: &Scene,
+    v: &View,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let g = scene.grid;
+    let gmax = g.max();
+    let step = nice_step((gmax.x - g.min.x).max(gmax.y - g.min.y));
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let label = |t: f32| {
+        if step >= 1.0 {
+            format!("{t:.0}")
+        } else {
+            format!("{t:.1}")
+        }
+    };
+    let mut t = (g.min.x / step).ceil() * step;
+    while t <= gmax.x + 1e-4 {
+        let (x, y) = v.px(t, g.min.y);
+        area.draw(&PathElement::new(vec![(x, y), (x, y + 5)], BLACK))?;
+        area.draw(&Text::new(label(t), (x - 8, y + 8), font.clone()))?;
+        t += step;
+    }
+    let mut t = (g.min.y / step).ceil() * step;
+    while t <= gmax.y + 1e-4 {
+        let (x, y) = v.px(g.min.x, t);
+        area.draw(&PathElement::new(vec![(x - 5, y), (x, y)], BLACK))?;
+        area.draw(&Text::new(label(t), (x - 40, y - 7), font.clone()))?;
+        t += step;
+    }
+    let (x0, y0) = v.px(g.min.x, g.min.y);
+    let (x1, _) = v.px(gmax.x, g.min.y);
+    area.draw(&Text::new("x (m)", ((x0 + x1) / 2, y0 + 24), font.clone()))?;
+    area.draw(&Text::new("y (m)", (4, TOP), font))?;
+    Ok(())
+}
+
+/// A bar of a round length in the bottom-left corner, labelled.
+fn scale_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scene: &Scene,
+    v: &View,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let g = scene.grid;
+    let gmax = g.max();
+    let len = nice_step((gmax.x - g.min.x).max(gmax.y - g.min.y));
+    let (x0, y0) = v.px(g.min.x, g.min.y);
+    let (x0, y0) = (x0 + 12, y0 - 14);
+    let x1 = x0 + (len * v.scale) as i32;
+    area.draw(&Rectangle::new(
+        [(x0, y0 - 3), (x1, y0 + 3)],
+        BLACK.filled(),
+    ))?;
+    area.draw(&Text::new(
+        if len >= 1.0 {
+            format!("{len:.0} m")
+        } else {
+            format!("{:.0} cm", len * 100.0)
+        },
+        (x1 + 6, y0 - 7),
+        ("sans-serif", 13).into_font().color(&BLACK),
+    ))?;
+    Ok(())
+}
+
+/// The targets' colours, obstacles, the paths drawn and the overlay's own
+/// entries, right of the map.
+fn legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scene: &Scene,
+    overlay: &Overlay,
+    v: &View,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let g = scene.grid;
+    let (x, _) = v.px(g.max().x, g.min.y);
+    let x = x + 16;
+    let mut y = TOP + 4;
+    let font = ("sans-serif", 13).into_font().color(&BLACK);
+    let mut entries: Vec<(String, Rgb, bool)> = Vec::new();
+    for a in scene.assets.iter().filter(|a| a.role == Role::Target) {
+        if let Some(id) = a.target_id {
+            entries.push((a.name.clone(), PALETTE[id as usize % PALETTE.len()], false));
+        }
+    }
+    if scene.assets.iter().any(|a| a.role != Role::Target) {
+        entries.push(("obstacle".into(), (110, 110, 110), false));
+    }
+    for (k, (pi, _)) in overlay.paths.iter().enumerate() {
+        if let Some(p) = scene.paths.get(*pi) {
+            entries.push((
+                format!("path {} and its poses", p.name),
+                PATH_PALETTE[k % PATH_PALETTE.len()],
+                true,
+            ));
+        }
+    }
+    entries.extend(overlay.legend.iter().map(|(n, c)| (n.clone(), *c, true)));
+    for (name, c, line) in entries {
+        let colour = RGBColor(c.0, c.1, c.2);
+        if line {
+            area.draw(&PathElement::new(
+                vec![(x, y + 7), (x + 18, y + 7)],
+                colour.stroke_width(3),
+            ))?;
+        } else {
+            area.draw(&Rectangle::new([(x, y), (x + 18, y + 14)], colour.filled()))?;
+        }
+        area.draw(&Text::new(name, (x + 26, y), font.clone()))?;
+        y += 20;
     }
     Ok(())
 }

@@ -419,6 +419,10 @@ pub fn write_rest<W>(
             (20, 20, 20),
         ));
     }
+    overlay.legend = vec![
+        ("executed camera path".into(), (0, 110, 220)),
+        ("views: camera and gaze".into(), (20, 20, 20)),
+    ];
     lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
 
     crate::summary::write(dir, summary).map_err(|e| RunError::Invalid(e.to_string()))

@@ -166,6 +166,7 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
         ]);
     }
     procs.spawn(EXECUTOR, &run_args)?;
+    let live = LiveLine::start(&common, patrol_s);
 
     let t0 = Instant::now();
     let mut killed = false;
@@ -214,8 +215,10 @@ pub(crate) fn hil_cmd_inner(a: &HilArgs) -> Result<()> {
             procs.shutdown();
             crate::output::failed!("the patrol did not finish in {:.0} s", patrol_s + 120.0);
         }
+        live.draw();
         std::thread::sleep(Duration::from_millis(20));
     };
+    live.finish();
     procs.shutdown();
     // Anything a killed process left behind goes now.
     if let Ok(bus) = lhvp_runtime::Bus::join(&common.prefix, "hil") {
@@ -257,4 +260,89 @@ fn executor_status(
             reported.map(|e| format!("; and {e:#}")).unwrap_or_default()
         ),
     ))
+}
+
+/// `hil`'s live line on stderr: the executor's own status messages, as an
+/// outside observer on the bus receives them (step, views, mode, how late
+/// the tick that published woke).
+struct LiveLine {
+    bar: indicatif::ProgressBar,
+    last: std::sync::Arc<std::sync::Mutex<Option<LiveStatus>>>,
+    _watch: Option<lhvp_runtime::supervise::BusWatch>,
+}
+
+#[derive(Clone, Copy)]
+struct LiveStatus {
+    msg: lhvp_msgs::StatusMsg,
+    /// The largest wake-up lateness of a published tick so far, ms.
+    late_ms: f64,
+}
+
+impl LiveLine {
+    fn start(common: &Common, patrol_s: f64) -> Self {
+        use lhvp_runtime::supervise::{BusWatch, Observed};
+        let bar = crate::output::progress(
+            patrol_s.ceil() as u64,
+            "{spinner} [{elapsed_precise}] {bar:24} {msg}",
+        );
+        bar.set_message("waiting for the executor");
+        let last = std::sync::Arc::new(std::sync::Mutex::new(None::<LiveStatus>));
+        let into = std::sync::Arc::clone(&last);
+        let period_ns = (1e9 / common.tick_hz).round() as i128;
+        // Each tick's stamp less its index's place on the tick's clock; the
+        // smallest seen is the clock's origin, and a tick later than it
+        // woke that late.
+        let mut origin = i128::MAX;
+        let watch = lhvp_runtime::bus::Namespace::from_env()
+            .ok()
+            .filter(|_| !bar.is_hidden())
+            .and_then(|ns| {
+                BusWatch::start(
+                    ns,
+                    &common.prefix,
+                    "hil-live",
+                    Duration::from_millis(20),
+                    move |o| {
+                        if let Observed::Status(_, m) = o {
+                            let offset = i128::from(m.stamp_ns) - i128::from(m.tick) * period_ns;
+                            origin = origin.min(offset);
+                            let late_ms = (offset - origin) as f64 * 1e-6;
+                            let mut l = into.lock().unwrap_or_else(|p| p.into_inner());
+                            let worst = l.map_or(0.0, |s| s.late_ms);
+                            *l = Some(LiveStatus {
+                                msg: m,
+                                late_ms: worst.max(late_ms),
+                            });
+                        }
+                    },
+                )
+                .ok()
+            });
+        LiveLine {
+            bar,
+            last,
+            _watch: watch,
+        }
+    }
+
+    fn draw(&self) {
+        let Some(s) = *self.last.lock().unwrap_or_else(|p| p.into_inner()) else {
+            return;
+        };
+        let m = s.msg;
+        let mode = ["init", "ready", "running", "holding", "faulted"]
+            .get(usize::from(m.mode))
+            .copied()
+            .unwrap_or("?");
+        self.bar
+            .set_position(self.bar.elapsed().as_secs().saturating_sub(2));
+        self.bar.set_message(format!(
+            "step {} · views on time {}, late {}, missed {} · {mode} · tick late ≤ {:.2} ms",
+            m.step, m.views_on_time, m.views_late, m.views_missed, s.late_ms
+        ));
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }

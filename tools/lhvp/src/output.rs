@@ -10,6 +10,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static JSON: AtomicBool = AtomicBool::new(false);
+static QUIET: AtomicBool = AtomicBool::new(false);
 
 /// A line of human output: stdout, or stderr under `--json`.
 macro_rules! out {
@@ -45,6 +46,7 @@ pub(crate) fn json(v: &serde_json::Value) {
 /// `-v` a level more; `RUST_LOG` overrides.
 pub(crate) fn init_tracing(verbose: u8, quiet: bool) {
     use tracing_subscriber::EnvFilter;
+    QUIET.store(quiet, Ordering::Relaxed);
     let level = match (quiet, verbose) {
         (true, _) => "error",
         (false, 0) => "warn",
@@ -59,6 +61,40 @@ pub(crate) fn init_tracing(verbose: u8, quiet: bool) {
         .with_target(false)
         .without_time()
         .try_init();
+}
+
+/// A progress bar on stderr (`len` steps; a spinner when 0), hidden
+/// under `-q` and when stderr is not a terminal (indicatif's rule).
+pub(crate) fn progress(len: u64, template: &str) -> indicatif::ProgressBar {
+    if QUIET.load(Ordering::Relaxed) {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = if len == 0 {
+        indicatif::ProgressBar::new_spinner()
+    } else {
+        indicatif::ProgressBar::new(len)
+    };
+    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    if len == 0 {
+        bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    }
+    bar
+}
+
+/// A line of human output above a progress bar (or alone, when the bar is
+/// hidden: indicatif would drop it).
+pub(crate) fn above(bar: &indicatif::ProgressBar, line: String) {
+    if bar.is_hidden() {
+        self::line(format_args!("{line}"));
+    } else if JSON.load(Ordering::Relaxed) {
+        bar.suspend(|| eprintln!("{line}"));
+    } else {
+        bar.println(line);
+    }
 }
 
 /// The exit statuses of `lhvp`.

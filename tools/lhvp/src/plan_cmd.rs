@@ -151,6 +151,10 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     let mut last = Instant::now();
     let mut step_ms = Vec::new();
     let quiet = a.summary_only;
+    let bar = crate::output::progress(
+        poses.len() as u64,
+        "{spinner} planning [{elapsed_precise}] {bar:30} step {pos}/{len} {msg}",
+    );
     let mut views_json = Vec::new();
     let mut on_view = |v: &lhvp_plan::PlannedView| {
         let ms = last.elapsed().as_secs_f64() * 1e3;
@@ -159,9 +163,11 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
             step_ms.push(ms);
         }
         views_json.push(view_json(v, total, ms));
+        bar.inc(1);
+        bar.set_message(format!("{:.1}% seen", 100.0 * v.seen_total as f64 / total));
         if !quiet {
             let c = &v.counts;
-            out!(
+            bar.suspend(|| out!(
                 "{:>4} {:>7.2} {:>7.2} {:>6} {:>7.2} {:>8.1} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}{}",
                 v.step,
                 v.base.x_m,
@@ -181,7 +187,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
                 } else {
                     ""
                 }
-            );
+            ));
         }
     };
     let plan = planner.plan_path(
@@ -192,6 +198,7 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         &mut || false,
         &mut on_view,
     )?;
+    bar.finish_and_clear();
     let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
 
     crate::output::json(&serde_json::json!({

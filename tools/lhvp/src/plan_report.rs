@@ -94,6 +94,10 @@ pub(crate) fn write_views(
             .polylines
             .push((vec![[t.x, t.y], [t.x + 0.6 * g.x, t.y + 0.6 * g.y]], colour));
     }
+    overlay.legend = vec![
+        ("views: camera and gaze".into(), (20, 20, 20)),
+        ("held (no feasible view)".into(), (200, 0, 0)),
+    ];
     let picture = dir.join("views.png");
     lhvp_io::render_top_down(scene, &overlay, &picture)?;
     out!("wrote {}", picture.display());

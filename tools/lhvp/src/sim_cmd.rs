@@ -85,19 +85,22 @@ impl CoverageArgs {
         if self.no_coverage {
             return Ok(());
         }
+        let bar = crate::output::progress(0, "{spinner} {msg} [{elapsed_precise}]");
+        bar.set_message("exact coverage of the executed camera stream");
         let spec = lhvp_eval::CoverageSpec {
             registration_m: self.registration_m,
             density_per_m2: self.sample_density,
             pixel_stride: self.pixel_stride,
             sample_seed: 0,
         };
-        let c = lhvp_eval::measure_run_folder(dir, &patrol.scene.scene, &patrol.robot.camera, spec)
-            .map_err(|e| {
-                crate::output::coded(
-                    crate::output::Status::Failure,
-                    format!("exact coverage: {e}"),
-                )
-            })?;
+        let c = lhvp_eval::measure_run_folder(dir, &patrol.scene.scene, &patrol.robot.camera, spec);
+        bar.finish_and_clear();
+        let c = c.map_err(|e| {
+            crate::output::coded(
+                crate::output::Status::Failure,
+                format!("exact coverage: {e}"),
+            )
+        })?;
         print_coverage(&c);
         Ok(())
     }
@@ -160,7 +163,14 @@ pub fn sim(a: &SimArgs) -> Result<()> {
             _ => "the arm at rest at each view".to_string(),
         }
     );
-    let (summary, _run, files) = sim_to_folder(&patrol, &cfg, &dir)?;
+    let bar = crate::output::progress(0, "{spinner} {msg} [{elapsed_precise}]");
+    bar.set_message(format!(
+        "simulating the patrol ({:.0} s of it)",
+        patrol.path.length_m() / patrol.params.v_base_mps
+    ));
+    let ran = sim_to_folder(&patrol, &cfg, &dir);
+    bar.finish_and_clear();
+    let (summary, _run, files) = ran?;
     print_summary(&summary);
     a.coverage.measure(&dir, &patrol)?;
     out!("run folder {}", files.dir.display());

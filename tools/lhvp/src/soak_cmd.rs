@@ -78,23 +78,34 @@ pub fn soak(a: &SoakArgs) -> Result<()> {
         "soak on {}/{}: patrols with random faults until {} ticks (seed {})",
         patrol.scene.scene.name, patrol.path.name, ticks, a.seed
     );
+    let bar = crate::output::progress(
+        ticks,
+        "{spinner} soak [{elapsed_precise}] {bar:30} {pos}/{len} ticks, ETA {eta}",
+    );
+    let mut done = 0u64;
     let report = soak_sim(&patrol, &SimConfig::default(), ticks, a.seed, &mut |p| {
-        println!(
-            "patrol {:>3}: {} ticks, {} beyond a limit, {} → {} ({}), RSS {} KiB; {}",
-            p.index,
-            p.ticks,
-            p.violations,
-            p.expected,
-            p.ended,
-            if p.ok {
-                "as specified"
-            } else {
-                "NOT as specified"
-            },
-            p.rss_kib,
-            p.faults.join(", ")
+        done += p.ticks;
+        bar.set_position(done.min(ticks));
+        crate::output::above(
+            &bar,
+            format!(
+                "patrol {:>3}: {} ticks, {} beyond a limit, {} → {} ({}), RSS {} KiB; {}",
+                p.index,
+                p.ticks,
+                p.violations,
+                p.expected,
+                p.ended,
+                if p.ok {
+                    "as specified"
+                } else {
+                    "NOT as specified"
+                },
+                p.rss_kib,
+                p.faults.join(", ")
+            ),
         );
     })?;
+    bar.finish_and_clear();
     if let Some(parent) = out.parent() {
         std::fs::create_dir_all(parent).with_context(|| parent.display().to_string())?;
     }

@@ -105,17 +105,23 @@ fn scene_info_and_render_work_on_the_built_in_scene() {
         assert!(o.status.success(), "{}", text(&o));
         let bytes = std::fs::read(&out).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
         if ext == "png" {
-            // A PNG 1000 px wide, as tall as the 14.4 x 7.2 m grid makes it.
+            // A PNG 1000 px of map (axes included) and 260 of legend wide,
+            // as tall as the 14.4 x 7.2 m grid makes it.
             assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
             let be =
                 |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
-            assert_eq!(be(16), 1000);
+            assert_eq!(be(16), 1260);
             assert!((450..=600).contains(&be(20)), "height {}", be(20));
         } else {
             // One circle per pose of the 23-pose zig-zag; the assets' faces.
             let svg = String::from_utf8_lossy(&bytes);
             assert_eq!(svg.matches("<circle").count(), 23, "poses drawn");
             assert!(svg.matches("<polygon").count() > 500, "asset faces drawn");
+            // Axes in metres, a scale bar, a legend naming the path and
+            // every target.
+            for t in ["x (m)", "y (m)", "\n2 m\n", "path zigzag", "manifold"] {
+                assert!(svg.contains(t), "`{t}` not drawn");
+            }
         }
     }
 }
