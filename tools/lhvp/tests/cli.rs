@@ -1599,3 +1599,54 @@ fn a_vendor_urdf_with_mesh_collisions_plans_and_runs() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// docs/cli.md is every command's `--help`, as the binary prints it
+/// (`LHVP_BLESS=1 cargo test -p lhvp --test cli docs_cli` rewrites it).
+#[test]
+fn docs_cli_md_is_every_commands_help() {
+    let commands = [
+        "",
+        "robot",
+        "robot check",
+        "plan",
+        "sim",
+        "run",
+        "mock-base",
+        "mock-arm",
+        "hil",
+        "eval",
+        "soak",
+        "bench",
+        "bench latency",
+        "bench raycast",
+        "bench plan",
+        "replay",
+        "scene",
+        "scene info",
+        "scene generate",
+        "scene render",
+    ];
+    let mut doc = String::from(
+        "# The command line\n\nEvery command's `--help`, as `lhvp` prints it (a test holds this file to the binary).\n",
+    );
+    for c in commands {
+        let mut args: Vec<&str> = c.split_whitespace().collect();
+        args.push("--help");
+        let o = lhvp(&args);
+        assert_eq!(o.status.code(), Some(0), "{c}: {}", text(&o));
+        doc.push_str(&format!(
+            "\n## `lhvp {c}{}--help`\n\n```text\n{}```\n",
+            if c.is_empty() { "" } else { " " },
+            String::from_utf8_lossy(&o.stdout)
+        ));
+    }
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/cli.md");
+    if std::env::var_os("LHVP_BLESS").is_some() {
+        std::fs::write(&file, &doc).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let on_disk = std::fs::read_to_string(&file).unwrap_or_default();
+    assert!(
+        on_disk == doc,
+        "docs/cli.md differs from the binary's --help: run LHVP_BLESS=1 cargo test -p lhvp --test cli docs_cli"
+    );
+}
