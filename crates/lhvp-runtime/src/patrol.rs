@@ -38,6 +38,10 @@ pub enum RunError {
     /// A thread of the runtime died.
     #[error("the {0} thread stopped unexpectedly")]
     Thread(&'static str),
+    /// The run started and then failed (the arm was braked first): what
+    /// failed, and how streaming ended.
+    #[error("{0}")]
+    Failed(String),
     /// iceoryx2 refused a node, a service, a port or a role.
     #[error(transparent)]
     Ipc(#[from] lhvp_msgs::IpcError),

@@ -300,7 +300,7 @@ fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, RunError> {
     let file = dir.join(name);
     File::create(&file)
         .map(BufWriter::new)
-        .map_err(|e| RunError::Invalid(format!("{}: {e}", file.display())))
+        .map_err(|e| RunError::Failed(format!("{}: {e}", file.display())))
 }
 
 /// The files of a run folder.
@@ -344,7 +344,7 @@ pub fn sim_to_folder(
     run.recorded
         .mcap
         .flush()
-        .map_err(|e| RunError::Invalid(format!("{}: {e}", dir.join("recording.mcap").display())))?;
+        .map_err(|e| RunError::Failed(format!("{}: {e}", dir.join("recording.mcap").display())))?;
     let summary = summarize(patrol, cfg, &run);
 
     write_rest(patrol, cfg.method, &run, &summary, dir)?;
@@ -402,7 +402,7 @@ pub fn write_rest<W>(
     let frames = std::fs::read_to_string(&poses_file)
         .map_err(|e| e.to_string())
         .and_then(|t| lhvp_record::record::read_camera_poses(&t).map_err(|e| e.to_string()))
-        .map_err(|e| RunError::Invalid(format!("{}: {e}", poses_file.display())))?;
+        .map_err(|e| RunError::Failed(format!("{}: {e}", poses_file.display())))?;
     let track: Vec<[f64; 2]> = frames
         .iter()
         .map(|f| [f.pose.translation.vector.x, f.pose.translation.vector.y])
@@ -425,5 +425,5 @@ pub fn write_rest<W>(
     ];
     lhvp_io::render_top_down(scene, &overlay, &dir.join("top_down.png"))?;
 
-    crate::summary::write(dir, summary).map_err(|e| RunError::Invalid(e.to_string()))
+    crate::summary::write(dir, summary).map_err(|e| RunError::Failed(e.to_string()))
 }

@@ -170,6 +170,7 @@ pub(crate) fn status_of(e: &anyhow::Error) -> i32 {
                             | lhvp_runtime::patrol::RunError::Io { .. }
                             | lhvp_runtime::patrol::RunError::Record(_)
                             | lhvp_runtime::patrol::RunError::Thread(_)
+                            | lhvp_runtime::patrol::RunError::Failed(_)
                     )
                 })
     });

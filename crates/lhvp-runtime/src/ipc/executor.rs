@@ -192,7 +192,7 @@ pub fn run_executor(
     rt.report(cause);
     append_trailer(cfg, &rt.lat, &recorded, cause);
     let mut recorded = recorded.map_err(|e| {
-        RunError::Invalid(format!(
+        RunError::Failed(format!(
             "{e}; streaming ended with the arm braked to rest ({})",
             cause.describe()
         ))
@@ -323,7 +323,7 @@ fn write_outputs(
     let summary = summarize_as(patrol, cfg.runtime, cfg.method, &st.exec_cfg, clock, &run);
     write_rest(patrol, cfg.method, &run, &summary, &cfg.out)?;
     let lj = serde_json::to_string_pretty(&lat)
-        .map_err(|e| RunError::Invalid(format!("latency.json: {e}")))?;
+        .map_err(|e| RunError::Failed(format!("latency.json: {e}")))?;
     let f = cfg.out.join("latency.json");
     std::fs::write(&f, lj + "\n").map_err(RunError::io(f.display()))?;
     Ok((summary, lat))

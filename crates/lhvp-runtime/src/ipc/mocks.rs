@@ -238,11 +238,11 @@ pub fn run_mock_arm(
     };
     if let Some(f) = &cfg.report {
         let json = serde_json::to_string_pretty(&report)
-            .map_err(|e| RunError::Invalid(format!("{}: {e}", f.display())))?;
+            .map_err(|e| RunError::Failed(format!("{}: {e}", f.display())))?;
         std::fs::write(f, json + "\n").map_err(RunError::io(f.display()))?;
     }
     if let Some(e) = report_err {
-        return Err(RunError::Invalid(format!("receiving setpoints: {e}")));
+        return Err(RunError::Failed(format!("receiving setpoints: {e}")));
     }
     Ok(report)
 }
