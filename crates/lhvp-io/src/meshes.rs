@@ -226,4 +226,52 @@ mod tests {
         assert!(p.resolve("http://example.com/m.stl", None).is_err());
         let _ = std::fs::remove_dir_all(&tmp);
     }
+
+    #[test]
+    fn a_collision_mesh_is_read_by_its_extension_and_named_when_it_is_not() {
+        let tmp = std::env::temp_dir().join(format!("lhvp-meshes-{}", std::process::id()));
+        std::fs::create_dir_all(&tmp).unwrap_or_else(|e| panic!("{e}"));
+        let obj = tmp.join("tri.OBJ");
+        std::fs::write(
+            &obj,
+            "v 0 0 0\nv 1 0 0\nv 0 2 0\nv 0 0 3\nf 1 2 3\nf 1 2 4\n",
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let v = read_vertices(&obj).unwrap_or_else(|e| panic!("{e}"));
+        // Three corners per face (the reader does not weld them).
+        assert_eq!(v.len(), 6, "{v:?}");
+        assert!(
+            v.contains(&[0.0, 2.0, 0.0]) && v.contains(&[0.0, 0.0, 3.0]),
+            "{v:?}"
+        );
+        let ply = tmp.join("m.ply");
+        std::fs::write(&ply, "ply").unwrap_or_else(|e| panic!("{e}"));
+        assert!(read_vertices(&ply).is_err_and(|e| e.contains("STL, OBJ and DAE")));
+        let stl = tmp.join("m.stl");
+        std::fs::write(&stl, [1u8; 90]).unwrap_or_else(|e| panic!("{e}"));
+        assert!(read_vertices(&stl).is_err_and(|e| e.contains("STL")));
+        assert!(read_vertices(&tmp.join("none.stl")).is_err());
+
+        // The meshes of the links asked for, once each by the URDF's name;
+        // an error names the link and the file.
+        let urdf = |file: &str| {
+            urdf_rs::read_from_string(&format!(
+                r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="{file}"/></geometry></collision><collision><geometry><mesh filename="{file}"/></geometry></collision></link><link name="b"><collision><geometry><mesh filename="missing.stl"/></geometry></collision></link></robot>"#
+            ))
+            .unwrap_or_else(|e| panic!("{e}"))
+        };
+        let src = Source::File(tmp.join("robot.urdf"));
+        let none = packages(&[], &[]);
+        let got = collision_meshes(&urdf("tri.OBJ"), &["a"], &src, &none)
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].0, "tri.OBJ");
+        assert_eq!(got[0].1.len(), 6);
+        let e = collision_meshes(&urdf("tri.OBJ"), &["a", "b"], &src, &none)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains("link `b`") && e.contains("missing.stl"), "{e}");
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
 }
