@@ -475,11 +475,59 @@ mod tests {
                 [c(0) + 0.04, c(1), c(2)]
             })
             .collect();
-        let meshed = ArmCollision::new(&robot, &chain, &[], &[("hand.stl".into(), cube)])
+        let meshed = ArmCollision::new(&robot, &chain, &[], &[("hand.stl".into(), cube.clone())])
             .unwrap_or_else(|e| panic!("{e}"));
         assert!(matches!(
             &meshed.shapes()[1].shape,
             CollisionShape::ConvexHull { points, file } if points.len() == 8 && file == "hand.stl"
+        ));
+        // Scaled as the URDF says; a vertex that is not finite is dropped;
+        // a zero scale, three points and a 0.9 mm cube (under 1 mm³) are
+        // refused; a tetrahedron is the least a hull is.
+        let hull_of = |v: Vec<[f64; 3]>, scale: &str| {
+            let urdf = ARM.replace(
+                "<mesh filename=\"hand.stl\"/>",
+                &format!("<mesh filename=\"hand.stl\" scale=\"{scale}\"/>"),
+            );
+            let robot = urdf_rs::read_from_string(&urdf).unwrap_or_else(|e| panic!("{e}"));
+            let chain = Chain::from_urdf(&robot, "base", "hand").unwrap_or_else(|e| panic!("{e}"));
+            ArmCollision::new(&robot, &chain, &[], &[("hand.stl".into(), v)])
+                .map(|a| a.shapes()[1].shape.clone())
+        };
+        let mut cube_nan = cube.clone();
+        cube_nan.push([f64::NAN, 0.0, 0.0]);
+        match hull_of(cube_nan, "2 1 1") {
+            Ok(CollisionShape::ConvexHull { points, .. }) => {
+                assert_eq!(points.len(), 8);
+                let max_x = points.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+                let max_y = points.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+                assert!(
+                    (max_x - 0.16).abs() < 1e-6 && (max_y - 0.04).abs() < 1e-6,
+                    "{points:?}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            hull_of(cube.clone(), "1 0 1"),
+            Err(ModelError::BadShape {
+                field: "mesh scale",
+                ..
+            })
+        ));
+        assert!(matches!(
+            hull_of(cube[..3].to_vec(), "1 1 1"),
+            Err(ModelError::DegenerateMesh { .. })
+        ));
+        let tiny: Vec<[f64; 3]> = cube.iter().map(|p| p.map(|c| c * 0.0009 / 0.08)).collect();
+        assert!(matches!(
+            hull_of(tiny, "1 1 1"),
+            Err(ModelError::DegenerateMesh { .. })
+        ));
+        let tetra = vec![[0.0; 3], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]];
+        assert!(matches!(
+            hull_of(tetra, "1 1 1"),
+            Ok(CollisionShape::ConvexHull { points, .. }) if points.len() == 4
         ));
         let flat = vec![[0.0; 3], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.1, 0.1, 0.0]];
         assert!(matches!(
