@@ -74,6 +74,8 @@ struct View {
     min: [f32; 2],
     scale: f32,
     height: i32,
+    /// The round step of the ticks and the scale bar's length, m.
+    step_m: f32,
 }
 
 impl View {
@@ -114,6 +116,7 @@ pub fn render_top_down(scene: &Scene, overlay: &Overlay, out: &Path) -> Result<(
         min: [g.min.x, g.min.y],
         scale,
         height: height as i32,
+        step_m: nice_step(w_m.max(h_m)),
     };
     register_fonts();
     let ext = out
@@ -274,7 +277,7 @@ fn axes<DB: DrawingBackend>(
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let g = scene.grid;
     let gmax = g.max();
-    let step = nice_step((gmax.x - g.min.x).max(gmax.y - g.min.y));
+    let step = v.step_m;
     let font = ("sans-serif", 13).into_font().color(&BLACK);
     let label = |t: f32| {
         if step >= 1.0 {
@@ -311,8 +314,7 @@ fn scale_bar<DB: DrawingBackend>(
     v: &View,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let g = scene.grid;
-    let gmax = g.max();
-    let len = nice_step((gmax.x - g.min.x).max(gmax.y - g.min.y));
+    let len = v.step_m;
     let (x0, y0) = v.px(g.min.x, g.min.y);
     let (x0, y0) = (x0 + 12, y0 - 14);
     let x1 = x0 + (len * v.scale) as i32;

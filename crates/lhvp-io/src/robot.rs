@@ -224,7 +224,7 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
         meshes: Vec::new(),
         mount: None,
     };
-    let urdf = urdf_src.read_text()?;
+    let urdf = parse_urdf(&urdf_src)?;
     spec.meshes = meshes_of(&urdf, &spec, src, &urdf_src, &raw.packages)?;
     if let Some(m) = &raw.mount {
         if !m
@@ -237,7 +237,7 @@ pub fn load_robot_from(src: &Source) -> Result<LoadedRobot, LoadError> {
         }
         spec.mount = Some((m.frame.clone(), lhvp_kin::iso_from_xyz_rpy(m.xyz, m.rpy)));
     }
-    let robot = Robot::from_urdf_str(&urdf, &spec).map_err(|e| {
+    let robot = Robot::from_urdf(&urdf, &spec).map_err(|e| {
         // Errors about limits belong to limits.toml, about the chain to the
         // URDF, about poses and capsules to the robot config.
         use lhvp_kin::ModelError as M;
@@ -314,21 +314,31 @@ fn mount_range(m: &RawMount) -> String {
     )
 }
 
+/// The URDF `src` names, parsed (once: the meshes and the model both
+/// read it).
+fn parse_urdf(src: &Source) -> Result<urdf_rs::Robot, LoadError> {
+    urdf_rs::read_from_string(&src.read_text()?).map_err(|e| {
+        LoadError::new(
+            src.display(),
+            lhvp_kin::ModelError::Urdf {
+                message: e.to_string(),
+            },
+        )
+    })
+}
+
 /// The collision meshes of the arm's moving links that no capsule
 /// replaces, read from the files the URDF names.
 fn meshes_of(
-    urdf: &str,
+    parsed: &urdf_rs::Robot,
     spec: &RobotSpec,
     src: &Source,
     urdf_src: &Source,
     packages: &BTreeMap<String, String>,
 ) -> Result<lhvp_kin::MeshVertices, LoadError> {
-    // A URDF that does not parse or has no such chain: the model's own
-    // error says so when the robot is built.
-    let Ok(parsed) = urdf_rs::read_from_string(urdf) else {
-        return Ok(Vec::new());
-    };
-    let Ok(chain) = lhvp_kin::Chain::from_urdf(&parsed, &spec.base_link, &spec.tip_link) else {
+    // A URDF that has no such chain: the model's own error says so when
+    // the robot is built.
+    let Ok(chain) = lhvp_kin::Chain::from_urdf(parsed, &spec.base_link, &spec.tip_link) else {
         return Ok(Vec::new());
     };
     let links: Vec<&str> = chain
@@ -342,5 +352,5 @@ fn meshes_of(
         Source::Embedded(_) => None,
     };
     let packages = crate::meshes::Packages::new(packages, dir);
-    crate::meshes::collision_meshes(&parsed, &links, urdf_src, &packages)
+    crate::meshes::collision_meshes(parsed, &links, urdf_src, &packages)
 }

@@ -48,7 +48,12 @@ impl Robot {
         let parsed = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf {
             message: e.to_string(),
         })?;
-        let mut chain = Chain::from_urdf(&parsed, &spec.base_link, &spec.tip_link)?;
+        Self::from_urdf(&parsed, spec)
+    }
+
+    /// [`Robot::from_urdf_str`] from a URDF already parsed.
+    pub fn from_urdf(parsed: &urdf_rs::Robot, spec: &RobotSpec) -> Result<Self, ModelError> {
+        let mut chain = Chain::from_urdf(parsed, &spec.base_link, &spec.tip_link)?;
         if let Some((root, mount)) = &spec.mount {
             if parsed.links.iter().any(|l| &l.name == root) {
                 return Err(ModelError::MountClash { root: root.clone() });
@@ -98,7 +103,7 @@ impl Robot {
                 dynamics: *d,
             });
         }
-        let collision = ArmCollision::new(&parsed, &chain, &spec.capsules, &spec.meshes)?;
+        let collision = ArmCollision::new(parsed, &chain, &spec.capsules, &spec.meshes)?;
         let mut poses = Vec::new();
         for (name, values) in &spec.poses {
             if values.len() != chain.dof() {

@@ -92,6 +92,29 @@ pub struct JointStates {
     pub acceleration: Vec<f64>,
 }
 
+impl JointStates {
+    /// Refill the values (the names stay), reusing the vectors.
+    fn fill(&mut self, t_s: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        self.t_s = t_s;
+        for (v, from) in [
+            (&mut self.position, q),
+            (&mut self.velocity, qd),
+            (&mut self.acceleration, qdd),
+        ] {
+            v.clear();
+            v.extend_from_slice(from);
+        }
+    }
+}
+
+/// `value`'s `Debug` name in lower case, into `out` (reused).
+fn debug_name(out: &mut String, value: &impl std::fmt::Debug) {
+    use std::fmt::Write as _;
+    out.clear();
+    let _ = write!(out, "{value:?}");
+    out.make_ascii_lowercase();
+}
+
 /// The executor's state after a tick.
 #[derive(Encode, Clone, Debug, Default)]
 pub struct Status {
@@ -278,7 +301,11 @@ pub struct FoxgloveOut<'a> {
     ids: [u16; 9],
     seq: [u32; 9],
     start_unix_ns: u64,
-    joint_names: Vec<String>,
+    /// The joint states message, its names set once and its values
+    /// refilled each tick (no allocation once they have their size).
+    joints: JointStates,
+    /// The status message, its strings refilled each tick likewise.
+    status: Status,
     links: Vec<String>,
     pose_every: u64,
     seen_every: u64,
@@ -331,12 +358,16 @@ impl<'a> FoxgloveOut<'a> {
             ids,
             seq: [0; 9],
             start_unix_ns,
-            joint_names: robot
-                .chain
-                .joints()
-                .iter()
-                .map(|j| j.name.clone())
-                .collect(),
+            joints: JointStates {
+                name: robot
+                    .chain
+                    .joints()
+                    .iter()
+                    .map(|j| j.name.clone())
+                    .collect(),
+                ..JointStates::default()
+            },
+            status: Status::default(),
             links: robot.chain.links().iter().map(|l| l.name.clone()).collect(),
             pose_every: every(POSE_HZ),
             seen_every: 1,
@@ -520,24 +551,18 @@ impl<'a> FoxgloveOut<'a> {
         let out = &rec.output;
         if out.core.publish {
             let sp = &out.core.setpoint;
-            let msg = JointStates {
-                t_s,
-                name: self.joint_names.clone(),
-                position: sp.q.as_slice().to_vec(),
-                velocity: sp.qd.as_slice().to_vec(),
-                acceleration: sp.qdd.as_slice().to_vec(),
-            };
-            self.write(mcap, CMD, t, &msg)?;
+            let mut msg = std::mem::take(&mut self.joints);
+            msg.fill(t_s, sp.q.as_slice(), sp.qd.as_slice(), sp.qdd.as_slice());
+            let r = self.write(mcap, CMD, t, &msg);
+            self.joints = msg;
+            r?;
         }
         if let Some(j) = rec.input.joints {
-            let msg = JointStates {
-                t_s,
-                name: self.joint_names.clone(),
-                position: j.q.as_slice().to_vec(),
-                velocity: j.qd.as_slice().to_vec(),
-                acceleration: Vec::new(),
-            };
-            self.write(mcap, MEAS, t, &msg)?;
+            let mut msg = std::mem::take(&mut self.joints);
+            msg.fill(t_s, j.q.as_slice(), j.qd.as_slice(), &[]);
+            let r = self.write(mcap, MEAS, t, &msg);
+            self.joints = msg;
+            r?;
         }
         for v in [out.settled, out.view].into_iter().flatten() {
             if v.outcome != ViewOutcome::NotAdopted || out.settled.is_some() {
@@ -547,25 +572,26 @@ impl<'a> FoxgloveOut<'a> {
         }
         let interval = self.last_now.map_or(0, |p| t.saturating_sub(p));
         self.last_now = Some(t);
-        let status = Status {
-            t_s,
-            tick: out.core.tick,
-            mode: format!("{:?}", out.core.mode).to_lowercase(),
-            hold: format!("{:?}", out.core.hold).to_lowercase(),
-            fault: format!("{:?}", out.core.fault).to_lowercase(),
-            step: out.step as u64,
-            progress_m: out.progress_m,
-            views: self.views,
-            views_on_time: self.on_time,
-            tick_interval_ms: interval as f64 * 1e-6,
-            jitter_ms: if interval == 0 {
-                0.0
-            } else {
-                (interval as f64 - self.period_ns as f64) * 1e-6
-            },
-            published: out.core.publish,
+        let mut status = std::mem::take(&mut self.status);
+        status.t_s = t_s;
+        status.tick = out.core.tick;
+        debug_name(&mut status.mode, &out.core.mode);
+        debug_name(&mut status.hold, &out.core.hold);
+        debug_name(&mut status.fault, &out.core.fault);
+        status.step = out.step as u64;
+        status.progress_m = out.progress_m;
+        status.views = self.views;
+        status.views_on_time = self.on_time;
+        status.tick_interval_ms = interval as f64 * 1e-6;
+        status.jitter_ms = if interval == 0 {
+            0.0
+        } else {
+            (interval as f64 - self.period_ns as f64) * 1e-6
         };
-        self.write(mcap, STATUS, t, &status)?;
+        status.published = out.core.publish;
+        let r = self.write(mcap, STATUS, t, &status);
+        self.status = status;
+        r?;
 
         if self.last_cal.is_none_or(|c| t >= c + 1_000_000_000) {
             self.last_cal = Some(t);

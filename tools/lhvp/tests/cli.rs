@@ -55,6 +55,13 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// The one JSON document of a `--json` run's stdout, the run's exit status
+/// 0 (panics otherwise, with what it printed).
+fn json_of(o: &Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", text(o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(o)))
+}
+
 #[test]
 fn robot_check_prints_the_chain_and_poses() {
     let o = lhvp(&["robot", "check"]);
@@ -1318,9 +1325,7 @@ fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
         occ.to_str().unwrap_or_default(),
     ]);
     let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    let v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {t}"));
+    let v = json_of(&o);
     assert_eq!(v["rays"], 2, "{t}");
     assert_eq!(v["hits"], 1, "{t}");
     assert_eq!(v["agree"], true, "{t}");
@@ -1412,9 +1417,7 @@ fn bench_plan_times_the_reference_and_the_planner_and_compares_their_views() {
         "--json",
     ]);
     let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    let v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {t}"));
+    let v = json_of(&o);
     let row = &v[0];
     assert_eq!(row["scene"], "linear", "{t}");
     assert_eq!(row["path"], "straight", "{t}");
@@ -1511,9 +1514,7 @@ fn each_exit_status_means_what_the_help_says_and_json_is_all_of_stdout() {
         "--out",
         &run.to_string_lossy(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|e| panic!("sim --json: {e}: {}", String::from_utf8_lossy(&o.stdout)));
+    let v = json_of(&o);
     assert_eq!(v["summary"]["runtime"], "sim", "{v}");
     assert!(v["files"].as_array().is_some_and(|f| f.len() >= 7), "{v}");
     for args in [
@@ -1521,10 +1522,7 @@ fn each_exit_status_means_what_the_help_says_and_json_is_all_of_stdout() {
         &["scene", "info", "triangle", "--json"][..],
         &["plan", "--candidates", "50", "--json"][..],
     ] {
-        let o = lhvp(args);
-        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", text(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout)
-            .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&o.stdout)));
+        let v = json_of(&lhvp(args));
         assert!(v.as_object().is_some_and(|m| m.len() >= 5), "{args:?}: {v}");
     }
     // 3: a check failed (a replay that is not bit-identical).
@@ -1567,10 +1565,14 @@ fn a_vendor_urdf_with_mesh_collisions_plans_and_runs() {
         .filter(|l| l.contains("convex hull of") && l.contains("package://example-robot-data/"))
         .count();
     assert_eq!(hulls, 6, "{}", text(&o));
-    let o = lhvp(&["plan", "--robot", &robot, "--candidates", "200", "--json"]);
-    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let v = json_of(&lhvp(&[
+        "plan",
+        "--robot",
+        &robot,
+        "--candidates",
+        "200",
+        "--json",
+    ]));
     let views = v["views"].as_array().map_or(0, Vec::len);
     assert!(views > 10, "{v}");
     assert!(
@@ -1589,9 +1591,7 @@ fn a_vendor_urdf_with_mesh_collisions_plans_and_runs() {
         "--out",
         &dir.to_string_lossy(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&o)));
+    let v = json_of(&o);
     assert_eq!(v["summary"]["safety"]["limit_violations"], 0, "{v}");
     assert!(
         v["summary"]["views"]["due"].as_u64().unwrap_or(0) > 10,
