@@ -496,25 +496,32 @@ mod tests {
         };
         let mut cube_nan = cube.clone();
         cube_nan.push([f64::NAN, 0.0, 0.0]);
-        match hull_of(cube_nan, "2 1 1") {
+        // Each axis by its own scale (none of them 1, so a division would
+        // show).
+        match hull_of(cube_nan, "2 3 0.5") {
             Ok(CollisionShape::ConvexHull { points, .. }) => {
                 assert_eq!(points.len(), 8);
-                let max_x = points.iter().map(|p| p.x).fold(f64::MIN, f64::max);
-                let max_y = points.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+                let max = |a: usize| points.iter().map(|p| p[a]).fold(f64::MIN, f64::max);
                 assert!(
-                    (max_x - 0.16).abs() < 1e-6 && (max_y - 0.04).abs() < 1e-6,
+                    (max(0) - 0.16).abs() < 1e-6
+                        && (max(1) - 0.12).abs() < 1e-6
+                        && (max(2) - 0.02).abs() < 1e-6,
                     "{points:?}"
                 );
             }
             other => panic!("{other:?}"),
         }
-        assert!(matches!(
-            hull_of(cube.clone(), "1 0 1"),
-            Err(ModelError::BadShape {
-                field: "mesh scale",
-                ..
-            })
-        ));
+        // A scale that is zero or not finite is refused, naming the value.
+        for (scale, want) in [("2 0 1", 0.0), ("1 inf 1", f64::INFINITY)] {
+            match hull_of(cube.clone(), scale) {
+                Err(ModelError::BadShape {
+                    field: "mesh scale",
+                    value,
+                    ..
+                }) => assert_eq!(value, want, "{scale}"),
+                other => panic!("{scale}: {other:?}"),
+            }
+        }
         assert!(matches!(
             hull_of(cube[..3].to_vec(), "1 1 1"),
             Err(ModelError::DegenerateMesh { .. })
