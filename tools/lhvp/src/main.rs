@@ -250,6 +250,20 @@ fn run() -> Result<()> {
     let cli =
         <Cli as clap::FromArgMatches>::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     output::init_tracing(cli.verbose, cli.quiet);
+    // What was asked, for -v; where and with what, for -vv; every argument
+    // as parsed, for -vvv.
+    tracing::info!(
+        "lhvp {}: {}",
+        env!("CARGO_PKG_VERSION"),
+        std::env::args().skip(1).collect::<Vec<_>>().join(" ")
+    );
+    tracing::debug!(
+        "working directory {}; {} cores; iceoryx2 namespace {}",
+        std::env::current_dir().map_or_else(|e| e.to_string(), |d| d.display().to_string()),
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        std::env::var(lhvp_runtime::bus::NAMESPACE_ENV).unwrap_or_else(|_| "(default)".into())
+    );
+    tracing::trace!("arguments as parsed: {matches:?}");
     match cli.command {
         Command::Robot {
             command: RobotCommand::Check { robot, json },

@@ -1220,6 +1220,13 @@ fn a_short_soak_recovers_or_latches_every_fault() {
     // would have failed past the bound it was given.
     let growth = r["rss_growth_kib"].as_u64().unwrap_or(u64::MAX);
     assert!(growth <= 3072, "{r}");
+    // A line per patrol, printed above the progress bar (or alone, the bar
+    // hidden when stderr is not a terminal).
+    let lines = t
+        .lines()
+        .filter(|l| l.trim_start().starts_with("patrol ") && l.contains(" ticks, "))
+        .count() as u64;
+    assert_eq!(Some(lines), r["patrols"].as_u64(), "{t}");
     assert!(r["rss_baseline_kib"].as_u64().unwrap_or(0) > 0, "{r}");
     let _ = std::fs::remove_file(&out);
 }
@@ -1336,6 +1343,22 @@ fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
     // floor's.
     assert_eq!(v["voxel_steps"], 21, "{t}");
     assert_eq!(std::fs::read(&back).ok(), Some(bytes.clone()));
+    // A file that cannot be written (its folder is a file) is a failed run,
+    // exit 1, not bad input.
+    let o = lhvp(&[
+        "bench",
+        "raycast",
+        "--scene",
+        "triangle",
+        "--rays",
+        file.to_str().unwrap_or_default(),
+        "--passes",
+        "1",
+        "--write-rays",
+        file.join("back.bin").to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("cannot write"), "{}", text(&o));
     let occupancy = std::fs::read_to_string(&occ).unwrap_or_default();
     let lines: Vec<&str> = occupancy.lines().collect();
     assert!(lines.len() > 10_000, "{} occupied voxels", lines.len());
@@ -1548,6 +1571,53 @@ fn each_exit_status_means_what_the_help_says_and_json_is_all_of_stdout() {
     // A recording that is not one is bad input.
     std::fs::write(&f, b"not an mcap file").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(code(&["replay", &f.to_string_lossy()]), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The diagnostics' levels: warnings by default (a path through an asset
+/// makes `scene info` warn), none under `-q`; each `-v` one level more
+/// (`-v` info, `-vv` debug, `-vvv` trace), and no more than asked.
+#[test]
+fn diagnostics_are_warnings_by_default_none_with_q_and_a_level_more_per_v() {
+    let dir = std::env::temp_dir().join(format!("lhvp-cli-levels-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let yard = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/eval/scenes/yard.toml"
+    ))
+    .unwrap_or_else(|e| panic!("{e}"));
+    // Straight through the tank at (-4.0, 3.5).
+    let scene = dir.join("through.toml");
+    std::fs::write(
+        &scene,
+        yard + "\n[[path]]\nname = \"through\"\npoints_m = [[-5.5, 3.5], [-2.5, 3.5]]\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let scene = scene.to_string_lossy();
+    let stderr = |flags: &[&str]| {
+        let o = lhvp_cmd()
+            .env_remove("RUST_LOG")
+            .args(flags)
+            .args(["scene", "info", &scene])
+            .output()
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(o.status.code(), Some(0), "{flags:?}: {}", text(&o));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let has = |t: &str, level: &str| t.lines().any(|l| l.trim_start().starts_with(level));
+    let warns = |t: &str| has(t, "WARN") && t.contains("path `through`: the body collides");
+    let t = stderr(&[]);
+    assert!(warns(&t) && !has(&t, "INFO"), "default: {t}");
+    // Plain text into a pipe: no terminal colours.
+    assert!(!t.contains('\x1b'), "{t:?}");
+    let t = stderr(&["-q"]);
+    assert!(!warns(&t) && !has(&t, "INFO"), "-q: {t}");
+    let t = stderr(&["-v"]);
+    assert!(warns(&t) && has(&t, "INFO") && !has(&t, "DEBUG"), "-v: {t}");
+    let t = stderr(&["-vv"]);
+    assert!(has(&t, "DEBUG") && !has(&t, "TRACE"), "-vv: {t}");
+    let t = stderr(&["-vvv"]);
+    assert!(has(&t, "TRACE"), "-vvv: {t}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
