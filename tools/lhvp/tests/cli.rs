@@ -1317,13 +1317,20 @@ fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
     std::fs::write(&file, &bytes).unwrap_or_else(|e| panic!("{e}"));
     let back = dir.join("back.bin");
     let occ = dir.join("occ.txt");
-    let o = lhvp(&[
-        "bench",
-        "raycast",
-        "--scene",
-        "triangle",
-        "--rays",
-        file.to_str().unwrap_or_default(),
+    // `bench raycast` of the ray file, with `more` arguments.
+    let cast = |more: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "raycast",
+            "--scene",
+            "triangle",
+            "--rays",
+            file.to_str().unwrap_or_default(),
+        ];
+        args.extend_from_slice(more);
+        lhvp(&args)
+    };
+    let o = cast(&[
         "--passes",
         "2",
         "--write-rays",
@@ -1345,17 +1352,12 @@ fn bench_raycast_casts_a_ray_file_and_writes_the_same_work_back() {
     assert_eq!(std::fs::read(&back).ok(), Some(bytes.clone()));
     // A file that cannot be written (its folder is a file) is a failed run,
     // exit 1, not bad input.
-    let o = lhvp(&[
-        "bench",
-        "raycast",
-        "--scene",
-        "triangle",
-        "--rays",
-        file.to_str().unwrap_or_default(),
+    let unwritable = file.join("back.bin");
+    let o = cast(&[
         "--passes",
         "1",
         "--write-rays",
-        file.join("back.bin").to_str().unwrap_or_default(),
+        unwritable.to_str().unwrap_or_default(),
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("cannot write"), "{}", text(&o));
