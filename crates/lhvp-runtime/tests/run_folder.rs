@@ -176,3 +176,31 @@ fn a_summary_of_another_layout_is_refused_and_update_keeps_the_rest() {
     assert!(e.to_string().contains("it says version 2"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every float of a summary reads back bit for bit: a run's replay is
+/// compared with it whole, and the JSON reader's fast path was one bit off
+/// on some values (1.2710804549999999 read back as 1.271080455).
+#[test]
+fn a_summary_reads_back_bit_for_bit() {
+    use lhvp_runtime::summary;
+    let dir = std::env::temp_dir().join(format!("lhvp-summary-bits-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("summary.json"), include_str!("summary_v1.json"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut s = summary::read(&dir).unwrap_or_else(|e| panic!("{e}"));
+    for wall in [
+        1.271_080_454_999_999_9,
+        0.1 + 0.2,
+        std::f64::consts::PI,
+        1e-300 / 3.0,
+        f64::MAX,
+    ] {
+        s.wall_s = wall;
+        summary::write(&dir, &s).unwrap_or_else(|e| panic!("{e}"));
+        let back = summary::read(&dir).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(back.wall_s.to_bits(), wall.to_bits(), "{wall:?}");
+        assert_eq!(back, s);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
