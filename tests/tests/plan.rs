@@ -1646,8 +1646,23 @@ fn v_eef_bounds_the_joint_samplers_camera_travel() {
     assert_eq!(fast.reach, 0, "no arm moves its camera 10 m in 2 s");
 }
 
-/// The gains of a step's candidates are scored on every core; the views
-/// chosen are the same on one thread as on several, for either sampler.
+/// The golden hash of `lhvp-lookahead`'s plan of `poses` from `ready`.
+fn lookahead_hash(pl: &Planner<'_>, w: &World, poses: &[Pose2]) -> u64 {
+    pl.plan_path(
+        Method::LhvpLookahead,
+        poses,
+        &ready(w),
+        pl.empty_seen(),
+        &mut || false,
+        &mut |_| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .golden_hash()
+}
+
+/// The gains of a step's candidates, and `lhvp-lookahead`'s beam members,
+/// are scored on every core; the views chosen are the same on one thread
+/// as on several, for either sampler.
 #[test]
 fn plans_are_bit_identical_for_any_thread_count() {
     let w = world("triangle");
@@ -1662,14 +1677,19 @@ fn plans_are_bit_identical_for_any_thread_count() {
         };
         let pl = planner(&w, p);
         let poses = path_poses(&pl, &w, "zigzag");
-        let hashes: Vec<u64> = [1, 2, 3]
+        let hashes: Vec<(u64, u64)> = [1, 2, 3]
             .into_iter()
             .map(|n| {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(n)
                     .build()
                     .unwrap_or_else(|e| panic!("{e}"))
-                    .install(|| patrol(&pl, &w, &poses[..8], pl.empty_seen()).golden_hash())
+                    .install(|| {
+                        (
+                            patrol(&pl, &w, &poses[..8], pl.empty_seen()).golden_hash(),
+                            lookahead_hash(&pl, &w, &poses[..5]),
+                        )
+                    })
             })
             .collect();
         assert!(
@@ -2140,19 +2160,11 @@ fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
             // The lookahead's beam, pruned by the bound, against its
             // reference that scores every candidate of every member.
             if transit_frames > 0 {
-                let look = |pl: &Planner<'_>| {
-                    pl.plan_path(
-                        Method::LhvpLookahead,
-                        &poses[..5],
-                        &ready(&w),
-                        pl.empty_seen(),
-                        &mut || false,
-                        &mut |_| {},
-                    )
-                    .unwrap_or_else(|e| panic!("{e}"))
-                    .golden_hash()
-                };
-                assert_eq!(look(&pl), look(&reference), "{what}: lookahead");
+                assert_eq!(
+                    lookahead_hash(&pl, &w, &poses[..5]),
+                    lookahead_hash(&reference, &w, &poses[..5]),
+                    "{what}: lookahead"
+                );
             }
         }
     }

@@ -200,8 +200,13 @@ pub struct PlanFigures {
     /// The planner chose exactly the reference's views (bit for bit), on
     /// one core and on all.
     pub identical: bool,
-    /// `lhvp-lookahead` on one core.
+    /// `lhvp-lookahead` on one core: each of the executor's requests (a
+    /// window of W base poses planned from the committed view before it,
+    /// its first view committed).
     pub lookahead: StepTimes,
+    /// The same requests on `threads` cores (the executor's planner has
+    /// every core).
+    pub lookahead_all_cores: StepTimes,
     /// The executor's planning budget per step, ms (T_step times the
     /// pipelined schedule's budget fraction).
     pub budget_ms: f64,
@@ -232,10 +237,49 @@ fn timed_patrol(
     Ok((times, plan))
 }
 
+/// Time the executor's requests of `method` over `poses`: at each base
+/// pose after the first, the receding window planned from the view
+/// committed before it, as the worker asks for it ahead of the base; its
+/// first view and that view's move are then observed and committed. The
+/// time of each request.
+fn timed_requests(
+    planner: &lhvp_plan::Planner<'_>,
+    method: lhvp_plan::Method,
+    path: &lhvp_world::BasePath,
+    poses: &[lhvp_world::Pose2],
+    q0: &lhvp_kin::JointVec,
+) -> Vec<f64> {
+    let mut seen = planner.empty_seen();
+    let mut q = *q0;
+    planner.observe(&poses[0], &q, &mut seen);
+    let spacing = planner.params().spacing_m();
+    let mut times = Vec::with_capacity(poses.len());
+    for k in 1..poses.len() {
+        let state = lhvp_plan::MeasuredState {
+            base: poses[k - 1],
+            q,
+            progress_m: Some((k - 1) as f64 * spacing),
+            next_step: Some(k),
+            reach_time_s: None,
+        };
+        let t0 = Instant::now();
+        let w = planner.plan_window(method, path, poses, &state, &seen, &mut || false);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        let Some(v) = w.views.first() else {
+            break;
+        };
+        planner.observe_move(&poses[k - 1], &q, &poses[k], &v.q, &mut seen);
+        planner.observe(&poses[k], &v.q, &mut seen);
+        q = v.q;
+    }
+    times
+}
+
 /// The planning step of the executor's planner (its pipelined reach, the
 /// jerk-limited bound) on `scene`'s `path` from `q0`: the naive reference
 /// and the planner on the calling thread, the planner on `pool`, whether
-/// all three chose the same views, and `lhvp-lookahead`'s step; over the
+/// all three chose the same views, and `lhvp-lookahead`'s requests on one
+/// core and on `pool`; over the
 /// first `steps` steps of the patrol when given.
 #[allow(clippy::too_many_arguments)]
 pub fn bench_plan(
@@ -268,7 +312,9 @@ pub fn bench_plan(
     let reference = Planner::new(&robot.robot, &grid, &collider, &bundle, params)?.reference();
     let (slow, ref_plan) = timed_patrol(&reference, Method::Lhvp, &poses, q0)?;
     let (all, all_plan) = pool.install(|| timed_patrol(&planner, Method::Lhvp, &poses, q0))?;
-    let (look, _) = timed_patrol(&planner, Method::LhvpLookahead, &poses, q0)?;
+    let look = timed_requests(&planner, Method::LhvpLookahead, path, &poses, q0);
+    let look_all =
+        pool.install(|| timed_requests(&planner, Method::LhvpLookahead, path, &poses, q0));
     let same =
         |a: &lhvp_plan::ViewPlan, b: &lhvp_plan::ViewPlan| a.golden_hash() == b.golden_hash();
     let mut kept: Vec<f64> = plan.views[1..]
@@ -291,6 +337,7 @@ pub fn bench_plan(
         threads: pool.current_num_threads(),
         identical: same(&plan, &ref_plan) && same(&plan, &all_plan),
         lookahead: StepTimes::of(look),
+        lookahead_all_cores: StepTimes::of(look_all),
         budget_ms: 1e3 * params.t_step_s * lhvp_exec::Schedule::Pipelined.default_budget_fraction(),
     })
 }

@@ -91,7 +91,7 @@ pub fn view_rotation(dir: Vec3, roll_rad: f32) -> Quat {
 }
 
 /// A stop signal checked between samples: return `true` to stop.
-pub type OutOfTime<'a> = &'a mut dyn FnMut() -> bool;
+pub type OutOfTime<'a> = &'a mut (dyn FnMut() -> bool + Send);
 
 impl Planner<'_> {
     /// Sample and filter candidate views for the step to `base_next`, the

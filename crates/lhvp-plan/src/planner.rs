@@ -205,13 +205,47 @@ fn reach_over(robot: &Robot, params: &PlannerParams, t_s: f64) -> [f64; MAX_DOF]
     tvp
 }
 
-/// Mixed into the seed of the beam members other than greedy's.
 /// Edge of the IG bound's clusters and of their groups, voxels
 /// ([`IgBound::new`]).
 const CLUSTER_VOXELS: u32 = 1;
 const GROUP_VOXELS: u32 = 8;
 
+/// Mixed into the seed of the beam members other than greedy's.
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
+
+/// The seed of beam member `b` (not greedy's) at step `i`: every member
+/// draws from a stream of its own, so the members can be expanded in any
+/// order, on any thread, and draw the same candidates.
+fn member_seed(beam_seed: u64, i: usize, b: usize) -> u64 {
+    beam_seed
+        ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+}
+
+/// What one member of the beam gives at a step: greedy's own choice (for
+/// member 0), its best children, and its bound (for their views).
+struct Expansion {
+    anchor: Option<Child>,
+    children: Vec<Child>,
+    bound: Option<IgBound>,
+}
+
+/// One member's buffers, reused across its steps.
+struct MemberWork {
+    cands: Vec<Candidate>,
+    scratch: IgScratch,
+    buf: Vec<(glam::Vec3, glam::Quat)>,
+}
+
+impl MemberWork {
+    fn new(planner: &Planner<'_>) -> Self {
+        Self {
+            cands: Vec::with_capacity(planner.params.max_candidates),
+            scratch: IgScratch::new(planner.grid),
+            buf: Vec::new(),
+        }
+    }
+}
 
 /// A child of a beam member: its parent, its candidate (none: held), and
 /// its total so far.
@@ -647,23 +681,55 @@ impl<'a> Planner<'a> {
         };
         let order = self.best_bound_first(bound, cands);
         let mut out = vec![None; cands.len()];
+        let n = n.max(1);
         // The best `n` scores so far, descending.
         let mut top: Vec<u64> = Vec::with_capacity(n + 1);
-        for (ub, k) in order {
-            let full = top.len() >= n.max(1);
-            if full && ub < top[top.len() - 1] {
+        // Below the `n`-th best so far, a candidate cannot be one of the
+        // best.
+        let floor = |top: &[u64]| (top.len() >= n).then(|| top[top.len() - 1]);
+        // On a rayon pool's thread, a chunk at a time on the pool, taken in
+        // order as one scan would, as `choose` does: a candidate of a chunk
+        // scored against a lower floor than one scan's is below the best
+        // `n` either way, so the best `n` and the ties of the best do not
+        // depend on the thread count.
+        let threads = match rayon::current_thread_index() {
+            Some(_) => rayon::current_num_threads(),
+            None => 1,
+        };
+        let chunk = if threads > 1 { 8 * threads } else { 1 };
+        let mut scores = Vec::with_capacity(chunk);
+        'scan: for part in order.chunks(chunk) {
+            let least = floor(&top);
+            if least.is_some_and(|f| part[0].0 < f) {
                 break;
             }
-            // Below the `n`-th best so far, it cannot be one of the best.
-            let least = if full { top[top.len() - 1] } else { 0 };
-            let Some(ig) = self.score_at_least(&cands[k], seen, Some(bound), least, scratch) else {
-                continue;
-            };
-            out[k] = Some(ig);
-            let at = top.partition_point(|&t| t >= ig);
-            if at < n.max(1) {
-                top.insert(at, ig);
-                top.truncate(n.max(1));
+            let least = least.unwrap_or(0);
+            scores.clear();
+            if threads > 1 {
+                part.par_iter()
+                    .map_init(
+                        || IgScratch::new(self.grid),
+                        |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(bound), least, s),
+                    )
+                    .collect_into_vec(&mut scores);
+            } else {
+                scores.extend(part.iter().map(|&(_, k)| {
+                    self.score_at_least(&cands[k], seen, Some(bound), least, scratch)
+                }));
+            }
+            for (&(ub, k), &ig) in part.iter().zip(&scores) {
+                if floor(&top).is_some_and(|f| ub < f) {
+                    break 'scan;
+                }
+                let Some(ig) = ig else {
+                    continue;
+                };
+                out[k] = Some(ig);
+                let at = top.partition_point(|&t| t >= ig);
+                if at < n {
+                    top.insert(at, ig);
+                    top.truncate(n);
+                }
             }
         }
         out
@@ -987,13 +1053,12 @@ impl<'a> Planner<'a> {
             views: vec![start],
         };
         let steps: Vec<(usize, Pose2)> = poses.iter().copied().enumerate().skip(1).collect();
-        let beam_rng = ChaCha8Rng::seed_from_u64(self.params.seed ^ BEAM_STREAM);
         let b = self.beam_search(
             begin,
             &poses[0],
             &steps,
             &self.tvp,
-            [greedy_rng, beam_rng],
+            (greedy_rng, self.params.seed ^ BEAM_STREAM),
             out_of_time,
             on_view,
         );
@@ -1006,12 +1071,16 @@ impl<'a> Planner<'a> {
     }
 
     /// The beam search itself, from `begin` over `steps` (step index, base
-    /// pose), with two RNGs: member 0 of the beam is greedy with the first,
-    /// drawn exactly as greedy draws; the other members draw from the
-    /// second. Returns the best member (greedy's on a tie). `begin_base`
-    /// is where the first moves start from. With `transit_frames`, the
-    /// views are scored with the frames of their moves, as greedy scores
-    /// them.
+    /// pose). Member 0 of the beam is greedy with `greedy_rng`, drawn
+    /// exactly as greedy draws; every other member draws from a stream of
+    /// its own, seeded by `beam_seed`, the step and its place. Returns the
+    /// best member (greedy's on a tie). `begin_base` is where the first
+    /// moves start from. With `transit_frames`, the views are scored with
+    /// the frames of their moves, as greedy scores them.
+    ///
+    /// Called on a rayon pool's thread, the members of a step are expanded
+    /// on the pool (each independent of the others, taken back in order):
+    /// the plan does not depend on the thread count.
     #[allow(clippy::too_many_arguments)]
     fn beam_search(
         &self,
@@ -1019,140 +1088,67 @@ impl<'a> Planner<'a> {
         begin_base: &Pose2,
         steps: &[(usize, Pose2)],
         first_reach: &[f64; MAX_DOF],
-        [mut greedy_rng, mut beam_rng]: [ChaCha8Rng; 2],
+        (mut greedy_rng, beam_seed): (ChaCha8Rng, u64),
         out_of_time: OutOfTime<'_>,
         on_view: &mut dyn FnMut(&PlannedView),
     ) -> Beam {
         let width = self.params.beam_width;
-        let m = self.params.max_candidates;
         let first = steps.first().map_or(usize::MAX, |s| s.0);
         let mut scratch = IgScratch::new(self.grid);
         let mut beams = vec![begin];
-        let mut cands = Vec::with_capacity(m);
-        let transit = self.params.transit_frames > 0;
-        let keep = self.params.transit_top_k.max(1);
-        let mut buf = Vec::new();
+        let mut work = MemberWork::new(self);
+        let parallel = !self.reference
+            && rayon::current_thread_index().is_some()
+            && rayon::current_num_threads() > 1;
         let mut from_base = *begin_base;
         for &(i, ref base) in steps {
+            let reach = if i == first { first_reach } else { &self.tvp };
+            let at = (&from_base, base, reach);
+            let rng_of = |b: usize, greedy: &ChaCha8Rng| {
+                if b == 0 {
+                    greedy.clone()
+                } else {
+                    ChaCha8Rng::seed_from_u64(member_seed(beam_seed, i, b))
+                }
+            };
+            let expansions: Vec<(Expansion, ChaCha8Rng)> = if parallel && beams.len() > 1 {
+                // The clock is asked from every member's thread in turn.
+                let clock = std::sync::Mutex::new(&mut *out_of_time);
+                let greedy = &greedy_rng;
+                beams
+                    .par_iter()
+                    .enumerate()
+                    .map_init(
+                        || MemberWork::new(self),
+                        |work, (b, beam)| {
+                            let mut rng = rng_of(b, greedy);
+                            let mut stop = || clock.lock().map_or(true, |mut f| f());
+                            let e = self.expand(b, beam, at, &mut rng, &mut stop, work);
+                            (e, rng)
+                        },
+                    )
+                    .collect()
+            } else {
+                beams
+                    .iter()
+                    .enumerate()
+                    .map(|(b, beam)| {
+                        let mut rng = rng_of(b, &greedy_rng);
+                        let e = self.expand(b, beam, at, &mut rng, out_of_time, &mut work);
+                        (e, rng)
+                    })
+                    .collect()
+            };
             let mut anchor: Option<Child> = None;
             let mut children: Vec<Child> = Vec::new();
-            // Each member's bound, for its children's frames and views.
             let mut bounds: Vec<Option<IgBound>> = Vec::with_capacity(beams.len());
-            for (b, beam) in beams.iter().enumerate() {
-                cands.clear();
-                let rng = if b == 0 {
-                    &mut greedy_rng
-                } else {
-                    &mut beam_rng
-                };
-                let reach = if i == first { first_reach } else { &self.tvp };
-                let (counts, stopped) =
-                    self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, &mut cands);
-                let before = beam.score;
-                let walk = (from_base.x_m - base.x_m).hypot(from_base.y_m - base.y_m);
-                let bound = self.step_bound(&beam.seen, &cands, walk);
-                let cull = (!self.reference).then_some(&bound);
-                // The best `keep.max(width)` by view score, and every
-                // candidate that ties the best, exactly; the others may be
-                // left unscored (`None`: below all of those).
-                let igs = self.best_scores(&cands, &beam.seen, cull, keep.max(width), &mut scratch);
-                let from = MoveFrom {
-                    base: from_base,
-                    q: beam.q,
-                };
-                let mut scored: Vec<(u64, usize)> = igs
-                    .iter()
-                    .zip(0..)
-                    .filter_map(|(ig, k)| ig.map(|ig| (ig, k)))
-                    .collect();
-                // Best first; equal gains keep sampling order.
-                scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-                if transit && !scored.is_empty() {
-                    // The members: the best by view score, ranked again
-                    // with their moves (each scored once).
-                    scored.truncate(keep.max(width));
-                    let totals = self.transit_totals(
-                        &from,
-                        base,
-                        &cands,
-                        &scored,
-                        &beam.seen,
-                        cull,
-                        &mut scratch,
-                    );
-                    // Greedy's choice as `choose` makes it with transit.
-                    if b == 0 {
-                        let n = keep.min(scored.len());
-                        let (mut pick, best) =
-                            pick_by_totals(&scored[..n], &totals[..n], &mut greedy_rng);
-                        if best == 0
-                            && let Some(k) = self.toward_unseen(&cands, &beam.seen)
-                        {
-                            pick = k;
-                        }
-                        let c = &cands[pick];
-                        let total = match scored.iter().position(|e| e.1 == pick) {
-                            Some(i) => totals[i],
-                            None => self.score_with_transit(
-                                &from,
-                                base,
-                                c,
-                                &beam.seen,
-                                cull,
-                                &mut scratch,
-                                &mut buf,
-                            ),
-                        };
-                        anchor = Some(Child {
-                            total: before + total,
-                            beam: 0,
-                            cand: Some(*c),
-                            counts,
-                            stopped,
-                        });
-                    }
-                    for (e, &t) in scored.iter_mut().zip(&totals) {
-                        e.0 = t;
-                    }
-                    scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-                } else if b == 0 {
-                    let pick = self.greedy_pick(&igs, &cands, &beam.seen, &mut greedy_rng);
-                    anchor = Some(Child {
-                        total: before + pick.and_then(|k| igs[k]).unwrap_or(0),
-                        beam: 0,
-                        cand: pick.map(|k| cands[k]),
-                        counts,
-                        stopped,
-                    });
+            for (b, (e, rng)) in expansions.into_iter().enumerate() {
+                if b == 0 {
+                    greedy_rng = rng;
+                    anchor = e.anchor;
                 }
-                if scored.is_empty() && b > 0 {
-                    children.push(Child {
-                        total: before,
-                        beam: b,
-                        cand: None,
-                        counts,
-                        stopped,
-                    });
-                }
-                for &(ig, k) in scored.iter().take(width) {
-                    let c = cands[k];
-                    // The anchor's own choice is already kept.
-                    if b == 0
-                        && anchor
-                            .as_ref()
-                            .is_some_and(|a| a.cand.is_some_and(|ac| ac.q == c.q))
-                    {
-                        continue;
-                    }
-                    children.push(Child {
-                        total: before + ig,
-                        beam: b,
-                        cand: Some(c),
-                        counts,
-                        stopped,
-                    });
-                }
-                bounds.push((!self.reference).then_some(bound));
+                children.extend(e.children);
+                bounds.push(e.bound);
             }
             children.sort_by(|a, b| b.total.cmp(&a.total).then(a.beam.cmp(&b.beam)));
             let members = anchor
@@ -1179,6 +1175,129 @@ impl<'a> Planner<'a> {
             }
         }
         beams.swap_remove(best)
+    }
+
+    /// Beam member `b` (`beam`) at a step (base pose `base`, its moves
+    /// from `from_base`, each joint within `reach`): it draws M candidates
+    /// from `rng` and gives its `beam_width` best children by score, and,
+    /// for member 0, greedy's own choice, drawn and scored exactly as
+    /// greedy makes it.
+    fn expand(
+        &self,
+        b: usize,
+        beam: &Beam,
+        (from_base, base, reach): (&Pose2, &Pose2, &[f64; MAX_DOF]),
+        rng: &mut ChaCha8Rng,
+        out_of_time: OutOfTime<'_>,
+        work: &mut MemberWork,
+    ) -> Expansion {
+        let width = self.params.beam_width;
+        let m = self.params.max_candidates;
+        let transit = self.params.transit_frames > 0;
+        let keep = self.params.transit_top_k.max(1);
+        let MemberWork {
+            cands,
+            scratch,
+            buf,
+        } = work;
+        cands.clear();
+        let (counts, stopped) =
+            self.candidates_within(base, &beam.q, reach, m, rng, out_of_time, cands);
+        let before = beam.score;
+        let walk = (from_base.x_m - base.x_m).hypot(from_base.y_m - base.y_m);
+        let bound = self.step_bound(&beam.seen, cands, walk);
+        let cull = (!self.reference).then_some(&bound);
+        // The best `keep.max(width)` by view score, and every candidate
+        // that ties the best, exactly; the others may be left unscored
+        // (`None`: below all of those).
+        let igs = self.best_scores(cands, &beam.seen, cull, keep.max(width), scratch);
+        let from = MoveFrom {
+            base: *from_base,
+            q: beam.q,
+        };
+        let mut scored: Vec<(u64, usize)> = igs
+            .iter()
+            .zip(0..)
+            .filter_map(|(ig, k)| ig.map(|ig| (ig, k)))
+            .collect();
+        // Best first; equal gains keep sampling order.
+        scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut anchor = None;
+        if transit && !scored.is_empty() {
+            // The members: the best by view score, ranked again with their
+            // moves (each scored once).
+            scored.truncate(keep.max(width));
+            let totals =
+                self.transit_totals(&from, base, cands, &scored, &beam.seen, cull, scratch);
+            // Greedy's choice as `choose` makes it with transit.
+            if b == 0 {
+                let n = keep.min(scored.len());
+                let (mut pick, best) = pick_by_totals(&scored[..n], &totals[..n], rng);
+                if best == 0
+                    && let Some(k) = self.toward_unseen(cands, &beam.seen)
+                {
+                    pick = k;
+                }
+                let c = &cands[pick];
+                let total = match scored.iter().position(|e| e.1 == pick) {
+                    Some(i) => totals[i],
+                    None => self.score_with_transit(&from, base, c, &beam.seen, cull, scratch, buf),
+                };
+                anchor = Some(Child {
+                    total: before + total,
+                    beam: 0,
+                    cand: Some(*c),
+                    counts,
+                    stopped,
+                });
+            }
+            for (e, &t) in scored.iter_mut().zip(&totals) {
+                e.0 = t;
+            }
+            scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        } else if b == 0 {
+            let pick = self.greedy_pick(&igs, cands, &beam.seen, rng);
+            anchor = Some(Child {
+                total: before + pick.and_then(|k| igs[k]).unwrap_or(0),
+                beam: 0,
+                cand: pick.map(|k| cands[k]),
+                counts,
+                stopped,
+            });
+        }
+        let mut children = Vec::with_capacity(width);
+        if scored.is_empty() && b > 0 {
+            children.push(Child {
+                total: before,
+                beam: b,
+                cand: None,
+                counts,
+                stopped,
+            });
+        }
+        for &(ig, k) in scored.iter().take(width) {
+            let c = cands[k];
+            // The anchor's own choice is already kept.
+            if b == 0
+                && anchor
+                    .as_ref()
+                    .is_some_and(|a: &Child| a.cand.is_some_and(|ac| ac.q == c.q))
+            {
+                continue;
+            }
+            children.push(Child {
+                total: before + ig,
+                beam: b,
+                cand: Some(c),
+                counts,
+                stopped,
+            });
+        }
+        Expansion {
+            anchor,
+            children,
+            bound: (!self.reference).then_some(bound),
+        }
     }
 
     /// Greedy's choice without transit, exactly as `choose` makes it: the
@@ -1331,7 +1450,7 @@ impl<'a> Planner<'a> {
                 score: 0,
                 views: Vec::with_capacity(width),
             };
-            let rngs = [rng, ChaCha8Rng::seed_from_u64(window_seed ^ BEAM_STREAM)];
+            let rngs = (rng, window_seed ^ BEAM_STREAM);
             let begin_base = match next.checked_sub(1) {
                 Some(b) if state.next_step.is_some() => poses[b],
                 _ => state.base,

@@ -198,11 +198,11 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
 fn print_plan_row(f: &lhvp_eval::bench::PlanFigures, header: bool) {
     if header {
         println!(
-            "planning step, ms (median / p99), M = {}, budget {:.0} ms; reference and planner on one core, the planner on {} threads",
+            "planning step, ms (median / p99), M = {}, budget {:.0} ms; reference and planner on one core, the planner on {} threads; lhvp-lookahead's requests (a window of its views) on one core and on all",
             f.candidates, f.budget_ms, f.threads
         );
         println!(
-            "{:<22} {:>6} {:>6} {:>17} {:>15} {:>15} {:>7} {:>9} {:>15}",
+            "{:<22} {:>6} {:>6} {:>17} {:>15} {:>15} {:>7} {:>9} {:>15} {:>15}",
             "scene/path",
             "steps",
             "kept",
@@ -211,12 +211,13 @@ fn print_plan_row(f: &lhvp_eval::bench::PlanFigures, header: bool) {
             "all cores",
             "ratio",
             "identical",
-            "lookahead"
+            "lookahead",
+            "lookahead, all"
         );
     }
     let t = |s: &lhvp_eval::bench::StepTimes| format!("{:.1} / {:.1}", s.median_ms, s.p99_ms);
     println!(
-        "{:<22} {:>6} {:>6.0} {:>17} {:>15} {:>15} {:>6.1}x {:>9} {:>15}",
+        "{:<22} {:>6} {:>6.0} {:>17} {:>15} {:>15} {:>6.1}x {:>9} {:>15} {:>15}",
         format!("{}/{}", f.scene, f.path),
         f.steps,
         f.kept_median,
@@ -225,6 +226,7 @@ fn print_plan_row(f: &lhvp_eval::bench::PlanFigures, header: bool) {
         t(&f.fast_all_cores),
         f.ratio_median,
         if f.identical { "yes" } else { "NO" },
-        t(&f.lookahead)
+        t(&f.lookahead),
+        t(&f.lookahead_all_cores)
     );
 }

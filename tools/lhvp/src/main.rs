@@ -103,7 +103,8 @@ enum BenchCommand {
     Raycast(Box<bench_cmd::RaycastArgs>),
     /// The planning step on every layout and path (or one): the naive
     /// reference and the planner (median, p99), their ratio, whether they
-    /// chose the same views, and lhvp-lookahead's step.
+    /// chose the same views, and lhvp-lookahead's requests (a window of
+    /// views each) on one core and on all.
     Plan(Box<bench_cmd::PlanArgs>),
 }
 

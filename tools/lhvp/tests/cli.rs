@@ -1450,7 +1450,13 @@ fn bench_plan_times_the_reference_and_the_planner_and_compares_their_views() {
     assert_eq!(row["threads"], 2, "{t}");
     assert_eq!(row["identical"], true, "{t}");
     assert!(row["steps"].as_u64().is_some_and(|n| n > 3), "{t}");
-    for k in ["reference", "fast", "fast_all_cores", "lookahead"] {
+    for k in [
+        "reference",
+        "fast",
+        "fast_all_cores",
+        "lookahead",
+        "lookahead_all_cores",
+    ] {
         let (m, p) = (&row[k]["median_ms"], &row[k]["p99_ms"]);
         assert!(
             m.as_f64()
