@@ -1341,18 +1341,6 @@ fn bad_planner_input_is_an_error() {
             max_elevation_deg: 10.0,
             ..PlannerParams::default()
         },
-        PlannerParams {
-            beam_distinct_m: -0.1,
-            ..PlannerParams::default()
-        },
-        PlannerParams {
-            beam_distinct_deg: 181.0,
-            ..PlannerParams::default()
-        },
-        PlannerParams {
-            beam_distinct_deg: f64::NAN,
-            ..PlannerParams::default()
-        },
     ] {
         assert!(
             matches!(
@@ -2180,43 +2168,4 @@ fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
             }
         }
     }
-}
-
-/// `beam_distinct_m` and `beam_distinct_deg`: each member of the
-/// lookahead's beam keeps only distinct children, which changes its plan;
-/// either at 0 keeps every child (the plan of both at 0); greedy's plan
-/// does not depend on them.
-#[test]
-fn the_lookahead_keeps_distinct_children_and_either_zero_keeps_all() {
-    let w = world("triangle");
-    let base = PlannerParams {
-        sampler: lhvp_plan::Sampler::Joint,
-        jerk_limited_reach: true,
-        ..params(&w, 150)
-    };
-    let hashes = |beam_distinct_m, beam_distinct_deg| {
-        let pl = planner(
-            &w,
-            PlannerParams {
-                beam_distinct_m,
-                beam_distinct_deg,
-                ..base
-            },
-        );
-        let poses = path_poses(&pl, &w, "zigzag");
-        (
-            lookahead_hash(&pl, &w, &poses[..6]),
-            patrol(&pl, &w, &poses[..6], pl.empty_seen()).golden_hash(),
-        )
-    };
-    let (all, greedy) = hashes(0.0, 0.0);
-    assert_eq!(hashes(0.0, 90.0), (all, greedy), "0 m keeps every child");
-    assert_eq!(
-        hashes(1.0, 0.0),
-        (all, greedy),
-        "0 degrees keeps every child"
-    );
-    let (distinct, greedy_distinct) = hashes(1.0, 90.0);
-    assert_ne!(distinct, all, "distinct children, the same plan");
-    assert_eq!(greedy_distinct, greedy, "greedy changed");
 }

@@ -26,10 +26,6 @@ struct RawPlanner {
     max_elevation_deg: f64,
     beam_width: usize,
     #[serde(default)]
-    beam_distinct_m: Option<f64>,
-    #[serde(default)]
-    beam_distinct_deg: Option<f64>,
-    #[serde(default)]
     ig_weighting: Option<String>,
     #[serde(default)]
     sampler: Option<String>,
@@ -130,12 +126,6 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         min_elevation_deg: r.min_elevation_deg,
         max_elevation_deg: r.max_elevation_deg,
         beam_width: r.beam_width,
-        beam_distinct_m: r
-            .beam_distinct_m
-            .unwrap_or(PlannerParams::default().beam_distinct_m),
-        beam_distinct_deg: r
-            .beam_distinct_deg
-            .unwrap_or(PlannerParams::default().beam_distinct_deg),
         ig_weighting,
         sampler,
         transit_frames: r

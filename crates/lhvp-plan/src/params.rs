@@ -147,15 +147,6 @@ pub struct PlannerParams {
     pub reach_filter: bool,
     /// Beam width of `lhvp-lookahead`.
     pub beam_width: usize,
-    /// `lhvp-lookahead`: two children of one beam member whose cameras lie
-    /// within `beam_distinct_m` of each other and whose optical axes lie
-    /// within `beam_distinct_deg` are the same view, and the member keeps
-    /// only the better (greedy's member: none the same as greedy's own
-    /// choice), so that the beam holds alternatives rather than copies. 0
-    /// in either keeps every child.
-    pub beam_distinct_m: f64,
-    /// See `beam_distinct_m`.
-    pub beam_distinct_deg: f64,
     /// What a newly seen voxel is worth (see [`IgWeighting`]).
     pub ig_weighting: IgWeighting,
     /// How candidates are drawn (see [`Sampler`]).
@@ -190,11 +181,6 @@ pub struct PlannerParams {
     pub ik: IkParams,
 }
 
-/// The lookahead's default separation of a member's children (chosen on
-/// seeds 10–14, docs/decisions.md).
-const DISTINCT_M: f64 = 0.15;
-const DISTINCT_DEG: f64 = 20.0;
-
 impl Default for PlannerParams {
     fn default() -> Self {
         Self {
@@ -214,8 +200,6 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
-            beam_distinct_m: DISTINCT_M,
-            beam_distinct_deg: DISTINCT_DEG,
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
             transit_frames: 4,
@@ -341,18 +325,6 @@ impl PlannerParams {
             self.beam_width as f64,
             (1..=64).contains(&self.beam_width),
             "1 ..= 64",
-        )?;
-        check(
-            "beam_distinct_m",
-            self.beam_distinct_m,
-            (0.0..=10.0).contains(&self.beam_distinct_m),
-            "[0, 10] m",
-        )?;
-        check(
-            "beam_distinct_deg",
-            self.beam_distinct_deg,
-            (0.0..=180.0).contains(&self.beam_distinct_deg),
-            "[0, 180] degrees",
         )?;
         check(
             "transit_frames",

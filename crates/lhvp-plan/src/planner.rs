@@ -1265,7 +1265,7 @@ impl<'a> Planner<'a> {
                 stopped,
             });
         }
-        let mut children: Vec<Child> = Vec::with_capacity(width);
+        let mut children = Vec::with_capacity(width);
         if scored.is_empty() && b > 0 {
             children.push(Child {
                 total: before,
@@ -1275,20 +1275,7 @@ impl<'a> Planner<'a> {
                 stopped,
             });
         }
-        // Distinct children: the best of each set of views that are the
-        // same (`beam_distinct_m`, `beam_distinct_deg`), from all the
-        // members scored with their moves; else the best `width`.
-        let distinct = self.params.beam_distinct_m > 0.0 && self.params.beam_distinct_deg > 0.0;
-        let (limit, room) = if distinct {
-            (scored.len(), width - usize::from(b == 0))
-        } else {
-            (width, width)
-        };
-        let mut kept: Vec<Candidate> = anchor.as_ref().and_then(|a| a.cand).into_iter().collect();
-        for &(ig, k) in scored.iter().take(limit) {
-            if children.len() >= room {
-                break;
-            }
+        for &(ig, k) in scored.iter().take(width) {
             let c = cands[k];
             // The anchor's own choice is already kept.
             if b == 0
@@ -1297,12 +1284,6 @@ impl<'a> Planner<'a> {
                     .is_some_and(|a: &Child| a.cand.is_some_and(|ac| ac.q == c.q))
             {
                 continue;
-            }
-            if distinct {
-                if kept.iter().any(|o| self.same_view(o, &c)) {
-                    continue;
-                }
-                kept.push(c);
             }
             children.push(Child {
                 total: before + ig,
@@ -1317,15 +1298,6 @@ impl<'a> Planner<'a> {
             children,
             bound: (!self.reference).then_some(bound),
         }
-    }
-
-    /// Two candidates are the same view to the beam: their cameras within
-    /// `beam_distinct_m` and their optical axes within `beam_distinct_deg`.
-    fn same_view(&self, a: &Candidate, b: &Candidate) -> bool {
-        let axis = |c: &Candidate| c.rotation() * glam::Vec3::Z;
-        f64::from(a.position().distance(b.position())) < self.params.beam_distinct_m
-            && f64::from(axis(a).angle_between(axis(b))).to_degrees()
-                < self.params.beam_distinct_deg
     }
 
     /// Greedy's choice without transit, exactly as `choose` makes it: the

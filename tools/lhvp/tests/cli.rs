@@ -733,11 +733,6 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     );
     let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
     let transit = shipped_but("transit.toml", "transit_frames = 4", "transit_frames = 500");
-    let distinct = shipped_but(
-        "distinct.toml",
-        "beam_distinct_deg = 20.0",
-        "beam_distinct_deg = 270.0",
-    );
     let half_pass = shipped_but(
         "half_pass.toml",
         "# pass_max_speed_mps = 0.2",
@@ -774,10 +769,6 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         (
             vec!["sim", "--planner", &transit],
             "`transit_frames` = 500 is out of range; allowed 0 ..= 100",
-        ),
-        (
-            vec!["plan", "--method", "lhvp-lookahead", "--planner", &distinct],
-            "`beam_distinct_deg` = 270 is out of range; allowed [0, 180] degrees",
         ),
         (
             vec!["eval", "--transit-top-k", "0"],
