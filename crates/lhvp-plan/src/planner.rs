@@ -1536,3 +1536,36 @@ fn pick_by_totals(top: &[(u64, usize)], totals: &[u64], rng: &mut ChaCha8Rng) ->
     };
     (pick, best)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every member of every step of a window draws from a stream of its
+    /// own: no two (step, member) places share a seed, none is greedy's,
+    /// and the seed follows the planner's.
+    #[test]
+    fn every_beam_member_has_a_seed_of_its_own() {
+        for planner_seed in [0u64, 7, u64::MAX] {
+            let beam_seed = planner_seed ^ BEAM_STREAM;
+            let mut seeds = std::collections::BTreeSet::new();
+            for i in 0..40 {
+                for b in 1..8 {
+                    let s = member_seed(beam_seed, i, b);
+                    assert_ne!(s, planner_seed, "step {i}, member {b}: greedy's seed");
+                    assert!(seeds.insert(s), "step {i}, member {b}: a seed shared");
+                }
+            }
+            // It follows every bit of the planner's seed, at every place.
+            for (i, b, bit) in
+                (0..4).flat_map(|i| (1..3).flat_map(move |b| (0..64).map(move |k| (i, b, k))))
+            {
+                assert_ne!(
+                    member_seed(beam_seed, i, b),
+                    member_seed(beam_seed ^ (1 << bit), i, b),
+                    "step {i}, member {b}: bit {bit} of the planner's seed is lost"
+                );
+            }
+        }
+    }
+}
