@@ -210,6 +210,15 @@ fn reach_over(robot: &Robot, params: &PlannerParams, t_s: f64) -> [f64; MAX_DOF]
 const CLUSTER_VOXELS: u32 = 1;
 const GROUP_VOXELS: u32 = 8;
 
+/// The threads of the calling rayon pool, or 1 off a pool (a caller picks
+/// its pool: the global one may be busy with work that waits for a plan).
+fn pool_threads() -> usize {
+    match rayon::current_thread_index() {
+        Some(_) => rayon::current_num_threads(),
+        None => 1,
+    }
+}
+
 /// Mixed into the seed of the beam members other than greedy's.
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
 
@@ -577,10 +586,7 @@ impl<'a> Planner<'a> {
         // the thread count. Elsewhere, on the calling thread only: a caller
         // picks its pool (the global one may be busy with work that waits
         // for this plan).
-        let threads = match rayon::current_thread_index() {
-            Some(_) => rayon::current_num_threads(),
-            None => 1,
-        };
+        let threads = pool_threads();
         let chunk = if threads > 1 { 8 * threads } else { 1 };
         let mut scores = Vec::with_capacity(chunk);
         let mut stopped = false;
@@ -592,7 +598,6 @@ impl<'a> Planner<'a> {
                 stopped = true;
                 break;
             }
-            scores.clear();
             // A candidate found below the floor cannot be kept (the floor
             // only rises along the scan), so its scan may stop there.
             let least = if full(&top, &ties) {
@@ -600,18 +605,16 @@ impl<'a> Planner<'a> {
             } else {
                 0
             };
-            if threads > 1 {
-                part.par_iter()
-                    .map_init(
-                        || IgScratch::new(self.grid),
-                        |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(&bound), least, s),
-                    )
-                    .collect_into_vec(&mut scores);
-            } else {
-                scores.extend(part.iter().map(|&(_, k)| {
-                    self.score_at_least(&cands[k], seen, Some(&bound), least, scratch)
-                }));
-            }
+            self.score_part(
+                part,
+                cands,
+                seen,
+                &bound,
+                least,
+                threads,
+                scratch,
+                &mut scores,
+            );
             for (&(ub, k), &ig) in part.iter().zip(&scores) {
                 if full(&top, &ties) && ub < floor(&top, best_ig) {
                     break 'scan;
@@ -660,6 +663,39 @@ impl<'a> Planner<'a> {
         (Some(pick), stopped, Some(bound))
     }
 
+    /// The scores of `part` (bounds and candidate indices) at least
+    /// `least` (else `None`), into `scores` in its order: on the calling
+    /// pool's `threads` when more than one, each exact and independent of
+    /// the others.
+    #[allow(clippy::too_many_arguments)]
+    fn score_part(
+        &self,
+        part: &[(u64, usize)],
+        cands: &[Candidate],
+        seen: &SeenSet,
+        bound: &IgBound,
+        least: u64,
+        threads: usize,
+        scratch: &mut IgScratch,
+        scores: &mut Vec<Option<u64>>,
+    ) {
+        scores.clear();
+        if threads > 1 {
+            part.par_iter()
+                .map_init(
+                    || IgScratch::new(self.grid),
+                    |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(bound), least, s),
+                )
+                .collect_into_vec(scores);
+        } else {
+            scores.extend(
+                part.iter().map(|&(_, k)| {
+                    self.score_at_least(&cands[k], seen, Some(bound), least, scratch)
+                }),
+            );
+        }
+    }
+
     /// The view scores of `cands` against `seen`, best bound first: the
     /// best `n` (by score, then sampling order) and every candidate that
     /// ties the best are scored exactly; a candidate whose bound is below
@@ -692,10 +728,7 @@ impl<'a> Planner<'a> {
         // scored against a lower floor than one scan's is below the best
         // `n` either way, so the best `n` and the ties of the best do not
         // depend on the thread count.
-        let threads = match rayon::current_thread_index() {
-            Some(_) => rayon::current_num_threads(),
-            None => 1,
-        };
+        let threads = pool_threads();
         let chunk = if threads > 1 { 8 * threads } else { 1 };
         let mut scores = Vec::with_capacity(chunk);
         'scan: for part in order.chunks(chunk) {
@@ -704,19 +737,16 @@ impl<'a> Planner<'a> {
                 break;
             }
             let least = least.unwrap_or(0);
-            scores.clear();
-            if threads > 1 {
-                part.par_iter()
-                    .map_init(
-                        || IgScratch::new(self.grid),
-                        |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(bound), least, s),
-                    )
-                    .collect_into_vec(&mut scores);
-            } else {
-                scores.extend(part.iter().map(|&(_, k)| {
-                    self.score_at_least(&cands[k], seen, Some(bound), least, scratch)
-                }));
-            }
+            self.score_part(
+                part,
+                cands,
+                seen,
+                bound,
+                least,
+                threads,
+                scratch,
+                &mut scores,
+            );
             for (&(ub, k), &ig) in part.iter().zip(&scores) {
                 if floor(&top).is_some_and(|f| ub < f) {
                     break 'scan;
