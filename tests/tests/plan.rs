@@ -46,10 +46,11 @@ fn world(name: &str) -> World {
 
 /// The planner's defaults with M candidates, drawn by the paper's
 /// Cartesian sampler, scored by the view alone (the paper's gain) and
-/// ties broken at random when nothing is new, which these tests were
-/// written on (the filter counts and holds they
-/// check are its); the joint sampler and the transit frames, the
-/// defaults, have tests of their own, and the golden hashes pin them.
+/// ties broken at random when nothing is new, no later poses weighed,
+/// which these tests were written on (the filter counts and holds they
+/// check are its); the joint sampler, the transit frames and the later
+/// poses, the defaults, have tests of their own, and the golden hashes pin
+/// them.
 fn params(w: &World, m: usize) -> PlannerParams {
     PlannerParams {
         max_candidates: m,
@@ -57,6 +58,7 @@ fn params(w: &World, m: usize) -> PlannerParams {
         sampler: lhvp_plan::Sampler::Cartesian,
         transit_frames: 0,
         seek_unseen: false,
+        later_poses: 0,
         ig_weighting: lhvp_plan::IgWeighting::PerTarget,
         ..PlannerParams::default()
     }
@@ -1023,13 +1025,14 @@ fn plans_are_bit_identical_for_the_same_seed() {
         h, GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT,
         "joint: golden hash {h:016x}"
     );
-    // And under every default (the joint sampler, the transit frames).
+    // And under every default (the joint sampler, the transit frames, the
+    // later poses).
     let p = PlannerParams {
         max_candidates: 120,
         collision_margin_m: w.margin_m,
         ..PlannerParams::default()
     };
-    assert!(p.transit_frames > 0);
+    assert!(p.transit_frames > 0 && p.later_poses > 0);
     let h = plan(&w, p, "zigzag", Method::Lhvp).golden_hash();
     assert_eq!(
         h, GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS,
@@ -1049,8 +1052,9 @@ const GOLDEN_TRIANGLE_ZIGZAG_M120_PER_TARGET: u64 = 0xd7c6_dedf_1b2d_3b97;
 const GOLDEN_TRIANGLE_ZIGZAG_M120_JOINT: u64 = 0x6426_258e_b8d0_d9df;
 // Every default, the transit frames among them: set when they became it,
 // again when v_eef came to bound the joint sampler's camera travel, and
-// when the paper's gain (`voxels`) became the default weighting.
-const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0x5aa8_9df3_4fbd_e6e2;
+// when the paper's gain (`voxels`) became the default weighting, and
+// when later poses came to be weighed.
+const GOLDEN_TRIANGLE_ZIGZAG_M120_DEFAULTS: u64 = 0x0e5d_d1c4_5151_50df;
 
 #[test]
 fn the_window_recovers_from_a_perturbed_state() {
@@ -1349,6 +1353,56 @@ fn bad_planner_input_is_an_error() {
             ),
             "{bad:?}"
         );
+    }
+    // The later poses: a count up to 100, a discount in [0, 1).
+    for (bad, name) in [
+        (
+            PlannerParams {
+                later_poses: 101,
+                ..PlannerParams::default()
+            },
+            "later_poses",
+        ),
+        (
+            PlannerParams {
+                later_discount: 1.0,
+                ..PlannerParams::default()
+            },
+            "later_discount",
+        ),
+        (
+            PlannerParams {
+                later_discount: -0.1,
+                ..PlannerParams::default()
+            },
+            "later_discount",
+        ),
+        (
+            PlannerParams {
+                later_discount: f64::NAN,
+                ..PlannerParams::default()
+            },
+            "later_discount",
+        ),
+    ] {
+        match Planner::new(&w.robot, &w.grid, &w.collider, &w.bundle, bad) {
+            Err(PlanError::InvalidParam { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{bad:?}: {:?}", other.err()),
+        }
+    }
+    for ok in [
+        PlannerParams {
+            later_poses: 100,
+            later_discount: 0.0,
+            ..PlannerParams::default()
+        },
+        PlannerParams {
+            later_poses: 0,
+            later_discount: 0.99,
+            ..PlannerParams::default()
+        },
+    ] {
+        assert!(Planner::new(&w.robot, &w.grid, &w.collider, &w.bundle, ok).is_ok());
     }
     // A path that leaves the grid.
     let pl = planner(&w, params(&w, 10));
@@ -1666,13 +1720,14 @@ fn lookahead_hash(pl: &Planner<'_>, w: &World, poses: &[Pose2]) -> u64 {
 #[test]
 fn plans_are_bit_identical_for_any_thread_count() {
     let w = world("triangle");
-    for (sampler, transit_frames) in lhvp_plan::Sampler::ALL
+    for (sampler, transit_frames, later_poses) in lhvp_plan::Sampler::ALL
         .into_iter()
-        .flat_map(|s| [(s, 0), (s, 4)])
+        .flat_map(|s| [(s, 0, 0), (s, 4, 0), (s, 4, 3)])
     {
         let p = PlannerParams {
             sampler,
             transit_frames,
+            later_poses,
             ..params(&w, 160)
         };
         let pl = planner(&w, p);
@@ -1694,7 +1749,7 @@ fn plans_are_bit_identical_for_any_thread_count() {
             .collect();
         assert!(
             hashes.iter().all(|h| *h == hashes[0]),
-            "{} with {transit_frames} transit frames: {hashes:x?}",
+            "{} with {transit_frames} transit frames, {later_poses} later poses: {hashes:x?}",
             sampler.name()
         );
     }
@@ -2107,21 +2162,22 @@ fn lhvp_nofilter_ignores_the_sampler_transit_and_tie_break_settings() {
 /// The planner chooses exactly the views of its naive reference (every
 /// candidate's gain by the reference implementation, in sampling order, no
 /// bound, no pruning), on both layouts, under both weightings, with and
-/// without transit frames and `seek_unseen`, on one thread and on three;
-/// and so does `lhvp-lookahead`.
+/// without transit frames, `seek_unseen` and the later poses weighed, on
+/// one thread and on three; and so does `lhvp-lookahead`.
 #[test]
 fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
     for (layout, path) in [("triangle", "zigzag"), ("linear", "loop")] {
         let w = world(layout);
-        for (weighting, transit_frames, seek_unseen) in [
-            (lhvp_plan::IgWeighting::Voxels, 4, true),
-            (lhvp_plan::IgWeighting::PerTarget, 0, false),
+        for (weighting, transit_frames, seek_unseen, later_poses) in [
+            (lhvp_plan::IgWeighting::Voxels, 4, true, 5),
+            (lhvp_plan::IgWeighting::PerTarget, 0, false, 0),
         ] {
             let p = PlannerParams {
                 sampler: lhvp_plan::Sampler::Joint,
                 ig_weighting: weighting,
                 transit_frames,
                 seek_unseen,
+                later_poses,
                 ..params(&w, 240)
             };
             let pl = planner(&w, p);
@@ -2165,6 +2221,157 @@ fn the_planner_chooses_exactly_the_views_of_the_naive_reference() {
                     lookahead_hash(&reference, &w, &poses[..5]),
                     "{what}: lookahead"
                 );
+            }
+        }
+    }
+}
+
+/// What a step's views are scored by with later poses weighed, recomputed
+/// here from its definition over every target surface voxel: a voxel in
+/// line of sight of the arm's shoulder at `n` of the `later_poses` poses
+/// after the step, within the depth range plus the arm's reach, is worth
+/// `round(1024 · 0.7ⁿ)` (at least 1); with none weighed, or no discount,
+/// nothing changes.
+#[test]
+fn a_voxel_later_poses_see_is_worth_less_by_each_of_them() {
+    let w = world("triangle");
+    let p = PlannerParams {
+        later_poses: 3,
+        later_discount: 0.3,
+        ig_weighting: lhvp_plan::IgWeighting::Voxels,
+        ..params(&w, 50)
+    };
+    let pl = planner(&w, p);
+    let poses = path_poses(&pl, &w, "zigzag");
+    let spec = w.grid.spec();
+    let reach = w.robot.chain.reach_bound_m() as f32;
+    let range = w.bundle.depth_max_m + reach;
+    let shoulder = |b: &Pose2| {
+        let (s, c) = (b.yaw_rad.sin(), b.yaw_rad.cos());
+        let r = w.robot.chain.root_position();
+        Vec3::new(
+            (b.x_m + c * r.x - s * r.y) as f32,
+            (b.y_m + s * r.x + c * r.y) as f32,
+            r.z as f32,
+        )
+    };
+    let in_sight = |eye: Vec3, id: usize| {
+        let index = w.grid.surface_voxels()[id];
+        let d = spec.center(index as usize) - eye;
+        let dist = d.length();
+        dist <= range
+            && w.grid
+                .cast(eye, d / dist, dist + spec.voxel_size_m)
+                .is_some_and(|h| h.index == index)
+    };
+    for i in 0..poses.len() {
+        let weights = pl
+            .later_weights(&poses, i)
+            .unwrap_or_else(|| panic!("later poses are weighed"));
+        let eyes: Vec<Vec3> = poses[i + 1..(i + 4).min(poses.len())]
+            .iter()
+            .map(shoulder)
+            .collect();
+        let mut by_n = [0usize; 4];
+        for id in 0..w.grid.surface_count() {
+            let n = eyes.iter().filter(|&&e| in_sight(e, id)).count();
+            by_n[n] += 1;
+            let want = ((1024.0 * 0.7f64.powi(n as i32)).round() as u64).max(1);
+            assert_eq!(
+                weights.of(id as u32),
+                want,
+                "step {i}, voxel {id}: {n} poses"
+            );
+        }
+        eprintln!("step {i}: voxels by later poses in sight {by_n:?}");
+        if i == 2 {
+            assert!(
+                by_n[0] > 0 && by_n[1] > 0 && by_n[3] > 0,
+                "step {i}: {by_n:?}"
+            );
+        } else if i + 1 == poses.len() {
+            assert_eq!(by_n[0], w.grid.surface_count(), "no pose after the last");
+        }
+    }
+    for q in [
+        PlannerParams {
+            later_poses: 0,
+            ..p
+        },
+        PlannerParams {
+            later_discount: 0.0,
+            ..p
+        },
+    ] {
+        assert!(planner(&w, q).later_weights(&poses, 2).is_none());
+    }
+}
+
+/// Weighing later poses changes the plans of `lhvp` and `lhvp-lookahead`,
+/// from the executor's window as over a whole patrol, and leaves
+/// `lhvp-nofilter`'s (the paper's ablation) and `nearest`'s as they were.
+#[test]
+fn later_poses_change_the_gain_methods_plans_and_no_others() {
+    let w = world("triangle");
+    let base = PlannerParams {
+        sampler: lhvp_plan::Sampler::Joint,
+        jerk_limited_reach: true,
+        transit_frames: 4,
+        seek_unseen: true,
+        ..params(&w, 200)
+    };
+    let path = w.scene.path("zigzag").unwrap_or_else(|| panic!());
+    let hashes = |later_poses| {
+        let pl = planner(
+            &w,
+            PlannerParams {
+                later_poses,
+                ..base
+            },
+        );
+        let poses = path_poses(&pl, &w, "zigzag");
+        Method::ALL.map(|(_, m)| {
+            let whole = pl
+                .plan_path(
+                    m,
+                    &poses[..8],
+                    &ready(&w),
+                    pl.empty_seen(),
+                    &mut || false,
+                    &mut |_| {},
+                )
+                .unwrap_or_else(|e| panic!("{e}"))
+                .golden_hash();
+            // The windows of a few requests along the path.
+            let q: Vec<Vec<f64>> = (2..10)
+                .flat_map(|next| {
+                    let state = MeasuredState {
+                        base: poses[next - 1],
+                        q: ready(&w),
+                        progress_m: None,
+                        next_step: Some(next),
+                        reach_time_s: None,
+                    };
+                    pl.plan_window(m, path, &poses, &state, &pl.empty_seen(), &mut || false)
+                        .views
+                        .iter()
+                        .map(|v| v.q.as_slice().to_vec())
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            (m, whole, q)
+        })
+    };
+    let (off, on) = (hashes(0), hashes(5));
+    for ((m, a, qa), (_, b, qb)) in off.iter().zip(&on) {
+        match m {
+            Method::Lhvp | Method::LhvpLookahead => {
+                assert_ne!(a, b, "{}: the same patrol", m.name());
+                assert_ne!(qa, qb, "{}: the same window", m.name());
+            }
+            _ => {
+                assert_eq!(a, b, "{}: a changed patrol", m.name());
+                assert_eq!(qa, qb, "{}: a changed window", m.name());
             }
         }
     }

@@ -36,6 +36,10 @@ struct RawPlanner {
     #[serde(default)]
     seek_unseen: Option<bool>,
     #[serde(default)]
+    later_poses: Option<usize>,
+    #[serde(default)]
+    later_discount: Option<f64>,
+    #[serde(default)]
     pass_max_speed_mps: Option<f64>,
     #[serde(default)]
     pass_max_rate_radps: Option<f64>,
@@ -137,6 +141,12 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         seek_unseen: r
             .seek_unseen
             .unwrap_or(PlannerParams::default().seek_unseen),
+        later_poses: r
+            .later_poses
+            .unwrap_or(PlannerParams::default().later_poses),
+        later_discount: r
+            .later_discount
+            .unwrap_or(PlannerParams::default().later_discount),
         pass_through,
         ..PlannerParams::default()
     };

@@ -41,6 +41,22 @@ impl IgWeights {
         Self { by_surface, max }
     }
 
+    /// These weights times `scale`, and the voxel of each `(id, n)` of
+    /// `counts` (surface ids) times `(1 − discount)ⁿ` besides, rounded and
+    /// at least 1 (a voxel is never worth nothing: a view that sees only
+    /// such voxels still sees something new).
+    pub fn discounted(&self, scale: u64, discount: f64, counts: &[(u32, u32)]) -> Self {
+        let mut by_surface: Vec<u64> = self.by_surface.iter().map(|&w| w * scale).collect();
+        for &(id, n) in counts {
+            if let Some(w) = by_surface.get_mut(id as usize) {
+                let f = (1.0 - discount).powi(n.min(i32::MAX as u32) as i32);
+                *w = ((*w as f64 * f).round() as u64).max(1);
+            }
+        }
+        let max = by_surface.iter().copied().max().unwrap_or(1);
+        Self { by_surface, max }
+    }
+
     /// The weight of surface voxel `id` (0 for an id out of range).
     #[inline]
     pub fn of(&self, id: u32) -> u64 {
@@ -713,6 +729,22 @@ impl IgBound {
             })
             .collect();
         self.with_near(near)
+    }
+
+    /// The surface ids of the clusters it holds (every cluster, or those of
+    /// [`IgBound::restricted`]), group by group, each with its voxel's free
+    /// faces (bits +x, −x, +y, −y, +z, −z: the 6-neighbour there is free;
+    /// a cluster's voxels share them).
+    pub fn ids_and_faces(&self) -> impl Iterator<Item = (u32, u8)> + '_ {
+        self.near.iter().flat_map(move |&g| {
+            let g = g as usize;
+            (self.first[g] as usize..self.first[g + 1] as usize).flat_map(move |k| {
+                let faces = self.clusters.faces[k];
+                self.members[self.start[k] as usize..self.start[k + 1] as usize]
+                    .iter()
+                    .map(move |&id| (id, faces))
+            })
+        })
     }
 
     /// The bound over every cluster, its voxels all unseen until

@@ -147,6 +147,18 @@ pub struct PlannerParams {
     pub reach_filter: bool,
     /// Beam width of `lhvp-lookahead`.
     pub beam_width: usize,
+    /// How many base poses after each step are weighed when scoring that
+    /// step's views (`lhvp` and `lhvp-lookahead`; `lhvp-nofilter` weighs
+    /// none: it is the paper's ablation). A voxel in line of sight of the arm's
+    /// shoulder at `n` of them (within the camera's depth range plus the
+    /// arm's reach) is worth `(1 − later_discount)ⁿ` of its weight there,
+    /// so the plan spends its views on what will soon be out of sight
+    /// rather than on what later poses can see anyway. 0 weighs none: every
+    /// voxel is worth its weight, the beam alone.
+    pub later_poses: usize,
+    /// The fraction of a voxel's worth that each later pose in sight of it
+    /// takes off (see `later_poses`); 0 takes none.
+    pub later_discount: f64,
     /// What a newly seen voxel is worth (see [`IgWeighting`]).
     pub ig_weighting: IgWeighting,
     /// How candidates are drawn (see [`Sampler`]).
@@ -200,6 +212,8 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
+            later_poses: 5,
+            later_discount: 0.3,
             ig_weighting: IgWeighting::default(),
             sampler: Sampler::default(),
             transit_frames: 4,
@@ -325,6 +339,18 @@ impl PlannerParams {
             self.beam_width as f64,
             (1..=64).contains(&self.beam_width),
             "1 ..= 64",
+        )?;
+        check(
+            "later_poses",
+            self.later_poses as f64,
+            self.later_poses <= 100,
+            "0 ..= 100",
+        )?;
+        check(
+            "later_discount",
+            self.later_discount,
+            (0.0..1.0).contains(&self.later_discount),
+            "[0, 1)",
         )?;
         check(
             "transit_frames",

@@ -2,6 +2,9 @@
 //! filter, the see-nearest baseline, a beam-search lookahead, and the
 //! receding window the executor calls.
 
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+
 use lhvp_kin::ArmCollision;
 use lhvp_kin::{Iso3, JointVec, MAX_DOF, Robot, jerk_reach_rad, tvp_reach_rad};
 use lhvp_world::{BasePath, Pose2, VoxelGrid};
@@ -180,11 +183,18 @@ pub struct Planner<'a> {
     pub(crate) arm: ArmCollision,
     pub(crate) params: PlannerParams,
     pub(crate) tvp: [f64; MAX_DOF],
-    pub(crate) bound: IgBound,
+    pub(crate) bound: Arc<IgBound>,
     pub(crate) weights: IgWeights,
     /// Choose by the naive reference scoring ([`Planner::reference`]).
     pub(crate) reference: bool,
+    /// The voxels in sight of the poses last weighed as later poses, by
+    /// pose (shared by the planners derived from this one).
+    sight: Arc<Mutex<SightCache>>,
 }
+
+/// Voxels in sight ([`Planner::in_sight`]) by pose (its coordinates' bits),
+/// oldest first.
+type SightCache = VecDeque<([u64; 3], Arc<Vec<u32>>)>;
 
 /// Each joint's reach bound over `t_s` seconds under `params` (TVP, or
 /// jerk-limited), rad. With pass-through views it is the same: a bound
@@ -218,6 +228,11 @@ fn pool_threads() -> usize {
         None => 1,
     }
 }
+
+/// What the gain methods' weights are scaled by when later poses
+/// discount them ([`PlannerParams::later_poses`]), so that a discounted
+/// weight stays an integer of some precision.
+pub const LATER_SCALE: u64 = 1024;
 
 /// Mixed into the seed of the beam members other than greedy's.
 const BEAM_STREAM: u64 = 0xA5A5_5A5A_F00D_BEEF;
@@ -300,9 +315,10 @@ impl<'a> Planner<'a> {
             arm: robot.collision.inflated(params.collision_margin_m),
             params,
             tvp,
-            bound: IgBound::new(grid, CLUSTER_VOXELS, GROUP_VOXELS),
+            bound: Arc::new(IgBound::new(grid, CLUSTER_VOXELS, GROUP_VOXELS)),
             weights: IgWeights::new(grid, params.ig_weighting),
             reference: false,
+            sight: Arc::default(),
         })
     }
 
@@ -1031,7 +1047,8 @@ impl<'a> Planner<'a> {
         };
         for (i, base) in poses.iter().enumerate().skip(1) {
             let q_curr = views[views.len() - 1].q;
-            let v = p.step(
+            let later = p.at_step(choice, poses, i);
+            let v = later.as_ref().unwrap_or(p).step(
                 choice,
                 i,
                 &poses[i - 1],
@@ -1086,6 +1103,7 @@ impl<'a> Planner<'a> {
         let b = self.beam_search(
             begin,
             &poses[0],
+            poses,
             &steps,
             &self.tvp,
             (greedy_rng, self.params.seed ^ BEAM_STREAM),
@@ -1116,6 +1134,7 @@ impl<'a> Planner<'a> {
         &self,
         begin: Beam,
         begin_base: &Pose2,
+        path: &[Pose2],
         steps: &[(usize, Pose2)],
         first_reach: &[f64; MAX_DOF],
         (mut greedy_rng, beam_seed): (ChaCha8Rng, u64),
@@ -1132,6 +1151,9 @@ impl<'a> Planner<'a> {
             && rayon::current_num_threads() > 1;
         let mut from_base = *begin_base;
         for &(i, ref base) in steps {
+            // The step's views are scored with the poses after it weighed.
+            let later = self.at_step(Method::LhvpLookahead, path, i);
+            let sp = later.as_ref().unwrap_or(self);
             let reach = if i == first { first_reach } else { &self.tvp };
             let at = (&from_base, base, reach);
             let rng_of = |b: usize, greedy: &ChaCha8Rng| {
@@ -1153,7 +1175,7 @@ impl<'a> Planner<'a> {
                         |work, (b, beam)| {
                             let mut rng = rng_of(b, greedy);
                             let mut stop = || clock.lock().map_or(true, |mut f| f());
-                            let e = self.expand(b, beam, at, &mut rng, &mut stop, work);
+                            let e = sp.expand(b, beam, at, &mut rng, &mut stop, work);
                             (e, rng)
                         },
                     )
@@ -1164,7 +1186,7 @@ impl<'a> Planner<'a> {
                     .enumerate()
                     .map(|(b, beam)| {
                         let mut rng = rng_of(b, &greedy_rng);
-                        let e = self.expand(b, beam, at, &mut rng, out_of_time, &mut work);
+                        let e = sp.expand(b, beam, at, &mut rng, out_of_time, &mut work);
                         (e, rng)
                     })
                     .collect()
@@ -1184,7 +1206,7 @@ impl<'a> Planner<'a> {
             let members = anchor
                 .into_iter()
                 .chain(children.into_iter().take(width.saturating_sub(1)));
-            let next = self.next_beams(
+            let next = sp.next_beams(
                 &beams,
                 members,
                 &bounds,
@@ -1407,13 +1429,139 @@ impl<'a> Planner<'a> {
                 sampler: crate::params::Sampler::Cartesian,
                 transit_frames: 0,
                 seek_unseen: false,
+                later_poses: 0,
                 ..self.params
             },
             arm: self.arm.clone(),
-            bound: self.bound.clone(),
+            bound: Arc::clone(&self.bound),
             weights: self.weights.clone(),
+            sight: Arc::clone(&self.sight),
             ..*self
         })
+    }
+
+    /// This planner scoring by `weights`.
+    fn with_weights(&self, weights: IgWeights) -> Planner<'a> {
+        Planner {
+            arm: self.arm.clone(),
+            bound: Arc::clone(&self.bound),
+            weights,
+            sight: Arc::clone(&self.sight),
+            ..*self
+        }
+    }
+
+    /// Where the arm's shoulder (its first joint) is with the base at
+    /// `base`, map frame.
+    fn shoulder_at(&self, base: &Pose2) -> glam::Vec3 {
+        let e = base_iso(base) * nalgebra::Point3::from(self.robot.chain.root_position());
+        glam::Vec3::new(e.x as f32, e.y as f32, e.z as f32)
+    }
+
+    /// The target surface voxels in line of sight of the arm's shoulder
+    /// with the base at `base`, within the camera's depth range plus the
+    /// arm's reach (where a view from that pose may see them): surface
+    /// ids, ascending. A voxel is in sight when the ray from the shoulder
+    /// to its centre meets it first. On the calling rayon pool when there
+    /// is one (each voxel on its own, collected in order).
+    pub fn in_sight(&self, base: &Pose2) -> Vec<u32> {
+        let eye = self.shoulder_at(base);
+        let reach = self.robot.chain.reach_bound_m() as f32;
+        let range = self.bundle.depth_max_m + reach;
+        let near = self.bound.restricted(eye, reach, self.bundle.depth_max_m);
+        let spec = self.grid.spec();
+        let surface = self.grid.surface_voxels();
+        let half = 0.5 * spec.voxel_size_m;
+        let sees = |&(id, faces): &(u32, u8)| {
+            let index = surface[id as usize];
+            let c = spec.center(index as usize);
+            // The ray enters the voxel from a free 6-neighbour (a walk
+            // steps one axis at a time), through a face the shoulder lies
+            // beyond; a voxel with no such face is hidden without a cast.
+            // (Padded by a hundredth of a voxel: a cast decides the rest.)
+            let out = eye - c;
+            let pad = 0.01 * spec.voxel_size_m;
+            let beyond = (faces & 1 != 0 && out.x > half - pad)
+                || (faces & 2 != 0 && -out.x > half - pad)
+                || (faces & 4 != 0 && out.y > half - pad)
+                || (faces & 8 != 0 && -out.y > half - pad)
+                || (faces & 16 != 0 && out.z > half - pad)
+                || (faces & 32 != 0 && -out.z > half - pad);
+            let d = -out;
+            let dist = d.length();
+            beyond
+                && dist <= range
+                && dist > 0.0
+                && self
+                    .grid
+                    .cast(eye, d / dist, dist + spec.voxel_size_m)
+                    .is_some_and(|hit| hit.index == index)
+        };
+        let ids: Vec<(u32, u8)> = near.ids_and_faces().collect();
+        let mut in_sight: Vec<u32> = if pool_threads() > 1 {
+            ids.par_iter().filter(|e| sees(e)).map(|e| e.0).collect()
+        } else {
+            ids.iter().filter(|e| sees(e)).map(|e| e.0).collect()
+        };
+        in_sight.sort_unstable();
+        in_sight
+    }
+
+    /// The voxels in sight from `base` ([`Planner::in_sight`]), from the
+    /// planner's cache of the poses it last asked for (successive steps and
+    /// requests weigh mostly the same poses).
+    fn in_sight_cached(&self, base: &Pose2) -> Arc<Vec<u32>> {
+        let key = [base.x_m, base.y_m, base.yaw_rad].map(f64::to_bits);
+        let cached = |c: &SightCache| c.iter().find(|e| e.0 == key).map(|e| Arc::clone(&e.1));
+        if let Some(ids) = self.sight.lock().ok().and_then(|c| cached(&c)) {
+            return ids;
+        }
+        let ids = Arc::new(self.in_sight(base));
+        if let Ok(mut c) = self.sight.lock() {
+            if c.len() >= 2 * (self.params.later_poses + self.params.window) {
+                c.pop_front();
+            }
+            c.push_back((key, Arc::clone(&ids)));
+        }
+        ids
+    }
+
+    /// What the gain methods (`lhvp`, `lhvp-lookahead`) score the views of
+    /// step `i` of `path` by: each voxel's weight (times [`LATER_SCALE`]),
+    /// less `later_discount` for each of the `later_poses` poses after `i`
+    /// in sight of it ([`Planner::in_sight`]). `None` when nothing is taken
+    /// off (no later poses weighed, or no discount): the weights as they
+    /// are.
+    pub fn later_weights(&self, path: &[Pose2], i: usize) -> Option<IgWeights> {
+        let p = &self.params;
+        if p.later_poses == 0 || p.later_discount == 0.0 {
+            return None;
+        }
+        let later = (i + 1)..(i + 1 + p.later_poses).min(path.len());
+        let mut all: Vec<u32> = Vec::new();
+        for j in later {
+            all.extend_from_slice(&self.in_sight_cached(&path[j]));
+        }
+        all.sort_unstable();
+        let counts: Vec<(u32, u32)> = all
+            .chunk_by(|a, b| a == b)
+            .map(|run| (run[0], run.len() as u32))
+            .collect();
+        Some(
+            self.weights
+                .discounted(LATER_SCALE, p.later_discount, &counts),
+        )
+    }
+
+    /// This planner as `method` scores the views of step `i` of `path`:
+    /// with the later poses weighed ([`Planner::later_weights`]), or `None`
+    /// when that changes nothing (then this planner scores them; always so
+    /// for `nearest`, which scores no gain).
+    fn at_step(&self, method: Method, path: &[Pose2], i: usize) -> Option<Planner<'a>> {
+        if method == Method::Nearest {
+            return None;
+        }
+        self.later_weights(path, i).map(|w| self.with_weights(w))
     }
 
     /// What a view from base pose `base` with the arm at `q` sees that
@@ -1488,6 +1636,7 @@ impl<'a> Planner<'a> {
             let b = self.beam_search(
                 begin,
                 &begin_base,
+                poses,
                 &steps,
                 &first_reach,
                 rngs,
@@ -1519,7 +1668,8 @@ impl<'a> Planner<'a> {
                 Some(b) if i > next || state.next_step.is_some() => poses[b],
                 _ => state.base,
             };
-            let v = p.step(
+            let later = p.at_step(choice, poses, i);
+            let v = later.as_ref().unwrap_or(p).step(
                 choice,
                 i,
                 &base_from,

@@ -733,6 +733,7 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
     );
     let sampler = shipped_but("sampler.toml", "sampler = \"joint\"", "sampler = \"polar\"");
     let transit = shipped_but("transit.toml", "transit_frames = 4", "transit_frames = 500");
+    let later = shipped_but("later.toml", "later_discount = 0.3", "later_discount = 1.5");
     let half_pass = shipped_but(
         "half_pass.toml",
         "# pass_max_speed_mps = 0.2",
@@ -769,6 +770,10 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         (
             vec!["sim", "--planner", &transit],
             "`transit_frames` = 500 is out of range; allowed 0 ..= 100",
+        ),
+        (
+            vec!["sim", "--planner", &later],
+            "`later_discount` = 1.5 is out of range; allowed [0, 1)",
         ),
         (
             vec!["eval", "--transit-top-k", "0"],
