@@ -180,13 +180,19 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
 /// views (some from inside the targets' boxes, some looking away), one
 /// camera and several, as the seen-set grows; and it casts fewer rays. One
 /// camera's score held to a floor is its score, or `None` below the floor
-/// (with a pixel grid or without, under either weighting).
+/// (with a pixel grid or without, under each weighting: by voxel, per
+/// target, and discounted voxel by voxel as the later poses discount them).
 #[test]
 fn culled_ig_finds_exactly_the_references_voxels() {
     for layout in ["triangle", "linear"] {
         let w = world(layout);
         let weights = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::Voxels);
         let per_target = lhvp_plan::IgWeights::new(&w.grid, lhvp_plan::IgWeighting::PerTarget);
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let counts: Vec<(u32, u32)> = (0..w.grid.surface_count() as u32)
+            .map(|id| (id, rng.random_range(0..8)))
+            .collect();
+        let discounted = per_target.discounted(1024, 0.5, &counts);
         // The same rays without their pixel grid: cast all, not culled.
         let no_pixels = lhvp_plan::RayBundle {
             pixels: None,
@@ -196,7 +202,6 @@ fn culled_ig_finds_exactly_the_references_voxels() {
         let mut scratch = IgScratch::new(&w.grid);
         let mut seen = SeenSet::new(w.grid.surface_count());
         bound.update(&seen, &weights);
-        let mut rng = ChaCha8Rng::seed_from_u64(21);
         let (mut found, mut cast, mut all) = (0usize, 0usize, 0usize);
         let mut depths = Vec::new();
         for k in 0..300 {
@@ -244,6 +249,7 @@ fn culled_ig_finds_exactly_the_references_voxels() {
                 for (wt, bundle) in [
                     (&weights, &w.bundle),
                     (&per_target, &w.bundle),
+                    (&discounted, &w.bundle),
                     (&weights, &no_pixels),
                 ] {
                     let score = wt.score(&reference.iter().copied().collect::<Vec<_>>());
