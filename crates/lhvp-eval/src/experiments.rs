@@ -104,6 +104,10 @@ pub struct EvalConfig {
     pub transit_frames: usize,
     /// Candidates whose moves are scored, with `transit_frames`.
     pub transit_top_k: usize,
+    /// `lhvp-lookahead`'s window: the views each request plans ahead, W.
+    pub window: usize,
+    /// `lhvp-lookahead`'s beam: the partial view paths it keeps per step.
+    pub beam_width: usize,
     /// Pass-through views in every run but `lhvp-nofilter`'s: the blur
     /// limit (the camera's speed relative to the base at a capture), m/s;
     /// `None` stops the arm at every view.
@@ -219,6 +223,8 @@ impl EvalConfig {
             sampler: Sampler::default(),
             transit_frames: PlannerParams::default().transit_frames,
             transit_top_k: PlannerParams::default().transit_top_k,
+            window: PlannerParams::default().window,
+            beam_width: PlannerParams::default().beam_width,
             pass_max_speed_mps: None,
             pass_max_rate_radps: None,
             schedule: Schedule::Pipelined,
@@ -518,6 +524,8 @@ fn patrol_of(spec: &RunSpec, cfg: &EvalConfig) -> Result<(Patrol, SimConfig), St
     patrol.params.sampler = cfg.sampler;
     patrol.params.transit_frames = cfg.transit_frames;
     patrol.params.transit_top_k = cfg.transit_top_k;
+    patrol.params.window = cfg.window;
+    patrol.params.beam_width = cfg.beam_width;
     patrol.params.pass_through = cfg.pass_through()?;
     patrol
         .set_stop_at_poses(spec.stop_s)

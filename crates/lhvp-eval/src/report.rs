@@ -212,7 +212,7 @@ impl Report<'_> {
         let (cfg, results, md) = (self.cfg, self.results, &mut self.md);
         let _ = writeln!(
             md,
-            "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`, {}. {} runs in {:.0} s.\n",
+            "# lhvp eval\n\nExact coverage of the executed camera stream (surface samples of the exact meshes captured within {:.0} cm of an observed point; {} samples per m²; every {} px of the {}-pixel-wide image cast), mean over targets, over {} seeds ({:?}): each cell is the mean over seeds with the lowest and highest seed in brackets. M = {}, v_base {} m/s, T_step {} s, v_eef {} m/s unless a table varies them; the planner's gain weighted by `{}`, its candidates drawn by the `{}` sampler, {}, each view planned `{}`, {}; `lhvp-lookahead` plans a window of {} views with a beam of {}. {} runs in {:.0} s.\n",
             100.0 * cfg.coverage.registration_m,
             cfg.coverage.density_per_m2,
             cfg.coverage.pixel_stride,
@@ -240,6 +240,8 @@ impl Report<'_> {
                 ),
                 _ => "the arm at rest at every view".to_string(),
             },
+            cfg.window,
+            cfg.beam_width,
             results.len(),
             wall_s
         );

@@ -9,7 +9,7 @@ use lhvp_eval::experiments::{
     runs,
 };
 use lhvp_eval::report::report;
-use lhvp_plan::IgWeighting;
+use lhvp_plan::{IgWeighting, Method};
 
 /// The quick grid under the per-target weighting: the coverage study then
 /// has a row of the paper's gain (`voxels`, the default) beside it, and the
@@ -208,6 +208,49 @@ fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
     );
     assert!(a.all_images.mean >= a.viewpoint_images.mean);
     assert!(a.views[0] > 0 && a.patrol_s > 10.0);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn the_lookaheads_window_and_beam_reach_its_runs() {
+    // A window of one view and a beam of one is greedy: its one member is
+    // greedy's own, drawn and chosen as greedy does. A longer window plans
+    // otherwise.
+    let cfg = EvalConfig {
+        seeds: vec![0],
+        paths: vec!["zigzag".into()],
+        only: vec![Experiment::Coverage],
+        methods: vec![Method::Lhvp, Method::LhvpLookahead],
+        ..tiny()
+    };
+    let specs = runs(&cfg);
+    let spec = |method: &str| {
+        specs
+            .iter()
+            .find(|s| s.method == method)
+            .unwrap_or_else(|| panic!("no {method}"))
+            .clone()
+    };
+    let evs = evaluators(&cfg).unwrap_or_else(|e| panic!("{e}"));
+    let ev = &evs["linear"];
+    let out = std::env::temp_dir().join(format!("lhvp-eval-window-{}", std::process::id()));
+    let go = |c: &EvalConfig, method: &str, sub: &str| {
+        let r = run_one(&spec(method), c, ev, &out.join(sub)).unwrap_or_else(|e| panic!("{e}"));
+        (r.all_images.mean, r.viewpoint_images.mean, r.views)
+    };
+    let one = EvalConfig {
+        window: 1,
+        beam_width: 1,
+        ..cfg.clone()
+    };
+    let greedy = go(&cfg, "lhvp", "greedy");
+    assert_eq!(go(&one, "lhvp-lookahead", "one"), greedy);
+    let longer = EvalConfig {
+        window: 2,
+        beam_width: 2,
+        ..cfg.clone()
+    };
+    assert_ne!(go(&longer, "lhvp-lookahead", "longer"), greedy);
     let _ = std::fs::remove_dir_all(&out);
 }
 

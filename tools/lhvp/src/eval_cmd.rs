@@ -97,6 +97,12 @@ pub struct EvalArgs {
     /// scored.
     #[arg(long)]
     pub(crate) transit_top_k: Option<usize>,
+    /// lhvp-lookahead's window: the views each request plans ahead (W).
+    #[arg(long)]
+    pub(crate) window: Option<usize>,
+    /// lhvp-lookahead's beam width: the partial view paths kept per step.
+    #[arg(long)]
+    pub(crate) beam_width: Option<usize>,
     /// Pass-through views: capture each view with the arm still moving, the
     /// camera's speed relative to the base under this, m/s (with
     /// --pass-max-rate-radps; lhvp-nofilter always stops at its views).

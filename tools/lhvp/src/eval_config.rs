@@ -73,6 +73,12 @@ pub(crate) fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(n) = a.transit_top_k {
         c.transit_top_k = n;
     }
+    if let Some(n) = a.window {
+        c.window = n;
+    }
+    if let Some(n) = a.beam_width {
+        c.beam_width = n;
+    }
     c.pass_max_speed_mps = a.pass_max_speed_mps;
     c.pass_max_rate_radps = a.pass_max_rate_radps;
     let pass_through = c.pass_through().map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -92,6 +98,8 @@ pub(crate) fn config(a: &EvalArgs) -> Result<EvalConfig> {
         v_eef_mps: c.v_eef_mps,
         transit_frames: c.transit_frames,
         transit_top_k: c.transit_top_k,
+        window: c.window,
+        beam_width: c.beam_width,
         pass_through,
         ..lhvp_plan::PlannerParams::default()
     };

@@ -780,6 +780,14 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
             "`transit_top_k` = 0 is out of range; allowed 1 ..= 10000",
         ),
         (
+            vec!["eval", "--window", "0"],
+            "`window` = 0 is out of range; allowed 1 ..= 100",
+        ),
+        (
+            vec!["eval", "--beam-width", "65"],
+            "`beam_width` = 65 is out of range; allowed 1 ..= 64",
+        ),
+        (
             vec!["eval", "--first-seed", "18446744073709551615"],
             "--first-seed 18446744073709551615: allowed 0 ..=",
         ),
