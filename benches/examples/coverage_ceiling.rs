@@ -1,0 +1,115 @@
+//! What any planner could see along a patrol, in the planner's voxel
+//! model: from base poses every fifth of a step along the path, every
+//! camera pose of configurations drawn over each joint's whole range
+//! (camera free, in the elevation band, arm clear), unioned. A ceiling on
+//! the coverage of any plan whose camera stays on the path's base poses,
+//! beside greedy's own planned coverage in the same model:
+//! `cargo run --release -p lhvp-benches --example coverage_ceiling -- triangle zigzag 3000`.
+
+use lhvp_plan::ig::{IgScratch, marginal_ig};
+use lhvp_plan::{Planner, PlannerParams, SeenSet};
+use lhvp_world::Pose2;
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::SeedableRng;
+use rayon::prelude::*;
+
+/// The mean over targets of the share of each one's surface voxels in `seen`, %.
+fn per_target(w: &lhvp_benches::World, seen: &SeenSet) -> f64 {
+    let n = w.grid.target_count();
+    let mut sum = 0.0;
+    for t in 0..n {
+        let r = w.grid.target_surface(t as u16);
+        let hit = r.clone().filter(|&id| seen.contains(id)).count();
+        sum += hit as f64 / (r.end - r.start).max(1) as f64;
+    }
+    100.0 * sum / n as f64
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let scene = args.get(1).map_or("triangle", String::as_str);
+    let path = args.get(2).map_or("zigzag", String::as_str);
+    let per_pose: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3000);
+    let w = lhvp_benches::World::load(scene);
+    let (greedy_planner, poses, plan) = w.greedy_patrol(path);
+    let wide = Planner::new(
+        &w.robot.robot,
+        &w.grid,
+        &w.collider,
+        &w.bundle,
+        PlannerParams {
+            t_step_s: 60.0,
+            ..w.params()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let q0 = w.robot.robot.pose("ready").unwrap_or_else(|| panic!());
+    let mut bases = Vec::new();
+    for pair in poses.windows(2) {
+        // The turn between the two poses, the short way round.
+        let dyaw = (pair[1].yaw_rad - pair[0].yaw_rad + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        for k in 0..5 {
+            let s = k as f64 / 5.0;
+            bases.push(Pose2 {
+                x_m: pair[0].x_m + s * (pair[1].x_m - pair[0].x_m),
+                y_m: pair[0].y_m + s * (pair[1].y_m - pair[0].y_m),
+                yaw_rad: pair[0].yaw_rad + s * dyaw,
+            });
+        }
+    }
+    bases.extend(poses.last().copied());
+    let sets: Vec<Vec<u32>> = bases
+        .par_iter()
+        .enumerate()
+        .map(|(i, base)| {
+            let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
+            let mut cands = Vec::new();
+            wide.candidates(base, &q0, per_pose, &mut rng, &mut || false, &mut cands);
+            let empty = wide.empty_seen();
+            let mut scratch = IgScratch::new(&w.grid);
+            let mut ids = Vec::new();
+            for c in &cands {
+                marginal_ig(
+                    &w.grid,
+                    &w.bundle,
+                    c.position(),
+                    c.rotation(),
+                    &empty,
+                    &mut scratch,
+                );
+                ids.extend_from_slice(scratch.new_ids());
+            }
+            ids.sort_unstable();
+            ids.dedup();
+            ids
+        })
+        .collect();
+    let mut all = greedy_planner.empty_seen();
+    for s in &sets {
+        for &id in s {
+            all.insert(id);
+        }
+    }
+    let total = w.grid.surface_count() as f64;
+    println!(
+        "{scene}/{path}: {} base poses, {per_pose} draws each; ceiling {:.1} % of voxels, {:.1} % mean over targets; greedy's plan {:.1} % / {:.1} %",
+        bases.len(),
+        100.0 * all.len() as f64 / total,
+        per_target(&w, &all),
+        100.0 * plan.coverage(),
+        per_target(&w, &plan.seen),
+    );
+    for t in 0..w.grid.target_count() {
+        let r = w.grid.target_surface(t as u16);
+        let n = (r.end - r.start).max(1) as f64;
+        let of = |s: &SeenSet| 100.0 * r.clone().filter(|&id| s.contains(id)).count() as f64 / n;
+        println!(
+            "  target {t} ({}): ceiling {:.1} %, greedy {:.1} %",
+            w.scene.targets().nth(t).map_or("?", |a| a.name.as_str()),
+            of(&all),
+            of(&plan.seen)
+        );
+    }
+}
