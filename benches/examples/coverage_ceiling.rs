@@ -3,7 +3,9 @@
 //! camera pose of configurations drawn over each joint's whole range
 //! (camera free, in the elevation band, arm clear), unioned. A ceiling on
 //! the coverage of any plan whose camera stays on the path's base poses,
-//! beside greedy's own planned coverage in the same model:
+//! beside what greedy's own candidates of each step see together (from
+//! where its view before left the arm) and greedy's own planned coverage,
+//! in the same model:
 //! `cargo run --release -p lhvp-benches --example coverage_ceiling -- triangle zigzag 3000`.
 
 use lhvp_plan::ig::{IgScratch, marginal_ig};
@@ -92,6 +94,47 @@ fn main() {
             all.insert(id);
         }
     }
+    // Within reach: what the candidates of each of greedy's steps, drawn
+    // from where its view before left the arm, see together.
+    let reach_sets: Vec<Vec<u32>> = (1..poses.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
+            let mut cands = Vec::new();
+            let from = &plan.views[i - 1].q;
+            greedy_planner.candidates(
+                &poses[i],
+                from,
+                per_pose,
+                &mut rng,
+                &mut || false,
+                &mut cands,
+            );
+            let empty = greedy_planner.empty_seen();
+            let mut scratch = IgScratch::new(&w.grid);
+            let mut ids = Vec::new();
+            for c in &cands {
+                marginal_ig(
+                    &w.grid,
+                    &w.bundle,
+                    c.position(),
+                    c.rotation(),
+                    &empty,
+                    &mut scratch,
+                );
+                ids.extend_from_slice(scratch.new_ids());
+            }
+            ids
+        })
+        .collect();
+    let mut in_reach = greedy_planner.empty_seen();
+    for &id in reach_sets
+        .iter()
+        .flatten()
+        .chain(plan.seen.iter().collect::<Vec<_>>().iter())
+    {
+        in_reach.insert(id);
+    }
     let total = w.grid.surface_count() as f64;
     println!(
         "{scene}/{path}: {} base poses, {per_pose} draws each; ceiling {:.1} % of voxels, {:.1} % mean over targets; greedy's plan {:.1} % / {:.1} %",
@@ -101,14 +144,19 @@ fn main() {
         100.0 * plan.coverage(),
         per_target(&w, &plan.seen),
     );
+    println!(
+        "  within each greedy step's reach (its candidates from where its view before left the arm, with its plan): {:.1} % mean over targets",
+        per_target(&w, &in_reach)
+    );
     for t in 0..w.grid.target_count() {
         let r = w.grid.target_surface(t as u16);
         let n = (r.end - r.start).max(1) as f64;
         let of = |s: &SeenSet| 100.0 * r.clone().filter(|&id| s.contains(id)).count() as f64 / n;
         println!(
-            "  target {t} ({}): ceiling {:.1} %, greedy {:.1} %",
+            "  target {t} ({}): ceiling {:.1} %, within reach {:.1} %, greedy {:.1} %",
             w.scene.targets().nth(t).map_or("?", |a| a.name.as_str()),
             of(&all),
+            of(&in_reach),
             of(&plan.seen)
         );
     }
