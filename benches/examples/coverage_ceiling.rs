@@ -27,6 +27,35 @@ fn per_target(w: &lhvp_benches::World, seen: &SeenSet) -> f64 {
     100.0 * sum / n as f64
 }
 
+/// The surface ids that `planner`'s candidates for base pose `base`, `n`
+/// drawn from the arm at `q` with `seed`, see (each once or more).
+fn seen_from(
+    w: &lhvp_benches::World,
+    planner: &Planner<'_>,
+    (base, q): (&Pose2, &lhvp_kin::JointVec),
+    n: usize,
+    seed: u64,
+) -> Vec<u32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut cands = Vec::new();
+    planner.candidates(base, q, n, &mut rng, &mut || false, &mut cands);
+    let empty = planner.empty_seen();
+    let mut scratch = IgScratch::new(&w.grid);
+    let mut ids = Vec::new();
+    for c in &cands {
+        marginal_ig(
+            &w.grid,
+            &w.bundle,
+            c.position(),
+            c.rotation(),
+            &empty,
+            &mut scratch,
+        );
+        ids.extend_from_slice(scratch.new_ids());
+    }
+    ids
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scene = args.get(1).map_or("triangle", String::as_str);
@@ -65,28 +94,7 @@ fn main() {
     let sets: Vec<Vec<u32>> = bases
         .par_iter()
         .enumerate()
-        .map(|(i, base)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
-            let mut cands = Vec::new();
-            wide.candidates(base, &q0, per_pose, &mut rng, &mut || false, &mut cands);
-            let empty = wide.empty_seen();
-            let mut scratch = IgScratch::new(&w.grid);
-            let mut ids = Vec::new();
-            for c in &cands {
-                marginal_ig(
-                    &w.grid,
-                    &w.bundle,
-                    c.position(),
-                    c.rotation(),
-                    &empty,
-                    &mut scratch,
-                );
-                ids.extend_from_slice(scratch.new_ids());
-            }
-            ids.sort_unstable();
-            ids.dedup();
-            ids
-        })
+        .map(|(i, base)| seen_from(&w, &wide, (base, &q0), per_pose, i as u64))
         .collect();
     let mut all = greedy_planner.empty_seen();
     for s in &sets {
@@ -99,32 +107,8 @@ fn main() {
     let reach_sets: Vec<Vec<u32>> = (1..poses.len())
         .into_par_iter()
         .map(|i| {
-            let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
-            let mut cands = Vec::new();
-            let from = &plan.views[i - 1].q;
-            greedy_planner.candidates(
-                &poses[i],
-                from,
-                per_pose,
-                &mut rng,
-                &mut || false,
-                &mut cands,
-            );
-            let empty = greedy_planner.empty_seen();
-            let mut scratch = IgScratch::new(&w.grid);
-            let mut ids = Vec::new();
-            for c in &cands {
-                marginal_ig(
-                    &w.grid,
-                    &w.bundle,
-                    c.position(),
-                    c.rotation(),
-                    &empty,
-                    &mut scratch,
-                );
-                ids.extend_from_slice(scratch.new_ids());
-            }
-            ids
+            let from = (&poses[i], &plan.views[i - 1].q);
+            seen_from(&w, &greedy_planner, from, per_pose, i as u64)
         })
         .collect();
     let mut in_reach = greedy_planner.empty_seen();
