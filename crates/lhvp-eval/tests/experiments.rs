@@ -214,8 +214,8 @@ fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
 #[test]
 fn the_lookaheads_window_and_beam_reach_its_runs() {
     // A window of one view and a beam of one is greedy: its one member is
-    // greedy's own, drawn and chosen as greedy does. A longer window plans
-    // otherwise.
+    // greedy's own, drawn and chosen as greedy does. A longer window and a
+    // wider beam plan otherwise.
     let cfg = EvalConfig {
         seeds: vec![0],
         paths: vec!["zigzag".into()],
@@ -250,7 +250,21 @@ fn the_lookaheads_window_and_beam_reach_its_runs() {
         beam_width: 2,
         ..cfg.clone()
     };
-    assert_ne!(go(&longer, "lhvp-lookahead", "longer"), greedy);
+    let w2 = go(&longer, "lhvp-lookahead", "longer");
+    assert_ne!(w2, greedy);
+    // A beam of one is greedy over any window.
+    let narrow = EvalConfig {
+        beam_width: 1,
+        ..longer.clone()
+    };
+    assert_eq!(go(&narrow, "lhvp-lookahead", "narrow"), greedy);
+    // And the window alone changes it: W 3 with the same beam plans
+    // otherwise again.
+    let w3 = EvalConfig {
+        window: 3,
+        ..longer.clone()
+    };
+    assert_ne!(go(&w3, "lhvp-lookahead", "w3"), w2);
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -858,6 +858,11 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         assert!(!o.status.success(), "{args:?} succeeded:\n{t}");
         assert!(t.contains(needle), "{args:?}: `{needle}` missing:\n{t}");
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+        // An eval's settings are refused before it starts any run.
+        assert!(
+            args[0] != "eval" || !t.contains(" distinct ("),
+            "{args:?} started its runs:\n{t}"
+        );
         // Refused up front, not after starting a patrol.
         assert!(
             t0.elapsed().as_secs() < 20,
