@@ -18,12 +18,9 @@ use rayon::prelude::*;
 /// The mean over targets of the share of each one's surface voxels in `seen`, %.
 fn per_target(w: &lhvp_benches::World, seen: &SeenSet) -> f64 {
     let n = w.grid.target_count();
-    let mut sum = 0.0;
-    for t in 0..n {
-        let r = w.grid.target_surface(t as u16);
-        let hit = r.clone().filter(|&id| seen.contains(id)).count();
-        sum += hit as f64 / (r.end - r.start).max(1) as f64;
-    }
+    let sum: f64 = (0..n)
+        .map(|t| seen.share_of(w.grid.target_surface(t as u16)))
+        .sum();
     100.0 * sum / n as f64
 }
 
@@ -132,13 +129,12 @@ fn main() {
         "  within each greedy step's reach (its candidates from where its view before left the arm, with its plan): {:.1} % mean over targets",
         per_target(&w, &in_reach)
     );
-    for t in 0..w.grid.target_count() {
-        let r = w.grid.target_surface(t as u16);
-        let n = (r.end - r.start).max(1) as f64;
-        let of = |s: &SeenSet| 100.0 * r.clone().filter(|&id| s.contains(id)).count() as f64 / n;
+    for t in w.scene.targets() {
+        let r = w.grid.target_surface(t.target_id.unwrap_or(0));
+        let of = |s: &SeenSet| 100.0 * s.share_of(r.clone());
         println!(
-            "  target {t} ({}): ceiling {:.1} %, within reach {:.1} %, greedy {:.1} %",
-            w.scene.targets().nth(t).map_or("?", |a| a.name.as_str()),
+            "  {}: ceiling {:.1} %, within reach {:.1} %, greedy {:.1} %",
+            t.name,
             of(&all),
             of(&in_reach),
             of(&plan.seen)

@@ -238,6 +238,15 @@ impl SeenSet {
         self.count == 0
     }
 
+    /// The share of the ids in `ids` that are members (0 for none): a
+    /// target's coverage, for its range of surface ids
+    /// ([`lhvp_world::VoxelGrid::target_surface`]).
+    pub fn share_of(&self, ids: std::ops::Range<u32>) -> f64 {
+        let n = ids.len();
+        let hit = ids.filter(|&id| self.contains(id)).count();
+        if n == 0 { 0.0 } else { hit as f64 / n as f64 }
+    }
+
     /// Members in increasing order.
     pub fn iter(&self) -> impl Iterator<Item = u32> + '_ {
         self.bits.iter().enumerate().flat_map(|(k, &w)| {
@@ -935,6 +944,10 @@ mod tests {
         assert!(!s.insert(500), "out of range ids are ignored");
         assert_eq!(s.len(), 2);
         assert_eq!(s.iter().collect::<Vec<_>>(), vec![0, 129]);
+        assert_eq!(s.share_of(0..4), 0.25);
+        assert_eq!(s.share_of(128..130), 0.5);
+        assert_eq!(s.share_of(1..129), 0.0);
+        assert_eq!(s.share_of(7..7), 0.0);
     }
 
     /// One target voxel whose only free face is +x (obstacles on its five

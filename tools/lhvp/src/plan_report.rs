@@ -36,12 +36,7 @@ pub(crate) fn print_summary(
         .targets()
         .map(|t| {
             let r = grid.target_surface(t.target_id.unwrap_or(0));
-            let seen = r.clone().filter(|&id| plan.seen.contains(id)).count();
-            format!(
-                "{} {:.1}%",
-                t.name,
-                100.0 * seen as f64 / (r.end - r.start).max(1) as f64
-            )
+            format!("{} {:.1}%", t.name, 100.0 * plan.seen.share_of(r))
         })
         .collect();
     out!("per target: {}", per_target.join(", "));
