@@ -288,6 +288,15 @@ impl IgScratch {
         self.new_ids.clear();
     }
 
+    /// Count `ids` (each not in the evaluation's seen-set) into the current
+    /// evaluation, each once, in their order: as if the camera that found
+    /// them were cast again after what it has counted so far.
+    pub(crate) fn count_all(&mut self, ids: &[u32]) {
+        for &id in ids {
+            self.count(id);
+        }
+    }
+
     /// Count surface id `id`, once per evaluation; true when it is new to
     /// it.
     #[inline]

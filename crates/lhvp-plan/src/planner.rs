@@ -21,7 +21,7 @@ use crate::ig::{
     marginal_score_culled,
 };
 use crate::params::PlannerParams;
-use crate::transit::MoveFrom;
+use crate::transit::{MoveFrom, MoveSight};
 
 /// Which planner.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -259,6 +259,8 @@ struct MemberWork {
     cands: Vec<Candidate>,
     scratch: IgScratch,
     buf: Vec<(glam::Vec3, glam::Quat)>,
+    /// Per candidate: the new voxels of its view, when scored.
+    ids: Vec<Vec<u32>>,
 }
 
 impl MemberWork {
@@ -267,6 +269,7 @@ impl MemberWork {
             cands: Vec::with_capacity(planner.params.max_candidates),
             scratch: IgScratch::new(planner.grid),
             buf: Vec::new(),
+            ids: Vec::new(),
         }
     }
 }
@@ -279,6 +282,21 @@ struct Child {
     cand: Option<Candidate>,
     counts: FilterCounts,
     stopped: bool,
+    /// What its move and view see (against its parent's seen-set), when a
+    /// transit total found it.
+    sight: Option<MoveSight>,
+}
+
+/// What [`Planner::choose`] gives: the candidate (none when there is
+/// none), whether the clock cut its scan, the bound it scored with (when it
+/// used one), and what the chosen view's move and view see, when a transit
+/// total found it.
+#[derive(Default)]
+pub(crate) struct Choice {
+    pick: Option<usize>,
+    cut: bool,
+    bound: Option<IgBound>,
+    sight: Option<MoveSight>,
 }
 
 struct Beam {
@@ -509,6 +527,36 @@ impl<'a> Planner<'a> {
         }
     }
 
+    /// The view of configuration `q` from `base` after its move, both
+    /// counted into `seen` from what a transit total found them to see
+    /// (`sight`, against this `seen`): what counting the move's frames
+    /// and then [`Planner::view_at`] would give, without casting again.
+    fn view_seen(
+        &self,
+        step: usize,
+        base: &Pose2,
+        q: &JointVec,
+        seen: &mut SeenSet,
+        sight: &MoveSight,
+    ) -> PlannedView {
+        for &id in &sight.ids {
+            seen.insert(id);
+        }
+        let frames = sight.frames.min(sight.ids.len());
+        PlannedView {
+            step,
+            base: *base,
+            q: *q,
+            camera: base_iso(base) * self.robot.chain.fk(q),
+            ig: (sight.ids.len() - frames) as u32,
+            transit_ig: frames as u32,
+            seen_total: seen.len() as u32,
+            counts: FilterCounts::default(),
+            held: false,
+            out_of_time: false,
+        }
+    }
+
     /// Pick among candidates: the largest marginal score (ties by the RNG),
     /// or for `Nearest` the gaze closest to the nearest target's centre.
     /// With `transit_frames` and the move's start `from`, the
@@ -530,41 +578,21 @@ impl<'a> Planner<'a> {
         rng: &mut ChaCha8Rng,
         scratch: &mut IgScratch,
         out_of_time: OutOfTime<'_>,
-    ) -> (Option<usize>, bool, Option<IgBound>) {
+    ) -> Choice {
         if cands.is_empty() {
-            return (None, false, None);
+            return Choice::default();
         }
         if method == Method::Nearest {
-            let n = self.collider.target_boxes.len();
-            let target = (0..n)
-                .min_by(|&a, &b| {
-                    self.collider
-                        .target_distance_xy(a, base_next.x_m, base_next.y_m)
-                        .total_cmp(&self.collider.target_distance_xy(
-                            b,
-                            base_next.x_m,
-                            base_next.y_m,
-                        ))
-                })
-                .unwrap_or(0);
-            let centre = self.collider.target_centre(target);
-            let mut best = (f32::NEG_INFINITY, 0);
-            for (k, c) in cands.iter().enumerate() {
-                let gaze = c.rotation() * glam::Vec3::Z;
-                let want = (centre - c.position()).normalize_or_zero();
-                let score = gaze.dot(want);
-                if score > best.0 {
-                    best = (score, k);
-                }
-            }
-            return (Some(best.1), false, None);
+            return Choice {
+                pick: Some(self.choose_nearest(base_next, cands)),
+                ..Choice::default()
+            };
         }
         if self.reference {
-            return (
-                Some(self.choose_reference(from, base_next, cands, seen, rng, scratch)),
-                false,
-                None,
-            );
+            return Choice {
+                pick: Some(self.choose_reference(from, base_next, cands, seen, rng, scratch)),
+                ..Choice::default()
+            };
         }
         // Best bound first: once the bound of the next candidate is below the
         // best gain found, no later one can beat or tie it. Ties are then
@@ -582,6 +610,8 @@ impl<'a> Planner<'a> {
         // candidate left unscored can score the last one's score or more).
         let keep = self.keep_for_transit(from);
         let mut top: Vec<(u64, usize)> = Vec::with_capacity(keep + 1);
+        // The new voxels of each of `top`'s views, for its transit total.
+        let mut top_ids: Vec<Vec<u32>> = Vec::with_capacity(keep + 1);
         let floor = |top: &[(u64, usize)], best_ig: u64| {
             if keep == 1 {
                 best_ig
@@ -628,14 +658,15 @@ impl<'a> Planner<'a> {
                 &bound,
                 least,
                 threads,
+                keep > 1,
                 scratch,
                 &mut scores,
             );
-            for (&(ub, k), &ig) in part.iter().zip(&scores) {
+            for (&(ub, k), (ig, ids)) in part.iter().zip(scores.iter_mut()) {
                 if full(&top, &ties) && ub < floor(&top, best_ig) {
                     break 'scan;
                 }
-                let Some(ig) = ig else {
+                let Some(ig) = *ig else {
                     continue;
                 };
                 if keep > 1 {
@@ -643,6 +674,8 @@ impl<'a> Planner<'a> {
                     if at < keep {
                         top.insert(at, (ig, k));
                         top.truncate(keep);
+                        top_ids.insert(at, std::mem::take(ids));
+                        top_ids.truncate(keep);
                     }
                 }
                 if ties.is_empty() || ig > best_ig {
@@ -655,34 +688,92 @@ impl<'a> Planner<'a> {
             }
         }
         if let Some(from) = from.filter(|_| keep > 1) {
-            let totals =
-                self.transit_totals(from, base_next, cands, &top, seen, Some(&bound), scratch);
+            let (totals, mut sights) = self.transit_totals(
+                from,
+                base_next,
+                cands,
+                &top,
+                Some(&top_ids),
+                seen,
+                Some(&bound),
+                scratch,
+            );
             let (pick, total) = pick_by_totals(&top, &totals, rng);
+            let mut choice = Choice {
+                pick: Some(pick),
+                cut: stopped,
+                bound: Some(bound),
+                sight: None,
+            };
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
             {
-                return (Some(k), stopped, Some(bound));
+                choice.pick = Some(k);
             }
-            return (Some(pick), stopped, Some(bound));
+            if choice.pick == Some(pick) {
+                choice.sight = top
+                    .iter()
+                    .position(|t| t.1 == pick)
+                    .and_then(|i| sights[i].take());
+            }
+            return choice;
         }
+        let mut choice = Choice {
+            pick: None,
+            cut: stopped,
+            bound: Some(bound),
+            sight: None,
+        };
         if best_ig == 0
             && let Some(k) = self.toward_unseen(cands, seen)
         {
-            return (Some(k), stopped, Some(bound));
+            choice.pick = Some(k);
+            return choice;
         }
         ties.sort_unstable();
-        let pick = if ties.len() > 1 {
+        choice.pick = Some(if ties.len() > 1 {
             ties[rng.random_range(0..ties.len())]
         } else {
             ties[0]
-        };
-        (Some(pick), stopped, Some(bound))
+        });
+        choice
+    }
+
+    /// See-nearest's choice: the candidate whose gaze points most directly
+    /// at the centre of the target nearest to the base pose (the first on
+    /// a tie).
+    fn choose_nearest(&self, base_next: &Pose2, cands: &[Candidate]) -> usize {
+        let n = self.collider.target_boxes.len();
+        let target = (0..n)
+            .min_by(|&a, &b| {
+                self.collider
+                    .target_distance_xy(a, base_next.x_m, base_next.y_m)
+                    .total_cmp(
+                        &self
+                            .collider
+                            .target_distance_xy(b, base_next.x_m, base_next.y_m),
+                    )
+            })
+            .unwrap_or(0);
+        let centre = self.collider.target_centre(target);
+        let mut best = (f32::NEG_INFINITY, 0);
+        for (k, c) in cands.iter().enumerate() {
+            let gaze = c.rotation() * glam::Vec3::Z;
+            let want = (centre - c.position()).normalize_or_zero();
+            let score = gaze.dot(want);
+            if score > best.0 {
+                best = (score, k);
+            }
+        }
+        best.1
     }
 
     /// The scores of `part` (bounds and candidate indices) at least
     /// `least` (else `None`), into `scores` in its order: on the calling
     /// pool's `threads` when more than one, each exact and independent of
-    /// the others.
+    /// the others. With `with_ids`, each score comes with the new voxels
+    /// it found (none for `None`), for the transit totals to count again
+    /// without a second cast.
     #[allow(clippy::too_many_arguments)]
     fn score_part(
         &self,
@@ -692,23 +783,25 @@ impl<'a> Planner<'a> {
         bound: &IgBound,
         least: u64,
         threads: usize,
+        with_ids: bool,
         scratch: &mut IgScratch,
-        scores: &mut Vec<Option<u64>>,
+        scores: &mut Vec<(Option<u64>, Vec<u32>)>,
     ) {
         scores.clear();
+        let one = |s: &mut IgScratch, k: usize| {
+            let score = self.score_at_least(&cands[k], seen, Some(bound), least, s);
+            let ids = match score {
+                Some(_) if with_ids => s.new_ids().to_vec(),
+                _ => Vec::new(),
+            };
+            (score, ids)
+        };
         if threads > 1 {
             part.par_iter()
-                .map_init(
-                    || IgScratch::new(self.grid),
-                    |s, &(_, k)| self.score_at_least(&cands[k], seen, Some(bound), least, s),
-                )
+                .map_init(|| IgScratch::new(self.grid), |s, &(_, k)| one(s, k))
                 .collect_into_vec(scores);
         } else {
-            scores.extend(
-                part.iter().map(|&(_, k)| {
-                    self.score_at_least(&cands[k], seen, Some(bound), least, scratch)
-                }),
-            );
+            scores.extend(part.iter().map(|&(_, k)| one(scratch, k)));
         }
     }
 
@@ -717,6 +810,8 @@ impl<'a> Planner<'a> {
     /// ties the best are scored exactly; a candidate whose bound is below
     /// the `n`-th best score found may be left `None` (its score is below
     /// it). With `cull` `None` (the reference), every candidate is scored.
+    /// With `ids` (and `cull`), each scored candidate's new voxels are left
+    /// at its index there (none for the others).
     fn best_scores(
         &self,
         cands: &[Candidate],
@@ -724,6 +819,7 @@ impl<'a> Planner<'a> {
         cull: Option<&IgBound>,
         n: usize,
         scratch: &mut IgScratch,
+        mut ids: Option<&mut Vec<Vec<u32>>>,
     ) -> Vec<Option<u64>> {
         let Some(bound) = cull else {
             return cands
@@ -731,6 +827,10 @@ impl<'a> Planner<'a> {
                 .map(|c| Some(self.score_of(c, seen, None, scratch)))
                 .collect();
         };
+        if let Some(ids) = ids.as_deref_mut() {
+            ids.clear();
+            ids.resize_with(cands.len(), Vec::new);
+        }
         let order = self.best_bound_first(bound, cands);
         let mut out = vec![None; cands.len()];
         let n = n.max(1);
@@ -760,17 +860,21 @@ impl<'a> Planner<'a> {
                 bound,
                 least,
                 threads,
+                ids.is_some(),
                 scratch,
                 &mut scores,
             );
-            for (&(ub, k), &ig) in part.iter().zip(&scores) {
+            for (&(ub, k), (ig, found)) in part.iter().zip(scores.iter_mut()) {
                 if floor(&top).is_some_and(|f| ub < f) {
                     break 'scan;
                 }
-                let Some(ig) = ig else {
+                let Some(ig) = *ig else {
                     continue;
                 };
                 out[k] = Some(ig);
+                if let Some(ids) = ids.as_deref_mut() {
+                    ids[k] = std::mem::take(found);
+                }
                 let at = top.partition_point(|&t| t >= ig);
                 if at < n {
                     top.insert(at, ig);
@@ -867,7 +971,8 @@ impl<'a> Planner<'a> {
             let mut top: Vec<(u64, usize)> = scores.iter().copied().zip(0..).collect();
             top.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
             top.truncate(keep);
-            let totals = self.transit_totals(from, base_next, cands, &top, seen, None, scratch);
+            let (totals, _) =
+                self.transit_totals(from, base_next, cands, &top, None, seen, None, scratch);
             let (pick, total) = pick_by_totals(&top, &totals, rng);
             if total == 0
                 && let Some(k) = self.toward_unseen(cands, seen)
@@ -928,6 +1033,9 @@ impl<'a> Planner<'a> {
     /// calling rayon pool's threads when there is one (each score is
     /// independent of the others); with `cull` (a bound updated with
     /// `seen`), casting only the rays that can meet unseen surface.
+    /// `view_ids`, in `top`'s order, are the views' own new voxels as
+    /// found with `cull` ([`Planner::score_with_transit`]): the views are
+    /// then not cast again, and each total comes with what it saw.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn transit_totals(
         &self,
@@ -935,25 +1043,27 @@ impl<'a> Planner<'a> {
         base_next: &Pose2,
         cands: &[Candidate],
         top: &[(u64, usize)],
+        view_ids: Option<&[Vec<u32>]>,
         seen: &SeenSet,
         cull: Option<&IgBound>,
         scratch: &mut IgScratch,
-    ) -> Vec<u64> {
-        let score = |s: &mut IgScratch, buf: &mut Vec<_>, k: usize| {
-            self.score_with_transit(from, base_next, &cands[k], seen, cull, s, buf)
+    ) -> (Vec<u64>, Vec<Option<MoveSight>>) {
+        let score = |s: &mut IgScratch, buf: &mut Vec<_>, i: usize| {
+            let ids = view_ids.and_then(|v| v.get(i)).map(Vec::as_slice);
+            let c = &cands[top[i].1];
+            self.score_with_transit(from, base_next, c, ids, seen, cull, s, buf)
         };
         if rayon::current_thread_index().is_some() && !self.reference {
-            top.par_iter()
+            (0..top.len())
+                .into_par_iter()
                 .map_init(
                     || (IgScratch::new(self.grid), Vec::new()),
-                    |(s, buf), &(_, k)| score(s, buf, k),
+                    |(s, buf), i| score(s, buf, i),
                 )
-                .collect()
+                .unzip()
         } else {
             let mut buf = Vec::with_capacity(self.params.transit_frames + 1);
-            top.iter()
-                .map(|&(_, k)| score(scratch, &mut buf, k))
-                .collect()
+            (0..top.len()).map(|i| score(scratch, &mut buf, i)).unzip()
         }
     }
 
@@ -989,7 +1099,7 @@ impl<'a> Planner<'a> {
             base: *base_from,
             q: *q_curr,
         };
-        let (pick, cut, bound) = self.choose(
+        let choice = self.choose(
             method,
             Some(&from),
             base_next,
@@ -999,14 +1109,21 @@ impl<'a> Planner<'a> {
             scratch,
             out_of_time,
         );
-        let (q, held) = match pick {
+        let (q, held) = match choice.pick {
             Some(k) => (cands[k].q, false),
             None => (*q_curr, true),
         };
-        let cull = bound.as_ref();
-        let transit_ig = self.observe_transit(&from, base_next, &q, seen, cull, scratch);
-        let mut v = self.view_at(step, base_next, &q, seen, cull, scratch);
-        v.transit_ig = transit_ig;
+        let mut v = match &choice.sight {
+            Some(sight) => self.view_seen(step, base_next, &q, seen, sight),
+            None => {
+                let cull = choice.bound.as_ref();
+                let transit_ig = self.observe_transit(&from, base_next, &q, seen, cull, scratch);
+                let mut v = self.view_at(step, base_next, &q, seen, cull, scratch);
+                v.transit_ig = transit_ig;
+                v
+            }
+        };
+        let cut = choice.cut;
         v.counts = counts;
         v.held = held;
         v.out_of_time = stopped || cut;
@@ -1251,6 +1368,7 @@ impl<'a> Planner<'a> {
             cands,
             scratch,
             buf,
+            ids,
         } = work;
         cands.clear();
         let (counts, stopped) =
@@ -1262,7 +1380,14 @@ impl<'a> Planner<'a> {
         // The best `keep.max(width)` by view score, and every candidate
         // that ties the best, exactly; the others may be left unscored
         // (`None`: below all of those).
-        let igs = self.best_scores(cands, &beam.seen, cull, keep.max(width), scratch);
+        let igs = self.best_scores(
+            cands,
+            &beam.seen,
+            cull,
+            keep.max(width),
+            scratch,
+            transit.then_some(&mut *ids),
+        );
         let from = MoveFrom {
             base: *from_base,
             q: beam.q,
@@ -1275,12 +1400,31 @@ impl<'a> Planner<'a> {
         // Best first; equal gains keep sampling order.
         scored.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut anchor = None;
+        // What each of the best's moves and views see (by candidate), for
+        // the beam's next members.
+        let mut sights: Vec<(usize, Option<MoveSight>)> = Vec::new();
+        let sight_of = |sights: &[(usize, Option<MoveSight>)], k: usize| {
+            sights.iter().find(|e| e.0 == k).and_then(|e| e.1.clone())
+        };
         if transit && !scored.is_empty() {
             // The members: the best by view score, ranked again with their
             // moves (each scored once).
             scored.truncate(keep.max(width));
-            let totals =
-                self.transit_totals(&from, base, cands, &scored, &beam.seen, cull, scratch);
+            let view_ids: Vec<Vec<u32>> = scored
+                .iter()
+                .map(|&(_, k)| ids.get_mut(k).map(std::mem::take).unwrap_or_default())
+                .collect();
+            let (totals, found) = self.transit_totals(
+                &from,
+                base,
+                cands,
+                &scored,
+                Some(&view_ids),
+                &beam.seen,
+                cull,
+                scratch,
+            );
+            sights = scored.iter().map(|e| e.1).zip(found).collect();
             // Greedy's choice as `choose` makes it with transit.
             if b == 0 {
                 let n = keep.min(scored.len());
@@ -1293,7 +1437,12 @@ impl<'a> Planner<'a> {
                 let c = &cands[pick];
                 let total = match scored.iter().position(|e| e.1 == pick) {
                     Some(i) => totals[i],
-                    None => self.score_with_transit(&from, base, c, &beam.seen, cull, scratch, buf),
+                    None => {
+                        self.score_with_transit(
+                            &from, base, c, None, &beam.seen, cull, scratch, buf,
+                        )
+                        .0
+                    }
                 };
                 anchor = Some(Child {
                     total: before + total,
@@ -1301,6 +1450,7 @@ impl<'a> Planner<'a> {
                     cand: Some(*c),
                     counts,
                     stopped,
+                    sight: sight_of(&sights, pick),
                 });
             }
             for (e, &t) in scored.iter_mut().zip(&totals) {
@@ -1315,6 +1465,7 @@ impl<'a> Planner<'a> {
                 cand: pick.map(|k| cands[k]),
                 counts,
                 stopped,
+                sight: None,
             });
         }
         let mut children = Vec::with_capacity(width);
@@ -1325,6 +1476,7 @@ impl<'a> Planner<'a> {
                 cand: None,
                 counts,
                 stopped,
+                sight: None,
             });
         }
         for &(ig, k) in scored.iter().take(width) {
@@ -1343,6 +1495,7 @@ impl<'a> Planner<'a> {
                 cand: Some(c),
                 counts,
                 stopped,
+                sight: sight_of(&sights, k),
             });
         }
         Expansion {
@@ -1398,11 +1551,21 @@ impl<'a> Planner<'a> {
                 q: parent.q,
             };
             let cull = bounds[child.beam].as_ref();
-            let transit_ig = self.observe_transit(&from, base, &q, &mut seen, cull, scratch);
-            let transit_score = self.weights.score(scratch.new_ids());
-            let mut v = self.view_at(i, base, &q, &mut seen, cull, scratch);
-            v.transit_ig = transit_ig;
-            let score = parent.score + transit_score + self.weights.score(scratch.new_ids());
+            let (mut v, gained) = match child.sight.as_ref().filter(|_| child.cand.is_some()) {
+                Some(sight) => (
+                    self.view_seen(i, base, &q, &mut seen, sight),
+                    self.weights.score(&sight.ids),
+                ),
+                None => {
+                    let transit_ig =
+                        self.observe_transit(&from, base, &q, &mut seen, cull, scratch);
+                    let transit_score = self.weights.score(scratch.new_ids());
+                    let mut v = self.view_at(i, base, &q, &mut seen, cull, scratch);
+                    v.transit_ig = transit_ig;
+                    (v, transit_score + self.weights.score(scratch.new_ids()))
+                }
+            };
+            let score = parent.score + gained;
             v.counts = child.counts;
             v.held = child.cand.is_none();
             v.out_of_time = child.stopped;

@@ -23,6 +23,17 @@ use crate::ig::{
 };
 use crate::planner::Planner;
 
+/// What a move's frames and its view see that the seen-set had not, as a
+/// transit total found them (culled by its step's bound): the frames' new
+/// voxels (the first `frames` of `ids`), then the view's that the frames
+/// had not. What counting the move and then the view into the seen-set
+/// would find again, so the chosen one is counted without a second cast.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct MoveSight {
+    pub ids: Vec<u32>,
+    pub frames: usize,
+}
+
 /// Where a move starts: the base pose and the arm at rest.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MoveFrom {
@@ -119,32 +130,47 @@ impl Planner<'_> {
     /// the frames and the view see together, weighted
     /// (`ig_weighting`). `cameras` is a buffer; with `cull` (a bound
     /// updated with `seen`), only the rays that can meet unseen surface are
-    /// cast.
+    /// cast. `view_ids`, the view's own new voxels as a culled cast with
+    /// `cull` found them, spare the view's cast: the frames are cast and
+    /// the view's voxels counted after theirs, which is what casting the
+    /// view after the frames counts (the same voxels, in the same order);
+    /// then the second value is what they saw, split by frames and view.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn score_with_transit(
         &self,
         from: &MoveFrom,
         base_to: &Pose2,
         c: &Candidate,
+        view_ids: Option<&[u32]>,
         seen: &SeenSet,
         cull: Option<&IgBound>,
         scratch: &mut IgScratch,
         cameras: &mut Vec<(Vec3, Quat)>,
-    ) -> u64 {
+    ) -> (u64, Option<MoveSight>) {
         self.transit_cameras(from, base_to, &c.q, cameras);
+        if let (Some(ids), Some(b), false) = (view_ids, cull, self.reference) {
+            let frames =
+                marginal_ig_of_all_culled(self.grid, self.bundle, b, cameras, seen, scratch);
+            scratch.count_all(ids);
+            let sight = MoveSight {
+                ids: scratch.new_ids().to_vec(),
+                frames: frames as usize,
+            };
+            return (self.weights.score(scratch.new_ids()), Some(sight));
+        }
         cameras.push((c.position(), c.rotation()));
         if self.reference {
             let mut ids = std::collections::BTreeSet::new();
             for &(p, r) in cameras.iter() {
                 ids.extend(marginal_ig_reference(self.grid, self.bundle, p, r, seen));
             }
-            return ids.iter().map(|&id| self.weights.of(id)).sum();
+            return (ids.iter().map(|&id| self.weights.of(id)).sum(), None);
         }
         match cull {
             Some(b) => marginal_ig_of_all_culled(self.grid, self.bundle, b, cameras, seen, scratch),
             None => marginal_ig_of_all(self.grid, self.bundle, cameras, seen, scratch),
         };
-        self.weights.score(scratch.new_ids())
+        (self.weights.score(scratch.new_ids()), None)
     }
 
     /// What the transit frames of a move see that `seen` has not: marks
