@@ -2382,3 +2382,35 @@ fn later_poses_change_the_gain_methods_plans_and_no_others() {
         }
     }
 }
+
+/// See-nearest takes a view at every step that has a candidate (it turns
+/// the camera toward the nearest target, it never holds the arm), and so
+/// it moves the arm off its start.
+#[test]
+fn nearest_takes_a_view_at_every_step_with_a_candidate() {
+    let w = world("triangle");
+    let pl = planner(&w, params(&w, 100));
+    let poses = path_poses(&pl, &w, "zigzag");
+    let plan = pl
+        .plan_path(
+            Method::Nearest,
+            &poses[..6],
+            &ready(&w),
+            pl.empty_seen(),
+            &mut || false,
+            &mut |_| {},
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+    let with_candidates: Vec<_> = plan.views[1..]
+        .iter()
+        .filter(|v| v.counts.kept > 0)
+        .collect();
+    assert!(!with_candidates.is_empty(), "no step had a candidate");
+    for v in with_candidates {
+        assert!(!v.held, "step {}: held with {} kept", v.step, v.counts.kept);
+    }
+    assert!(
+        plan.views.iter().any(|v| v.q != ready(&w)),
+        "the arm never left its start"
+    );
+}
