@@ -86,6 +86,32 @@ pub struct PlannedView {
     pub out_of_time: bool,
 }
 
+impl PlannedView {
+    /// A view with its gains (`ig`, `transit_ig`) already counted into
+    /// `seen`; no filter counts, not held, in time.
+    fn counted(
+        step: usize,
+        base: &Pose2,
+        q: &JointVec,
+        camera: Iso3,
+        (ig, transit_ig): (u32, u32),
+        seen: &SeenSet,
+    ) -> Self {
+        Self {
+            step,
+            base: *base,
+            q: *q,
+            camera,
+            ig,
+            transit_ig,
+            seen_total: seen.len() as u32,
+            counts: FilterCounts::default(),
+            held: false,
+            out_of_time: false,
+        }
+    }
+}
+
 /// A plan over a path.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewPlan {
@@ -513,18 +539,7 @@ impl<'a> Planner<'a> {
         for &id in scratch.new_ids() {
             seen.insert(id);
         }
-        PlannedView {
-            step,
-            base: *base,
-            q: *q,
-            camera,
-            ig,
-            transit_ig: 0,
-            seen_total: seen.len() as u32,
-            counts: FilterCounts::default(),
-            held: false,
-            out_of_time: false,
-        }
+        PlannedView::counted(step, base, q, camera, (ig, 0), seen)
     }
 
     /// The view of configuration `q` from `base` after its move, both
@@ -543,18 +558,9 @@ impl<'a> Planner<'a> {
             seen.insert(id);
         }
         let frames = sight.frames.min(sight.ids.len());
-        PlannedView {
-            step,
-            base: *base,
-            q: *q,
-            camera: base_iso(base) * self.robot.chain.fk(q),
-            ig: (sight.ids.len() - frames) as u32,
-            transit_ig: frames as u32,
-            seen_total: seen.len() as u32,
-            counts: FilterCounts::default(),
-            held: false,
-            out_of_time: false,
-        }
+        let camera = base_iso(base) * self.robot.chain.fk(q);
+        let gains = ((sight.ids.len() - frames) as u32, frames as u32);
+        PlannedView::counted(step, base, q, camera, gains, seen)
     }
 
     /// Pick among candidates: the largest marginal score (ties by the RNG),
@@ -710,12 +716,10 @@ impl<'a> Planner<'a> {
             {
                 choice.pick = Some(k);
             }
-            if choice.pick == Some(pick) {
-                choice.sight = top
-                    .iter()
-                    .position(|t| t.1 == pick)
-                    .and_then(|i| sights[i].take());
-            }
+            // The sight of whichever kept view was picked (a move toward
+            // the unseen among them was seen with the same `seen` and bound).
+            let kept = choice.pick.and_then(|k| top.iter().position(|t| t.1 == k));
+            choice.sight = kept.and_then(|i| sights[i].take());
             return choice;
         }
         let mut choice = Choice {
