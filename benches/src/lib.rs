@@ -86,6 +86,21 @@ impl World {
         Vec<lhvp_world::Pose2>,
         lhvp_plan::ViewPlan,
     ) {
+        self.patrol(path, lhvp_plan::Method::Lhvp)
+    }
+
+    /// The default planner, the base poses of `path` and `method`'s plan
+    /// of that patrol from the ready pose (`lhvp-lookahead`: one beam
+    /// search over the whole patrol).
+    pub fn patrol(
+        &self,
+        path: &str,
+        method: lhvp_plan::Method,
+    ) -> (
+        lhvp_plan::Planner<'_>,
+        Vec<lhvp_world::Pose2>,
+        lhvp_plan::ViewPlan,
+    ) {
         let planner = lhvp_plan::Planner::new(
             &self.robot.robot,
             &self.grid,
@@ -100,7 +115,7 @@ impl World {
         let q0 = self.robot.robot.pose("ready").unwrap_or_else(|| panic!());
         let plan = planner
             .plan_path(
-                lhvp_plan::Method::Lhvp,
+                method,
                 &poses,
                 &q0,
                 planner.empty_seen(),
