@@ -1381,14 +1381,18 @@ impl<'a> Planner<'a> {
         let walk = (from_base.x_m - base.x_m).hypot(from_base.y_m - base.y_m);
         let bound = self.step_bound(&beam.seen, cands, walk);
         let cull = (!self.reference).then_some(&bound);
-        // The best `keep.max(width)` by view score, and every candidate
-        // that ties the best, exactly; the others may be left unscored
-        // (`None`: below all of those).
+        // Greedy's member ranks greedy's `keep` best again with their moves
+        // (and gives `width` children); the others rank only the `width`
+        // best they give.
+        let best = if b == 0 { keep.max(width) } else { width };
+        // The best `best` by view score, and every candidate that ties the
+        // best, exactly; the others may be left unscored (`None`: below all
+        // of those).
         let igs = self.best_scores(
             cands,
             &beam.seen,
             cull,
-            keep.max(width),
+            best,
             scratch,
             transit.then_some(&mut *ids),
         );
@@ -1413,7 +1417,7 @@ impl<'a> Planner<'a> {
         if transit && !scored.is_empty() {
             // The members: the best by view score, ranked again with their
             // moves (each scored once).
-            scored.truncate(keep.max(width));
+            scored.truncate(best);
             let view_ids: Vec<Vec<u32>> = scored
                 .iter()
                 .map(|&(_, k)| ids.get_mut(k).map(std::mem::take).unwrap_or_default())
