@@ -155,40 +155,19 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         poses.len() as u64,
         "{spinner} planning [{elapsed_precise}] {bar:30} step {pos}/{len} {msg}",
     );
-    let mut views_json = Vec::new();
+    // Each view's time as the search reports it; the views themselves are
+    // read from the plan (for `lhvp-lookahead` its best member, where the
+    // search reports the views of greedy's member as it goes).
+    let mut view_ms = Vec::new();
     let mut on_view = |v: &lhvp_plan::PlannedView| {
         let ms = last.elapsed().as_secs_f64() * 1e3;
         last = Instant::now();
         if v.step > 0 {
             step_ms.push(ms);
         }
-        views_json.push(view_json(v, total, ms));
+        view_ms.push(ms);
         bar.inc(1);
         bar.set_message(format!("{:.1}% seen", 100.0 * v.seen_total as f64 / total));
-        if !quiet {
-            let c = &v.counts;
-            bar.suspend(|| out!(
-                "{:>4} {:>7.2} {:>7.2} {:>6} {:>7.2} {:>8.1} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}{}",
-                v.step,
-                v.base.x_m,
-                v.base.y_m,
-                v.ig,
-                100.0 * v.seen_total as f64 / total,
-                ms,
-                c.kept,
-                c.sampled,
-                c.occupied,
-                c.ik_failed,
-                c.reach,
-                c.limits,
-                c.collision,
-                if v.held {
-                    "  no feasible view: holding"
-                } else {
-                    ""
-                }
-            ));
-        }
     };
     let plan = planner.plan_path(
         method,
@@ -200,6 +179,14 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
     let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
+    let mut views_json = Vec::with_capacity(plan.views.len());
+    for (i, v) in plan.views.iter().enumerate() {
+        let ms = view_ms.get(i).copied().unwrap_or(0.0);
+        if !quiet {
+            print_row(v, total, ms);
+        }
+        views_json.push(view_json(v, total, ms));
+    }
 
     crate::output::json(&serde_json::json!({
         "method": method.name(),
@@ -256,6 +243,32 @@ fn params_of(
         params.seed = v;
     }
     params
+}
+
+/// A view of the plan, as a row of the table.
+fn print_row(v: &lhvp_plan::PlannedView, surface: f64, ms: f64) {
+    let c = &v.counts;
+    out!(
+        "{:>4} {:>7.2} {:>7.2} {:>6} {:>7.2} {:>8.1} {:>5}/{:<5} {:>5} {:>5} {:>5} {:>5} {:>5}{}",
+        v.step,
+        v.base.x_m,
+        v.base.y_m,
+        v.ig,
+        100.0 * v.seen_total as f64 / surface,
+        ms,
+        c.kept,
+        c.sampled,
+        c.occupied,
+        c.ik_failed,
+        c.reach,
+        c.limits,
+        c.collision,
+        if v.held {
+            "  no feasible view: holding"
+        } else {
+            ""
+        }
+    );
 }
 
 /// A view of the plan, for `--json`.

@@ -197,6 +197,37 @@ fn a_users_error_is_its_message_and_causes_never_a_backtrace() {
     }
 }
 
+/// The views `plan` prints are the plan's: for `lhvp-lookahead` the best
+/// member's, not greedy's as the search goes (on triangle/straight with 200
+/// candidates its best member sees more than greedy's).
+#[test]
+fn plan_prints_the_views_of_the_plan_it_sums_up() {
+    for method in ["lhvp", "lhvp-lookahead"] {
+        let v = json_of(&lhvp(&[
+            "plan",
+            "--path",
+            "straight",
+            "--method",
+            method,
+            "--candidates",
+            "200",
+            "--json",
+        ]));
+        let views = v["views"].as_array().cloned().unwrap_or_default();
+        assert_eq!(views.len(), 10, "{method}: one view per base pose");
+        let last = views
+            .last()
+            .map_or(-1.0, |l| l["coverage_pct"].as_f64().unwrap_or(-1.0));
+        let plan = v["coverage_pct_planner_model"].as_f64().unwrap_or(0.0);
+        assert!(
+            (last - plan).abs() < 1e-9,
+            "{method}: the last view's coverage {last} is not the plan's {plan}"
+        );
+        let steps: Vec<u64> = views.iter().filter_map(|x| x["step"].as_u64()).collect();
+        assert_eq!(steps, (0..10).collect::<Vec<u64>>(), "{method}");
+    }
+}
+
 #[test]
 fn plan_prints_steps_and_writes_views_csv() {
     let dir = std::env::temp_dir().join(format!("lhvp-cli-plan-{}", std::process::id()));
