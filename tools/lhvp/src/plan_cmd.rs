@@ -149,7 +149,6 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     }
     let total = grid.surface_count() as f64;
     let mut last = Instant::now();
-    let mut step_ms = Vec::new();
     let quiet = a.summary_only;
     let bar = crate::output::progress(
         poses.len() as u64,
@@ -162,9 +161,6 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
     let mut on_view = |v: &lhvp_plan::PlannedView| {
         let ms = last.elapsed().as_secs_f64() * 1e3;
         last = Instant::now();
-        if v.step > 0 {
-            step_ms.push(ms);
-        }
         view_ms.push(ms);
         bar.inc(1);
         bar.set_message(format!("{:.1}% seen", 100.0 * v.seen_total as f64 / total));
@@ -178,6 +174,14 @@ pub fn plan(a: &PlanArgs) -> Result<()> {
         &mut on_view,
     )?;
     bar.finish_and_clear();
+    // The steps' times: every view's but the start's.
+    let step_ms: Vec<f64> = plan
+        .views
+        .iter()
+        .zip(&view_ms)
+        .filter(|(v, _)| v.step > 0)
+        .map(|(_, &ms)| ms)
+        .collect();
     let plan_s = last.elapsed().as_secs_f64() + step_ms.iter().sum::<f64>() / 1e3;
     let mut views_json = Vec::with_capacity(plan.views.len());
     for (i, v) in plan.views.iter().enumerate() {
