@@ -225,6 +225,8 @@ fn plan_prints_the_views_of_the_plan_it_sums_up() {
         );
         let steps: Vec<u64> = views.iter().filter_map(|x| x["step"].as_u64()).collect();
         assert_eq!(steps, (0..10).collect::<Vec<u64>>(), "{method}");
+        let step_ms = v["step_ms"].as_array().map_or(0, Vec::len);
+        assert_eq!(step_ms, 9, "{method}: a time per step after the start");
     }
 }
 
@@ -255,6 +257,15 @@ fn plan_prints_steps_and_writes_views_csv() {
     ] {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
+    // A row per base pose, in step order: step, x, y, ig, cover%, ms,
+    // kept/M and the filters.
+    let rows: Vec<usize> = t
+        .lines()
+        .map(|l| l.split_whitespace().collect::<Vec<_>>())
+        .filter(|w| w.len() >= 12 && w[6].contains('/'))
+        .filter_map(|w| w[0].parse().ok())
+        .collect();
+    assert_eq!(rows, (0..10).collect::<Vec<usize>>(), "{t}");
     let png = std::fs::read(dir.join("views.png")).unwrap_or_else(|e| panic!("views.png: {e}"));
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     let csv = std::fs::read_to_string(dir.join("views.csv")).unwrap_or_default();
