@@ -263,6 +263,12 @@ impl Mask {
     }
 }
 
+/// The least direction component a walk moves along (1e20 m along the
+/// ray for a metre across); a smaller one walks as zero. Its inverse
+/// would overflow, and its boundary times sum infinities of both signs to
+/// NaN; with this bound a walk's times are finite and never NaN.
+const MIN_COMPONENT: f32 = 1e-20;
+
 /// One axis of a ray's walk.
 #[derive(Clone, Copy, Debug)]
 struct Axis {
@@ -270,6 +276,8 @@ struct Axis {
     c: i32,
     /// +1, −1 or 0 (not moving along it).
     step: i32,
+    /// 1 when `step` is +1, else 0: a voxel's leaving face is `c + up`.
+    up: i32,
     /// Voxels along it.
     dim: i32,
     /// The face the ray leaves its voxel by, as a coordinate (whole, and
@@ -302,16 +310,18 @@ impl Axis {
         c: i32,
         stride: isize,
     ) -> Self {
-        let step = (d > 0.0) as i32 - (d < 0.0) as i32;
+        let step = (d >= MIN_COMPONENT) as i32 - (d <= -MIN_COMPONENT) as i32;
         let (a, b) = if step == 0 {
             (0.0, f32::INFINITY)
         } else {
             (size * inv, (gmin - o) * inv)
         };
-        let face = (c + (step > 0) as i32) as f32;
+        let up = (step > 0) as i32;
+        let face = (c + up) as f32;
         Self {
             c,
             step,
+            up,
             dim,
             face,
             a,
@@ -324,7 +334,7 @@ impl Axis {
     /// When the ray leaves voxel coordinate `c` along this axis.
     #[inline(always)]
     fn leave_t(&self, c: i32) -> f32 {
-        (c + (self.step > 0) as i32) as f32 * self.a + self.b
+        (c + self.up) as f32 * self.a + self.b
     }
 
     /// One voxel on, with the flat index `idx`.
@@ -347,7 +357,7 @@ impl Axis {
     fn jump_to(&mut self, c: i32, idx: &mut isize) {
         *idx += (c - self.c) as isize * self.step as isize * self.stride;
         self.c = c;
-        self.face = (c + (self.step > 0) as i32) as f32;
+        self.face = (c + self.up) as f32;
         self.next = self.face * self.a + self.b;
     }
 
@@ -479,12 +489,12 @@ impl Walk {
         let mut t_exit = max_m;
         macro_rules! clip {
             ($k:ident) => {
-                if dir.$k == 0.0 {
+                if dir.$k > -MIN_COMPONENT && dir.$k < MIN_COMPONENT {
                     if origin.$k < gmin.$k || origin.$k >= gmax.$k {
                         return None;
                     }
                 } else {
-                    t_enter = t_enter.max(tmin.$k);
+                    t_enter = later(t_enter, tmin.$k);
                     t_exit = t_exit.min(tmax.$k);
                 }
             };
@@ -589,16 +599,31 @@ fn box_exit(w: &Walk, b: [&BrickAxis; 3], bx: &[u8; 6]) -> Option<f32> {
                 }
             }
             1 => {
-                t_in = t_in.max(a.leave_t(lo - 1));
-                t_out = t_out.min(a.leave_t(hi));
+                t_in = later(t_in, a.leave_t(lo - 1));
+                t_out = earlier(t_out, a.leave_t(hi));
             }
             _ => {
-                t_in = t_in.max(a.leave_t(hi + 1));
-                t_out = t_out.min(a.leave_t(lo));
+                t_in = later(t_in, a.leave_t(hi + 1));
+                t_out = earlier(t_out, a.leave_t(lo));
             }
         }
     }
     (t_in <= t_out).then_some(t_out)
+}
+
+/// `t.max(u)` for a `t` that is not NaN (a walk's times are not:
+/// [`MIN_COMPONENT`]), in one instruction: `t` when `u` is NaN, as
+/// `f32::max` gives, which must also handle a NaN `t` and so takes
+/// several.
+#[inline(always)]
+fn later(t: f32, u: f32) -> f32 {
+    if u > t { u } else { t }
+}
+
+/// `t.min(u)` for a `t` that is not NaN, likewise.
+#[inline(always)]
+fn earlier(t: f32, u: f32) -> f32 {
+    if u < t { u } else { t }
 }
 
 /// The step-by-step walk: the first non-free voxel, and the voxels visited.
@@ -1149,6 +1174,39 @@ mod tests {
     /// Over empty space the skipping walk does a brick's work where the
     /// full walk does a voxel's: a ray along a 64-voxel empty row visits
     /// 64 voxels one by one, and skips 8 bricks.
+    #[test]
+    fn a_direction_component_too_small_to_cross_a_face_walks_as_zero() {
+        // 5 m into a 10 m grid, along x with a subnormal y: the inverse of
+        // 1e-39 overflows, and the y axis's times would be NaN.
+        let spec = GridSpec {
+            voxel_size_m: 0.05,
+            min: Vec3::ZERO,
+            dims: [200, 200, 8],
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        for y in 0..200 {
+            for z in 0..8 {
+                labels[spec.index([150, y, z])] = Label::target(0);
+            }
+        }
+        let grid = VoxelGrid::from_labels(spec, labels, 1);
+        let o = Vec3::new(5.01, 5.02, 0.2);
+        let Some(along) = grid.cast(o, Vec3::X, 9.0) else {
+            panic!("the wall at x = 7.5 m is not met");
+        };
+        assert_eq!(along.coords, [150, 100, 4]);
+        for tiny in [1e-39f32, -1e-39, 1e-30, -1e-25] {
+            let d = Vec3::new(1.0, tiny, 0.0);
+            let hit = grid.cast(o, d, 9.0);
+            assert_eq!(hit, Some(along), "dy = {tiny:e}");
+            assert_eq!(
+                grid.cast_reference(o, d, 9.0).0,
+                Some(along),
+                "dy = {tiny:e}"
+            );
+        }
+    }
+
     #[test]
     fn empty_space_costs_a_step_per_brick() {
         let spec = GridSpec {
