@@ -479,12 +479,10 @@ impl Walk {
         let gmin = spec.min;
         let gmax = spec.max();
         let inv = dir.recip();
-        let t1 = (gmin - origin) * inv;
-        let t2 = (gmax - origin) * inv;
-        let tmin = t1.min(t2);
-        let tmax = t1.max(t2);
-        // NaN-safe (a zero direction component gives ±inf/NaN): by hand,
-        // axis by axis.
+        // Axis by axis: a component that walks as zero has an inverse of
+        // ±inf or beyond 1e20, and its slab is checked instead; the others'
+        // slab times are finite (a NaN `max_m` takes the first axis's exit,
+        // as `f32::min` would).
         let mut t_enter = 0.0f32;
         let mut t_exit = max_m;
         macro_rules! clip {
@@ -494,8 +492,11 @@ impl Walk {
                         return None;
                     }
                 } else {
-                    t_enter = later(t_enter, tmin.$k);
-                    t_exit = t_exit.min(tmax.$k);
+                    let t1 = (gmin.$k - origin.$k) * inv.$k;
+                    let t2 = (gmax.$k - origin.$k) * inv.$k;
+                    let (lo, hi) = if t2 < t1 { (t2, t1) } else { (t1, t2) };
+                    t_enter = later(t_enter, lo);
+                    t_exit = earlier(hi, t_exit);
                 }
             };
         }
