@@ -1176,6 +1176,57 @@ mod tests {
     /// full walk does a voxel's: a ray along a 64-voxel empty row visits
     /// 64 voxels one by one, and skips 8 bricks.
     #[test]
+    fn a_brick_whose_box_the_walk_misses_between_its_slabs_costs_an_empty_brick() {
+        // Along the diagonal of xy from voxel (0, 0, 3): the voxel (13, 10,
+        // 3) of brick (1, 1, 0) lies in the ray's x slab from t 1.77 to 1.91
+        // m and in its y slab from 1.34 to 1.49 m, never in both.
+        let o = Vec3::new(0.05, 0.05, 0.35);
+        let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+        let grid = |voxels: &[[u32; 3]]| {
+            let v: Vec<_> = voxels.iter().map(|&c| (c, Label::OBSTACLE)).collect();
+            grid_of(0.1, Vec3::ZERO, [64, 64, 8], &v, 0)
+        };
+        let empty = grid(&[[60, 2, 7]]).cast_counting(o, d, 100.0);
+        let missed = grid(&[[60, 2, 7], [13, 10, 3]]).cast_counting(o, d, 100.0);
+        assert_eq!(empty.0, None);
+        assert_eq!(missed, empty);
+        // On the diagonal, (12, 12, 3) is met and walked to.
+        assert_cast_hits(&grid(&[[12, 12, 3]]), o, d, [12, 12, 3]);
+    }
+
+    #[test]
+    fn a_ray_from_outside_the_grid_starts_where_it_enters() {
+        // From 2 m before the grid's x face, rising in y: it enters at y 5.22
+        // m and meets the wall at x 7.5 m at y 5.97 m, 9.5 m along x.
+        let spec = GridSpec {
+            voxel_size_m: 0.05,
+            min: Vec3::ZERO,
+            dims: [200, 200, 8],
+        };
+        let mut labels = vec![Label::FREE; spec.voxel_count()];
+        for y in 0..200 {
+            for z in 0..8 {
+                labels[spec.index([150, y, z])] = Label::target(0);
+            }
+        }
+        let grid = VoxelGrid::from_labels(spec, labels, 1);
+        let o = Vec3::new(-2.0, 5.02, 0.2);
+        let d = Vec3::new(1.0, 0.1, 0.0).normalize();
+        let Some(hit) = grid.cast(o, d, 20.0) else {
+            panic!("the wall at x = 7.5 m is not met");
+        };
+        assert_eq!(hit.coords, [150, 119, 4]);
+        assert!(
+            (hit.distance_m * d.x - 9.5).abs() < 1e-4,
+            "{}",
+            hit.distance_m
+        );
+        assert_eq!(grid.cast_reference(o, d, 20.0).0, Some(hit));
+        // Too short to reach the grid.
+        assert_eq!(grid.cast(o, d, 1.9), None);
+    }
+
+    #[test]
     fn a_direction_component_too_small_to_cross_a_face_walks_as_zero() {
         // 5 m into a 10 m grid, along x with a subnormal y: the inverse of
         // 1e-39 overflows, and the y axis's times would be NaN.
