@@ -873,7 +873,7 @@ impl IgBound {
             let far = (d + r).min(max);
             if c.z <= r {
                 // The sphere reaches the image plane: every ray.
-                depth.iter_mut().for_each(|d| *d = d.max(far));
+                depth.iter_mut().for_each(|d| *d = farther(*d, far));
                 return;
             }
             // The tangents of the silhouette's extent in x and in y: the
@@ -900,7 +900,7 @@ impl IgBound {
             let us = px.tan_x.span(x0, x1);
             for v in px.tan_y.span(y0, y1) {
                 for d in &mut depth[v * cols + us.start..v * cols + us.end] {
-                    *d = d.max(far);
+                    *d = farther(*d, far);
                 }
             }
         });
@@ -921,6 +921,15 @@ impl IgBound {
         self.for_each_visible(&eye, |_, u| total += u);
         total.min(bundle.dirs.len() as u64 * weights.max())
     }
+}
+
+/// `depth.max(far)` for depths that are never NaN (they start at 0 and
+/// take only a sphere's far side, finite): one comparison, which a loop
+/// over a row of pixels does lane by lane, where `f32::max` must also
+/// handle NaN.
+#[inline(always)]
+fn farther(depth: f32, far: f32) -> f32 {
+    if far > depth { far } else { depth }
 }
 
 /// The naive reference of [`marginal_ig`]: every ray cast on its own into an
