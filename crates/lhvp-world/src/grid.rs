@@ -335,13 +335,13 @@ impl VoxelGrid {
     /// through a surface that occupies the voxels it crosses.
     #[inline]
     pub fn cast(&self, origin: Vec3, dir: Vec3, max_m: f32) -> Option<VoxelHit> {
-        self.cast_counting(origin, dir, max_m).0
+        raycast::cast_bricked::<false>(&self.spec, &self.bricks, origin, dir, max_m).0
     }
 
     /// [`VoxelGrid::cast`], also returning its work: the voxels it visited
     /// and the empty bricks it skipped.
     pub fn cast_counting(&self, origin: Vec3, dir: Vec3, max_m: f32) -> (Option<VoxelHit>, u32) {
-        raycast::cast_bricked(&self.spec, &self.bricks, origin, dir, max_m)
+        raycast::cast_bricked::<true>(&self.spec, &self.bricks, origin, dir, max_m)
     }
 
     /// The reference of [`VoxelGrid::cast`]: the same walk through every

@@ -658,7 +658,10 @@ pub(crate) fn cast_flat(
 /// faces, so the times it leaves them are the voxel walk's, in the same
 /// order, and it passes the bricks the voxel walk passes. Into an
 /// occupied brick it picks up the voxel walk where that would be.
-pub(crate) fn cast_bricked(
+///
+/// With `COUNT` false the work is not counted (0): the planner's casts
+/// need only the hit.
+pub(crate) fn cast_bricked<const COUNT: bool>(
     spec: &GridSpec,
     bricks: &Bricks,
     origin: Vec3,
@@ -711,7 +714,7 @@ pub(crate) fn cast_bricked(
         };
         passed = false;
         let Some(slot) = slot else {
-            work += 1;
+            work += COUNT as u32;
             // Out by the first of its faces (the voxel walk's tie rule).
             macro_rules! out {
                 ($b:ident, $a:ident, $k:expr) => {{
@@ -756,7 +759,7 @@ pub(crate) fn cast_bricked(
         // Voxel by voxel through the brick's bits until the walk leaves it.
         let mask = &bricks.masks[slot];
         loop {
-            work += 1;
+            work += COUNT as u32;
             if mask.has(w.coords()) {
                 return (Some(w.hit(bricks.label_in(slot, w.coords()))), work);
             }
@@ -1124,16 +1127,22 @@ mod tests {
             panic!("brick 2 is occupied")
         };
         assert_eq!(b.boxes[slot], [4, 3, 3, 7, 7, 7]);
-        let (hit, _) = cast_bricked(&spec, &b, o, Vec3::X, 100.0);
+        let (hit, _) = cast_bricked::<true>(&spec, &b, o, Vec3::X, 100.0);
         assert_eq!(hit.map(|h| h.coords), Some([23, 3, 3]));
         b.set([23, 3, 3], Label::FREE);
         assert_eq!(b.boxes[slot], [4, 7, 7, 4, 7, 7]);
-        assert_eq!(cast_bricked(&spec, &b, o, Vec3::X, 100.0), (None, 8));
+        assert_eq!(
+            cast_bricked::<true>(&spec, &b, o, Vec3::X, 100.0),
+            (None, 8)
+        );
         b.set([20, 7, 7], Label::FREE);
         // Stored still, with no voxel: passed as an empty brick.
         assert!(b.occupied([20, 7, 7]));
         assert_eq!(b.boxes[slot], NO_BOX);
-        assert_eq!(cast_bricked(&spec, &b, o, Vec3::X, 100.0), (None, 8));
+        assert_eq!(
+            cast_bricked::<true>(&spec, &b, o, Vec3::X, 100.0),
+            (None, 8)
+        );
     }
 
     /// At the instant the walk leaves a box's slab along one axis it may
