@@ -965,6 +965,8 @@ mod tests {
                 prop_assert_eq!(fast.map(|h| (h.index, h.label, h.distance_m.to_bits())),
                     slow.map(|h| (h.index, h.label, h.distance_m.to_bits())),
                     "ray from {:?} along {:?} for {} m", o, d, len);
+                // The walk that counts its work finds the same.
+                prop_assert_eq!(grid.cast_counting(o, d, len).0, fast);
             }
         }
     }
