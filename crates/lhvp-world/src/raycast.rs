@@ -1205,22 +1205,20 @@ mod tests {
         assert_cast_hits(&grid(&[[12, 12, 3]]), o, d, [12, 12, 3]);
     }
 
+    /// A 10 × 10 × 0.4 m grid of 5 cm voxels with a target wall across it
+    /// at x 7.5 m (voxel column 150).
+    fn wall_at_7_5_m() -> VoxelGrid {
+        let wall: Vec<_> = (0..200)
+            .flat_map(|y| (0..8).map(move |z| ([150, y, z], Label::target(0))))
+            .collect();
+        grid_of(0.05, Vec3::ZERO, [200, 200, 8], &wall, 1)
+    }
+
     #[test]
     fn a_ray_from_outside_the_grid_starts_where_it_enters() {
         // From 2 m before the grid's x face, rising in y: it enters at y 5.22
         // m and meets the wall at x 7.5 m at y 5.97 m, 9.5 m along x.
-        let spec = GridSpec {
-            voxel_size_m: 0.05,
-            min: Vec3::ZERO,
-            dims: [200, 200, 8],
-        };
-        let mut labels = vec![Label::FREE; spec.voxel_count()];
-        for y in 0..200 {
-            for z in 0..8 {
-                labels[spec.index([150, y, z])] = Label::target(0);
-            }
-        }
-        let grid = VoxelGrid::from_labels(spec, labels, 1);
+        let grid = wall_at_7_5_m();
         let o = Vec3::new(-2.0, 5.02, 0.2);
         let d = Vec3::new(1.0, 0.1, 0.0).normalize();
         let Some(hit) = grid.cast(o, d, 20.0) else {
@@ -1241,18 +1239,7 @@ mod tests {
     fn a_direction_component_too_small_to_cross_a_face_walks_as_zero() {
         // 5 m into a 10 m grid, along x with a subnormal y: the inverse of
         // 1e-39 overflows, and the y axis's times would be NaN.
-        let spec = GridSpec {
-            voxel_size_m: 0.05,
-            min: Vec3::ZERO,
-            dims: [200, 200, 8],
-        };
-        let mut labels = vec![Label::FREE; spec.voxel_count()];
-        for y in 0..200 {
-            for z in 0..8 {
-                labels[spec.index([150, y, z])] = Label::target(0);
-            }
-        }
-        let grid = VoxelGrid::from_labels(spec, labels, 1);
+        let grid = wall_at_7_5_m();
         let o = Vec3::new(5.01, 5.02, 0.2);
         let Some(along) = grid.cast(o, Vec3::X, 9.0) else {
             panic!("the wall at x = 7.5 m is not met");
