@@ -92,6 +92,26 @@ fn missing_robot_config() {
 }
 
 #[test]
+fn a_robot_folder_stands_for_its_robot_toml() {
+    let dir = repo_root().join("hw/ur5e");
+    let (by_dir, by_file) = match (
+        lhvp_io::load_robot(Some(&dir)),
+        lhvp_io::load_robot(Some(&dir.join(lhvp_io::ROBOT_FILE))),
+    ) {
+        (Ok(d), Ok(f)) => (d, f),
+        (d, f) => panic!("hw/ur5e: {:?} / {:?}", d.err(), f.err()),
+    };
+    assert_eq!(by_dir.files, by_file.files);
+    assert!(by_dir.files[0].ends_with("hw/ur5e/robot.toml"));
+    assert_eq!(by_dir.robot.limits, by_file.robot.limits);
+    assert_eq!(by_dir.robot.poses, by_file.robot.poses);
+    // A folder without one is an error that names the file looked for.
+    let empty = scratch_dir("robot-folder-without-config");
+    let looked_for = empty.join("robot.toml").display().to_string();
+    robot_err(&empty, &looked_for, &["cannot read"]);
+}
+
+#[test]
 fn malformed_and_unknown_keys_in_robot_config() {
     let p = spot_with(
         "malformed",

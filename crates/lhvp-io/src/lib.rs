@@ -23,6 +23,6 @@ pub mod views;
 pub use error::{LoadError, LoadErrorKind};
 pub use planner::{LoadedPlanner, load_planner};
 pub use render::{Overlay, render_top_down};
-pub use robot::{LoadedRobot, load_robot};
+pub use robot::{LoadedRobot, ROBOT_FILE, load_robot};
 pub use scene::{LoadedScene, load_scene};
 pub use source::Source;

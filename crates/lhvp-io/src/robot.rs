@@ -142,9 +142,15 @@ pub struct LoadedRobot {
     pub files: [String; 4],
 }
 
-/// Load a robot config from `path`, or the built-in Spot when `None`.
+/// The file a robot's folder holds its config in (`hw/spot/robot.toml`).
+pub const ROBOT_FILE: &str = "robot.toml";
+
+/// Load a robot config from `path`, or the built-in Spot when `None`. A
+/// folder stands for the [`ROBOT_FILE`] in it, so that `--robot hw/ur5e`
+/// and `--robot hw/ur5e/robot.toml` load the same robot.
 pub fn load_robot(path: Option<&Path>) -> Result<LoadedRobot, LoadError> {
     let src = match path {
+        Some(p) if p.is_dir() => Source::File(p.join(ROBOT_FILE)),
         Some(p) => Source::File(p.to_path_buf()),
         None => Source::Embedded(embedded::DEFAULT_ROBOT),
     };

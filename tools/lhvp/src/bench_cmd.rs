@@ -20,7 +20,7 @@ pub struct RaycastArgs {
     /// camera_poses.csv (the robot's camera, as downsampled for planning).
     #[arg(long)]
     from_run: Option<PathBuf>,
-    /// Robot config (robot.toml) whose camera makes the bundles of
+    /// Robot config (robot.toml, or its folder) whose camera makes the bundles of
     /// --from-run; the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -104,7 +104,7 @@ pub struct PlanArgs {
     /// Only this path of each scene (all its paths when omitted).
     #[arg(long)]
     path: Option<String>,
-    /// Robot config (robot.toml); the built-in Spot when omitted.
+    /// Robot config (robot.toml, or the folder holding it); the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
     /// Planner settings (config/planner.toml); the built-in defaults when

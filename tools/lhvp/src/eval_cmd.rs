@@ -51,7 +51,7 @@ pub struct EvalArgs {
     /// else the first. Repeat or separate by commas.
     #[arg(long, value_delimiter = ',')]
     pub(crate) path: Vec<String>,
-    /// The robot (robot.toml) for every run and for the exact coverage's
+    /// The robot (robot.toml, or its folder) for every run and for the exact coverage's
     /// camera; the built-in Spot when omitted.
     #[arg(long)]
     pub(crate) robot: Option<PathBuf>,

@@ -113,7 +113,7 @@ enum RobotCommand {
     /// Print the chain, the limits and FK of the named poses, so joint signs
     /// and offsets can be checked at a glance.
     Check {
-        /// Robot config (robot.toml); the built-in Spot when omitted.
+        /// Robot config (robot.toml, or the folder holding it); the built-in Spot when omitted.
         #[arg(long)]
         robot: Option<PathBuf>,
         /// Print one JSON document on stdout (files, chain, limits,

@@ -25,7 +25,7 @@ pub struct Common {
     /// Walk only the first N steps of the path (N base poses after the start).
     #[arg(long)]
     pub(crate) steps: Option<usize>,
-    /// Robot config; the built-in Spot when omitted.
+    /// Robot config (robot.toml, or the folder holding it); the built-in Spot when omitted.
     #[arg(long)]
     pub(crate) robot: Option<PathBuf>,
     /// Planner settings (config/planner.toml); the built-in defaults when omitted.

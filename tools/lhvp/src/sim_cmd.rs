@@ -29,7 +29,7 @@ pub struct SimArgs {
     /// Planner settings (config/planner.toml); the built-in defaults when omitted.
     #[arg(long)]
     planner: Option<PathBuf>,
-    /// Robot config (robot.toml); the built-in Spot when omitted.
+    /// Robot config (robot.toml, or the folder holding it); the built-in Spot when omitted.
     #[arg(long)]
     robot: Option<PathBuf>,
     /// Candidates per step (M).
