@@ -107,7 +107,7 @@ fn a_robot_folder_stands_for_its_robot_toml() {
     assert_eq!(by_dir.robot.poses, by_file.robot.poses);
     // A folder without one is an error that names the file looked for.
     let empty = scratch_dir("robot-folder-without-config");
-    let looked_for = empty.join("robot.toml").display().to_string();
+    let looked_for = empty.join(lhvp_io::ROBOT_FILE).display().to_string();
     robot_err(&empty, &looked_for, &["cannot read"]);
 }
 
