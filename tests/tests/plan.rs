@@ -1706,10 +1706,10 @@ fn v_eef_bounds_the_joint_samplers_camera_travel() {
     assert_eq!(fast.reach, 0, "no arm moves its camera 10 m in 2 s");
 }
 
-/// The golden hash of `lhvp-lookahead`'s plan of `poses` from `ready`.
-fn lookahead_hash(pl: &Planner<'_>, w: &World, poses: &[Pose2]) -> u64 {
+/// `m`'s plan of `poses` from `ready`, nothing seen before.
+fn plan_from_ready(pl: &Planner<'_>, w: &World, m: Method, poses: &[Pose2]) -> ViewPlan {
     pl.plan_path(
-        Method::LhvpLookahead,
+        m,
         poses,
         &ready(w),
         pl.empty_seen(),
@@ -1717,7 +1717,11 @@ fn lookahead_hash(pl: &Planner<'_>, w: &World, poses: &[Pose2]) -> u64 {
         &mut |_| {},
     )
     .unwrap_or_else(|e| panic!("{e}"))
-    .golden_hash()
+}
+
+/// The golden hash of `lhvp-lookahead`'s plan of `poses` from `ready`.
+fn lookahead_hash(pl: &Planner<'_>, w: &World, poses: &[Pose2]) -> u64 {
+    plan_from_ready(pl, w, Method::LhvpLookahead, poses).golden_hash()
 }
 
 /// The gains of a step's candidates, and `lhvp-lookahead`'s beam members,
@@ -1852,17 +1856,7 @@ fn the_lookahead_scores_transit_as_greedy_does() {
     };
     let pl = planner(&w, p);
     let poses = path_poses(&pl, &w, "zigzag");
-    let go = |pl: &Planner<'_>, m| {
-        pl.plan_path(
-            m,
-            &poses[..7],
-            &ready(&w),
-            pl.empty_seen(),
-            &mut || false,
-            &mut |_| {},
-        )
-        .unwrap_or_else(|e| panic!("{e}"))
-    };
+    let go = |pl: &Planner<'_>, m| plan_from_ready(pl, &w, m, &poses[..7]);
     let greedy = go(&pl, Method::Lhvp);
     let one = go(
         &planner(&w, PlannerParams { beam_width: 1, ..p }),
@@ -1876,6 +1870,56 @@ fn the_lookahead_scores_transit_as_greedy_does() {
     );
     let value = |s: &SeenSet| planner_objective(&w, p.ig_weighting, s);
     assert!(value(&wide.seen) >= value(&greedy.seen));
+}
+
+/// `beam_candidates` is what `lhvp-lookahead`'s members but greedy's draw:
+/// every view of its plan was drawn from M or from that many, M itself
+/// changes nothing, fewer plan otherwise (the same on any thread count),
+/// and greedy's member keeps M: a beam of one is greedy whatever it is.
+#[test]
+fn the_beams_other_members_draw_beam_candidates() {
+    let w = world("triangle");
+    let p = PlannerParams {
+        transit_frames: 4,
+        ..params(&w, 160)
+    };
+    let poses = path_poses(&planner(&w, p), &w, "zigzag");
+    let go = |m, p: PlannerParams| plan_from_ready(&planner(&w, p), &w, m, &poses[..7]);
+    let look = Method::LhvpLookahead;
+    let all = go(look, p).golden_hash();
+    let same = PlannerParams {
+        beam_candidates: Some(160),
+        ..p
+    };
+    assert_eq!(go(look, same).golden_hash(), all);
+    let fewer = PlannerParams {
+        beam_candidates: Some(40),
+        ..p
+    };
+    let few = go(look, fewer);
+    assert_ne!(few.golden_hash(), all);
+    // The first view is where the patrol starts: nothing drawn.
+    assert_eq!(few.views[0].counts.sampled, 0);
+    let drawn: Vec<u32> = few.views[1..].iter().map(|v| v.counts.sampled).collect();
+    assert!(drawn.iter().all(|&n| n == 160 || n == 40), "{drawn:?}");
+    assert!(drawn.contains(&40), "{drawn:?}");
+    let threads = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"))
+            .install(|| go(look, fewer).golden_hash())
+    };
+    assert_eq!(threads(1), few.golden_hash());
+    assert_eq!(threads(2), few.golden_hash());
+    let one = PlannerParams {
+        beam_width: 1,
+        ..fewer
+    };
+    assert_eq!(
+        go(look, one).golden_hash(),
+        go(Method::Lhvp, p).golden_hash()
+    );
 }
 
 /// The transit model's arm time is the time the executor's Ruckig motion

@@ -108,6 +108,9 @@ pub struct EvalConfig {
     pub window: usize,
     /// `lhvp-lookahead`'s beam: the partial view paths it keeps per step.
     pub beam_width: usize,
+    /// `lhvp-lookahead`: candidates drawn per step by each beam member but
+    /// greedy's; `None` draws M in every member.
+    pub beam_candidates: Option<usize>,
     /// Pass-through views in every run but `lhvp-nofilter`'s: the blur
     /// limit (the camera's speed relative to the base at a capture), m/s;
     /// `None` stops the arm at every view.
@@ -225,6 +228,7 @@ impl EvalConfig {
             transit_top_k: PlannerParams::default().transit_top_k,
             window: PlannerParams::default().window,
             beam_width: PlannerParams::default().beam_width,
+            beam_candidates: PlannerParams::default().beam_candidates,
             pass_max_speed_mps: None,
             pass_max_rate_radps: None,
             schedule: Schedule::Pipelined,
@@ -526,6 +530,7 @@ fn patrol_of(spec: &RunSpec, cfg: &EvalConfig) -> Result<(Patrol, SimConfig), St
     patrol.params.transit_top_k = cfg.transit_top_k;
     patrol.params.window = cfg.window;
     patrol.params.beam_width = cfg.beam_width;
+    patrol.params.beam_candidates = cfg.beam_candidates;
     patrol.params.pass_through = cfg.pass_through()?;
     patrol
         .set_stop_at_poses(spec.stop_s)

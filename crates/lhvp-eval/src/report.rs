@@ -241,7 +241,13 @@ impl Report<'_> {
                 _ => "the arm at rest at every view".to_string(),
             },
             cfg.window,
-            cfg.beam_width,
+            match cfg.beam_candidates {
+                Some(n) => format!(
+                    "{} (its members but greedy's drawing {n} candidates)",
+                    cfg.beam_width
+                ),
+                None => cfg.beam_width.to_string(),
+            },
             results.len(),
             wall_s
         );

@@ -214,8 +214,9 @@ fn a_run_gives_the_same_result_again_and_for_any_thread_count() {
 #[test]
 fn the_lookaheads_window_and_beam_reach_its_runs() {
     // A window of one view and a beam of one is greedy: its one member is
-    // greedy's own, drawn and chosen as greedy does. A longer window and a
-    // wider beam plan otherwise.
+    // greedy's own, drawn and chosen as greedy does. A longer window, a
+    // wider beam and fewer candidates for the beam's other members plan
+    // otherwise.
     let cfg = EvalConfig {
         seeds: vec![0],
         paths: vec!["zigzag".into()],
@@ -265,6 +266,12 @@ fn the_lookaheads_window_and_beam_reach_its_runs() {
         ..longer.clone()
     };
     assert_ne!(go(&w3, "lhvp-lookahead", "w3"), w2);
+    // Fewer candidates for the members but greedy's: otherwise again.
+    let fewer = EvalConfig {
+        beam_candidates: Some(cfg.max_candidates / 4),
+        ..longer.clone()
+    };
+    assert_ne!(go(&fewer, "lhvp-lookahead", "fewer"), w2);
     let _ = std::fs::remove_dir_all(&out);
 }
 

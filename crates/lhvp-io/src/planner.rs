@@ -26,6 +26,8 @@ struct RawPlanner {
     max_elevation_deg: f64,
     beam_width: usize,
     #[serde(default)]
+    beam_candidates: Option<usize>,
+    #[serde(default)]
     ig_weighting: Option<String>,
     #[serde(default)]
     sampler: Option<String>,
@@ -130,6 +132,7 @@ pub fn load_planner(path: Option<&Path>) -> Result<LoadedPlanner, LoadError> {
         min_elevation_deg: r.min_elevation_deg,
         max_elevation_deg: r.max_elevation_deg,
         beam_width: r.beam_width,
+        beam_candidates: r.beam_candidates,
         ig_weighting,
         sampler,
         transit_frames: r

@@ -147,6 +147,12 @@ pub struct PlannerParams {
     pub reach_filter: bool,
     /// Beam width of `lhvp-lookahead`.
     pub beam_width: usize,
+    /// Candidates drawn per step by each of `lhvp-lookahead`'s beam members
+    /// but the first (greedy's own, which draws `max_candidates` so that
+    /// its choice is greedy's); `None` draws `max_candidates` in every
+    /// member. Fewer make a request cheaper: those members only give the
+    /// beam its other children.
+    pub beam_candidates: Option<usize>,
     /// How many base poses after each step are weighed when scoring that
     /// step's views (`lhvp` and `lhvp-lookahead`; `lhvp-nofilter` weighs
     /// none: it is the paper's ablation). A voxel in line of sight of the arm's
@@ -212,6 +218,7 @@ impl Default for PlannerParams {
             collision_margin_m: 0.05,
             reach_filter: true,
             beam_width: 4,
+            beam_candidates: None,
             later_poses: 5,
             later_discount: 0.3,
             ig_weighting: IgWeighting::default(),
@@ -245,6 +252,12 @@ impl PlannerParams {
     /// Spacing of the base poses, `v_base · T_step`, m.
     pub fn spacing_m(&self) -> f64 {
         self.v_base_mps * self.t_step_s
+    }
+
+    /// Candidates drawn per step by each of `lhvp-lookahead`'s beam
+    /// members but the first (which draws `max_candidates`).
+    pub fn beam_member_candidates(&self) -> usize {
+        self.beam_candidates.unwrap_or(self.max_candidates)
     }
 
     /// Radius of the candidate sphere, `v_eef · (T_step + stop_s)`, m.
@@ -316,6 +329,14 @@ impl PlannerParams {
             (1..=64).contains(&self.roll_samples),
             "1 ..= 64",
         )?;
+        if let Some(n) = self.beam_candidates {
+            check(
+                "beam_candidates",
+                n as f64,
+                (1..=self.max_candidates).contains(&n),
+                "1 ..= max_candidates",
+            )?;
+        }
         check(
             "min_elevation_deg",
             self.min_elevation_deg,

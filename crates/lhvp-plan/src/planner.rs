@@ -1352,9 +1352,9 @@ impl<'a> Planner<'a> {
 
     /// Beam member `b` (`beam`) at a step (base pose `base`, its moves
     /// from `from_base`, each joint within `reach`): it draws M candidates
-    /// from `rng` and gives its `beam_width` best children by score, and,
-    /// for member 0, greedy's own choice, drawn and scored exactly as
-    /// greedy makes it.
+    /// (`beam_candidates` when set, for a member but the first) from `rng`
+    /// and gives its `beam_width` best children by score, and, for member
+    /// 0, greedy's own choice, drawn and scored exactly as greedy makes it.
     fn expand(
         &self,
         b: usize,
@@ -1365,7 +1365,12 @@ impl<'a> Planner<'a> {
         work: &mut MemberWork,
     ) -> Expansion {
         let width = self.params.beam_width;
-        let m = self.params.max_candidates;
+        // Greedy's member draws M, so that its choice is greedy's.
+        let m = if b == 0 {
+            self.params.max_candidates
+        } else {
+            self.params.beam_member_candidates()
+        };
         let transit = self.params.transit_frames > 0;
         let keep = self.params.transit_top_k.max(1);
         let MemberWork {

@@ -103,6 +103,10 @@ pub struct EvalArgs {
     /// lhvp-lookahead's beam width: the partial view paths kept per step.
     #[arg(long)]
     pub(crate) beam_width: Option<usize>,
+    /// lhvp-lookahead: candidates drawn per step by each beam member but
+    /// greedy's (which draws M); M when omitted.
+    #[arg(long)]
+    pub(crate) beam_candidates: Option<usize>,
     /// Pass-through views: capture each view with the arm still moving, the
     /// camera's speed relative to the base under this, m/s (with
     /// --pass-max-rate-radps; lhvp-nofilter always stops at its views).

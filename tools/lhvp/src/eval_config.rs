@@ -79,6 +79,9 @@ pub(crate) fn config(a: &EvalArgs) -> Result<EvalConfig> {
     if let Some(n) = a.beam_width {
         c.beam_width = n;
     }
+    if a.beam_candidates.is_some() {
+        c.beam_candidates = a.beam_candidates;
+    }
     c.pass_max_speed_mps = a.pass_max_speed_mps;
     c.pass_max_rate_radps = a.pass_max_rate_radps;
     let pass_through = c.pass_through().map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -100,6 +103,7 @@ pub(crate) fn config(a: &EvalArgs) -> Result<EvalConfig> {
         transit_top_k: c.transit_top_k,
         window: c.window,
         beam_width: c.beam_width,
+        beam_candidates: c.beam_candidates,
         pass_through,
         ..lhvp_plan::PlannerParams::default()
     };

@@ -786,7 +786,20 @@ fn the_ipc_commands_and_the_planner_file_refuse_bad_arguments_with_a_message() {
         "# pass_max_speed_mps = 0.2\n# pass_max_rate_radps = 0.5",
         "pass_max_speed_mps = 0.2\npass_max_rate_radps = 50.0",
     );
+    let many = shipped_but(
+        "many.toml",
+        "# beam_candidates = 490",
+        "beam_candidates = 981",
+    );
     let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["sim", "--planner", &many],
+            "`beam_candidates` = 981 is out of range; allowed 1 ..= max_candidates",
+        ),
+        (
+            vec!["eval", "--beam-candidates", "0"],
+            "`beam_candidates` = 0 is out of range; allowed 1 ..= max_candidates",
+        ),
         (
             vec!["sim", "--planner", &half_pass],
             "pass_max_rate_radps`: pass_max_speed_mps is set and pass_max_rate_radps is not",
