@@ -840,6 +840,19 @@ fn nofilter_in_the_executor_commits_views_beyond_the_reach_bound_and_misses_more
         s_f.views
     );
     assert_eq!(s_n.method, "lhvp-nofilter");
+    // Its summary says what the ablation ran with, not the settings.
+    let p = &s_n.params;
+    assert_eq!(p.sampler, "cartesian");
+    assert_eq!(
+        (p.transit_frames, p.later_poses, p.seek_unseen),
+        (0, Some(0), Some(false))
+    );
+    let (p, set) = (&s_f.params, &patrol.params);
+    assert!(set.later_poses > 0 && set.seek_unseen);
+    assert_eq!(
+        (p.later_poses, p.seek_unseen),
+        (Some(set.later_poses), Some(set.seek_unseen))
+    );
 }
 
 /// `lhvp-lookahead` in the executor is the beam search over the window:
@@ -1033,11 +1046,32 @@ fn pass_through_views_are_captured_moving_and_never_over_the_blur_limit() {
     };
     let mut patrol = patrol();
     patrol.params.pass_through = Some(limit);
+    // Settings greedy does not use, which its summary records all the same.
+    patrol.params.beam_width = 3;
+    patrol.params.beam_candidates = Some(77);
     let dir = out_dir("pass");
     let (summary, run, _) =
         sim_to_folder(&patrol, &SimConfig::default(), &dir).unwrap_or_else(|e| panic!("{e}"));
     let steps = run.poses.len() - 1;
     assert_eq!(summary.params.pass_max_speed_mps, Some(0.2));
+    let (sp, pp) = (&summary.params, &patrol.params);
+    assert_eq!((sp.beam_width, sp.beam_candidates), (Some(3), Some(77)));
+    assert_eq!(
+        (sp.later_poses, sp.later_discount, sp.seek_unseen),
+        (
+            Some(pp.later_poses),
+            Some(pp.later_discount),
+            Some(pp.seek_unseen)
+        )
+    );
+    assert_eq!(
+        (sp.roll_samples, sp.min_elevation_deg, sp.max_elevation_deg),
+        (
+            Some(pp.roll_samples),
+            Some(pp.min_elevation_deg),
+            Some(pp.max_elevation_deg)
+        )
+    );
     assert!(
         summary.plans.pass_through * 4 >= steps * 3,
         "most motions pass through their views: {:?}",

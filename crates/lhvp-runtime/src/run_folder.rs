@@ -113,6 +113,14 @@ pub fn summarize_as(
                 .pass_through
                 .filter(|_| !nofilter)
                 .map(|t| t.max_rate_radps),
+            roll_samples: Some(p.roll_samples),
+            min_elevation_deg: Some(p.min_elevation_deg),
+            max_elevation_deg: Some(p.max_elevation_deg),
+            later_poses: Some(if nofilter { 0 } else { p.later_poses }),
+            later_discount: Some(p.later_discount),
+            seek_unseen: Some(p.seek_unseen && !nofilter),
+            beam_width: Some(p.beam_width),
+            beam_candidates: Some(p.beam_member_candidates()),
             tick_hz: exec.tick_hz,
             camera_rate_hz: exec.camera_rate_hz,
             ray_downsample: patrol.robot.ray_downsample,

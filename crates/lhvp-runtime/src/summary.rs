@@ -177,6 +177,36 @@ pub struct SummaryParams {
     pub pass_max_speed_mps: Option<f64>,
     /// Its angular rate, rad/s.
     pub pass_max_rate_radps: Option<f64>,
+    /// Camera rolls sampled per viewing direction. This and the fields
+    /// below it are absent (`None`) in summaries written before they were
+    /// recorded (2026-12-25); a run writes them all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roll_samples: Option<u32>,
+    /// The band of viewing directions sampled, degrees above the horizon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_elevation_deg: Option<f64>,
+    /// See `min_elevation_deg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_elevation_deg: Option<f64>,
+    /// Later base poses weighed in each step's scores (0: none, as
+    /// `lhvp-nofilter` always weighs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub later_poses: Option<usize>,
+    /// What each later pose in sight of a voxel takes off its worth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub later_discount: Option<f64>,
+    /// With nothing new in sight, the camera turned toward the nearest
+    /// unseen target surface (`lhvp-nofilter`: never, the paper's random
+    /// tie break).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seek_unseen: Option<bool>,
+    /// `lhvp-lookahead`'s beam width.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beam_width: Option<usize>,
+    /// `lhvp-lookahead`: candidates drawn per step by each beam member but
+    /// greedy's (M unless `beam_candidates` was set).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beam_candidates: Option<usize>,
     /// Hz.
     pub tick_hz: f64,
     /// Hz.
