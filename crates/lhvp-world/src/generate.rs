@@ -2,7 +2,8 @@
 //!
 //! A site is bands of equipment between aisles. Every asset is one of the
 //! procedural refinery kinds, turned so that its footprint fits its cell,
-//! at the cell's centre; the patrol is a serpentine along every aisle,
+//! centred along its cell and set against one of the band's two aisles,
+//! the aisles taken in turn; the patrol is a serpentine along every aisle,
 //! turning in the free zones at both ends. The output is a scene file
 //! (TOML) that [`crate::SceneSpec`] reads like any other.
 
@@ -89,7 +90,9 @@ fn footprint(kind: ProceduralKind) -> Aabb {
 
 /// Generate a site: the bands that hold `assets` cells (as few as do,
 /// centred in y), each asset a random kind turned by a random quarter turn
-/// that fits its cell, and a serpentine patrol along every aisle.
+/// that fits its cell, `GAP_M` from the edge of the aisle below its band in
+/// even cells and of the aisle above in odd ones, and a serpentine patrol
+/// along every aisle.
 pub fn generate_site(spec: &SiteSpec) -> Result<Site, GenerateError> {
     let [w, h] = spec.size_m;
     for (what, v) in [("width", w), ("height", h)] {
@@ -142,7 +145,7 @@ pub fn generate_site(spec: &SiteSpec) -> Result<Site, GenerateError> {
     );
     let _ = writeln!(
         toml,
-        "description = \"A generated site: {} assets in {bands} bands of {cells} cells between {} aisles, a serpentine patrol along every aisle.\"\n",
+        "description = \"A generated site: {} assets in {bands} bands of {cells} cells between {} aisles, each asset against one of its band's aisles, a serpentine patrol along every aisle.\"\n",
         spec.assets,
         bands + 1
     );
@@ -158,10 +161,6 @@ pub fn generate_site(spec: &SiteSpec) -> Result<Site, GenerateError> {
     for (i, &(b, c)) in slots.iter().enumerate() {
         let kind = KINDS[rng.random_range(0..KINDS.len())];
         let fp = footprint(kind);
-        let (cx, cy) = (
-            x0 + END_ZONE_M + (c as f32 + 0.5) * CELL_M,
-            y0 + AISLE_M + b as f32 * (BAND_M + AISLE_M) + BAND_M / 2.0,
-        );
         // The quarter turns whose footprint fits the cell.
         let size = fp.max - fp.min;
         let fits = |q: u32| {
@@ -179,17 +178,31 @@ pub fn generate_site(spec: &SiteSpec) -> Result<Site, GenerateError> {
                 why: format!("{} does not fit a {CELL_M} x {BAND_M} m cell", kind.name()),
             });
         };
-        // Place the footprint's centre at the cell's centre.
-        let yaw = q as f32 * std::f32::consts::FRAC_PI_2;
-        let (s, co) = yaw.sin_cos();
-        let mid = 0.5 * (fp.min + fp.max);
-        let off = Vec3::new(co * mid.x - s * mid.y, s * mid.x + co * mid.y, 0.0);
-        let (px, py) = (cx - off.x, cy - off.y);
         let half = if q.is_multiple_of(2) {
             Vec3::new(size.x, size.y, 0.0) / 2.0
         } else {
             Vec3::new(size.y, size.x, 0.0) / 2.0
         };
+        // The footprint centred along its cell, against the edge of one of
+        // its band's two aisles (GAP_M from it): the aisle below in even
+        // cells, above in odd ones. So every aisle between two bands has an
+        // asset within the camera's range of the patrol at every cell, on
+        // alternate sides, as equipment lines a plant's aisles.
+        let band_lo = y0 + AISLE_M + b as f32 * (BAND_M + AISLE_M);
+        let band_hi = band_lo + BAND_M;
+        let (cx, cy) = (
+            x0 + END_ZONE_M + (c as f32 + 0.5) * CELL_M,
+            if c.is_multiple_of(2) {
+                band_lo + GAP_M + half.y
+            } else {
+                band_hi - GAP_M - half.y
+            },
+        );
+        let yaw = q as f32 * std::f32::consts::FRAC_PI_2;
+        let (s, co) = yaw.sin_cos();
+        let mid = 0.5 * (fp.min + fp.max);
+        let off = Vec3::new(co * mid.x - s * mid.y, s * mid.x + co * mid.y, 0.0);
+        let (px, py) = (cx - off.x, cy - off.y);
         boxes.push((Vec3::new(cx, cy, 0.0) - half, Vec3::new(cx, cy, 0.0) + half));
         let _ = writeln!(
             toml,
@@ -288,10 +301,41 @@ mod tests {
             path.length_m()
         );
         assert!((site.patrol_m as f64 - path.length_m()).abs() < 0.1);
-        // Every asset inside the site, clear of the aisles' centre lines by
-        // more than a body's half-diagonal, and of every other asset.
+        // Every asset inside the site, clear of every other, and against an
+        // aisle: the patrol passes each at half an aisle and the gap (more
+        // than a body's half-diagonal; the 10 cm poses below give a few cm
+        // more), on the aisle below its band in even cells and above in
+        // odd ones (the first two bands are full: asset i is in cell i %
+        // 6).
         let boxes: Vec<_> = scene.assets.iter().map(|a| a.aabb()).collect();
         for (i, b) in boxes.iter().enumerate() {
+            let nearest = path
+                .discretize(0.1)
+                .iter()
+                .map(|p| {
+                    let dx = (b.min.x - p.x_m as f32)
+                        .max(p.x_m as f32 - b.max.x)
+                        .max(0.0);
+                    let dy = (b.min.y - p.y_m as f32)
+                        .max(p.y_m as f32 - b.max.y)
+                        .max(0.0);
+                    (dx.hypot(dy), p.y_m as f32 > b.max.y)
+                })
+                .fold((f32::INFINITY, false), |m, d| if d.0 < m.0 { d } else { m });
+            assert!(
+                (nearest.0 - (AISLE_M / 2.0 + GAP_M)).abs() < 0.05,
+                "asset {i} is {} m from the patrol",
+                nearest.0
+            );
+            if i < 12 {
+                assert_eq!(nearest.1, i % 2 == 1, "asset {i}: against the aisle above");
+                // Centred along its cell: 3 m of end zone, 5.5 m cells.
+                let centre = -20.0 + END_ZONE_M + ((i % 6) as f32 + 0.5) * CELL_M;
+                assert!(
+                    (0.5 * (b.min.x + b.max.x) - centre).abs() < 0.01,
+                    "asset {i}: {b:?}"
+                );
+            }
             assert!(b.min.x > -20.0 && b.max.x < 20.0 && b.min.y > -15.0 && b.max.y < 15.0);
             for other in &boxes[i + 1..] {
                 let apart = b.max.x < other.min.x
@@ -299,18 +343,6 @@ mod tests {
                     || b.max.y < other.min.y
                     || other.max.y < b.min.y;
                 assert!(apart, "assets {i} overlaps another");
-            }
-            for pose in path.discretize(0.1) {
-                let dx = (b.min.x - pose.x_m as f32)
-                    .max(pose.x_m as f32 - b.max.x)
-                    .max(0.0);
-                let dy = (b.min.y - pose.y_m as f32)
-                    .max(pose.y_m as f32 - b.max.y)
-                    .max(0.0);
-                assert!(
-                    dx.hypot(dy) > 0.6,
-                    "the patrol passes asset {i} at {pose:?}"
-                );
             }
         }
         assert!(site.min_clearance_m > 0.6);
