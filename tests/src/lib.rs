@@ -3,6 +3,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU32, Ordering};
 
+#[path = "../support/scratch.rs"]
+mod scratch;
+pub use scratch::Scratch;
+
 /// The repository root.
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -11,20 +15,16 @@ pub fn repo_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
-/// A fresh empty folder under the system temp dir, unique per call.
-pub fn scratch_dir(tag: &str) -> PathBuf {
+/// A fresh empty folder under the system temp dir, unique per call,
+/// removed when dropped (kept when the test fails).
+pub fn scratch_dir(tag: &str) -> Scratch {
     static N: AtomicU32 = AtomicU32::new(0);
     let n = N.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("lhvp-test-{}-{tag}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    if let Err(e) = std::fs::create_dir_all(&dir) {
-        panic!("cannot create {}: {e}", dir.display());
-    }
-    dir
+    Scratch::created(&format!("lhvp-test-{}-{tag}-{n}", std::process::id()))
 }
 
 /// Write `files` (name, contents) into a fresh folder and return it.
-pub fn write_files(tag: &str, files: &[(&str, &str)]) -> PathBuf {
+pub fn write_files(tag: &str, files: &[(&str, &str)]) -> Scratch {
     let dir = scratch_dir(tag);
     for (name, text) in files {
         let p = dir.join(name);

@@ -1,13 +1,13 @@
 //! Every kind of bad input is a clear error that names the file, the key or
 //! element, and what is allowed — never a panic.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use lhvp_tests::{repo_root, scratch_dir, write_files};
+use lhvp_tests::{Scratch, repo_root, scratch_dir, write_files};
 
 /// The Spot robot files copied into a fresh folder, with `edits` applied as
 /// (file, from, to) replacements; returns the robot.toml path.
-fn spot_with(tag: &str, edits: &[(&str, &str, &str)]) -> PathBuf {
+fn spot_with(tag: &str, edits: &[(&str, &str, &str)]) -> Scratch {
     let dir = scratch_dir(tag);
     for f in ["robot.toml", "robot.urdf", "limits.toml", "camera.toml"] {
         let mut text = std::fs::read_to_string(repo_root().join("hw/spot").join(f))
@@ -20,7 +20,7 @@ fn spot_with(tag: &str, edits: &[(&str, &str, &str)]) -> PathBuf {
         }
         std::fs::write(dir.join(f), text).unwrap_or_else(|e| panic!("{e}"));
     }
-    dir.join("robot.toml")
+    dir.file("robot.toml")
 }
 
 /// Load, expect an error, and check it names `file` and says every one of `needles`.
@@ -87,7 +87,7 @@ fn the_shipped_robots_load() {
 
 #[test]
 fn missing_robot_config() {
-    let p = scratch_dir("missing").join("robot.toml");
+    let p = scratch_dir("missing").file("robot.toml");
     robot_err(&p, "robot.toml", &["cannot read"]);
 }
 

@@ -5,7 +5,7 @@
 // A test reads as one story, from its setup to its last check.
 #![allow(clippy::too_many_lines)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use lhvp_exec::{ViewOutcome, telemetry::Percentiles};
 use lhvp_record::record::read_recording;
@@ -13,6 +13,7 @@ use lhvp_record::replay::replay;
 use lhvp_runtime::patrol::{Patrol, PatrolSpec};
 use lhvp_runtime::run_folder::sim_to_folder;
 use lhvp_runtime::sim::SimConfig;
+use lhvp_tests::Scratch;
 
 #[path = "../support/setpoint_check.rs"]
 mod setpoint_check;
@@ -29,10 +30,10 @@ fn patrol() -> Patrol {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lhvp-e2e-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A run folder, not yet created, removed when the test is done (kept when
+/// it fails).
+fn out_dir(name: &str) -> Scratch {
+    Scratch::at(&format!("lhvp-e2e-{}-{name}", std::process::id()))
 }
 
 /// Committed views with a zero gain, their move's frames included,
@@ -65,7 +66,6 @@ fn zero_gain_views_are_counted_in_the_summary() {
     let (summary, _, _) =
         sim_to_folder(&patrol, &SimConfig::default(), &dir).unwrap_or_else(|e| panic!("{e}"));
     let zero = zero_gain_in_views_csv(&dir);
-    let _ = std::fs::remove_dir_all(&dir);
     assert!(zero > 0, "no zero-gain view with M = 2");
     assert_eq!(summary.views.zero_gain as u64, zero);
 }
@@ -330,9 +330,6 @@ fn a_full_zigzag_patrol_in_sim_is_safe_reaches_its_views_and_replays_bit_identic
             ),
         }
     }
-
-    let _ = std::fs::remove_dir_all(&dir_a);
-    let _ = std::fs::remove_dir_all(&dir_b);
 }
 
 #[test]
@@ -343,9 +340,7 @@ fn a_different_seed_gives_a_different_patrol() {
     let run = |p: &Patrol, name: &str| {
         let d = out_dir(name);
         sim_to_folder(p, &cfg, &d).unwrap_or_else(|e| panic!("{e}"));
-        let s = read(&d.join("setpoints.csv"));
-        let _ = std::fs::remove_dir_all(&d);
-        s
+        read(&d.join("setpoints.csv"))
     };
     let a = run(&patrol, "seed0");
     patrol.params.seed = 7;
@@ -386,7 +381,6 @@ fn a_late_noisy_base_and_a_lagging_arm_still_give_a_safe_patrol() {
     );
     // The walk took a second longer per pose (the last segment is short).
     assert!(run.sim_s > (steps - 1) as f64 * (patrol.params.t_step_s + 1.0));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The stream the tick sent, led by the arm's measured state before it:
@@ -625,7 +619,6 @@ fn nearest_through_the_executor_aims_at_the_nearest_target() {
         let d = out_dir(name);
         let (summary, run, _) = sim_to_folder(&patrol, &cfg, &d).unwrap_or_else(|e| panic!("{e}"));
         let views = read(&d.join("views.csv"));
-        let _ = std::fs::remove_dir_all(&d);
         (summary, run, views)
     };
     let (s_near, near, v_near) = run(lhvp_plan::Method::Nearest, "nearest");

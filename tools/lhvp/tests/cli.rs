@@ -5,6 +5,9 @@
 
 use std::process::{Command, Output};
 
+#[path = "../../../tests/support/scratch.rs"]
+mod scratch;
+use scratch::Scratch;
 #[path = "../../../tests/support/mcap_chunks.rs"]
 mod mcap_chunks;
 
@@ -96,8 +99,7 @@ fn scene_info_and_render_work_on_the_built_in_scene() {
         assert!(t.contains(needle), "`{needle}` missing:\n{t}");
     }
     assert!(!t.contains("COLLIDES"), "{t}");
-    let dir = std::env::temp_dir().join(format!("lhvp-cli-{}", std::process::id()));
-    let _ = std::fs::create_dir_all(&dir);
+    let dir = Scratch::created(&format!("lhvp-cli-{}", std::process::id()));
     for ext in ["png", "svg"] {
         let out = dir.join(format!("t.{ext}"));
         let o = lhvp(&[
@@ -232,7 +234,7 @@ fn plan_prints_the_views_of_the_plan_it_sums_up() {
 
 #[test]
 fn plan_prints_steps_and_writes_views_csv() {
-    let dir = std::env::temp_dir().join(format!("lhvp-cli-plan-{}", std::process::id()));
+    let dir = Scratch::at(&format!("lhvp-cli-plan-{}", std::process::id()));
     let o = lhvp(&[
         "plan",
         "--scene",
