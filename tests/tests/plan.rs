@@ -2458,3 +2458,157 @@ fn nearest_takes_a_view_at_every_step_with_a_candidate() {
         "the arm never left its start"
     );
 }
+
+/// Discounted weights, held as the site's weights times a scale and a
+/// window of their own, are the dense computation's voxel by voxel (every
+/// weight of the base scaled, then each count's discount applied in turn),
+/// and so is their largest weight: under both weightings, for counts
+/// empty, clustered, spread over the whole site, unsorted, repeated and
+/// out of range, and discounted twice over.
+#[test]
+fn discounted_weights_are_the_dense_ones_voxel_by_voxel() {
+    let dense = |of: &dyn Fn(u32) -> u64, n: u32, scale: u64, d: f64, counts: &[(u32, u32)]| {
+        let mut w: Vec<u64> = (0..n).map(|id| of(id) * scale).collect();
+        for &(id, k) in counts {
+            if let Some(x) = w.get_mut(id as usize) {
+                let f = (1.0 - d).powi(k as i32);
+                *x = ((*x as f64 * f).round() as u64).max(1);
+            }
+        }
+        let max = w.iter().copied().max().unwrap_or(1);
+        (w, max)
+    };
+    let check = |got: &lhvp_plan::IgWeights, want: &(Vec<u64>, u64), what: &str| {
+        for (id, &w) in want.0.iter().enumerate() {
+            assert_eq!(got.of(id as u32), w, "{what}: id {id}");
+        }
+        let n = want.0.len() as u32;
+        assert_eq!(
+            (got.of(n), got.of(n + 7), got.of(u32::MAX)),
+            (0, 0, 0),
+            "{what}"
+        );
+        assert_eq!(got.max(), want.1, "{what}: the largest weight");
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for layout in ["triangle", "linear"] {
+        let w = world(layout);
+        let n = w.grid.surface_count() as u32;
+        for weighting in [
+            lhvp_plan::IgWeighting::Voxels,
+            lhvp_plan::IgWeighting::PerTarget,
+        ] {
+            let base = lhvp_plan::IgWeights::new(&w.grid, weighting);
+            let of = |id: u32| base.of(id);
+            let lo = rng.random_range(0..n);
+            let cases: Vec<Vec<(u32, u32)>> = vec![
+                Vec::new(),
+                (lo..(lo + 300).min(n))
+                    .map(|id| (id, rng.random_range(0..6)))
+                    .collect(),
+                (0..200)
+                    .map(|_| (rng.random_range(0..n), rng.random_range(0..6)))
+                    .collect(),
+                // Unsorted, repeated, and beyond the surface ids.
+                vec![(n - 1, 2), (3, 1), (n + 4, 3), (3, 2), (n / 2, 40), (0, 1)],
+                // Every voxel of the site, so that the largest weight is
+                // the window's.
+                (0..n).map(|id| (id, 1 + id % 3)).collect(),
+            ];
+            for (i, counts) in cases.iter().enumerate() {
+                let what = format!("{layout} {weighting:?} case {i}");
+                let once = base.discounted(1024, 0.3, counts);
+                let want = dense(&of, n, 1024, 0.3, counts);
+                check(&once, &want, &what);
+                // Discounted again: the first's weights, scaled and
+                // discounted by other counts.
+                let more: Vec<(u32, u32)> = (0..50)
+                    .map(|_| (rng.random_range(0..n), rng.random_range(1..4)))
+                    .collect();
+                let twice = once.discounted(3, 0.5, &more);
+                let of_once = |id: u32| want.0.get(id as usize).copied().unwrap_or(0);
+                check(
+                    &twice,
+                    &dense(&of_once, n, 3, 0.5, &more),
+                    &format!("{what}, twice"),
+                );
+            }
+        }
+    }
+}
+
+/// The unseen surface voxel nearest to a point, searched group by group,
+/// is the one a scan of every surface voxel in id order finds (the first
+/// strictly nearer one), with its centre: from points among the targets,
+/// above them and far outside the grid, as the seen set fills; none once
+/// every voxel is seen.
+#[test]
+fn the_nearest_unseen_voxel_is_the_full_scans() {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for layout in ["triangle", "linear"] {
+        let w = world(layout);
+        let spec = w.grid.spec();
+        let bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
+        let n = w.grid.surface_count();
+        let scan = |p: Vec3, seen: &SeenSet| {
+            let mut best: Option<(f32, u32, Vec3)> = None;
+            for (id, &v) in w.grid.surface_voxels().iter().enumerate() {
+                if seen.contains(id as u32) {
+                    continue;
+                }
+                let c = spec.center(v as usize);
+                let d = c.distance_squared(p);
+                if best.is_none_or(|(b, _, _)| d < b) {
+                    best = Some((d, id as u32, c));
+                }
+            }
+            best.map(|(_, id, c)| (id, c))
+        };
+        let mut seen = SeenSet::new(n);
+        for round in 0..6 {
+            for _ in 0..40 {
+                let p = match rng.random_range(0..3) {
+                    0 => Vec3::new(
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(-6.0..6.0),
+                        rng.random_range(0.0..2.5),
+                    ),
+                    1 => Vec3::new(
+                        rng.random_range(-3.0..3.0),
+                        rng.random_range(-3.0..3.0),
+                        8.0,
+                    ),
+                    _ => Vec3::new(rng.random_range(-80.0..80.0), 60.0, -20.0),
+                };
+                let got = bound.nearest_unseen(&w.grid, p, &seen);
+                assert_eq!(got, scan(p, &seen), "{layout}, round {round}, from {p}");
+                assert!(got.is_some(), "{layout}: round {round} has unseen voxels");
+            }
+            // Most of what is left seen, region by region and at random.
+            let cut = rng.random_range(0..n as u32);
+            for id in 0..n as u32 {
+                if (id < cut && round % 2 == 0) || rng.random_range(0..3) == 0 {
+                    seen.insert(id);
+                }
+            }
+            if round == 4 {
+                // One voxel left unseen.
+                let keep = rng.random_range(0..n as u32);
+                seen = SeenSet::new(n);
+                for id in 0..n as u32 {
+                    if id != keep {
+                        seen.insert(id);
+                    }
+                }
+            }
+        }
+        for id in 0..n as u32 {
+            seen.insert(id);
+        }
+        assert_eq!(
+            bound.nearest_unseen(&w.grid, Vec3::ZERO, &seen),
+            None,
+            "{layout}"
+        );
+    }
+}

@@ -19,11 +19,27 @@ use crate::params::IgWeighting;
 /// view's score is, up to rounding, 2³² times the sum over targets of the
 /// fraction of each target it newly sees. Integers keep the score exact and
 /// its ties as repeatable as the voxel count's.
+///
+/// Held as the site's weights (shared by every copy) times a scale, and a
+/// window of ids with weights of their own ([`IgWeights::discounted`]): a
+/// step's discounted weights cost the voxels its later poses see, not the
+/// site's surface.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct IgWeights {
-    by_surface: Vec<u64>,
+    /// The site's weights by surface id, and the largest of each
+    /// [`WEIGHT_CHUNK`] of them.
+    base: Arc<Vec<u64>>,
+    chunk_max: Arc<Vec<u64>>,
+    /// What every base weight is multiplied by outside the window.
+    scale: u64,
+    /// Ids `lo .. lo + window.len()` weigh `window[id − lo]`.
+    lo: u32,
+    window: Vec<u64>,
     max: u64,
 }
+
+/// Ids per chunk of [`IgWeights`]'s chunk maxima.
+const WEIGHT_CHUNK: usize = 4096;
 
 impl IgWeights {
     /// The weights of `grid`'s surface voxels under `weighting`.
@@ -37,8 +53,41 @@ impl IgWeights {
                 }
             }
         }
-        let max = by_surface.iter().copied().max().unwrap_or(1);
-        Self { by_surface, max }
+        Self::of_base(by_surface)
+    }
+
+    /// These weights, by surface id.
+    fn of_base(base: Vec<u64>) -> Self {
+        let chunk_max: Vec<u64> = base
+            .chunks(WEIGHT_CHUNK)
+            .map(|c| c.iter().copied().max().unwrap_or(0))
+            .collect();
+        let max = chunk_max.iter().copied().max().unwrap_or(1);
+        Self {
+            base: Arc::new(base),
+            chunk_max: Arc::new(chunk_max),
+            scale: 1,
+            lo: 0,
+            window: Vec::new(),
+            max,
+        }
+    }
+
+    /// The largest base weight of ids `a..b` (0 when there is none).
+    fn base_max(&self, a: usize, b: usize) -> u64 {
+        let (a, b) = (a.min(self.base.len()), b.min(self.base.len()));
+        if a >= b {
+            return 0;
+        }
+        let (ca, cb) = (a.div_ceil(WEIGHT_CHUNK), b / WEIGHT_CHUNK);
+        if ca >= cb {
+            return self.base[a..b].iter().copied().max().unwrap_or(0);
+        }
+        let edges = self.base[a..ca * WEIGHT_CHUNK]
+            .iter()
+            .chain(&self.base[cb * WEIGHT_CHUNK..b]);
+        let whole = self.chunk_max[ca..cb].iter();
+        edges.chain(whole).copied().max().unwrap_or(0)
     }
 
     /// These weights times `scale`, and the voxel of each `(id, n)` of
@@ -46,21 +95,48 @@ impl IgWeights {
     /// at least 1 (a voxel is never worth nothing: a view that sees only
     /// such voxels still sees something new).
     pub fn discounted(&self, scale: u64, discount: f64, counts: &[(u32, u32)]) -> Self {
-        let mut by_surface: Vec<u64> = self.by_surface.iter().map(|&w| w * scale).collect();
-        for &(id, n) in counts {
-            if let Some(w) = by_surface.get_mut(id as usize) {
-                let f = (1.0 - discount).powi(n.min(i32::MAX as u32) as i32);
+        let n = self.base.len();
+        // The window: this one's and the counted ids', together.
+        let counted = counts.iter().map(|c| c.0).filter(|&id| (id as usize) < n);
+        let (mut lo, mut hi) = counted.fold((u32::MAX, 0u32), |(lo, hi), id| {
+            (lo.min(id), hi.max(id + 1))
+        });
+        if !self.window.is_empty() {
+            lo = lo.min(self.lo);
+            hi = hi.max(self.lo + self.window.len() as u32);
+        }
+        lo = lo.min(hi);
+        let mut window: Vec<u64> = (lo..hi).map(|id| self.of(id) * scale).collect();
+        for &(id, k) in counts {
+            if let Some(w) = id.checked_sub(lo).and_then(|i| window.get_mut(i as usize)) {
+                let f = (1.0 - discount).powi(k.min(i32::MAX as u32) as i32);
                 *w = ((*w as f64 * f).round() as u64).max(1);
             }
         }
-        let max = by_surface.iter().copied().max().unwrap_or(1);
-        Self { by_surface, max }
+        let scale = self.scale * scale;
+        let outside = self
+            .base_max(0, lo as usize)
+            .max(self.base_max(hi as usize, n))
+            * scale;
+        let inside = window.iter().copied().max().unwrap_or(0);
+        let max = if n == 0 { 1 } else { outside.max(inside) };
+        Self {
+            base: Arc::clone(&self.base),
+            chunk_max: Arc::clone(&self.chunk_max),
+            scale,
+            lo,
+            window,
+            max,
+        }
     }
 
     /// The weight of surface voxel `id` (0 for an id out of range).
     #[inline]
     pub fn of(&self, id: u32) -> u64 {
-        self.by_surface.get(id as usize).copied().unwrap_or(0)
+        if let Some(&w) = self.window.get(id.wrapping_sub(self.lo) as usize) {
+            return w;
+        }
+        self.base.get(id as usize).map_or(0, |&w| w * self.scale)
     }
 
     /// The score of a set of surface ids: the sum of their weights.
@@ -725,6 +801,49 @@ impl IgBound {
             unseen,
             group_unseen,
         }
+    }
+
+    /// The surface voxel not in `seen` whose centre is nearest to `p`
+    /// (squared distance, `f32`), the lowest id on a tie, with that
+    /// centre: what a scan of every surface voxel of `grid` (the grid this
+    /// bound was made of) in id order finds, keeping the first strictly
+    /// nearer one. Only the groups that can hold a voxel as near as the
+    /// best found so far are searched, nearest first, so the cost is that
+    /// of the neighbourhood, not of the site.
+    pub fn nearest_unseen(&self, grid: &VoxelGrid, p: Vec3, seen: &SeenSet) -> Option<(u32, Vec3)> {
+        let spec = grid.spec();
+        let voxels = grid.surface_voxels();
+        // The least squared distance from `p` to a voxel centre of group
+        // `g`: its sphere holds them (with half a voxel's diagonal to
+        // spare, and a millimetre more against rounding).
+        let lower = |g: usize| {
+            let d = self.groups.centre(g).distance(p) - self.groups.radius(g) - 1e-3;
+            if d > 0.0 { d * d } else { 0.0 }
+        };
+        let mut order: Vec<(f32, u32)> = (0..self.groups.len())
+            .map(|g| (lower(g), g as u32))
+            .collect();
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best: Option<(f32, u32, Vec3)> = None;
+        for &(near, g) in &order {
+            if best.is_some_and(|(d, _, _)| near > d) {
+                break;
+            }
+            let g = g as usize;
+            let (from, to) = (self.first[g] as usize, self.first[g + 1] as usize);
+            let ids = &self.members[self.start[from] as usize..self.start[to] as usize];
+            for &id in ids {
+                if seen.contains(id) {
+                    continue;
+                }
+                let c = spec.center(voxels[id as usize] as usize);
+                let d = c.distance_squared(p);
+                if best.is_none_or(|(bd, bid, _)| d < bd || (d == bd && id < bid)) {
+                    best = Some((d, id, c));
+                }
+            }
+        }
+        best.map(|(_, id, c)| (id, c))
     }
 
     /// The number of clusters and of groups.

@@ -1008,19 +1008,7 @@ impl<'a> Planner<'a> {
         }
         let n = cands.len() as f32;
         let centre = cands.iter().map(|c| c.position()).sum::<glam::Vec3>() / n;
-        let spec = self.grid.spec();
-        let mut nearest: Option<(f32, glam::Vec3)> = None;
-        for (id, &index) in self.grid.surface_voxels().iter().enumerate() {
-            if seen.contains(id as u32) {
-                continue;
-            }
-            let p = spec.center(index as usize);
-            let d = p.distance_squared(centre);
-            if nearest.is_none_or(|(best, _)| d < best) {
-                nearest = Some((d, p));
-            }
-        }
-        let (_, goal) = nearest?;
+        let (_, goal) = self.bound.nearest_unseen(self.grid, centre, seen)?;
         let mut best = (f32::NEG_INFINITY, 0);
         for (k, c) in cands.iter().enumerate() {
             let gaze = c.rotation() * glam::Vec3::Z;
