@@ -42,15 +42,9 @@ impl Scratch {
 
     /// The same folder, deref'd as its entry `name` (a file a test wrote
     /// there): the folder still goes when this drops.
-    pub fn file(self, name: &str) -> Self {
-        let mut s = self;
-        s.path = s.dir.join(name);
-        s
-    }
-
-    /// The path it derefs to.
-    pub fn path(&self) -> &Path {
-        &self.path
+    pub fn file(mut self, name: &str) -> Self {
+        self.path = self.dir.join(name);
+        self
     }
 }
 
@@ -64,12 +58,6 @@ impl Deref for Scratch {
 impl AsRef<Path> for Scratch {
     fn as_ref(&self) -> &Path {
         &self.path
-    }
-}
-
-impl AsRef<std::ffi::OsStr> for Scratch {
-    fn as_ref(&self) -> &std::ffi::OsStr {
-        self.path.as_os_str()
     }
 }
 

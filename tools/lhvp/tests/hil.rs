@@ -185,8 +185,7 @@ impl Seen {
 /// the liveness watch's (the driver's node gone), never the silence
 /// timeout's. The test then decides which one acted from the two
 /// processes' own stamps, with no wall-clock bound.
-/// Its folder is removed when the returned guard drops; the file is
-/// `run.toml` in it.
+/// Its folder is removed when the returned file's guard drops.
 fn liveness_config(tag: &str) -> Scratch {
     let d = Scratch::created(&format!("lhvp-hil-{}-{tag}-cfg", std::process::id()));
     std::fs::write(
@@ -194,7 +193,7 @@ fn liveness_config(tag: &str) -> Scratch {
         format!("[supervision]\ndriver_dead_ms = {LIVENESS_DEAD_MS}\n"),
     )
     .unwrap_or_else(|e| panic!("{e}"));
-    d
+    d.file("run.toml")
 }
 
 const LIVENESS_DEAD_MS: f64 = 5000.0;
@@ -549,12 +548,7 @@ fn killing_the_mock_arm_faults_the_executor_and_stops_streaming_and_a_restart_ne
     let out = dir("kill");
     let watch = Watch::new(&prefix);
     let cfg = liveness_config("kill");
-    let mut setup = Setup::start_with(
-        &prefix,
-        &out,
-        "4",
-        &["--run-file", &cfg.join("run.toml").to_string_lossy()],
-    );
+    let mut setup = Setup::start_with(&prefix, &out, "4", &["--run-file", &cfg.to_string_lossy()]);
     watch.until_moving();
     // An impostor with the driver's node name, alive throughout: the
     // liveness watch follows the node that writes joint state, by id.
@@ -1365,12 +1359,8 @@ fn each_mock_stopped_terminated_or_hung_up_mid_patrol_then_restarted() {
         let out = dir(tag);
         let watch = Watch::new(&prefix);
         let cfg = liveness_config(tag);
-        let mut setup = Setup::start_with(
-            &prefix,
-            &out,
-            "8",
-            &["--run-file", &cfg.join("run.toml").to_string_lossy()],
-        );
+        let mut setup =
+            Setup::start_with(&prefix, &out, "8", &["--run-file", &cfg.to_string_lossy()]);
         watch.until_moving();
         let at = monotonic_ns();
         let held = |hold: u8| {
@@ -1657,12 +1647,7 @@ fn a_clobbered_node_counter_neither_lets_samples_in_nor_hides_the_drivers_death(
     let out = dir("counter");
     let watch = Watch::new(&prefix);
     let cfg = liveness_config("counter");
-    let mut setup = Setup::start_with(
-        &prefix,
-        &out,
-        "6",
-        &["--run-file", &cfg.join("run.toml").to_string_lossy()],
-    );
+    let mut setup = Setup::start_with(&prefix, &out, "6", &["--run-file", &cfg.to_string_lossy()]);
     watch.until_moving();
     let counter = std::fs::read_dir("/dev/shm")
         .unwrap_or_else(|e| panic!("{e}"))
