@@ -175,6 +175,27 @@ fn ig_matches_the_reference_and_never_counts_a_voxel_twice() {
     }
 }
 
+/// The `k`-th of a run of random views, an eye and where it looks: every
+/// third one from anywhere at a point near it (often inside a target's
+/// box, or looking away from every target), the others at a target.
+fn random_view(w: &World, rng: &mut ChaCha8Rng, k: usize) -> (Vec3, Vec3) {
+    let eye = Vec3::new(
+        rng.random_range(-5.0..5.0),
+        rng.random_range(-5.0..5.0),
+        rng.random_range(0.2..2.0),
+    );
+    let at = if k % 3 == 0 {
+        eye + Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    } else {
+        w.collider.target_centre(rng.random_range(0..6))
+    };
+    (eye, at)
+}
+
 /// The gain that casts only the rays that can meet unseen surface, each
 /// only as far as it can, finds exactly the reference's voxels: random
 /// views (some from inside the targets' boxes, some looking away), one
@@ -205,20 +226,7 @@ fn culled_ig_finds_exactly_the_references_voxels() {
         let (mut found, mut cast, mut all) = (0usize, 0usize, 0usize);
         let mut depths = Vec::new();
         for k in 0..300 {
-            let eye = Vec3::new(
-                rng.random_range(-5.0..5.0),
-                rng.random_range(-5.0..5.0),
-                rng.random_range(0.2..2.0),
-            );
-            let at = if k % 3 == 0 {
-                eye + Vec3::new(
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                    rng.random_range(-1.0..1.0),
-                )
-            } else {
-                w.collider.target_centre(rng.random_range(0..6))
-            };
+            let (eye, at) = random_view(&w, &mut rng, k);
             let cams = [
                 (eye, look_at(eye, at)),
                 (eye + Vec3::Z * 0.3, look_at(eye, at)),
@@ -292,6 +300,80 @@ fn culled_ig_finds_exactly_the_references_voxels() {
             "{layout}: {cast} of {all} rays cast: the culling culls little"
         );
         eprintln!("{layout}: {cast} of {all} rays cast");
+    }
+}
+
+/// The rows' bound of the scoring's early exit holds: over random views
+/// (some from inside the targets' boxes, some looking away), as the
+/// seen-set grows and under either weighting, what the rays of row `v`
+/// and the rows after it see that is new weighs at most `rest[v]` (each
+/// ray cast on its own, to the bundle's far depth); the rows' sums only
+/// fall, to 0 past the last row; the rays' depths are those of
+/// [`lhvp_plan::IgBound::ray_depths`]; and the bound is tighter than the
+/// whole view's sum from the middle row on.
+#[test]
+fn what_the_rows_left_can_add_is_within_the_rows_bound() {
+    for (layout, weighting) in [
+        ("triangle", lhvp_plan::IgWeighting::Voxels),
+        ("linear", lhvp_plan::IgWeighting::PerTarget),
+    ] {
+        let w = world(layout);
+        let weights = lhvp_plan::IgWeights::new(&w.grid, weighting);
+        let mut bound = lhvp_plan::IgBound::new(&w.grid, 1, 8);
+        let mut seen = SeenSet::new(w.grid.surface_count());
+        bound.update(&seen, &weights);
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let (mut rest, mut depth, mut plain) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut at_first, mut at_middle) = (0u128, 0u128);
+        for k in 0..120 {
+            let (eye, at) = random_view(&w, &mut rng, k);
+            let rot = look_at(eye, at);
+            assert!(bound.ray_depths_and_rest(&w.bundle, eye, rot, &mut depth, Some(&mut rest)));
+            assert!(bound.ray_depths(&w.bundle, eye, rot, &mut plain));
+            assert!(depth == plain, "{layout} view {k}: the rays' depths differ");
+            let rows = rest.len() - 1;
+            assert!(rows > 1, "{layout}: {rows} rows");
+            let cols = w.bundle.dirs.len() / rows;
+            assert_eq!(rows * cols, w.bundle.dirs.len());
+            assert_eq!(rest[rows], 0, "{layout} view {k}: past the last row");
+            assert!(
+                rest.windows(2).all(|p| p[0] >= p[1]),
+                "{layout} view {k}: the rows' sums rise: {rest:?}"
+            );
+            // From the last row up: the new voxels of the rows from `v` on.
+            let mut new_ids = BTreeSet::new();
+            for v in (0..rows).rev() {
+                for d in &w.bundle.dirs[v * cols..(v + 1) * cols] {
+                    let id = w
+                        .grid
+                        .cast(eye, rot * *d, w.bundle.depth_max_m)
+                        .filter(|h| h.distance_m >= w.bundle.depth_min_m)
+                        .and_then(|h| w.grid.surface_id_at(h.coords))
+                        .filter(|&id| !seen.contains(id));
+                    new_ids.extend(id);
+                }
+                let worth: u64 = new_ids.iter().map(|&id| weights.of(id)).sum();
+                assert!(
+                    worth <= rest[v],
+                    "{layout} view {k}: rows {v}.. see {worth}, bound {}",
+                    rest[v]
+                );
+            }
+            at_first += u128::from(rest[0]);
+            at_middle += u128::from(rest[rows / 2]);
+            if k % 5 == 0 {
+                for id in new_ids {
+                    seen.insert(id);
+                }
+                bound.update(&seen, &weights);
+            }
+        }
+        eprintln!("{layout}: the rows from the middle on bound {at_middle} of {at_first}");
+        assert!(at_first > 0, "{layout}: nothing to see");
+        assert!(
+            at_middle * 10 < at_first * 9,
+            "{layout}: from the middle row {at_middle} of {at_first}: the rows' bound gains nothing"
+        );
     }
 }
 

@@ -32,9 +32,10 @@ pub struct IgWeights {
     chunk_max: Arc<Vec<u64>>,
     /// What every base weight is multiplied by outside the window.
     scale: u64,
-    /// Ids `lo .. lo + window.len()` weigh `window[id − lo]`.
+    /// Ids `lo .. lo + window.len()` weigh `window[id − lo]` (shared by
+    /// copies, which [`IgWeights::same`] tells).
     lo: u32,
-    window: Vec<u64>,
+    window: Arc<Vec<u64>>,
     max: u64,
 }
 
@@ -68,7 +69,7 @@ impl IgWeights {
             chunk_max: Arc::new(chunk_max),
             scale: 1,
             lo: 0,
-            window: Vec::new(),
+            window: Arc::new(Vec::new()),
             max,
         }
     }
@@ -125,7 +126,7 @@ impl IgWeights {
             chunk_max: Arc::clone(&self.chunk_max),
             scale,
             lo,
-            window,
+            window: Arc::new(window),
             max,
         }
     }
@@ -147,6 +148,16 @@ impl IgWeights {
     /// The largest weight of any voxel.
     pub fn max(&self) -> u64 {
         self.max
+    }
+
+    /// True when `other` is these weights or a copy of them (false for
+    /// equal weights made apart, which is all a check that must be cheap
+    /// needs to know).
+    fn same(&self, other: &IgWeights) -> bool {
+        Arc::ptr_eq(&self.base, &other.base)
+            && Arc::ptr_eq(&self.window, &other.window)
+            && self.scale == other.scale
+            && self.lo == other.lo
     }
 }
 
@@ -346,6 +357,9 @@ pub struct IgScratch {
     /// Per ray of the bundle: how far it can meet unseen surface (0: it
     /// cannot), for [`marginal_ig_of_all_culled`].
     depth: Vec<f32>,
+    /// Per row of the image: what the rays from it on can add
+    /// ([`IgBound::ray_depths_and_rest`]), for [`marginal_score_culled`].
+    rest: Vec<u64>,
 }
 
 impl IgScratch {
@@ -391,6 +405,7 @@ impl IgScratch {
         Self {
             marked: vec![0; grid.surface_count().div_ceil(64)],
             depth: Vec::new(),
+            rest: Vec::new(),
             new_ids: Vec::with_capacity(4096),
         }
     }
@@ -496,8 +511,10 @@ pub fn marginal_ig_of_all_culled(
 /// The marginal score of one camera (its new voxels, each by its weight),
 /// as [`marginal_ig_of_all_culled`] finds them, if it is at least `floor`;
 /// `None` once the rays left to cast cannot bring it there (each meets at
-/// most one voxel, worth at most the largest weight), which is what a scan
-/// for the best scores needs to know of the others. With `Some`, the ids
+/// most one voxel, worth at most the largest weight; and with `bound` last
+/// updated under `weights`, the rows left meet only voxels of the clusters
+/// whose boxes reach them: [`IgBound::ray_depths_and_rest`]), which is
+/// what a scan for the best scores needs to know of the others. With `Some`, the ids
 /// are left in `scratch.new_ids` as [`marginal_ig_of_all_culled`] leaves
 /// them; with `None`, some of them.
 #[allow(clippy::too_many_arguments)]
@@ -519,31 +536,53 @@ pub fn marginal_score_culled(
     }
     scratch.begin();
     let mut depth = std::mem::take(&mut scratch.depth);
+    let mut rest = std::mem::take(&mut scratch.rest);
+    // The rows' sums only in the units of the bound's.
+    let by_rows = bound.updated_with(weights);
     let mut score = 0u64;
     let mut out = false;
-    if bound.ray_depths(bundle, position, rotation, &mut depth) {
+    if bound.ray_depths_and_rest(
+        bundle,
+        position,
+        rotation,
+        &mut depth,
+        by_rows.then_some(&mut rest),
+    ) {
         let mut left = depth.iter().filter(|&&f| f >= bundle.depth_min_m).count() as u64;
         let wmax = weights.max();
-        for (d, &far) in bundle.dirs.iter().zip(&depth) {
-            if score.saturating_add(left.saturating_mul(wmax)) < floor {
-                out = true;
-                break;
-            }
-            if far < bundle.depth_min_m {
-                continue;
-            }
-            left -= 1;
-            let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d, far)
-                .filter(|&id| !seen.contains(id))
-            else {
-                continue;
-            };
-            if scratch.count(id) {
-                score += weights.of(id);
+        let cols = bundle.pixels.as_ref().map_or(1, |px| px.tan_x.len()).max(1);
+        // What the rays left can add: a voxel each at most, each worth at
+        // most the largest weight; and at most the unseen weight of the
+        // clusters whose boxes reach their rows.
+        'rows: for (v, (dirs, depths)) in
+            bundle.dirs.chunks(cols).zip(depth.chunks(cols)).enumerate()
+        {
+            for (d, &far) in dirs.iter().zip(depths) {
+                let mut can = left.saturating_mul(wmax);
+                if by_rows {
+                    can = can.min(rest[v]);
+                }
+                if score.saturating_add(can) < floor {
+                    out = true;
+                    break 'rows;
+                }
+                if far < bundle.depth_min_m {
+                    continue;
+                }
+                left -= 1;
+                let Some(id) = seen_by_ray(grid, bundle, position, rotation * *d, far)
+                    .filter(|&id| !seen.contains(id))
+                else {
+                    continue;
+                };
+                if scratch.count(id) {
+                    score += weights.of(id);
+                }
             }
         }
     }
     scratch.depth = depth;
+    scratch.rest = rest;
     (!out && score >= floor).then_some(score)
 }
 
@@ -582,6 +621,9 @@ pub struct IgBound {
     /// Per cluster of a near group: the summed weight of its voxels not yet
     /// seen.
     unseen: Vec<u64>,
+    /// The weights of the last [`IgBound::update`] (`None` before one:
+    /// each voxel counts 1 until then).
+    weights: Option<IgWeights>,
 }
 
 /// Bounding spheres, each with the faces through which its voxels can be
@@ -800,6 +842,7 @@ impl IgBound {
             members: Arc::new(members),
             unseen,
             group_unseen,
+            weights: None,
         }
     }
 
@@ -915,6 +958,7 @@ impl IgBound {
             group_unseen,
             near_first,
             unseen,
+            weights: None,
         }
     }
 
@@ -937,6 +981,13 @@ impl IgBound {
             }
             self.group_unseen[i] = sum;
         }
+        self.weights = Some(weights.clone());
+    }
+
+    /// True when the last [`IgBound::update`] was under `weights` (or a
+    /// copy of them): the clusters' unseen sums are then in their units.
+    fn updated_with(&self, weights: &IgWeights) -> bool {
+        self.weights.as_ref().is_some_and(|w| w.same(weights))
     }
 
     /// Calls `f` with every cluster with unseen voxels that a ray of `eye`
@@ -974,16 +1025,40 @@ impl IgBound {
         rotation: Quat,
         depth: &mut Vec<f32>,
     ) -> bool {
+        self.ray_depths_and_rest(bundle, position, rotation, depth, None)
+    }
+
+    /// [`IgBound::ray_depths`], and with `rest`, per row `v` of the image
+    /// (and one past the last, 0): the summed unseen weight of the
+    /// clusters whose silhouette's box reaches row `v` or a later one. A
+    /// ray meets a new voxel only within the box of its voxel's cluster
+    /// (as its depth says), so what the rays of the rows from `v` on see
+    /// that is new weighs at most `rest[v]`.
+    pub fn ray_depths_and_rest(
+        &self,
+        bundle: &RayBundle,
+        position: Vec3,
+        rotation: Quat,
+        depth: &mut Vec<f32>,
+        mut rest: Option<&mut Vec<u64>>,
+    ) -> bool {
         let Some(px) = &bundle.pixels else {
             return false;
         };
         let cols = px.tan_x.len();
+        let rows = px.tan_y.len();
         depth.clear();
         depth.resize(bundle.dirs.len(), 0.0);
+        // First per row, the clusters whose box ends there; summed from
+        // the last row up at the end.
+        if let Some(rest) = rest.as_deref_mut() {
+            rest.clear();
+            rest.resize(rows + 1, 0);
+        }
         let to_cam = glam::Mat3::from_quat(rotation.inverse());
         let max = bundle.depth_max_m;
         let eye = Eye::new(bundle, position, rotation);
-        self.for_each_visible(&eye, |k, _| {
+        self.for_each_visible(&eye, |k, unseen| {
             // Padded a little, so that rounding never leaves a ray out.
             let r = self.clusters.radius(k) * 1.001 + 1e-4;
             let to = self.clusters.centre(k) - position;
@@ -993,6 +1068,9 @@ impl IgBound {
             if c.z <= r {
                 // The sphere reaches the image plane: every ray.
                 depth.iter_mut().for_each(|d| *d = farther(*d, far));
+                if let Some(rest) = rest.as_deref_mut() {
+                    rest[rows.saturating_sub(1)] += unseen;
+                }
                 return;
             }
             // The tangents of the silhouette's extent in x and in y: the
@@ -1017,12 +1095,24 @@ impl IgBound {
             let (x0, x1) = extent(c.x);
             let (y0, y1) = extent(c.y);
             let us = px.tan_x.span(x0, x1);
-            for v in px.tan_y.span(y0, y1) {
+            let vs = px.tan_y.span(y0, y1);
+            if let Some(rest) = rest.as_deref_mut()
+                && !us.is_empty()
+                && !vs.is_empty()
+            {
+                rest[vs.end - 1] += unseen;
+            }
+            for v in vs {
                 for d in &mut depth[v * cols + us.start..v * cols + us.end] {
                     *d = farther(*d, far);
                 }
             }
         });
+        if let Some(rest) = rest {
+            for v in (0..rows).rev() {
+                rest[v] += rest[v + 1];
+            }
+        }
         true
     }
 
