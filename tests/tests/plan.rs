@@ -184,7 +184,7 @@ fn random_view(w: &World, rng: &mut ChaCha8Rng, k: usize) -> (Vec3, Vec3) {
         rng.random_range(-5.0..5.0),
         rng.random_range(0.2..2.0),
     );
-    let at = if k % 3 == 0 {
+    let at = if k.is_multiple_of(3) {
         eye + Vec3::new(
             rng.random_range(-1.0..1.0),
             rng.random_range(-1.0..1.0),
