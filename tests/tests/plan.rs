@@ -202,7 +202,9 @@ fn random_view(w: &World, rng: &mut ChaCha8Rng, k: usize) -> (Vec3, Vec3) {
 /// camera and several, as the seen-set grows; and it casts fewer rays. One
 /// camera's score held to a floor is its score, or `None` below the floor
 /// (with a pixel grid or without, under each weighting: by voxel, per
-/// target, and discounted voxel by voxel as the later poses discount them).
+/// target, and discounted voxel by voxel as the later poses discount them,
+/// from other weights or from the bound's own: only under the weights the
+/// bound was updated with may the scan stop by the bound's sums).
 #[test]
 fn culled_ig_finds_exactly_the_references_voxels() {
     for layout in ["triangle", "linear"] {
@@ -214,6 +216,9 @@ fn culled_ig_finds_exactly_the_references_voxels() {
             .map(|id| (id, rng.random_range(0..8)))
             .collect();
         let discounted = per_target.discounted(1024, 0.5, &counts);
+        // Discounted from the weights the bound is updated with: the same
+        // site's weights, shared, but other units.
+        let scaled = weights.discounted(1024, 0.5, &counts[..counts.len() / 2]);
         // The same rays without their pixel grid: cast all, not culled.
         let no_pixels = lhvp_plan::RayBundle {
             pixels: None,
@@ -258,6 +263,7 @@ fn culled_ig_finds_exactly_the_references_voxels() {
                     (&weights, &w.bundle),
                     (&per_target, &w.bundle),
                     (&discounted, &w.bundle),
+                    (&scaled, &w.bundle),
                     (&weights, &no_pixels),
                 ] {
                     let score = wt.score(&reference.iter().copied().collect::<Vec<_>>());

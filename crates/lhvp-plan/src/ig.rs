@@ -32,8 +32,8 @@ pub struct IgWeights {
     chunk_max: Arc<Vec<u64>>,
     /// What every base weight is multiplied by outside the window.
     scale: u64,
-    /// Ids `lo .. lo + window.len()` weigh `window[id − lo]` (shared by
-    /// copies, which [`IgWeights::same`] tells).
+    /// Ids `lo .. lo + window.len()` weigh `window[id − lo]` (its own
+    /// allocation, shared only by copies: [`IgWeights::same`]).
     lo: u32,
     window: Arc<Vec<u64>>,
     max: u64,
@@ -152,12 +152,11 @@ impl IgWeights {
 
     /// True when `other` is these weights or a copy of them (false for
     /// equal weights made apart, which is all a check that must be cheap
-    /// needs to know).
+    /// needs to know): each making of weights ([`IgWeights::new`],
+    /// [`IgWeights::discounted`]) allocates a window of its own, and only
+    /// a copy shares it.
     fn same(&self, other: &IgWeights) -> bool {
-        Arc::ptr_eq(&self.base, &other.base)
-            && Arc::ptr_eq(&self.window, &other.window)
-            && self.scale == other.scale
-            && self.lo == other.lo
+        Arc::ptr_eq(&self.window, &other.window)
     }
 }
 
