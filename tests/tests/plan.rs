@@ -2597,8 +2597,17 @@ fn discounted_weights_are_the_dense_ones_voxel_by_voxel() {
                 (0..200)
                     .map(|_| (rng.random_range(0..n), rng.random_range(0..6)))
                     .collect(),
-                // Unsorted, repeated, and beyond the surface ids.
-                vec![(n - 1, 2), (3, 1), (n + 4, 3), (3, 2), (n / 2, 40), (0, 1)],
+                // Unsorted, repeated, and beyond the surface ids (the
+                // first past them among them).
+                vec![
+                    (n - 1, 2),
+                    (3, 1),
+                    (n + 4, 3),
+                    (3, 2),
+                    (n, 1),
+                    (n / 2, 40),
+                    (0, 1),
+                ],
                 // Every voxel of the site, so that the largest weight is
                 // the window's.
                 (0..n).map(|id| (id, 1 + id % 3)).collect(),
@@ -2652,24 +2661,55 @@ fn the_nearest_unseen_voxel_is_the_full_scans() {
             }
             best.map(|(_, id, c)| (id, c))
         };
+        // How many unseen voxels are at the least distance from `p`, bit
+        // for bit (a tie, which the lowest id wins).
+        let nearest_count = |p: Vec3, seen: &SeenSet| {
+            let d = |id: usize| {
+                spec.center(w.grid.surface_voxels()[id] as usize)
+                    .distance_squared(p)
+            };
+            let unseen = (0..n).filter(|&id| !seen.contains(id as u32));
+            let least = unseen.clone().map(d).fold(f32::INFINITY, f32::min);
+            unseen.filter(|&id| d(id) == least).count()
+        };
+        let mut ties = 0;
         let mut seen = SeenSet::new(n);
         for round in 0..6 {
-            for _ in 0..40 {
-                let p = match rng.random_range(0..3) {
-                    0 => Vec3::new(
-                        rng.random_range(-6.0..6.0),
-                        rng.random_range(-6.0..6.0),
-                        rng.random_range(0.0..2.5),
-                    ),
-                    1 => Vec3::new(
-                        rng.random_range(-3.0..3.0),
-                        rng.random_range(-3.0..3.0),
-                        8.0,
-                    ),
-                    _ => Vec3::new(rng.random_range(-80.0..80.0), 60.0, -20.0),
+            for k in 0..60 {
+                // A third of the points midway between two unseen
+                // neighbours, where distances tie.
+                let p = if k % 3 == 0 {
+                    let centre = |id: usize| spec.center(w.grid.surface_voxels()[id] as usize);
+                    let a = rng.random_range(0..n);
+                    let near: Vec<usize> = (0..n)
+                        .filter(|&b| {
+                            b != a
+                                && !seen.contains(b as u32)
+                                && (centre(a).distance(centre(b)) - spec.voxel_size_m).abs() < 1e-4
+                        })
+                        .collect();
+                    match near.len() {
+                        0 => centre(a),
+                        k => (centre(a) + centre(near[rng.random_range(0..k)])) * 0.5,
+                    }
+                } else {
+                    match rng.random_range(0..3) {
+                        0 => Vec3::new(
+                            rng.random_range(-6.0..6.0),
+                            rng.random_range(-6.0..6.0),
+                            rng.random_range(0.0..2.5),
+                        ),
+                        1 => Vec3::new(
+                            rng.random_range(-3.0..3.0),
+                            rng.random_range(-3.0..3.0),
+                            8.0,
+                        ),
+                        _ => Vec3::new(rng.random_range(-80.0..80.0), 60.0, -20.0),
+                    }
                 };
                 let got = bound.nearest_unseen(&w.grid, p, &seen);
                 assert_eq!(got, scan(p, &seen), "{layout}, round {round}, from {p}");
+                ties += usize::from(nearest_count(p, &seen) > 1);
                 assert!(got.is_some(), "{layout}: round {round} has unseen voxels");
             }
             // Most of what is left seen, region by region and at random.
@@ -2697,6 +2737,11 @@ fn the_nearest_unseen_voxel_is_the_full_scans() {
             bound.nearest_unseen(&w.grid, Vec3::ZERO, &seen),
             None,
             "{layout}"
+        );
+        eprintln!("{layout}: {ties} points with a tie for the nearest");
+        assert!(
+            ties >= 10,
+            "{layout}: {ties} ties: the tie rule is not tried"
         );
     }
 }

@@ -1161,6 +1161,52 @@ pub fn marginal_ig_reference(
 mod tests {
     use super::*;
 
+    /// The largest base weight of a range of ids is the slice's largest:
+    /// within a chunk of [`WEIGHT_CHUNK`] ids, across chunks, on their
+    /// edges, empty, reversed and past the end (weights all different, so
+    /// that a range one id too wide or too narrow shows).
+    #[test]
+    fn the_base_max_of_a_range_is_its_slices() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 3 * WEIGHT_CHUNK + 123;
+        let mut base: Vec<u64> = (0..n as u64).map(|w| w * 7 + 1).collect();
+        for i in (1..n).rev() {
+            base.swap(i, rng.random_range(0..=i));
+        }
+        let w = IgWeights::of_base(base.clone());
+        let naive = |a: usize, b: usize| {
+            let (a, b) = (a.min(n), b.min(n));
+            (a < b)
+                .then(|| base[a..b].iter().copied().max())
+                .flatten()
+                .unwrap_or(0)
+        };
+        let c = WEIGHT_CHUNK;
+        let edges = [
+            0,
+            1,
+            c - 1,
+            c,
+            c + 1,
+            2 * c - 1,
+            2 * c,
+            2 * c + 5,
+            n - 1,
+            n,
+            n + 9,
+        ];
+        let mut pairs: Vec<(usize, usize)> = edges
+            .iter()
+            .flat_map(|&a| edges.iter().map(move |&b| (a, b)))
+            .collect();
+        pairs.extend((0..2000).map(|_| (rng.random_range(0..n + 10), rng.random_range(0..n + 10))));
+        for (a, b) in pairs {
+            assert_eq!(w.base_max(a, b), naive(a, b), "ids {a}..{b}");
+        }
+        assert_eq!(w.max(), *base.iter().max().unwrap_or(&0));
+    }
+
     #[test]
     fn seen_set_basics() {
         let mut s = SeenSet::new(130);
