@@ -2661,13 +2661,11 @@ fn the_nearest_unseen_voxel_is_the_full_scans() {
             }
             best.map(|(_, id, c)| (id, c))
         };
+        let centre = |id: usize| spec.center(w.grid.surface_voxels()[id] as usize);
         // How many unseen voxels are at the least distance from `p`, bit
         // for bit (a tie, which the lowest id wins).
         let nearest_count = |p: Vec3, seen: &SeenSet| {
-            let d = |id: usize| {
-                spec.center(w.grid.surface_voxels()[id] as usize)
-                    .distance_squared(p)
-            };
+            let d = |id: usize| centre(id).distance_squared(p);
             let unseen = (0..n).filter(|&id| !seen.contains(id as u32));
             let least = unseen.clone().map(d).fold(f32::INFINITY, f32::min);
             unseen.filter(|&id| d(id) == least).count()
@@ -2679,7 +2677,6 @@ fn the_nearest_unseen_voxel_is_the_full_scans() {
                 // A third of the points midway between two unseen
                 // neighbours, where distances tie.
                 let p = if k % 3 == 0 {
-                    let centre = |id: usize| spec.center(w.grid.surface_voxels()[id] as usize);
                     let a = rng.random_range(0..n);
                     let near: Vec<usize> = (0..n)
                         .filter(|&b| {
@@ -2690,7 +2687,7 @@ fn the_nearest_unseen_voxel_is_the_full_scans() {
                         .collect();
                     match near.len() {
                         0 => centre(a),
-                        k => (centre(a) + centre(near[rng.random_range(0..k)])) * 0.5,
+                        count => (centre(a) + centre(near[rng.random_range(0..count)])) * 0.5,
                     }
                 } else {
                     match rng.random_range(0..3) {

@@ -556,11 +556,9 @@ pub fn marginal_score_culled(
         'rows: for (v, (dirs, depths)) in
             bundle.dirs.chunks(cols).zip(depth.chunks(cols)).enumerate()
         {
+            let row_cap = if by_rows { rest[v] } else { u64::MAX };
             for (d, &far) in dirs.iter().zip(depths) {
-                let mut can = left.saturating_mul(wmax);
-                if by_rows {
-                    can = can.min(rest[v]);
-                }
+                let can = left.saturating_mul(wmax).min(row_cap);
                 if score.saturating_add(can) < floor {
                     out = true;
                     break 'rows;
@@ -1167,19 +1165,15 @@ mod tests {
     /// that a range one id too wide or too narrow shows).
     #[test]
     fn the_base_max_of_a_range_is_its_slices() {
-        use rand::{Rng, SeedableRng};
+        use rand::{Rng, SeedableRng, seq::SliceRandom};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let n = 3 * WEIGHT_CHUNK + 123;
         let mut base: Vec<u64> = (0..n as u64).map(|w| w * 7 + 1).collect();
-        for i in (1..n).rev() {
-            base.swap(i, rng.random_range(0..=i));
-        }
+        base.shuffle(&mut rng);
         let w = IgWeights::of_base(base.clone());
         let naive = |a: usize, b: usize| {
-            let (a, b) = (a.min(n), b.min(n));
-            (a < b)
-                .then(|| base[a..b].iter().copied().max())
-                .flatten()
+            base.get(a.min(n)..b.min(n))
+                .and_then(|s| s.iter().copied().max())
                 .unwrap_or(0)
         };
         let c = WEIGHT_CHUNK;
