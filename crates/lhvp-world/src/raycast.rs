@@ -661,6 +661,12 @@ pub(crate) fn cast_flat(
 ///
 /// With `COUNT` false the work is not counted (0): the planner's casts
 /// need only the hit.
+///
+/// Always inlined, so that a caller's loop of casts keeps the walk and its
+/// result in registers: the planner's was already inlined, but the ray-cast
+/// benchmark's (any caller's loop over [`crate::VoxelGrid::cast`]) was a
+/// call returning its result through memory, 7.5 % more instructions.
+#[inline(always)]
 pub(crate) fn cast_bricked<const COUNT: bool>(
     spec: &GridSpec,
     bricks: &Bricks,
