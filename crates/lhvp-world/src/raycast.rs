@@ -529,9 +529,10 @@ impl Walk {
     /// not left before): from here on it moves at those times.
     #[inline(always)]
     fn within_its_times(&self) -> bool {
-        [&self.x, &self.y, &self.z]
-            .into_iter()
-            .all(|a| a.step == 0 || (a.leave_t(a.c - a.step) <= self.t && self.t <= a.leave_t(a.c)))
+        let within = |a: &Axis| {
+            a.step == 0 || (a.leave_t(a.c - a.step) <= self.t && self.t <= a.leave_t(a.c))
+        };
+        within(&self.x) && within(&self.y) && within(&self.z)
     }
 
     /// The voxel coordinates.
@@ -590,25 +591,33 @@ fn box_exit(w: &Walk, b: [&BrickAxis; 3], bx: &[u8; 6]) -> Option<f32> {
         return None;
     }
     let (mut t_in, mut t_out) = (w.t, w.t_exit);
-    for (k, a) in [&w.x, &w.y, &w.z].into_iter().enumerate() {
-        let base = b[k].span(a).0 & !LOCAL;
-        let (lo, hi) = (base + bx[k] as i32, base + bx[k + 3] as i32);
-        match a.step {
-            0 => {
-                if a.c < lo || a.c > hi {
-                    return None;
+    // Axis by axis, written out: an array of the axes would keep the walk
+    // in memory rather than in registers.
+    macro_rules! slab {
+        ($a:ident, $k:expr) => {{
+            let a = &w.$a;
+            let base = b[$k].span(a).0 & !LOCAL;
+            let (lo, hi) = (base + bx[$k] as i32, base + bx[$k + 3] as i32);
+            match a.step {
+                0 => {
+                    if a.c < lo || a.c > hi {
+                        return None;
+                    }
+                }
+                1 => {
+                    t_in = later(t_in, a.leave_t(lo - 1));
+                    t_out = earlier(t_out, a.leave_t(hi));
+                }
+                _ => {
+                    t_in = later(t_in, a.leave_t(hi + 1));
+                    t_out = earlier(t_out, a.leave_t(lo));
                 }
             }
-            1 => {
-                t_in = later(t_in, a.leave_t(lo - 1));
-                t_out = earlier(t_out, a.leave_t(hi));
-            }
-            _ => {
-                t_in = later(t_in, a.leave_t(hi + 1));
-                t_out = earlier(t_out, a.leave_t(lo));
-            }
-        }
+        }};
     }
+    slab!(x, 0);
+    slab!(y, 1);
+    slab!(z, 2);
     (t_in <= t_out).then_some(t_out)
 }
 
@@ -772,14 +781,18 @@ pub(crate) fn cast_bricked<const COUNT: bool>(
             let Some(k) = w.advance() else {
                 return (None, work);
             };
-            let a = match k {
-                X => &w.x,
-                Y => &w.y,
-                _ => &w.z,
+            // The axis's coordinate and step by value: a reference to one of
+            // the three, chosen at run time, would keep the whole walk in
+            // memory rather than in registers (a fifth of the cast's
+            // instructions).
+            let (c, step) = match k {
+                X => (w.x.c, w.x.step),
+                Y => (w.y.c, w.y.step),
+                _ => (w.z.c, w.z.step),
             };
             // Into a new brick: its first voxel along the step.
-            let edge = if a.step > 0 { 0 } else { LOCAL };
-            if a.c & LOCAL == edge {
+            let edge = if step > 0 { 0 } else { LOCAL };
+            if c & LOCAL == edge {
                 break;
             }
             // Past the brick's box: the rest of the brick is free.
