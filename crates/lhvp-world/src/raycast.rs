@@ -783,7 +783,7 @@ pub(crate) fn cast_bricked<const COUNT: bool>(
             };
             // The axis's coordinate and step by value: a reference to one of
             // the three, chosen at run time, would keep the whole walk in
-            // memory rather than in registers (a fifth of the cast's
+            // memory rather than in registers (18 % of the cast's
             // instructions).
             let (c, step) = match k {
                 X => (w.x.c, w.x.step),
